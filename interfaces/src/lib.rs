@@ -1,0 +1,21 @@
+//! The one shared contract of the TCT pipeline.
+//!
+//! Every stage library and, later, every process refers to these constants and plain value
+//! types instead of repeating them: the integration step, the 16 ms sensor cycle, the layout of
+//! the 1090 neurons in nine groups, and the values that cross a stage boundary.
+//!
+//! # Layout
+//! - [`timing`]: `DT_MS`, `STEPS_PER_CYCLE`, `CYCLE_MS`.
+//! - [`groups`]: the nine neuron groups, their index ranges and the four TCR→PY pathways.
+//! - [`stage_values`]: what one stage hands the next each cycle (sensor reading, TCR currents,
+//!   PY spike counts, velocity, dopamine release).
+
+#![warn(missing_docs)]
+
+pub mod groups;
+pub mod stage_values;
+pub mod timing;
+
+pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};
+pub use stage_values::{CycleSpikes, DopamineRelease, MotorCommand, SensorReading, TcrCurrents};
+pub use timing::{CYCLE_MS, CYCLE_S, DT_MS, STEPS_PER_CYCLE};

@@ -1,0 +1,100 @@
+//! The experiment's configuration: every stage's parameters in one value, with named regimes.
+//!
+//! `tct experiment --print-config` prints the active configuration as TOML; `--config FILE`
+//! reads one back (every field required, unknown fields refused), so any parameter can be varied
+//! without rebuilding.
+
+use dopamine::DopamineConfig;
+use motor_command::MotorConfig;
+use robot_gateway::WorldConfig;
+use sensor_ingest::SensorConfig;
+use serde::{Deserialize, Serialize};
+use tct_brain::{BrainConfig, Normalization, PlasticityConfig};
+
+/// Evaluation settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalConfig {
+    /// A trial that has not caught its target after this long is stopped and counted as a
+    /// timeout at this time, s.
+    pub timeout_s: f64,
+}
+
+/// Everything an experiment needs besides seed and lengths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Name of the regime this configuration started from.
+    pub regime: String,
+    /// The brain.
+    pub brain: BrainConfig,
+    /// Sensor encoding.
+    pub sensor: SensorConfig,
+    /// Reward.
+    pub dopamine: DopamineConfig,
+    /// Readout.
+    pub motor: MotorConfig,
+    /// World.
+    pub world: WorldConfig,
+    /// Evaluation.
+    pub eval: EvalConfig,
+}
+
+/// The named starting points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Regime {
+    /// The SPEC's literal numbers where the paper gives them (A−/A+ = 1.5, tonic dopamine 0.01,
+    /// no reward baseline, no normalisation); the rest as in `tuned`.
+    Paper,
+    /// The regime this project measured to learn (see the README): A−/A+ = 0.8, no tonic
+    /// dopamine, dopamine relative to a 100 s running mean of the reward, synaptic
+    /// normalisation of each TCR neuron's weights onto PY.
+    Tuned,
+}
+
+impl Regime {
+    /// The configuration of the regime.
+    pub fn config(self) -> ExperimentConfig {
+        let paper = ExperimentConfig {
+            regime: "paper".into(),
+            brain: BrainConfig::PAPER,
+            sensor: SensorConfig::SIMULATION,
+            dopamine: DopamineConfig::PAPER,
+            motor: MotorConfig::LINEAR,
+            world: WorldConfig::PAPER,
+            eval: EvalConfig { timeout_s: 120.0 },
+        };
+        match self {
+            Regime::Paper => paper,
+            Regime::Tuned => ExperimentConfig {
+                regime: "tuned".into(),
+                brain: BrainConfig {
+                    plasticity: PlasticityConfig {
+                        a_minus: 0.8,
+                        tonic_dopamine: 0.0,
+                        normalization: Normalization::TcrOutgoing,
+                        ..PlasticityConfig::PAPER
+                    },
+                    ..paper.brain
+                },
+                dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
+                ..paper
+            },
+        }
+    }
+}
+
+impl ExperimentConfig {
+    /// Checks every stage's values.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        self.brain.validate()?;
+        self.sensor.validate().map_err(anyhow::Error::msg)?;
+        self.dopamine.validate().map_err(anyhow::Error::msg)?;
+        self.motor.validate().map_err(anyhow::Error::msg)?;
+        self.world.validate().map_err(anyhow::Error::msg)?;
+        if !(self.eval.timeout_s > 0.0 && self.eval.timeout_s.is_finite()) {
+            anyhow::bail!("eval.timeout_s must be > 0");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,94 @@
+//! Evaluation: catch times from fixed start positions with plasticity frozen.
+//!
+//! Every trial starts the brain from rest with a babbling and sensor seed of its own, so the
+//! untrained brain, the trained brain and the direction control meet the same start positions
+//! and the same noise: the comparison is paired. Trials run on several threads; each trial is
+//! self-contained, so the result does not depend on the thread count.
+
+use crate::closed_loop::{ClosedLoop, streams};
+use crate::config::ExperimentConfig;
+use crate::stats;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use robot_gateway::Placement;
+use serde::Serialize;
+use tct_brain::{Brain, stream_seed};
+use tct_interfaces::CYCLE_S;
+
+/// The fixed trials of an experiment.
+#[derive(Debug, Clone)]
+pub struct TrialSet {
+    /// Start positions.
+    pub placements: Vec<Placement>,
+    /// Per-trial seed of babbling and sensor noise.
+    pub seeds: Vec<u64>,
+}
+
+impl TrialSet {
+    /// `n` trials drawn from `seed`.
+    pub fn new(cfg: &ExperimentConfig, seed: u64, n: usize) -> TrialSet {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, streams::EVAL_PLACEMENTS));
+        TrialSet {
+            placements: (0..n).map(|_| Placement::random(&cfg.world, &mut rng)).collect(),
+            seeds: (0..n as u64).map(|k| stream_seed(stream_seed(seed, streams::EVAL_TRIALS), k)).collect(),
+        }
+    }
+}
+
+/// Catch times of one evaluation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluation {
+    /// Number of trials.
+    pub trials: usize,
+    /// Mean catch time, s (a timeout counts as the timeout).
+    pub mean_s: f64,
+    /// Sample standard deviation, s.
+    pub sd_s: f64,
+    /// Trials that hit the timeout.
+    pub timeouts: usize,
+    /// Every trial's catch time, s, in trial order.
+    pub times_s: Vec<f64>,
+}
+
+/// Runs every trial of `set` with a frozen copy of `brain`.
+pub fn evaluate(brain: &Brain, cfg: &ExperimentConfig, set: &TrialSet, threads: usize) -> Evaluation {
+    let n = set.placements.len();
+    let max_cycles = (cfg.eval.timeout_s / CYCLE_S).round() as u32;
+    let mut results = vec![(0.0f64, false); n];
+    let threads = threads.clamp(1, n.max(1));
+    let chunk = n.div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        for (c, out) in results.chunks_mut(chunk).enumerate() {
+            let mut b = brain.clone();
+            s.spawn(move || {
+                b.set_plastic(false);
+                for (k, slot) in out.iter_mut().enumerate() {
+                    let i = c * chunk + k;
+                    *slot = trial(&mut b, cfg, set.placements[i], set.seeds[i], max_cycles);
+                }
+            });
+        }
+    });
+    let times: Vec<f64> = results.iter().map(|r| r.0).collect();
+    Evaluation {
+        trials: n,
+        mean_s: stats::mean(&times),
+        sd_s: stats::sd(&times),
+        timeouts: results.iter().filter(|r| r.1).count(),
+        times_s: times,
+    }
+}
+
+/// One trial: catch time in s and whether it timed out.
+fn trial(brain: &mut Brain, cfg: &ExperimentConfig, p: Placement, seed: u64, max_cycles: u32) -> (f64, bool) {
+    brain.reset_state();
+    brain.reseed(seed);
+    let mut lp = ClosedLoop::new(cfg, seed);
+    lp.place(p);
+    for k in 1..=max_cycles {
+        if lp.cycle(brain).caught_after_cycles.is_some() {
+            return (k as f64 * CYCLE_S, false);
+        }
+    }
+    (max_cycles as f64 * CYCLE_S, true)
+}

@@ -1,0 +1,219 @@
+//! `tct experiment`: evaluate the untrained brain, train it, evaluate it again, and evaluate the
+//! direction control, all in one process.
+
+use crate::closed_loop::{ClosedLoop, streams};
+use crate::config::ExperimentConfig;
+use crate::evaluation::{Evaluation, TrialSet, evaluate};
+use crate::stats;
+use crate::training::{CatchEvent, Progress, Sample, TrainOptions, TrainRecord, pathway_names, train};
+use anyhow::Context;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+use tct_brain::brain_file::BrainFile;
+use tct_brain::{Brain, NetworkSpec, stream_seed};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct ExperimentOptions {
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Training length and sampling.
+    pub train: TrainOptions,
+    /// Evaluation trials per condition.
+    pub eval_trials: usize,
+    /// Threads for evaluation.
+    pub threads: usize,
+    /// Start from this saved brain instead of a fresh one.
+    pub load_brain: Option<PathBuf>,
+    /// Save the trained brain here.
+    pub save_brain: Option<PathBuf>,
+    /// Network description file (default: the shipped one).
+    pub network: Option<PathBuf>,
+}
+
+/// A weight histogram.
+#[derive(Debug, Clone, Serialize)]
+pub struct Histogram {
+    /// Bin edges, mV (one more than counts).
+    pub edges_mv: Vec<f32>,
+    /// Synapses per bin.
+    pub counts: Vec<u64>,
+}
+
+/// Time series sampled during training.
+#[derive(Debug, Clone, Serialize)]
+pub struct Series {
+    /// Every catch.
+    pub catches: Vec<CatchEvent>,
+    /// Order of `weights_mv` in each sample.
+    pub pathways: [&'static str; 4],
+    /// Order of `rates_hz` in each sample.
+    pub groups: Vec<&'static str>,
+    /// Samples.
+    pub samples: Vec<Sample>,
+}
+
+/// Everything an experiment reports (the `--json` file).
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentReport {
+    /// Seed.
+    pub seed: u64,
+    /// Regime the configuration started from.
+    pub regime: String,
+    /// Simulated training time, s.
+    pub train_sim_s: f64,
+    /// Catches during training.
+    pub catches_during_training: u64,
+    /// The brain before training.
+    pub before: Evaluation,
+    /// The trained brain.
+    pub after: Evaluation,
+    /// The trained brain with each TCR neuron's PY weights shuffled between sides.
+    pub control: Evaluation,
+    /// `1 − after.mean_s / before.mean_s`.
+    pub reduction: f64,
+    /// Paired two-tailed t-test, before vs after.
+    pub p_value: f64,
+    /// `1 − after.mean_s / control.mean_s`.
+    pub reduction_vs_control: f64,
+    /// Paired two-tailed t-test, control vs after.
+    pub p_value_vs_control: f64,
+    /// Mean weight of the four pathways before training, mV.
+    pub weights_before_mv: BTreeMap<&'static str, f32>,
+    /// Mean weight of the four pathways after training, mV.
+    pub weights_mv: BTreeMap<&'static str, f32>,
+    /// Distribution of every plastic weight after training.
+    pub weight_histogram: Histogram,
+    /// SHA-256 of the final weights.
+    pub weights_sha256: String,
+    /// Group firing rates over the last tenth of training, Hz.
+    pub final_rates_hz: BTreeMap<&'static str, f32>,
+    /// Whole experiment wall time, s.
+    pub wall_s: f64,
+    /// Training wall time, s.
+    pub train_wall_s: f64,
+    /// Simulated training seconds per wall second.
+    pub realtime_factor: f64,
+    /// The sampled time series.
+    pub series: Series,
+    /// The full configuration used.
+    pub config: ExperimentConfig,
+}
+
+/// Builds the starting brain: loaded from a file or freshly wired from the seed.
+pub fn initial_brain(cfg: &ExperimentConfig, opts: &ExperimentOptions) -> anyhow::Result<Brain> {
+    if let Some(path) = &opts.load_brain {
+        let file = BrainFile::load(path, cfg.brain.plasticity.w_max_mv)?;
+        return Ok(Brain::from_parts(cfg.brain, file.params, file.synapses, opts.seed)?);
+    }
+    let spec = match &opts.network {
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading network file {}", path.display()))?;
+            NetworkSpec::parse(&text).with_context(|| format!("network file {}", path.display()))?
+        }
+        None => NetworkSpec::default_spec(),
+    };
+    Ok(Brain::new(cfg.brain, &spec, opts.seed)?)
+}
+
+/// Runs the experiment. `progress` sees the training's progress; `phase` names each phase as it
+/// starts.
+pub fn run(
+    cfg: &ExperimentConfig,
+    opts: &ExperimentOptions,
+    progress: impl FnMut(Progress),
+    mut phase: impl FnMut(&str),
+) -> anyhow::Result<(ExperimentReport, Brain)> {
+    cfg.validate()?;
+    let start = Instant::now();
+    let mut brain = initial_brain(cfg, opts)?;
+    let set = TrialSet::new(cfg, opts.seed, opts.eval_trials);
+    phase("evaluating the untrained brain");
+    let before = evaluate(&brain, cfg, &set, opts.threads);
+    let weights_before = pathway_map(&brain);
+    phase("training");
+    let mut world = ClosedLoop::new(cfg, opts.seed);
+    let rec = train(&mut brain, &mut world, opts.train, progress);
+    brain.set_plastic(false);
+    if let Some(path) = &opts.save_brain {
+        let meta = serde_json::json!({ "seed": opts.seed, "train_sim_s": rec.sim_s, "config": cfg });
+        BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses() }.save(path)?;
+    }
+    phase("evaluating the trained brain and its direction control");
+    let after = evaluate(&brain, cfg, &set, opts.threads);
+    let mut control_brain = brain.clone();
+    control_brain.shuffle_tcr_to_py(stream_seed(opts.seed, streams::CONTROL));
+    let control = evaluate(&control_brain, cfg, &set, opts.threads);
+    let report = ExperimentReport {
+        seed: opts.seed,
+        regime: cfg.regime.clone(),
+        train_sim_s: rec.sim_s,
+        catches_during_training: rec.catches.len() as u64,
+        reduction: 1.0 - after.mean_s / before.mean_s,
+        p_value: stats::paired_t_test_p(&before.times_s, &after.times_s),
+        reduction_vs_control: 1.0 - after.mean_s / control.mean_s,
+        p_value_vs_control: stats::paired_t_test_p(&control.times_s, &after.times_s),
+        before,
+        after,
+        control,
+        weights_before_mv: weights_before,
+        weights_mv: pathway_map(&brain),
+        weight_histogram: histogram(&brain.plastic_weights(), cfg.brain.plasticity.w_max_mv, 30),
+        weights_sha256: brain.weights_sha256(),
+        final_rates_hz: final_rates(&rec),
+        wall_s: start.elapsed().as_secs_f64(),
+        train_wall_s: rec.wall_s,
+        realtime_factor: if rec.wall_s > 0.0 { rec.sim_s / rec.wall_s } else { 0.0 },
+        series: Series {
+            catches: rec.catches,
+            pathways: pathway_names(),
+            groups: tct_interfaces::GROUPS.iter().map(|g| g.name()).collect(),
+            samples: rec.samples,
+        },
+        config: cfg.clone(),
+    };
+    Ok((report, brain))
+}
+
+fn pathway_map(brain: &Brain) -> BTreeMap<&'static str, f32> {
+    pathway_names().into_iter().zip(brain.pathway_weights()).collect()
+}
+
+fn final_rates(rec: &TrainRecord) -> BTreeMap<&'static str, f32> {
+    let n = rec.samples.len();
+    let tail = &rec.samples[n - (n / 10).max(1).min(n)..];
+    tct_interfaces::GROUPS
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (g.name(), tail.iter().map(|s| s.rates_hz[i]).sum::<f32>() / tail.len().max(1) as f32))
+        .collect()
+}
+
+/// Histogram of `w` over `[0, w_max]` in `bins` equal bins (the top edge is inclusive).
+pub fn histogram(w: &[f32], w_max: f32, bins: usize) -> Histogram {
+    let edges_mv = (0..=bins).map(|k| w_max * k as f32 / bins as f32).collect();
+    let mut counts = vec![0u64; bins];
+    for &x in w {
+        let k = ((x / w_max) * bins as f32).floor() as isize;
+        counts[k.clamp(0, bins as isize - 1) as usize] += 1;
+    }
+    Histogram { edges_mv, counts }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_puts_bounds_in_the_end_bins() {
+        let h = histogram(&[0.0, 0.05, 0.1, 2.95, 3.0], 3.0, 30);
+        assert_eq!(h.edges_mv.len(), 31);
+        assert_eq!(h.counts[0], 2);
+        assert_eq!(h.counts[1], 1);
+        assert_eq!(h.counts[29], 2);
+        assert_eq!(h.counts.iter().sum::<u64>(), 5);
+    }
+}

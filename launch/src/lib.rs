@@ -1,0 +1,31 @@
+//! The `tct` command-line tool.
+//!
+//! # Layout
+//! - [`cli`]: argument parsing and the subcommands.
+//! - [`config`]: the experiment's configuration and its named regimes.
+//! - [`closed_loop`]: the five stage libraries wired directly in one process.
+//! - [`training`], [`evaluation`], [`experiment`]: `tct experiment`.
+//! - [`report`]: the result table; [`stats`]: the paired t-test.
+
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod closed_loop;
+pub mod config;
+pub mod evaluation;
+pub mod experiment;
+pub mod report;
+pub mod stats;
+pub mod training;
+
+/// Entry point of the `tct` binary.
+pub fn main_entry() -> std::process::ExitCode {
+    use clap::Parser;
+    match cli::run(cli::Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

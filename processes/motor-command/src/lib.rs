@@ -1,0 +1,63 @@
+//! Motor command: the paper's readout `Vel = SP_PY_R − SP_PY_L` (Eq. 10), spikes counted over
+//! one 16 ms cycle, turned into a velocity with a gain and clamped to the robot's top speed.
+//!
+//! # Layout
+//! Everything is in this file: [`MotorConfig`] and [`MotorConfig::command`].
+
+#![warn(missing_docs)]
+
+use serde::{Deserialize, Serialize};
+use tct_interfaces::{CycleSpikes, Group, MotorCommand};
+
+/// Parameters of the readout.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorConfig {
+    /// cm/s per spike of difference between PY_R and PY_L in one cycle.
+    pub gain_cm_s_per_spike: f32,
+    /// Top speed, cm/s.
+    pub max_speed_cm_s: f32,
+}
+
+impl MotorConfig {
+    /// The linear robot of the simulation (SPEC: 2 cm/s per spike, top speed 20 cm/s).
+    pub const LINEAR: MotorConfig = MotorConfig { gain_cm_s_per_spike: 2.0, max_speed_cm_s: 20.0 };
+
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.gain_cm_s_per_spike >= 0.0 && self.max_speed_cm_s >= 0.0 && self.max_speed_cm_s.is_finite()) {
+            return Err(format!("motor config out of range: {self:?}"));
+        }
+        Ok(())
+    }
+
+    /// The command for one cycle's spikes; positive moves right.
+    pub fn command(&self, spikes: &CycleSpikes) -> MotorCommand {
+        let diff = spikes.of(Group::PyR) as f32 - spikes.of(Group::PyL) as f32;
+        let v = (diff * self.gain_cm_s_per_spike).clamp(-self.max_speed_cm_s, self.max_speed_cm_s);
+        MotorCommand { velocity_cm_s: v }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spikes(r: u32, l: u32) -> CycleSpikes {
+        let mut s = CycleSpikes::default();
+        s.0[Group::PyR.index()] = r;
+        s.0[Group::PyL.index()] = l;
+        s.0[Group::ExIn.index()] = 1000; // other groups do not move the robot
+        s
+    }
+
+    #[test]
+    fn right_minus_left_times_gain_clamped() {
+        let m = MotorConfig::LINEAR;
+        assert_eq!(m.command(&spikes(5, 2)).velocity_cm_s, 6.0);
+        assert_eq!(m.command(&spikes(2, 5)).velocity_cm_s, -6.0);
+        assert_eq!(m.command(&spikes(7, 7)).velocity_cm_s, 0.0);
+        assert_eq!(m.command(&spikes(100, 0)).velocity_cm_s, 20.0);
+        assert_eq!(m.command(&spikes(0, 100)).velocity_cm_s, -20.0);
+    }
+}

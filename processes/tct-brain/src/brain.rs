@@ -1,0 +1,354 @@
+//! The brain: the network, its inputs, plasticity and dopamine, advanced one 16 ms cycle at a
+//! time. Pure computation: no I/O, no threads, all randomness from the seed given to [`Brain::new`].
+
+use crate::babbling::{Babbling, BabblingConfig};
+use crate::connectivity::{NetworkSpec, Synapses};
+use crate::error::BrainError;
+use crate::neuron::{self, IzhikevichParams, V_INIT_MV};
+use crate::stdp::{Plasticity, PlasticityConfig};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use tct_interfaces::{
+    CycleSpikes, DT_MS, DopamineRelease, GROUPS, Group, N_NEURONS, Pathway, STEPS_PER_CYCLE, TcrCurrents,
+};
+
+/// Everything about the brain's dynamics that is not the wiring.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrainConfig {
+    /// Conduction delay of every synapse, ms (a multiple of 0.25 ms, at least one step).
+    pub delay_ms: f32,
+    /// DA-modulated STDP.
+    pub plasticity: PlasticityConfig,
+    /// Motor babbling.
+    pub babbling: BabblingConfig,
+}
+
+impl BrainConfig {
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), BrainError> {
+        if !(self.delay_ms >= DT_MS && self.delay_ms <= 20.0) {
+            return Err(BrainError::Config(format!("delay_ms must be in [{DT_MS}, 20], got {}", self.delay_ms)));
+        }
+        self.plasticity.validate().map_err(BrainError::Config)?;
+        self.babbling.validate().map_err(BrainError::Config)
+    }
+
+    fn delay_steps(&self) -> usize {
+        ((self.delay_ms / DT_MS).round() as usize).max(1)
+    }
+}
+
+/// Derives independent generator seeds from one seed (SplitMix64 over `seed ^ stream`).
+pub fn stream_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Generator streams of the brain.
+const STREAM_WIRING: u64 = 1;
+const STREAM_BABBLING: u64 = 2;
+
+/// The TCT brain.
+#[derive(Debug, Clone)]
+pub struct Brain {
+    cfg: BrainConfig,
+    /// Runs of consecutive neurons with equal parameters.
+    segments: Vec<(std::ops::Range<usize>, IzhikevichParams)>,
+    v: Vec<f32>,
+    u: Vec<f32>,
+    syn: Synapses,
+    /// Synaptic input arriving in the coming steps, `delay` slots of `N_NEURONS`.
+    ring: Vec<f32>,
+    delay: usize,
+    current: Vec<f32>,
+    babbling: Babbling,
+    noise_steps: usize,
+    rng: Xoshiro256PlusPlus,
+    plasticity: Plasticity,
+    plastic: bool,
+    dopamine: f32,
+    dopamine_decay: f32,
+    step: u64,
+    fired: Vec<u8>,
+    spikes: Vec<u16>,
+}
+
+impl Brain {
+    /// A brain wired from `spec` with generator seed `seed`.
+    pub fn new(cfg: BrainConfig, spec: &NetworkSpec, seed: u64) -> Result<Brain, BrainError> {
+        cfg.validate()?;
+        spec.validate(cfg.plasticity.w_max_mv)?;
+        let syn = Synapses::build(spec, &mut Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, STREAM_WIRING)));
+        Brain::from_parts(cfg, spec.neuron_params(), syn, seed)
+    }
+
+    /// A brain from given neuron parameters and synapses (a loaded brain file).
+    pub fn from_parts(
+        cfg: BrainConfig,
+        params: Vec<IzhikevichParams>,
+        syn: Synapses,
+        seed: u64,
+    ) -> Result<Brain, BrainError> {
+        cfg.validate()?;
+        if params.len() != N_NEURONS {
+            return Err(BrainError::Config(format!("{} neuron parameter sets, expected {N_NEURONS}", params.len())));
+        }
+        let delay = cfg.delay_steps();
+        let plasticity = Plasticity::new(cfg.plasticity, &syn, STEPS_PER_CYCLE);
+        let mut brain = Brain {
+            cfg,
+            segments: segments(&params),
+            v: vec![0.0; N_NEURONS],
+            u: vec![0.0; N_NEURONS],
+            syn,
+            ring: vec![0.0; delay * N_NEURONS],
+            delay,
+            current: vec![0.0; N_NEURONS],
+            babbling: Babbling::new(cfg.babbling),
+            noise_steps: cfg.babbling.noise_steps(),
+            rng: Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, STREAM_BABBLING)),
+            plasticity,
+            plastic: true,
+            dopamine: 0.0,
+            dopamine_decay: (-(DT_MS as f64) / cfg.plasticity.tau_d_ms as f64).exp() as f32,
+            step: 0,
+            fired: vec![0; N_NEURONS],
+            spikes: Vec::with_capacity(N_NEURONS),
+        };
+        brain.reset_state();
+        Ok(brain)
+    }
+
+    /// Back to rest: membrane state, pending synaptic input, traces, eligibility and dopamine are
+    /// cleared; weights are kept.
+    pub fn reset_state(&mut self) {
+        self.v.fill(V_INIT_MV);
+        for (range, p) in &self.segments {
+            self.u[range.clone()].fill(p.b * V_INIT_MV);
+        }
+        self.ring.fill(0.0);
+        self.current.fill(0.0);
+        self.plasticity.clear();
+        self.dopamine = 0.0;
+    }
+
+    /// Reseeds the babbling generator and restarts its biased side (evaluation replays the same
+    /// babbling before and after training).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, STREAM_BABBLING));
+        self.babbling.reset();
+    }
+
+    /// Turns plasticity on or off (off: weights and eligibility are frozen, every pending weight
+    /// change applied).
+    pub fn set_plastic(&mut self, on: bool) {
+        if !on {
+            self.plasticity.settle(&mut self.syn);
+        }
+        self.plastic = on;
+    }
+
+    /// Weight of synapse `s` as of the end of the last cycle, mV.
+    pub fn weight(&self, s: usize) -> f32 {
+        self.plasticity.settled_weight(&self.syn, s)
+    }
+
+    /// Every weight as of the end of the last cycle, mV, in synapse order.
+    pub fn weights(&self) -> Vec<f32> {
+        (0..self.syn.len()).map(|s| self.weight(s)).collect()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &BrainConfig {
+        &self.cfg
+    }
+
+    /// Runs one 16 ms cycle: the TCR currents are held for the cycle, `release` is added to the
+    /// phasic dopamine at its start. Returns the spikes counted per group.
+    pub fn run_cycle(&mut self, tcr: &TcrCurrents, release: DopamineRelease) -> CycleSpikes {
+        self.current[..tcr.0.len()].copy_from_slice(&tcr.0);
+        self.dopamine += release.amount;
+        self.babbling.start_cycle(&mut self.rng);
+        if self.plastic {
+            self.plasticity.begin_cycle(self.dopamine, &mut self.syn);
+        }
+        let mut counts = [0u32; GROUPS.len()];
+        for k in 0..STEPS_PER_CYCLE {
+            if k % self.noise_steps == 0 {
+                self.babbling.draw(&mut self.current, &mut self.rng);
+            }
+            self.integrate_step();
+            for &i in &self.spikes {
+                counts[group_index(i as usize)] += 1;
+            }
+            self.deliver_spikes();
+            if self.plastic {
+                self.plasticity.on_spikes(&self.spikes, &self.syn);
+            }
+            self.dopamine *= self.dopamine_decay;
+            self.step += 1;
+        }
+        if self.plastic {
+            self.plasticity.end_cycle(&mut self.syn);
+        }
+        CycleSpikes(counts)
+    }
+
+    fn integrate_step(&mut self) {
+        let n = N_NEURONS;
+        let slot = (self.step as usize % self.delay) * n;
+        let arriving = &mut self.ring[slot..slot + n];
+        // One loop per run of neurons with equal parameters (the groups): the parameters stay in
+        // registers and the loop vectorises.
+        for (range, p) in &self.segments {
+            let p = *p;
+            let r = range.clone();
+            let m = r.len();
+            let (v, u, cur, fired, arr) = (
+                &mut self.v[r.clone()],
+                &mut self.u[r.clone()],
+                &self.current[r.clone()],
+                &mut self.fired[r.clone()],
+                &mut arriving[r],
+            );
+            let (v, u, cur, fired, arr) = (&mut v[..m], &mut u[..m], &cur[..m], &mut fired[..m], &mut arr[..m]);
+            for j in 0..m {
+                fired[j] = u8::from(neuron::step(&mut v[j], &mut u[j], &p, arr[j], cur[j], DT_MS));
+                arr[j] = 0.0;
+            }
+        }
+        self.spikes.clear();
+        // Spikes are rare: skip eight silent neurons at a time.
+        for (k, chunk) in self.fired.chunks_exact(8).enumerate() {
+            if u64::from_ne_bytes([chunk[0], chunk[1], chunk[2], chunk[3], chunk[4], chunk[5], chunk[6], chunk[7]]) != 0
+            {
+                for (i, &f) in chunk.iter().enumerate() {
+                    if f != 0 {
+                        self.spikes.push((k * 8 + i) as u16);
+                    }
+                }
+            }
+        }
+        let tail = n - n % 8;
+        for j in tail..n {
+            if self.fired[j] != 0 {
+                self.spikes.push(j as u16);
+            }
+        }
+    }
+
+    fn deliver_spikes(&mut self) {
+        // Arrives `delay` steps later: the slot just read is the one `delay` steps ahead.
+        let slot = ((self.step as usize + self.delay) % self.delay) * N_NEURONS;
+        let target = &mut self.ring[slot..slot + N_NEURONS];
+        for &i in &self.spikes {
+            let row = self.syn.row(i as usize);
+            for (&j, &w) in self.syn.post[row.clone()].iter().zip(&self.syn.weight[row]) {
+                target[j as usize] += w;
+            }
+        }
+    }
+
+    /// Phasic dopamine level now.
+    pub fn dopamine(&self) -> f32 {
+        self.dopamine
+    }
+
+    /// Simulated time so far, s.
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 * DT_MS as f64 * 1e-3
+    }
+
+    /// The synapses: wiring and weights as of the end of the last cycle.
+    pub fn synapses(&self) -> Synapses {
+        Synapses { weight: self.weights(), ..self.syn.clone() }
+    }
+
+    /// Neuron parameters, by index.
+    pub fn neuron_params(&self) -> Vec<IzhikevichParams> {
+        self.segments.iter().flat_map(|(r, p)| std::iter::repeat_n(*p, r.len())).collect()
+    }
+
+    /// Mean weight of the four TCR→PY pathways in [`Pathway::ALL`] order, mV.
+    pub fn pathway_weights(&self) -> [f32; 4] {
+        Pathway::ALL.map(|p| {
+            let (mut sum, mut n) = (0.0f64, 0usize);
+            self.syn.for_each_between(p.from.tcr(), p.to.py(), |_, s| {
+                sum += self.weight(s) as f64;
+                n += 1;
+            });
+            (sum / n.max(1) as f64) as f32
+        })
+    }
+
+    /// SHA-256 of every weight (little-endian f32, synapse order), hex.
+    pub fn weights_sha256(&self) -> String {
+        let mut h = Sha256::new();
+        for s in 0..self.syn.len() {
+            h.update(self.weight(s).to_le_bytes());
+        }
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// Weights of all plastic synapses, mV.
+    pub fn plastic_weights(&self) -> Vec<f32> {
+        self.syn.in_syn.iter().map(|&s| self.weight(s as usize)).collect()
+    }
+
+    /// The direction control: every TCR neuron's weights onto PY_R and PY_L are shuffled among
+    /// its own PY synapses, which keeps each neuron's weight distribution and destroys any
+    /// left/right preference it learned.
+    pub fn shuffle_tcr_to_py(&mut self, seed: u64) {
+        self.plasticity.settle(&mut self.syn);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let py = Group::PyR.range().start..Group::PyL.range().end;
+        for pre in Group::TcrR.range().start..Group::TcrL.range().end {
+            let idx: Vec<usize> = self.syn.row(pre).filter(|&s| py.contains(&(self.syn.post[s] as usize))).collect();
+            let mut ws: Vec<f32> = idx.iter().map(|&s| self.syn.weight[s]).collect();
+            for k in (1..ws.len()).rev() {
+                ws.swap(k, rng.random_range(0..=k));
+            }
+            for (&s, w) in idx.iter().zip(ws) {
+                self.syn.weight[s] = w;
+            }
+        }
+        self.plasticity.reset_normalization(&self.syn);
+    }
+}
+
+fn segments(params: &[IzhikevichParams]) -> Vec<(std::ops::Range<usize>, IzhikevichParams)> {
+    let mut out: Vec<(std::ops::Range<usize>, IzhikevichParams)> = Vec::new();
+    for (j, p) in params.iter().enumerate() {
+        match out.last_mut() {
+            Some((r, q)) if q == p => r.end = j + 1,
+            _ => out.push((j..j + 1, *p)),
+        }
+    }
+    out
+}
+
+#[inline(always)]
+fn group_index(neuron: usize) -> usize {
+    // Group boundaries in index order; nine compares beat a table lookup in cache terms.
+    const ENDS: [usize; 9] = [25, 50, 350, 650, 830, 840, 890, 1000, 1090];
+    ENDS.iter().position(|&e| neuron < e).unwrap_or(8)
+}
+
+#[cfg(test)]
+mod tests;
+
+impl BrainConfig {
+    /// The babbling every regime uses (the paper gives no numbers; SPEC "A regime known to
+    /// learn", item 3).
+    pub const BABBLING: BabblingConfig =
+        BabblingConfig { mean: 3.0, sd: 3.0, noise_ms: 1.0, side_bias: 0.75, bias_switch_s: 1.0 };
+
+    /// The paper's literal plasticity numbers (SPEC section 1).
+    pub const PAPER: BrainConfig =
+        BrainConfig { delay_ms: 1.0, plasticity: PlasticityConfig::PAPER, babbling: BrainConfig::BABBLING };
+}

@@ -1,0 +1,96 @@
+use super::*;
+use tct_interfaces::Side;
+
+fn brain(seed: u64) -> Brain {
+    Brain::new(BrainConfig::PAPER, &NetworkSpec::default_spec(), seed).expect("brain")
+}
+
+fn sensing(side: Side, current: f32) -> TcrCurrents {
+    let mut t = TcrCurrents::default();
+    for i in side.tcr().range() {
+        t.0[i] = current;
+    }
+    t
+}
+
+#[test]
+fn same_seed_same_weights_different_seed_different_weights() {
+    let run = |seed| {
+        let mut b = brain(seed);
+        for k in 0..200 {
+            let release = DopamineRelease { amount: if k % 50 == 49 { 0.5 } else { 0.0 } };
+            b.run_cycle(&sensing(Side::Right, 20.0), release);
+        }
+        b.weights_sha256()
+    };
+    assert_eq!(run(1), run(1));
+    assert_ne!(run(1), run(2));
+}
+
+#[test]
+fn every_group_fires_at_a_plausible_rate_while_sensing() {
+    let mut b = brain(3);
+    b.set_plastic(false);
+    let mut total = [0u64; 9];
+    let cycles = 250; // 4 s
+    for k in 0..cycles {
+        let side = if k < cycles / 2 { Side::Right } else { Side::Left };
+        let s = b.run_cycle(&sensing(side, 30.0), DopamineRelease::default());
+        for (t, c) in total.iter_mut().zip(s.0) {
+            *t += c as u64;
+        }
+    }
+    let secs = cycles as f64 * 0.016;
+    for g in GROUPS {
+        let hz = total[g.index()] as f64 / secs / g.count() as f64;
+        assert!((0.5..200.0).contains(&hz), "{} fires at {hz:.2} Hz", g.name());
+    }
+}
+
+#[test]
+fn the_sensed_side_drives_its_tcr_group() {
+    let mut b = brain(4);
+    let mut r = 0;
+    let mut l = 0;
+    for _ in 0..100 {
+        let s = b.run_cycle(&sensing(Side::Right, 30.0), DopamineRelease::default());
+        r += s.of(Group::TcrR);
+        l += s.of(Group::TcrL);
+    }
+    assert!(r > 10 * l.max(1), "TCR_R {r} vs TCR_L {l}");
+}
+
+#[test]
+fn frozen_plasticity_keeps_weights() {
+    let mut b = brain(5);
+    b.set_plastic(false);
+    let before = b.weights_sha256();
+    for _ in 0..100 {
+        b.run_cycle(&sensing(Side::Left, 30.0), DopamineRelease { amount: 1.0 });
+    }
+    assert_eq!(b.weights_sha256(), before);
+}
+
+#[test]
+fn shuffle_control_keeps_each_tcr_neurons_weights_and_mixes_sides() {
+    let mut b = brain(6);
+    // Make TCR_R -> PY_R strong and TCR_R -> PY_L weak, then shuffle.
+    let py_r = Group::PyR.range();
+    let row: Vec<usize> = b.syn.row(0).collect();
+    for &s in &row {
+        let j = b.syn.post[s] as usize;
+        if py_r.contains(&j) {
+            b.syn.weight[s] = 3.0;
+        } else if Group::PyL.range().contains(&j) {
+            b.syn.weight[s] = 0.0;
+        }
+    }
+    let sum_before: f32 = row.iter().map(|&s| b.syn.weight[s]).sum();
+    b.shuffle_tcr_to_py(9);
+    let sum_after: f32 = row.iter().map(|&s| b.syn.weight[s]).sum();
+    assert!((sum_before - sum_after).abs() < 1e-3);
+    let to_r: Vec<f32> =
+        row.iter().filter(|&&s| py_r.contains(&(b.syn.post[s] as usize))).map(|&s| b.syn.weight[s]).collect();
+    let mean_r = to_r.iter().sum::<f32>() / to_r.len() as f32;
+    assert!((0.8..2.2).contains(&mean_r), "mean to PY_R after shuffle {mean_r}");
+}

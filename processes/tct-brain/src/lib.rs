@@ -1,0 +1,30 @@
+//! The TCT brain: 1090 Izhikevich neurons wired as the thalamo-cortico-thalamic loop of
+//! Azimirad & Fattahi Sani (2019), learning by dopamine-modulated STDP.
+//!
+//! Pure code: no IPC, no threads, every random draw from a seed given through the API, so the
+//! in-process experiment and the multi-process pipeline run the same computation.
+//!
+//! # Layout
+//! - [`neuron`]: the Izhikevich model and its one integration step (order documented there).
+//! - [`connectivity`]: the network data file (decoded Table III) and the synapse lists.
+//! - [`stdp`]: DA-modulated STDP with eligibility traces, batched, and its per-step reference.
+//! - [`babbling`]: the random motor current into PY.
+//! - [`brain`]: [`Brain`], one 16 ms cycle at a time.
+//! - [`brain_file`]: saving and loading a trained brain (versioned, checksummed).
+
+#![warn(missing_docs)]
+
+pub mod babbling;
+pub mod brain;
+pub mod brain_file;
+pub mod connectivity;
+pub mod error;
+pub mod neuron;
+pub mod stdp;
+
+pub use babbling::BabblingConfig;
+pub use brain::{Brain, BrainConfig, stream_seed};
+pub use connectivity::{NetworkSpec, Synapses};
+pub use error::{BrainError, BrainFileProblem};
+pub use neuron::{IzhikevichParams, NeuronType};
+pub use stdp::{Normalization, PlasticityConfig};

@@ -1,0 +1,377 @@
+//! Dopamine-modulated STDP (paper Eqs. 5-7, Izhikevich 2007), computed in batches.
+//!
+//! # Units
+//! Time constants are in ms, as in the SPEC. The weight equation `s' = c·d` is taken **per
+//! second** (SPEC "Known pitfalls": per millisecond every weight hits a bound within 0.1 s):
+//! over one step `Δs = learning_rate · c · d · dt_s`. `c` is dimensionless (`A± ` per pairing),
+//! `d` is the dopamine level (phasic + tonic), `s` is in mV.
+//!
+//! # Exact update, one cycle at a time
+//! STDP pairings add to the eligibility `c` of a synapse at the step they happen (all-to-all
+//! pairing through exponential spike traces; conduction delays are not part of the pairing).
+//! Dopamine is released only at cycle starts, so within a cycle `d` is a known pure decay from
+//! its value `d₀` at the start. That makes the per-step integration of `s' = c·d` closed-form:
+//! at the cycle start every plastic synapse gets `Δs = c₀·K(0)` and `c ← c₀·e^(−T/τc)` (one pass),
+//! and a pairing `Δc` at step `k` adds `Δc·K(k)` to `s` (held as pending until the next cycle
+//! start) and `Δc·e^(−(T−k·dt)/τc)` to `c`,
+//! where `K(k) = Σ_{m≥k} e^(−(m−k)·dt/τc)·(d_m + tonic)·dt` is computed once per cycle for all
+//! synapses. At every cycle end the weights equal the per-step reference ([`reference`]) up to
+//! float rounding and clamping at the bounds; within a cycle a weight already holds its
+//! end-of-cycle value. A test checks this against the reference.
+
+use crate::connectivity::Synapses;
+use serde::{Deserialize, Serialize};
+use tct_interfaces::DT_MS;
+
+/// Upper weight bound of plastic synapses, mV (paper: "maximum strength … 3 mV").
+pub const DEFAULT_W_MAX_MV: f32 = 3.0;
+
+/// Parameters of DA-modulated STDP.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlasticityConfig {
+    /// Potentiation amplitude per pre-before-post pairing.
+    pub a_plus: f32,
+    /// Depression amplitude per post-before-pre pairing.
+    pub a_minus: f32,
+    /// Potentiation window time constant, ms.
+    pub tau_plus_ms: f32,
+    /// Depression window time constant, ms.
+    pub tau_minus_ms: f32,
+    /// Eligibility trace time constant, ms.
+    pub tau_c_ms: f32,
+    /// Dopamine time constant, ms.
+    pub tau_d_ms: f32,
+    /// Tonic dopamine level added to `d` in the weight equation.
+    pub tonic_dopamine: f32,
+    /// Scale of `s' = c·d`, mV per (eligibility · dopamine · second).
+    pub learning_rate: f32,
+    /// Upper weight bound, mV (the lower bound is 0).
+    pub w_max_mv: f32,
+    /// Optional synaptic normalisation of the sensory pathways.
+    pub normalization: Normalization,
+}
+
+/// Synaptic normalisation (an addition to the paper, off in the paper-literal regime).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalization {
+    /// None: the paper's mechanism alone.
+    None,
+    /// Each TCR neuron's summed weight onto PY is held at its initial value after every batch
+    /// (by an equal shift of its plastic TCR→PY weights): heterosynaptic competition between
+    /// PY_R and PY_L for one sensor neuron (synaptic normalisation, von der Malsburg 1973;
+    /// Lazar et al. 2009).
+    TcrOutgoing,
+}
+
+impl PlasticityConfig {
+    /// The SPEC's literal numbers: `A+ = 1.0`, `A− = 1.5`, `τ± = 20 ms`, `τc = 1 s`,
+    /// `τd = 0.2 s`, tonic 0.01, bound 3 mV.
+    pub const PAPER: PlasticityConfig = PlasticityConfig {
+        a_plus: 1.0,
+        a_minus: 1.5,
+        tau_plus_ms: 20.0,
+        tau_minus_ms: 20.0,
+        tau_c_ms: 1000.0,
+        tau_d_ms: 200.0,
+        tonic_dopamine: 0.01,
+        learning_rate: 1.0,
+        w_max_mv: DEFAULT_W_MAX_MV,
+        normalization: Normalization::None,
+    };
+
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = [
+            ("tau_plus_ms", self.tau_plus_ms),
+            ("tau_minus_ms", self.tau_minus_ms),
+            ("tau_c_ms", self.tau_c_ms),
+            ("tau_d_ms", self.tau_d_ms),
+            ("w_max_mv", self.w_max_mv),
+        ];
+        for (name, x) in pos {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("{name} must be > 0, got {x}"));
+            }
+        }
+        for (name, x) in [("a_plus", self.a_plus), ("a_minus", self.a_minus), ("learning_rate", self.learning_rate)] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(format!("{name} must be >= 0, got {x}"));
+            }
+        }
+        if !self.tonic_dopamine.is_finite() {
+            return Err("tonic_dopamine must be finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// Trace values below this are set to zero: the STDP window is cut where it has fallen to 1 % of
+/// its peak (92 ms at τ = 20 ms; the paper's Fig. 9: "effective for about 100 ms"). Zero traces
+/// let the pairing loops skip synapses whose partner has been silent, most of them.
+pub const TRACE_FLOOR: f32 = 0.01;
+
+/// Exponential spike traces of every neuron, decayed every step and cut at [`TRACE_FLOOR`].
+#[derive(Debug, Clone)]
+pub struct SpikeTraces {
+    plus: Vec<f32>,
+    minus: Vec<f32>,
+    decay_plus: f32,
+    decay_minus: f32,
+}
+
+impl SpikeTraces {
+    /// Traces of `n` neurons, all zero.
+    pub fn new(n: usize, cfg: &PlasticityConfig) -> SpikeTraces {
+        let decay = |tau: f32| (-(DT_MS as f64) / tau as f64).exp() as f32;
+        SpikeTraces {
+            plus: vec![0.0; n],
+            minus: vec![0.0; n],
+            decay_plus: decay(cfg.tau_plus_ms),
+            decay_minus: decay(cfg.tau_minus_ms),
+        }
+    }
+
+    /// Clears every trace.
+    pub fn clear(&mut self) {
+        self.plus.fill(0.0);
+        self.minus.fill(0.0);
+    }
+
+    /// Adds this step's spikes, then decays every trace by one step.
+    pub fn advance(&mut self, spikes: &[u16]) {
+        for &i in spikes {
+            self.plus[i as usize] += 1.0;
+            self.minus[i as usize] += 1.0;
+        }
+        let (dp, dm) = (self.decay_plus, self.decay_minus);
+        let cut = |x: f32| if x < TRACE_FLOOR { 0.0 } else { x };
+        self.plus.iter_mut().for_each(|x| *x = cut(*x * dp));
+        self.minus.iter_mut().for_each(|x| *x = cut(*x * dm));
+    }
+}
+
+/// Eligibility traces and the exact per-cycle weight update.
+#[derive(Debug, Clone)]
+pub struct Plasticity {
+    cfg: PlasticityConfig,
+    traces: SpikeTraces,
+    /// Per excitatory synapse: `[eligibility as of the end of the current cycle, weight change
+    /// of this cycle's pairings not yet applied to the weight]`. Kept side by side so that a
+    /// pairing, which lands on a random synapse, touches one cache line.
+    cd: Vec<[f32; 2]>,
+    /// `K(k)·learning_rate` for the steps of the current cycle.
+    k_rest: Vec<f32>,
+    /// `e^(−(T−k·dt)/τc)` for the steps of the current cycle.
+    c_to_end: Vec<f32>,
+    c_step_decay: f64,
+    /// `e^(−k·dt/τd)` for the steps of a cycle.
+    d_pow: Vec<f64>,
+    /// Step of the cycle, counted by [`Plasticity::on_spikes`].
+    k: usize,
+    /// Synapses TCR→PY of each TCR neuron and the summed weight normalisation holds.
+    norm_targets: Vec<(usize, f32)>,
+}
+
+impl Plasticity {
+    /// Plasticity for `syn` with cycles of `cycle_steps` steps.
+    pub fn new(cfg: PlasticityConfig, syn: &Synapses, cycle_steps: usize) -> Plasticity {
+        let dt = DT_MS as f64;
+        let c_step_decay = (-dt / cfg.tau_c_ms as f64).exp();
+        let mut p = Plasticity {
+            cfg,
+            traces: SpikeTraces::new(syn.row_start.len() - 1, &cfg),
+            cd: vec![[0.0; 2]; syn.n_excitatory],
+            k_rest: vec![0.0; cycle_steps],
+            c_to_end: (0..cycle_steps).map(|k| c_step_decay.powi((cycle_steps - k) as i32) as f32).collect(),
+            c_step_decay,
+            d_pow: (0..cycle_steps).map(|k| (-(k as f64) * dt / cfg.tau_d_ms as f64).exp()).collect(),
+            k: 0,
+            norm_targets: Vec::new(),
+        };
+        p.reset_normalization(syn);
+        p
+    }
+
+    /// Takes the current TCR→PY sums as the values normalisation holds.
+    pub fn reset_normalization(&mut self, syn: &Synapses) {
+        self.norm_targets = tcr_py_sums(syn);
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PlasticityConfig {
+        &self.cfg
+    }
+
+    /// Clears traces and eligibility (weights are kept).
+    pub fn clear(&mut self) {
+        self.traces.clear();
+        self.cd.fill([0.0; 2]);
+        self.k_rest.fill(0.0);
+        self.k = 0;
+    }
+
+    /// Eligibility of excitatory synapse `s` at the end of the current cycle as far as known.
+    pub fn eligibility(&self, s: usize) -> f32 {
+        self.cd[s][0]
+    }
+
+    /// Weight change of synapse `s` from this cycle's pairings, not yet in `Synapses::weight`.
+    pub fn pending(&self, s: usize) -> f32 {
+        self.cd.get(s).map_or(0.0, |x| x[1])
+    }
+
+    /// Synapse `s`'s weight with its pending change: the weight as of the end of the cycle.
+    pub fn settled_weight(&self, syn: &Synapses, s: usize) -> f32 {
+        let p = self.pending(s);
+        if p == 0.0 { syn.weight[s] } else { (syn.weight[s] + p).clamp(0.0, self.cfg.w_max_mv) }
+    }
+
+    /// Applies every pending change to the weights.
+    pub fn settle(&mut self, syn: &mut Synapses) {
+        let w_max = self.cfg.w_max_mv;
+        for (w, x) in syn.weight.iter_mut().zip(&mut self.cd) {
+            if x[1] != 0.0 {
+                *w = (*w + x[1]).clamp(0.0, w_max);
+                x[1] = 0.0;
+            }
+        }
+    }
+
+    /// Starts a cycle whose dopamine level (phasic, without tonic) is `d0` at its first step and
+    /// decays from there: applies the whole cycle's weight change of the eligibility carried in.
+    pub fn begin_cycle(&mut self, d0: f32, syn: &mut Synapses) {
+        let n = self.k_rest.len();
+        let dt_s = DT_MS as f64 * 1e-3;
+        let lr = self.cfg.learning_rate as f64;
+        let mut acc = 0.0f64;
+        for k in (0..n).rev() {
+            let d = d0 as f64 * self.d_pow[k];
+            acc = (d + self.cfg.tonic_dopamine as f64) * dt_s + self.c_step_decay * acc;
+            self.k_rest[k] = (acc * lr) as f32;
+        }
+        let k0 = self.k_rest[0];
+        let dec = self.c_step_decay.powi(n as i32) as f32;
+        let w_max = self.cfg.w_max_mv;
+        let m = self.cd.len();
+        // The previous cycle's pairings land now, with the carried eligibility's share of this
+        // cycle. Fixed excitatory synapses never pair, so c = 0 leaves them unchanged.
+        for (w, x) in syn.weight[..m].iter_mut().zip(&mut self.cd) {
+            *w = (*w + x[1] + x[0] * k0).clamp(0.0, w_max);
+            *x = [x[0] * dec, 0.0];
+        }
+        self.k = 0;
+    }
+
+    /// Applies the STDP pairings of the neurons that spiked this step, then advances the traces.
+    /// Pairs of spikes in the same step cancel out by construction: both sides see the other's
+    /// trace before this step's spikes are added. The weight change a pairing causes over the
+    /// rest of the cycle is held as pending and reaches the weight at the next cycle start
+    /// (spike delivery sees it up to one cycle late; observers see it at once).
+    pub fn on_spikes(&mut self, spikes: &[u16], syn: &Synapses) {
+        let k = self.k.min(self.k_rest.len() - 1);
+        let (ks, kc) = (self.k_rest[k], self.c_to_end[k]);
+        let a_minus = self.cfg.a_minus;
+        let a_plus = self.cfg.a_plus;
+        for &i in spikes {
+            let i = i as usize;
+            // i as presynaptic: post-before-pre pairings depress.
+            for s in syn.plastic_row(i) {
+                let dc = -a_minus * self.traces.minus[syn.post[s] as usize];
+                let x = &mut self.cd[s];
+                *x = [x[0] + dc * kc, x[1] + dc * ks];
+            }
+            // i as postsynaptic: pre-before-post pairings potentiate.
+            let (lo, hi) = (syn.in_start[i] as usize, syn.in_start[i + 1] as usize);
+            for (&s, &pre) in syn.in_syn[lo..hi].iter().zip(&syn.in_pre[lo..hi]) {
+                let dc = a_plus * self.traces.plus[pre as usize];
+                let x = &mut self.cd[s as usize];
+                *x = [x[0] + dc * kc, x[1] + dc * ks];
+            }
+        }
+        self.traces.advance(spikes);
+        self.k += 1;
+    }
+
+    /// Ends a cycle: applies the optional normalisation.
+    pub fn end_cycle(&mut self, syn: &mut Synapses) {
+        if self.cfg.normalization == Normalization::TcrOutgoing {
+            self.normalize(syn);
+        }
+    }
+
+    fn normalize(&mut self, syn: &mut Synapses) {
+        let w_max = self.cfg.w_max_mv;
+        for &(pre, target) in &self.norm_targets {
+            let range = tcr_py_plastic(syn, pre);
+            let n = range.len();
+            if n == 0 {
+                continue;
+            }
+            for s in range.clone() {
+                syn.weight[s] = (syn.weight[s] + self.cd[s][1]).clamp(0.0, w_max);
+                self.cd[s][1] = 0.0;
+            }
+            // An equal shift, repeated because the bounds can absorb part of it.
+            for _ in 0..4 {
+                let sum: f32 = syn.weight[range.clone()].iter().sum();
+                let shift = (target - sum) / n as f32;
+                if shift.abs() < 1e-6 {
+                    break;
+                }
+                for w in &mut syn.weight[range.clone()] {
+                    *w = (*w + shift).clamp(0.0, w_max);
+                }
+            }
+        }
+    }
+}
+
+/// The plastic synapses of TCR neuron `pre` onto PY (rows are sorted by target and PY follows
+/// TCR, so they are one contiguous run).
+fn tcr_py_plastic(syn: &Synapses, pre: usize) -> std::ops::Range<usize> {
+    use tct_interfaces::Group;
+    let py = Group::PyR.range().start..Group::PyL.range().end;
+    let row = syn.plastic_row(pre);
+    let start = row.clone().find(|&s| py.contains(&(syn.post[s] as usize))).unwrap_or(row.end);
+    let end = (start..row.end).find(|&s| !py.contains(&(syn.post[s] as usize))).unwrap_or(row.end);
+    start..end
+}
+
+fn tcr_py_sums(syn: &Synapses) -> Vec<(usize, f32)> {
+    use tct_interfaces::Group;
+    (Group::TcrR.range().start..Group::TcrL.range().end)
+        .map(|pre| (pre, syn.weight[tcr_py_plastic(syn, pre)].iter().sum()))
+        .collect()
+}
+
+/// Per-step reference integration of the same equations, for tests and for checking the batched
+/// form: every step `c` gets its pairings, `s += lr·c·(d + tonic)·dt`, then `c` and `d` decay.
+pub mod reference {
+    use super::PlasticityConfig;
+    use tct_interfaces::DT_MS;
+
+    /// One synapse integrated step by step.
+    #[derive(Debug, Clone, Copy)]
+    pub struct Synapse {
+        /// Eligibility.
+        pub c: f64,
+        /// Weight, mV.
+        pub s: f64,
+    }
+
+    impl Synapse {
+        /// Advances one step with the pairing increment `dc` of this step and dopamine `d`.
+        pub fn step(&mut self, cfg: &PlasticityConfig, dc: f64, d: f64) {
+            let dt = DT_MS as f64;
+            self.c += dc;
+            self.s += cfg.learning_rate as f64 * self.c * (d + cfg.tonic_dopamine as f64) * dt * 1e-3;
+            self.s = self.s.clamp(0.0, cfg.w_max_mv as f64);
+            self.c *= (-dt / cfg.tau_c_ms as f64).exp();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,284 @@
+//! `tct experiment` and `tct neuron`, run as the real binary.
+
+use serde_json::Value;
+use tct_tests::{stderr, stdout, tct};
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
+}
+
+fn weight(v: &Value, key: &str) -> f64 {
+    v["weights_mv"][key].as_f64().unwrap_or_else(|| panic!("weights_mv.{key}"))
+}
+
+#[test]
+fn short_training_pulls_the_same_side_pathways_ahead() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("out.json");
+    let out = tct(&[
+        "experiment",
+        "--seed",
+        "7",
+        "--train-s",
+        "600",
+        "--eval-trials",
+        "4",
+        "--json",
+        json.to_str().expect("utf8"),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v = read_json(&json);
+    let same = weight(&v, "TCR_R->PY_R") + weight(&v, "TCR_L->PY_L");
+    let opposite = weight(&v, "TCR_R->PY_L") + weight(&v, "TCR_L->PY_R");
+    assert!(same > opposite + 0.2, "same-side {same:.3} mV vs opposite-side {opposite:.3} mV after 600 s");
+    assert!(v["catches_during_training"].as_u64().expect("catches") > 20);
+    // The table is on stdout and names the paper's figures.
+    let table = stdout(&out);
+    assert!(table.contains("paper") && table.contains("TCR_R->PY_R"), "{table}");
+}
+
+#[test]
+fn json_has_every_documented_field() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("out.json");
+    let out = tct(&[
+        "experiment",
+        "--seed",
+        "3",
+        "--train-s",
+        "40",
+        "--eval-trials",
+        "3",
+        "--sample-every-s",
+        "5",
+        "--json",
+        json.to_str().expect("utf8"),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v = read_json(&json);
+    for key in [
+        "seed",
+        "train_sim_s",
+        "catches_during_training",
+        "reduction",
+        "p_value",
+        "weights_sha256",
+        "wall_s",
+        "realtime_factor",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    for cond in ["before", "after", "control"] {
+        for key in ["trials", "mean_s", "sd_s", "timeouts"] {
+            assert!(!v[cond][key].is_null(), "missing {cond}.{key}");
+        }
+        assert_eq!(v[cond]["trials"], 3);
+    }
+    for key in ["TCR_R->PY_R", "TCR_R->PY_L", "TCR_L->PY_R", "TCR_L->PY_L"] {
+        weight(&v, key);
+    }
+    let h = &v["weight_histogram"];
+    assert_eq!(h["edges_mv"].as_array().expect("edges").len(), h["counts"].as_array().expect("counts").len() + 1);
+    let samples = v["series"]["samples"].as_array().expect("samples");
+    assert_eq!(samples.len(), 8, "40 s sampled every 5 s");
+    for key in ["t_s", "weights_mv", "rates_hz", "dopamine", "catches"] {
+        assert!(!samples[0][key].is_null(), "sample misses {key}");
+    }
+    let reduction = v["reduction"].as_f64().expect("reduction");
+    let (b, a) = (v["before"]["mean_s"].as_f64().expect("b"), v["after"]["mean_s"].as_f64().expect("a"));
+    assert!((reduction - (1.0 - a / b)).abs() < 1e-9);
+    assert_eq!(v["train_sim_s"], 40.0);
+}
+
+#[test]
+fn same_seed_same_weights() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |name: &str, threads: &str| {
+        let json = dir.path().join(name);
+        let out = tct(&[
+            "experiment",
+            "--seed",
+            "11",
+            "--train-s",
+            "30",
+            "--eval-trials",
+            "2",
+            "--threads",
+            threads,
+            "--json",
+            json.to_str().expect("utf8"),
+            "-q",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        read_json(&json)
+    };
+    let (a, b, c) = (run("a.json", "1"), run("b.json", "2"), run("c.json", "1"));
+    assert_eq!(a["weights_sha256"], b["weights_sha256"]);
+    assert_eq!(a["weights_sha256"], c["weights_sha256"]);
+    assert_eq!(a["before"]["times_s"], b["before"]["times_s"], "evaluation does not depend on threads");
+    let other = {
+        let json = dir.path().join("d.json");
+        let out = tct(&[
+            "experiment",
+            "--seed",
+            "12",
+            "--train-s",
+            "30",
+            "--eval-trials",
+            "2",
+            "--json",
+            json.to_str().expect("utf8"),
+            "-q",
+        ]);
+        assert!(out.status.success());
+        read_json(&json)
+    };
+    assert_ne!(a["weights_sha256"], other["weights_sha256"]);
+}
+
+#[test]
+fn a_saved_brain_loads_and_damaged_files_are_clear_errors() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let brain = dir.path().join("b.brain");
+    let j1 = dir.path().join("1.json");
+    let b = brain.to_str().expect("utf8");
+    let out = tct(&[
+        "experiment",
+        "--seed",
+        "5",
+        "--train-s",
+        "20",
+        "--eval-trials",
+        "2",
+        "--save-brain",
+        b,
+        "--json",
+        j1.to_str().expect("utf8"),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // Loading without training evaluates the very weights that were saved.
+    let j2 = dir.path().join("2.json");
+    let out = tct(&[
+        "experiment",
+        "--seed",
+        "5",
+        "--train-s",
+        "0",
+        "--eval-trials",
+        "2",
+        "--load-brain",
+        b,
+        "--json",
+        j2.to_str().expect("utf8"),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(read_json(&j1)["weights_sha256"], read_json(&j2)["weights_sha256"]);
+
+    let bytes = std::fs::read(&brain).expect("brain file");
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("truncated", bytes[..bytes.len() / 3].to_vec(), "truncated"),
+        (
+            "corrupted",
+            {
+                let mut x = bytes.clone();
+                x[bytes.len() / 2] ^= 0xff;
+                x
+            },
+            "checksum",
+        ),
+        (
+            "version",
+            {
+                let mut x = bytes.clone();
+                x[8] = 77;
+                x
+            },
+            "version 77",
+        ),
+        ("garbage", b"definitely not a brain".to_vec(), "not a TCT brain file"),
+        ("empty", Vec::new(), "truncated"),
+    ];
+    for (name, content, needle) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, content).expect("write");
+        let out = tct(&[
+            "experiment",
+            "--train-s",
+            "0",
+            "--eval-trials",
+            "1",
+            "--load-brain",
+            path.to_str().expect("utf8"),
+            "-q",
+        ]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{name}: exit {:?}, {err}", out.status);
+        assert!(err.contains(needle) && err.contains(name), "{name}: {err:?} should name the file and {needle:?}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+    let out = tct(&["experiment", "--load-brain", dir.path().join("missing").to_str().expect("utf8"), "-q"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("missing"));
+}
+
+#[test]
+fn outputs_that_cannot_be_written_fail_before_training() {
+    let out = tct(&["experiment", "--json", "/nonexistent-dir/x.json"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("does not exist"), "{}", stderr(&out));
+    let out = tct(&["experiment", "--eval-trials", "0"]);
+    assert_eq!(out.status.code(), Some(1));
+    let out = tct(&["experiment", "--train-s", "-5"]);
+    assert_ne!(out.status.code(), Some(0));
+}
+
+#[test]
+fn config_round_trips_through_print_config() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for regime in ["paper", "tuned"] {
+        let out = tct(&["experiment", "--regime", regime, "--print-config"]);
+        assert!(out.status.success());
+        let path = dir.path().join(format!("{regime}.toml"));
+        std::fs::write(&path, stdout(&out)).expect("write");
+        let again = tct(&["experiment", "--config", path.to_str().expect("utf8"), "--print-config"]);
+        assert!(again.status.success(), "{}", stderr(&again));
+        assert_eq!(stdout(&out), stdout(&again));
+    }
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, stdout(&tct(&["experiment", "--print-config"])).replace("a_minus = 0.8", "a_minus = -3.0"))
+        .expect("write");
+    let out = tct(&["experiment", "--config", bad.to_str().expect("utf8")]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("a_minus"), "{}", stderr(&out));
+}
+
+#[test]
+fn neuron_prints_spike_times_of_the_classic_types() {
+    let times = |ty: &str| -> Vec<f64> {
+        let out = tct(&["neuron", "--type", ty, "--current", "10", "--ms", "500"]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        stdout(&out).lines().map(|l| l.parse().expect("a time per line")).collect()
+    };
+    let (rs, fs, ib) = (times("RS"), times("fs"), times("IB"));
+    assert!(rs.len() > 5 && fs.len() > 3 * rs.len());
+    assert!(rs.windows(2).all(|w| w[1] > w[0]) && rs.iter().all(|&t| t > 0.0 && t <= 500.0));
+    // IB opens with a burst: its first interval is far shorter than its last.
+    assert!(ib[1] - ib[0] < 0.3 * (ib[ib.len() - 1] - ib[ib.len() - 2]));
+    let out = tct(&["neuron", "--type", "XYZ"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("unknown neuron type"));
+    assert!(tct(&["neuron", "--type", "RS", "--current", "0"]).stdout.is_empty());
+}
+
+#[test]
+fn help_is_there_for_every_command() {
+    for args in [&["--help"][..], &["experiment", "--help"], &["neuron", "--help"]] {
+        let out = tct(args);
+        assert!(out.status.success());
+        assert!(stdout(&out).contains("Usage"));
+    }
+}
