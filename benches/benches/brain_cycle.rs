@@ -14,6 +14,7 @@ fn tuned() -> BrainConfig {
         plasticity: PlasticityConfig {
             a_minus: 0.8,
             tonic_dopamine: 0.0,
+            learning_rate: 1.0 / 32.0,
             normalization: Normalization::TcrOutgoing,
             ..PlasticityConfig::PAPER
         },
@@ -38,12 +39,17 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 k += 1;
                 let cur = sensor.currents(&reading);
-                let release = DopamineRelease { amount: if k % 1000 == 0 { 0.5 } else { -0.0005 } };
+                let release = DopamineRelease { amount: if k.is_multiple_of(1000) { 0.5 } else { -0.0005 } };
                 black_box(brain.run_cycle(black_box(&cur), release))
             })
         });
     }
 }
 
-criterion_group!(benches, bench);
+#[allow(missing_docs)]
+mod group {
+    use super::*;
+    criterion_group!(benches, bench);
+}
+use group::benches;
 criterion_main!(benches);

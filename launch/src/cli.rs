@@ -28,6 +28,15 @@ enum Command {
     /// Simulate one Izhikevich neuron at a constant current with the brain's own integration
     /// code; print its spike times in ms, one per line.
     Neuron(NeuronArgs),
+    /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
+    Summary(SummaryArgs),
+}
+
+#[derive(Debug, Args)]
+struct SummaryArgs {
+    /// The JSON reports.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -106,6 +115,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Experiment(a) => experiment_cmd(a),
         Command::Neuron(a) => neuron_cmd(a),
+        Command::Summary(a) => {
+            print!("{}", crate::summary::table(&a.files)?);
+            Ok(())
+        }
     }
 }
 

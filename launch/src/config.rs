@@ -48,7 +48,7 @@ pub enum Regime {
     Paper,
     /// The regime this project measured to learn (see the README): A−/A+ = 0.8, no tonic
     /// dopamine, dopamine relative to a 100 s running mean of the reward, synaptic
-    /// normalisation of each TCR neuron's weights onto PY.
+    /// normalisation of each TCR neuron's weights onto PY, learning rate 1/32.
     Tuned,
 }
 
@@ -72,6 +72,7 @@ impl Regime {
                     plasticity: PlasticityConfig {
                         a_minus: 0.8,
                         tonic_dopamine: 0.0,
+                        learning_rate: 1.0 / 32.0,
                         normalization: Normalization::TcrOutgoing,
                         ..PlasticityConfig::PAPER
                     },

@@ -140,7 +140,8 @@ pub fn run(
     brain.set_plastic(false);
     if let Some(path) = &opts.save_brain {
         let meta = serde_json::json!({ "seed": opts.seed, "train_sim_s": rec.sim_s, "config": cfg });
-        BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses() }.save(path)?;
+        BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses().clone() }
+            .save(path)?;
     }
     phase("evaluating the trained brain and its direction control");
     let after = evaluate(&brain, cfg, &set, opts.threads);

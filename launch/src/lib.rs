@@ -5,7 +5,8 @@
 //! - [`config`]: the experiment's configuration and its named regimes.
 //! - [`closed_loop`]: the five stage libraries wired directly in one process.
 //! - [`training`], [`evaluation`], [`experiment`]: `tct experiment`.
-//! - [`report`]: the result table; [`stats`]: the paired t-test.
+//! - [`report`]: the result table; [`stats`]: the paired t-test; [`summary`]: many runs in one
+//!   table.
 
 #![warn(missing_docs)]
 
@@ -16,6 +17,7 @@ pub mod evaluation;
 pub mod experiment;
 pub mod report;
 pub mod stats;
+pub mod summary;
 pub mod training;
 
 /// Entry point of the `tct` binary.

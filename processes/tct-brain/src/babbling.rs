@@ -110,6 +110,7 @@ impl Babbling {
 const _: () = assert!(Group::PyR.range().end == Group::PyL.range().start);
 
 /// Inverse of the standard normal CDF (Acklam's rational approximation, |rel. error| < 1.2e-9).
+#[allow(clippy::excessive_precision)] // Acklam's published coefficients, verbatim
 pub fn inverse_normal_cdf(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,

@@ -133,7 +133,7 @@ impl Brain {
         }
         self.ring.fill(0.0);
         self.current.fill(0.0);
-        self.plasticity.clear();
+        self.plasticity.clear(&mut self.syn);
         self.dopamine = 0.0;
     }
 
@@ -144,23 +144,9 @@ impl Brain {
         self.babbling.reset();
     }
 
-    /// Turns plasticity on or off (off: weights and eligibility are frozen, every pending weight
-    /// change applied).
+    /// Turns plasticity on or off (off: weights and eligibility are frozen).
     pub fn set_plastic(&mut self, on: bool) {
-        if !on {
-            self.plasticity.settle(&mut self.syn);
-        }
         self.plastic = on;
-    }
-
-    /// Weight of synapse `s` as of the end of the last cycle, mV.
-    pub fn weight(&self, s: usize) -> f32 {
-        self.plasticity.settled_weight(&self.syn, s)
-    }
-
-    /// Every weight as of the end of the last cycle, mV, in synapse order.
-    pub fn weights(&self) -> Vec<f32> {
-        (0..self.syn.len()).map(|s| self.weight(s)).collect()
     }
 
     /// The configuration.
@@ -188,7 +174,7 @@ impl Brain {
             }
             self.deliver_spikes();
             if self.plastic {
-                self.plasticity.on_spikes(&self.spikes, &self.syn);
+                self.plasticity.on_spikes(&self.spikes, &mut self.syn);
             }
             self.dopamine *= self.dopamine_decay;
             self.step += 1;
@@ -248,8 +234,16 @@ impl Brain {
         let target = &mut self.ring[slot..slot + N_NEURONS];
         for &i in &self.spikes {
             let row = self.syn.row(i as usize);
-            for (&j, &w) in self.syn.post[row.clone()].iter().zip(&self.syn.weight[row]) {
-                target[j as usize] += w;
+            let post = &self.syn.post[row.clone()];
+            // Excitatory rows hold [w, c] pairs, inhibitory rows plain weights.
+            if row.end <= self.syn.n_excitatory {
+                for (&j, wc) in post.iter().zip(self.syn.weight.pairs(row).chunks_exact(2)) {
+                    target[j as usize] += wc[0];
+                }
+            } else {
+                for (&j, &w) in post.iter().zip(self.syn.weight.inhibitory(row)) {
+                    target[j as usize] += w;
+                }
             }
         }
     }
@@ -264,9 +258,9 @@ impl Brain {
         self.step as f64 * DT_MS as f64 * 1e-3
     }
 
-    /// The synapses: wiring and weights as of the end of the last cycle.
-    pub fn synapses(&self) -> Synapses {
-        Synapses { weight: self.weights(), ..self.syn.clone() }
+    /// The synapses: wiring and current weights.
+    pub fn synapses(&self) -> &Synapses {
+        &self.syn
     }
 
     /// Neuron parameters, by index.
@@ -276,35 +270,27 @@ impl Brain {
 
     /// Mean weight of the four TCR→PY pathways in [`Pathway::ALL`] order, mV.
     pub fn pathway_weights(&self) -> [f32; 4] {
-        Pathway::ALL.map(|p| {
-            let (mut sum, mut n) = (0.0f64, 0usize);
-            self.syn.for_each_between(p.from.tcr(), p.to.py(), |_, s| {
-                sum += self.weight(s) as f64;
-                n += 1;
-            });
-            (sum / n.max(1) as f64) as f32
-        })
+        Pathway::ALL.map(|p| self.syn.mean_weight(p.from.tcr(), p.to.py()))
     }
 
     /// SHA-256 of every weight (little-endian f32, synapse order), hex.
     pub fn weights_sha256(&self) -> String {
         let mut h = Sha256::new();
-        for s in 0..self.syn.len() {
-            h.update(self.weight(s).to_le_bytes());
+        for w in self.syn.weight.iter() {
+            h.update(w.to_le_bytes());
         }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
 
     /// Weights of all plastic synapses, mV.
     pub fn plastic_weights(&self) -> Vec<f32> {
-        self.syn.in_syn.iter().map(|&s| self.weight(s as usize)).collect()
+        self.syn.in_syn.iter().map(|&s| self.syn.weight[s as usize]).collect()
     }
 
     /// The direction control: every TCR neuron's weights onto PY_R and PY_L are shuffled among
     /// its own PY synapses, which keeps each neuron's weight distribution and destroys any
     /// left/right preference it learned.
     pub fn shuffle_tcr_to_py(&mut self, seed: u64) {
-        self.plasticity.settle(&mut self.syn);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         let py = Group::PyR.range().start..Group::PyL.range().end;
         for pre in Group::TcrR.range().start..Group::TcrL.range().end {

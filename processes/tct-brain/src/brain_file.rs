@@ -112,7 +112,7 @@ impl BrainFile {
         if let Some(k) = s.weight.iter().position(|w| !w.is_finite()) {
             return Err(BrainFileProblem::Incompatible(format!("weight {k} is not finite")));
         }
-        if let Some(k) = s.weight[..s.n_excitatory].iter().position(|&w| !(0.0..=w_max_mv).contains(&w)) {
+        if let Some(k) = s.weight.iter().take(s.n_excitatory).position(|w| !(0.0..=w_max_mv).contains(&w)) {
             return Err(BrainFileProblem::Incompatible(format!(
                 "excitatory weight {k} = {} mV outside [0, {w_max_mv}]",
                 s.weight[k]

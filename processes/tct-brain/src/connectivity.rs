@@ -3,6 +3,7 @@
 
 use crate::error::BrainError;
 use crate::neuron::IzhikevichParams;
+use crate::weights::Weights;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use tct_interfaces::{GROUPS, Group, N_NEURONS};
@@ -187,8 +188,8 @@ pub struct Synapses {
     pub plastic_end: Vec<u32>,
     /// Postsynaptic neuron of each synapse.
     pub post: Vec<u16>,
-    /// Weight of each synapse, mV.
-    pub weight: Vec<f32>,
+    /// Weight of each synapse, mV (and the eligibility of the excitatory ones).
+    pub weight: Weights,
     /// Number of synapses whose source is excitatory.
     pub n_excitatory: usize,
     /// Incoming plastic synapses per postsynaptic neuron: `in_start[j]..in_start[j + 1]` indexes
@@ -272,6 +273,7 @@ impl Synapses {
                 fill[j] += 1;
             }
         }
+        let weight = Weights::new(weight, n_excitatory);
         Synapses { row_start, plastic_end, post, weight, n_excitatory, in_start, in_syn, in_pre }
     }
 

@@ -7,6 +7,7 @@
 //! # Layout
 //! - [`neuron`]: the Izhikevich model and its one integration step (order documented there).
 //! - [`connectivity`]: the network data file (decoded Table III) and the synapse lists.
+//! - [`weights`]: weights with each excitatory synapse's eligibility beside its weight.
 //! - [`stdp`]: DA-modulated STDP with eligibility traces, batched, and its per-step reference.
 //! - [`babbling`]: the random motor current into PY.
 //! - [`brain`]: [`Brain`], one 16 ms cycle at a time.
@@ -21,6 +22,7 @@ pub mod connectivity;
 pub mod error;
 pub mod neuron;
 pub mod stdp;
+pub mod weights;
 
 pub use babbling::BabblingConfig;
 pub use brain::{Brain, BrainConfig, stream_seed};

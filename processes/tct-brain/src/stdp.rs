@@ -12,8 +12,7 @@
 //! Dopamine is released only at cycle starts, so within a cycle `d` is a known pure decay from
 //! its value `d₀` at the start. That makes the per-step integration of `s' = c·d` closed-form:
 //! at the cycle start every plastic synapse gets `Δs = c₀·K(0)` and `c ← c₀·e^(−T/τc)` (one pass),
-//! and a pairing `Δc` at step `k` adds `Δc·K(k)` to `s` (held as pending until the next cycle
-//! start) and `Δc·e^(−(T−k·dt)/τc)` to `c`,
+//! and a pairing `Δc` at step `k` adds `Δc·K(k)` to `s` and `Δc·e^(−(T−k·dt)/τc)` to `c` at once,
 //! where `K(k) = Σ_{m≥k} e^(−(m−k)·dt/τc)·(d_m + tonic)·dt` is computed once per cycle for all
 //! synapses. At every cycle end the weights equal the per-step reference ([`reference`]) up to
 //! float rounding and clamping at the bounds; within a cycle a weight already holds its
@@ -113,9 +112,13 @@ impl PlasticityConfig {
 pub const TRACE_FLOOR: f32 = 0.01;
 
 /// Exponential spike traces of every neuron, decayed every step and cut at [`TRACE_FLOOR`].
+///
+/// With `τ+ = τ−` (the default) the potentiation and depression traces are the same numbers, so
+/// one array serves both.
 #[derive(Debug, Clone)]
 pub struct SpikeTraces {
     plus: Vec<f32>,
+    /// Empty when the two time constants are equal.
     minus: Vec<f32>,
     decay_plus: f32,
     decay_minus: f32,
@@ -125,9 +128,10 @@ impl SpikeTraces {
     /// Traces of `n` neurons, all zero.
     pub fn new(n: usize, cfg: &PlasticityConfig) -> SpikeTraces {
         let decay = |tau: f32| (-(DT_MS as f64) / tau as f64).exp() as f32;
+        let shared = cfg.tau_plus_ms == cfg.tau_minus_ms;
         SpikeTraces {
             plus: vec![0.0; n],
-            minus: vec![0.0; n],
+            minus: if shared { Vec::new() } else { vec![0.0; n] },
             decay_plus: decay(cfg.tau_plus_ms),
             decay_minus: decay(cfg.tau_minus_ms),
         }
@@ -139,16 +143,30 @@ impl SpikeTraces {
         self.minus.fill(0.0);
     }
 
+    /// The potentiation (presynaptic) traces, by neuron.
+    #[inline(always)]
+    pub fn plus(&self) -> &[f32] {
+        &self.plus
+    }
+
+    /// The depression (postsynaptic) traces, by neuron.
+    #[inline(always)]
+    pub fn minus(&self) -> &[f32] {
+        if self.minus.is_empty() { &self.plus } else { &self.minus }
+    }
+
     /// Adds this step's spikes, then decays every trace by one step.
     pub fn advance(&mut self, spikes: &[u16]) {
-        for &i in spikes {
-            self.plus[i as usize] += 1.0;
-            self.minus[i as usize] += 1.0;
-        }
-        let (dp, dm) = (self.decay_plus, self.decay_minus);
         let cut = |x: f32| if x < TRACE_FLOOR { 0.0 } else { x };
-        self.plus.iter_mut().for_each(|x| *x = cut(*x * dp));
-        self.minus.iter_mut().for_each(|x| *x = cut(*x * dm));
+        for (trace, decay) in [(&mut self.plus, self.decay_plus), (&mut self.minus, self.decay_minus)] {
+            if trace.is_empty() {
+                continue;
+            }
+            for &i in spikes {
+                trace[i as usize] += 1.0;
+            }
+            trace.iter_mut().for_each(|x| *x = cut(*x * decay));
+        }
     }
 }
 
@@ -157,10 +175,6 @@ impl SpikeTraces {
 pub struct Plasticity {
     cfg: PlasticityConfig,
     traces: SpikeTraces,
-    /// Per excitatory synapse: `[eligibility as of the end of the current cycle, weight change
-    /// of this cycle's pairings not yet applied to the weight]`. Kept side by side so that a
-    /// pairing, which lands on a random synapse, touches one cache line.
-    cd: Vec<[f32; 2]>,
     /// `K(k)·learning_rate` for the steps of the current cycle.
     k_rest: Vec<f32>,
     /// `e^(−(T−k·dt)/τc)` for the steps of the current cycle.
@@ -170,8 +184,8 @@ pub struct Plasticity {
     d_pow: Vec<f64>,
     /// Step of the cycle, counted by [`Plasticity::on_spikes`].
     k: usize,
-    /// Synapses TCR→PY of each TCR neuron and the summed weight normalisation holds.
-    norm_targets: Vec<(usize, f32)>,
+    /// The plastic TCR→PY synapses of each TCR neuron and the summed weight normalisation holds.
+    norm_targets: Vec<(std::ops::Range<usize>, f32)>,
 }
 
 impl Plasticity {
@@ -182,7 +196,6 @@ impl Plasticity {
         let mut p = Plasticity {
             cfg,
             traces: SpikeTraces::new(syn.row_start.len() - 1, &cfg),
-            cd: vec![[0.0; 2]; syn.n_excitatory],
             k_rest: vec![0.0; cycle_steps],
             c_to_end: (0..cycle_steps).map(|k| c_step_decay.powi((cycle_steps - k) as i32) as f32).collect(),
             c_step_decay,
@@ -205,38 +218,11 @@ impl Plasticity {
     }
 
     /// Clears traces and eligibility (weights are kept).
-    pub fn clear(&mut self) {
+    pub fn clear(&mut self, syn: &mut Synapses) {
         self.traces.clear();
-        self.cd.fill([0.0; 2]);
+        syn.weight.clear_eligibility();
         self.k_rest.fill(0.0);
         self.k = 0;
-    }
-
-    /// Eligibility of excitatory synapse `s` at the end of the current cycle as far as known.
-    pub fn eligibility(&self, s: usize) -> f32 {
-        self.cd[s][0]
-    }
-
-    /// Weight change of synapse `s` from this cycle's pairings, not yet in `Synapses::weight`.
-    pub fn pending(&self, s: usize) -> f32 {
-        self.cd.get(s).map_or(0.0, |x| x[1])
-    }
-
-    /// Synapse `s`'s weight with its pending change: the weight as of the end of the cycle.
-    pub fn settled_weight(&self, syn: &Synapses, s: usize) -> f32 {
-        let p = self.pending(s);
-        if p == 0.0 { syn.weight[s] } else { (syn.weight[s] + p).clamp(0.0, self.cfg.w_max_mv) }
-    }
-
-    /// Applies every pending change to the weights.
-    pub fn settle(&mut self, syn: &mut Synapses) {
-        let w_max = self.cfg.w_max_mv;
-        for (w, x) in syn.weight.iter_mut().zip(&mut self.cd) {
-            if x[1] != 0.0 {
-                *w = (*w + x[1]).clamp(0.0, w_max);
-                x[1] = 0.0;
-            }
-        }
     }
 
     /// Starts a cycle whose dopamine level (phasic, without tonic) is `d0` at its first step and
@@ -254,40 +240,44 @@ impl Plasticity {
         let k0 = self.k_rest[0];
         let dec = self.c_step_decay.powi(n as i32) as f32;
         let w_max = self.cfg.w_max_mv;
-        let m = self.cd.len();
-        // The previous cycle's pairings land now, with the carried eligibility's share of this
-        // cycle. Fixed excitatory synapses never pair, so c = 0 leaves them unchanged.
-        for (w, x) in syn.weight[..m].iter_mut().zip(&mut self.cd) {
-            *w = (*w + x[1] + x[0] * k0).clamp(0.0, w_max);
-            *x = [x[0] * dec, 0.0];
+        // Fixed excitatory synapses never pair, so c = 0 leaves them unchanged.
+        for wc in syn.weight.excitatory_pairs_mut().chunks_exact_mut(2) {
+            wc[0] = (wc[0] + wc[1] * k0).clamp(0.0, w_max);
+            wc[1] *= dec;
         }
         self.k = 0;
     }
 
     /// Applies the STDP pairings of the neurons that spiked this step, then advances the traces.
     /// Pairs of spikes in the same step cancel out by construction: both sides see the other's
-    /// trace before this step's spikes are added. The weight change a pairing causes over the
-    /// rest of the cycle is held as pending and reaches the weight at the next cycle start
-    /// (spike delivery sees it up to one cycle late; observers see it at once).
-    pub fn on_spikes(&mut self, spikes: &[u16], syn: &Synapses) {
+    /// trace before this step's spikes are added. A pairing changes the weight at once by what
+    /// it contributes over the rest of the cycle.
+    pub fn on_spikes(&mut self, spikes: &[u16], syn: &mut Synapses) {
         let k = self.k.min(self.k_rest.len() - 1);
         let (ks, kc) = (self.k_rest[k], self.c_to_end[k]);
+        let w_max = self.cfg.w_max_mv;
         let a_minus = self.cfg.a_minus;
         let a_plus = self.cfg.a_plus;
+        let (x_plus, y_minus) = (self.traces.plus(), self.traces.minus());
+        let wc = syn.weight.excitatory_pairs_mut();
         for &i in spikes {
             let i = i as usize;
             // i as presynaptic: post-before-pre pairings depress.
-            for s in syn.plastic_row(i) {
-                let dc = -a_minus * self.traces.minus[syn.post[s] as usize];
-                let x = &mut self.cd[s];
-                *x = [x[0] + dc * kc, x[1] + dc * ks];
+            // (Inhibitory neurons have no plastic row; their rows lie past the pairs.)
+            let row = syn.row_start[i] as usize..syn.plastic_end[i] as usize;
+            let pairs = if row.is_empty() { &mut [][..] } else { &mut wc[2 * row.start..2 * row.end] };
+            for (&j, p) in syn.post[row.clone()].iter().zip(pairs.chunks_exact_mut(2)) {
+                let dc = -a_minus * y_minus[j as usize];
+                p[1] += dc * kc;
+                p[0] = (p[0] + dc * ks).clamp(0.0, w_max);
             }
             // i as postsynaptic: pre-before-post pairings potentiate.
             let (lo, hi) = (syn.in_start[i] as usize, syn.in_start[i + 1] as usize);
             for (&s, &pre) in syn.in_syn[lo..hi].iter().zip(&syn.in_pre[lo..hi]) {
-                let dc = a_plus * self.traces.plus[pre as usize];
-                let x = &mut self.cd[s as usize];
-                *x = [x[0] + dc * kc, x[1] + dc * ks];
+                let dc = a_plus * x_plus[pre as usize];
+                let s = 2 * s as usize;
+                wc[s + 1] += dc * kc;
+                wc[s] = (wc[s] + dc * ks).clamp(0.0, w_max);
             }
         }
         self.traces.advance(spikes);
@@ -301,27 +291,25 @@ impl Plasticity {
         }
     }
 
-    fn normalize(&mut self, syn: &mut Synapses) {
+    fn normalize(&self, syn: &mut Synapses) {
         let w_max = self.cfg.w_max_mv;
-        for &(pre, target) in &self.norm_targets {
-            let range = tcr_py_plastic(syn, pre);
-            let n = range.len();
-            if n == 0 {
-                continue;
-            }
-            for s in range.clone() {
-                syn.weight[s] = (syn.weight[s] + self.cd[s][1]).clamp(0.0, w_max);
-                self.cd[s][1] = 0.0;
-            }
-            // An equal shift, repeated because the bounds can absorb part of it.
+        for (range, target) in &self.norm_targets {
+            let n = range.len() as f32;
+            let ws = &mut syn.weight.excitatory_pairs_mut()[2 * range.start..2 * range.end];
+            // An equal shift; repeated only when a bound absorbed part of it.
             for _ in 0..4 {
-                let sum: f32 = syn.weight[range.clone()].iter().sum();
-                let shift = (target - sum) / n as f32;
+                let shift = (target - ws.iter().step_by(2).sum::<f32>()) / n;
                 if shift.abs() < 1e-6 {
                     break;
                 }
-                for w in &mut syn.weight[range.clone()] {
-                    *w = (*w + shift).clamp(0.0, w_max);
+                let mut clamped = false;
+                for w in ws.iter_mut().step_by(2) {
+                    let x = *w + shift;
+                    *w = x.clamp(0.0, w_max);
+                    clamped |= *w != x;
+                }
+                if !clamped {
+                    break;
                 }
             }
         }
@@ -339,10 +327,12 @@ fn tcr_py_plastic(syn: &Synapses, pre: usize) -> std::ops::Range<usize> {
     start..end
 }
 
-fn tcr_py_sums(syn: &Synapses) -> Vec<(usize, f32)> {
+fn tcr_py_sums(syn: &Synapses) -> Vec<(std::ops::Range<usize>, f32)> {
     use tct_interfaces::Group;
     (Group::TcrR.range().start..Group::TcrL.range().end)
-        .map(|pre| (pre, syn.weight[tcr_py_plastic(syn, pre)].iter().sum()))
+        .map(|pre| tcr_py_plastic(syn, pre))
+        .filter(|r| !r.is_empty())
+        .map(|r| (r.clone(), r.map(|s| syn.weight[s]).sum()))
         .collect()
 }
 

@@ -71,7 +71,7 @@ fn pairing(lag_ms: f32) -> f32 {
         },
     );
     assert_eq!(syn.weight[0], 1.0, "no dopamine, no weight change");
-    p.eligibility(0)
+    syn.weight.eligibility(0)
 }
 
 #[test]
@@ -107,20 +107,20 @@ fn eligibility_decays_with_tau_c_and_moves_weights_only_with_dopamine() {
         _ => vec![],
     };
     drive(&mut p, &mut syn, CYCLE, |_| 0.0, spikes);
-    let c0 = p.eligibility(0);
+    let c0 = syn.weight.eligibility(0);
     // One more second with no dopamine: no weight change, c decays by e^-1.
     let cycles_per_s = (1000.0 / (CYCLE as f32 * DT_MS)) as usize;
     drive(&mut p, &mut syn, CYCLE * cycles_per_s, |_| 0.0, |_| vec![]);
     assert_eq!(syn.weight[0], 1.0);
-    let ratio = p.eligibility(0) / c0;
+    let ratio = syn.weight.eligibility(0) / c0;
     let elapsed_ms = (CYCLE * cycles_per_s) as f32 * DT_MS;
     assert!((ratio - (-elapsed_ms / 1000.0).exp()).abs() < 1e-4, "decay ratio {ratio}");
     // Positive dopamine with positive c raises the weight, negative lowers it.
     drive(&mut p, &mut syn, CYCLE, |_| 1.0, |_| vec![]);
-    assert!(p.settled_weight(&syn, 0) > 1.0);
-    let w = p.settled_weight(&syn, 0);
+    assert!(syn.weight[0] > 1.0);
+    let w = syn.weight[0];
     drive(&mut p, &mut syn, CYCLE, |_| -1.0, |_| vec![]);
-    assert!(p.settled_weight(&syn, 0) < w);
+    assert!(syn.weight[0] < w);
 }
 
 /// The cycle-wise closed form against the per-step reference on random spike trains and
@@ -187,13 +187,13 @@ fn exact_update_matches_the_per_step_reference() {
             for (r, &dci) in reference.iter_mut().zip(&dc) {
                 r.step(&cfg, dci, d);
             }
-            p.on_spikes(&spikes, &syn);
+            p.on_spikes(&spikes, &mut syn);
             d *= d_decay;
             now += 1;
         }
         p.end_cycle(&mut syn);
         for (s, r) in reference.iter().enumerate() {
-            worst = worst.max((p.settled_weight(&syn, s) as f64 - r.s).abs());
+            worst = worst.max((syn.weight[s] as f64 - r.s).abs());
         }
     }
     let max_change = reference.iter().map(|r| (r.s - w0 as f64).abs()).fold(0.0, f64::max);
@@ -216,10 +216,8 @@ fn weights_stay_within_bounds() {
     };
     drive(&mut p, &mut syn, CYCLE, |_| 0.0, spikes);
     drive(&mut p, &mut syn, CYCLE, |_| 1000.0, |_| vec![]);
-    assert_eq!(p.settled_weight(&syn, 0), 3.0);
+    assert_eq!(syn.weight[0], 3.0);
     drive(&mut p, &mut syn, CYCLE, |_| -2000.0, |_| vec![]);
-    assert_eq!(p.settled_weight(&syn, 0), 0.0);
-    p.settle(&mut syn);
     assert_eq!(syn.weight[0], 0.0);
 }
 
@@ -249,7 +247,6 @@ fn normalization_holds_each_tcr_neurons_sum_onto_py() {
         },
     );
     drive(&mut p, &mut syn, CYCLE, |_| 50.0, |_| vec![]);
-    p.settle(&mut syn);
     assert!(syn.weight[s] > 1.0);
     assert!(syn.weight[s + 1] < 1.0);
     for ((_, a), (_, b)) in before.iter().zip(tcr_py_sums(&syn)) {
