@@ -6,26 +6,13 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use sensor_ingest::{SensorConfig, SensorIngest};
 use std::hint::black_box;
-use tct_brain::{Brain, BrainConfig, NetworkSpec, Normalization, PlasticityConfig};
+use tct_brain::{Brain, BrainConfig, NetworkSpec};
 use tct_interfaces::{DopamineRelease, SensorReading};
-
-fn tuned() -> BrainConfig {
-    BrainConfig {
-        plasticity: PlasticityConfig {
-            a_minus: 0.8,
-            tonic_dopamine: 0.0,
-            learning_rate: 1.0 / 32.0,
-            normalization: Normalization::TcrOutgoing,
-            ..PlasticityConfig::PAPER
-        },
-        ..BrainConfig::PAPER
-    }
-}
 
 fn bench(c: &mut Criterion) {
     let spec = NetworkSpec::default_spec();
     for (name, plastic) in [("brain_cycle_plastic", true), ("brain_cycle_frozen", false)] {
-        let mut brain = Brain::new(tuned(), &spec, 1).expect("brain");
+        let mut brain = Brain::new(BrainConfig::TUNED, &spec, 1).expect("brain");
         brain.set_plastic(plastic);
         let mut sensor = SensorIngest::new(SensorConfig::SIMULATION, 2);
         let reading = SensorReading { right_cm: Some(30.0), left_cm: None };

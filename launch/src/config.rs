@@ -9,7 +9,7 @@ use motor_command::MotorConfig;
 use robot_gateway::WorldConfig;
 use sensor_ingest::SensorConfig;
 use serde::{Deserialize, Serialize};
-use tct_brain::{BrainConfig, Normalization, PlasticityConfig};
+use tct_brain::BrainConfig;
 
 /// Evaluation settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -68,16 +68,7 @@ impl Regime {
             Regime::Paper => paper,
             Regime::Tuned => ExperimentConfig {
                 regime: "tuned".into(),
-                brain: BrainConfig {
-                    plasticity: PlasticityConfig {
-                        a_minus: 0.8,
-                        tonic_dopamine: 0.0,
-                        learning_rate: 1.0 / 32.0,
-                        normalization: Normalization::TcrOutgoing,
-                        ..PlasticityConfig::PAPER
-                    },
-                    ..paper.brain
-                },
+                brain: BrainConfig::TUNED,
                 dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
                 ..paper
             },

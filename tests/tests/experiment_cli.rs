@@ -7,6 +7,16 @@ fn read_json(path: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
 }
 
+/// Runs `tct experiment -q --json DIR/NAME ARGS…`, which must succeed, and returns the report.
+fn experiment(dir: &std::path::Path, name: &str, args: &[&str]) -> (Value, std::process::Output) {
+    let json = dir.join(name);
+    let mut all = vec!["experiment", "-q", "--json", json.to_str().expect("utf8")];
+    all.extend_from_slice(args);
+    let out = tct(&all);
+    assert!(out.status.success(), "tct {all:?}: {}", stderr(&out));
+    (read_json(&json), out)
+}
+
 fn weight(v: &Value, key: &str) -> f64 {
     v["weights_mv"][key].as_f64().unwrap_or_else(|| panic!("weights_mv.{key}"))
 }
@@ -43,23 +53,8 @@ fn short_training_pulls_the_same_side_pathways_ahead() {
 #[test]
 fn json_has_every_documented_field() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let json = dir.path().join("out.json");
-    let out = tct(&[
-        "experiment",
-        "--seed",
-        "3",
-        "--train-s",
-        "40",
-        "--eval-trials",
-        "3",
-        "--sample-every-s",
-        "5",
-        "--json",
-        json.to_str().expect("utf8"),
-        "-q",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let v = read_json(&json);
+    let args = ["--seed", "3", "--train-s", "40", "--eval-trials", "3", "--sample-every-s", "5"];
+    let (v, _) = experiment(dir.path(), "out.json", &args);
     for key in [
         "seed",
         "train_sim_s",
@@ -97,88 +92,28 @@ fn json_has_every_documented_field() {
 #[test]
 fn same_seed_same_weights() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let run = |name: &str, threads: &str| {
-        let json = dir.path().join(name);
-        let out = tct(&[
-            "experiment",
-            "--seed",
-            "11",
-            "--train-s",
-            "30",
-            "--eval-trials",
-            "2",
-            "--threads",
-            threads,
-            "--json",
-            json.to_str().expect("utf8"),
-            "-q",
-        ]);
-        assert!(out.status.success(), "{}", stderr(&out));
-        read_json(&json)
+    let run = |name: &str, seed: &str, threads: &str| {
+        experiment(dir.path(), name, &["--seed", seed, "--train-s", "30", "--eval-trials", "2", "--threads", threads]).0
     };
-    let (a, b, c) = (run("a.json", "1"), run("b.json", "2"), run("c.json", "1"));
+    let (a, b, c) = (run("a.json", "11", "1"), run("b.json", "11", "2"), run("c.json", "11", "1"));
     assert_eq!(a["weights_sha256"], b["weights_sha256"]);
     assert_eq!(a["weights_sha256"], c["weights_sha256"]);
     assert_eq!(a["before"]["times_s"], b["before"]["times_s"], "evaluation does not depend on threads");
-    let other = {
-        let json = dir.path().join("d.json");
-        let out = tct(&[
-            "experiment",
-            "--seed",
-            "12",
-            "--train-s",
-            "30",
-            "--eval-trials",
-            "2",
-            "--json",
-            json.to_str().expect("utf8"),
-            "-q",
-        ]);
-        assert!(out.status.success());
-        read_json(&json)
-    };
-    assert_ne!(a["weights_sha256"], other["weights_sha256"]);
+    assert_ne!(a["weights_sha256"], run("d.json", "12", "1")["weights_sha256"]);
 }
 
 #[test]
 fn a_saved_brain_loads_and_damaged_files_are_clear_errors() {
     let dir = tempfile::tempdir().expect("tempdir");
     let brain = dir.path().join("b.brain");
-    let j1 = dir.path().join("1.json");
     let b = brain.to_str().expect("utf8");
-    let out = tct(&[
-        "experiment",
-        "--seed",
-        "5",
-        "--train-s",
-        "20",
-        "--eval-trials",
-        "2",
-        "--save-brain",
-        b,
-        "--json",
-        j1.to_str().expect("utf8"),
-        "-q",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let (saved, _) =
+        experiment(dir.path(), "1.json", &["--seed", "5", "--train-s", "20", "--eval-trials", "2", "--save-brain", b]);
     // Loading without training evaluates the very weights that were saved.
-    let j2 = dir.path().join("2.json");
-    let out = tct(&[
-        "experiment",
-        "--seed",
-        "5",
-        "--train-s",
-        "0",
-        "--eval-trials",
-        "2",
-        "--load-brain",
-        b,
-        "--json",
-        j2.to_str().expect("utf8"),
-        "-q",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(read_json(&j1)["weights_sha256"], read_json(&j2)["weights_sha256"]);
+    let (loaded, _) =
+        experiment(dir.path(), "2.json", &["--seed", "5", "--train-s", "0", "--eval-trials", "2", "--load-brain", b]);
+    assert_eq!(saved["weights_sha256"], loaded["weights_sha256"]);
+    assert_eq!(saved["after"]["times_s"], loaded["before"]["times_s"], "the loaded brain behaves as the saved one");
 
     let bytes = std::fs::read(&brain).expect("brain file");
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![

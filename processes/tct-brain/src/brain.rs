@@ -337,4 +337,18 @@ impl BrainConfig {
     /// The paper's literal plasticity numbers (SPEC section 1).
     pub const PAPER: BrainConfig =
         BrainConfig { delay_ms: 1.0, plasticity: PlasticityConfig::PAPER, babbling: BrainConfig::BABBLING };
+
+    /// The regime this project measured to learn (README, "What moved"): A−/A+ = 0.8, no tonic
+    /// dopamine (the dopamine stage subtracts a reward baseline instead), each TCR neuron's
+    /// weights onto PY normalised, learning rate 1/32.
+    pub const TUNED: BrainConfig = BrainConfig {
+        plasticity: PlasticityConfig {
+            a_minus: 0.8,
+            tonic_dopamine: 0.0,
+            learning_rate: 1.0 / 32.0,
+            normalization: crate::stdp::Normalization::TcrOutgoing,
+            ..PlasticityConfig::PAPER
+        },
+        ..BrainConfig::PAPER
+    };
 }
