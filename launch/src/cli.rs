@@ -14,7 +14,7 @@ use tct_brain::{IzhikevichParams, NeuronType};
 /// The TCT robot pipeline: a spiking thalamo-cortico-thalamic brain that learns to catch a
 /// target by dopamine-modulated STDP.
 #[derive(Debug, Parser)]
-#[command(name = "tct", version, about, long_about = None)]
+#[command(name = "tct", version)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
