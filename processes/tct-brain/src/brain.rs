@@ -74,7 +74,8 @@ pub struct Brain {
     dopamine: f32,
     dopamine_decay: f32,
     step: u64,
-    fired: Vec<u8>,
+    /// 1 where the neuron spiked this step (u32 lanes: the vector compare stores them unpacked).
+    fired: Vec<u32>,
     spikes: Vec<u16>,
 }
 
@@ -204,15 +205,14 @@ impl Brain {
             );
             let (v, u, cur, fired, arr) = (&mut v[..m], &mut u[..m], &cur[..m], &mut fired[..m], &mut arr[..m]);
             for j in 0..m {
-                fired[j] = u8::from(neuron::step(&mut v[j], &mut u[j], &p, arr[j], cur[j], DT_MS));
+                fired[j] = u32::from(neuron::step(&mut v[j], &mut u[j], &p, arr[j], cur[j], DT_MS));
                 arr[j] = 0.0;
             }
         }
         self.spikes.clear();
         // Spikes are rare: skip eight silent neurons at a time.
         for (k, chunk) in self.fired.chunks_exact(8).enumerate() {
-            if u64::from_ne_bytes([chunk[0], chunk[1], chunk[2], chunk[3], chunk[4], chunk[5], chunk[6], chunk[7]]) != 0
-            {
+            if chunk.iter().fold(0, |a, &f| a | f) != 0 {
                 for (i, &f) in chunk.iter().enumerate() {
                     if f != 0 {
                         self.spikes.push((k * 8 + i) as u16);
