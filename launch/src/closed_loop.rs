@@ -73,9 +73,4 @@ impl ClosedLoop {
         self.release = self.dopamine.release(outcome.caught_after_cycles);
         CycleResult { spikes, caught_after_cycles: outcome.caught_after_cycles }
     }
-
-    /// The release the next cycle will deliver.
-    pub fn pending_release(&self) -> DopamineRelease {
-        self.release
-    }
 }

@@ -76,11 +76,6 @@ impl Weights {
     pub(crate) fn inhibitory(&self, range: std::ops::Range<usize>) -> &[f32] {
         &self.data[self.n_excitatory + range.start..self.n_excitatory + range.end]
     }
-
-    /// Where the pairs end: synapses below this carry an eligibility.
-    pub fn n_excitatory(&self) -> usize {
-        self.n_excitatory
-    }
 }
 
 impl Index<usize> for Weights {
