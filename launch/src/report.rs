@@ -2,6 +2,7 @@
 
 use crate::experiment::ExperimentReport;
 use std::fmt::Write;
+use tct_interfaces::Pathway;
 
 /// The paper's simulation results: untrained and trained catch time (mean, sd), reduction.
 const PAPER_BEFORE: (f64, f64) = (22.1, 14.8);
@@ -51,9 +52,11 @@ pub fn table(r: &ExperimentReport) -> String {
     );
     let _ = writeln!(s);
     let _ = writeln!(s, "pathway mean weight, mV   before   after | paper Fig. 6 (linear robot)");
-    for (name, after) in &r.weights_mv {
+    for p in Pathway::ALL {
+        let name = p.name();
+        let after = r.weights_mv.get(name).copied().unwrap_or(f32::NAN);
         let before = r.weights_before_mv.get(name).copied().unwrap_or(f32::NAN);
-        let same = matches!(*name, "TCR_R->PY_R" | "TCR_L->PY_L");
+        let same = p.is_same_side();
         let _ = writeln!(
             s,
             "  {name:<22} {before:7.3} {after:7.3} | {}",
