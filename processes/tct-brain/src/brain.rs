@@ -320,8 +320,16 @@ fn segments(params: &[IzhikevichParams]) -> Vec<(std::ops::Range<usize>, Izhikev
 
 #[inline(always)]
 fn group_index(neuron: usize) -> usize {
-    // Group boundaries in index order; nine compares beat a table lookup in cache terms.
-    const ENDS: [usize; 9] = [25, 50, 350, 650, 830, 840, 890, 1000, 1090];
+    // Group boundaries in index order, from the shared layout.
+    const ENDS: [usize; 9] = {
+        let mut ends = [0; 9];
+        let mut k = 0;
+        while k < GROUPS.len() {
+            ends[k] = GROUPS[k].range().end;
+            k += 1;
+        }
+        ends
+    };
     ENDS.iter().position(|&e| neuron < e).unwrap_or(8)
 }
 

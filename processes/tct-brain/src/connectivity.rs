@@ -209,7 +209,6 @@ impl Synapses {
         let mut plastic_end = Vec::with_capacity(N_NEURONS);
         let mut post = Vec::new();
         let mut weight = Vec::new();
-        let mut plastic_flags = Vec::new();
         for pre in 0..N_NEURONS {
             row_start.push(post.len() as u32);
             let Some(src) = Group::of_neuron(pre) else { continue };
@@ -231,10 +230,9 @@ impl Synapses {
             row.sort_by_key(|&(plastic, t, _)| (!plastic, t));
             let n_plastic = row.iter().filter(|r| r.0).count();
             plastic_end.push((post.len() + n_plastic) as u32);
-            for (plastic, t, w) in row {
+            for (_, t, w) in row {
                 post.push(t);
                 weight.push(w);
-                plastic_flags.push(plastic);
             }
         }
         row_start.push(post.len() as u32);

@@ -1,4 +1,4 @@
-//! Dopamine-modulated STDP (paper Eqs. 5-7, Izhikevich 2007), computed in batches.
+//! Dopamine-modulated STDP (paper Eqs. 5-7, Izhikevich 2007), updated exactly once per cycle.
 //!
 //! # Units
 //! Time constants are in ms, as in the SPEC. The weight equation `s' = c·d` is taken **per
@@ -57,7 +57,7 @@ pub struct PlasticityConfig {
 pub enum Normalization {
     /// None: the paper's mechanism alone.
     None,
-    /// Each TCR neuron's summed weight onto PY is held at its initial value after every batch
+    /// Each TCR neuron's summed weight onto PY is held at its initial value after every cycle
     /// (by an equal shift of its plastic TCR→PY weights): heterosynaptic competition between
     /// PY_R and PY_L for one sensor neuron (synaptic normalisation, von der Malsburg 1973;
     /// Lazar et al. 2009).
@@ -336,7 +336,7 @@ fn tcr_py_sums(syn: &Synapses) -> Vec<(std::ops::Range<usize>, f32)> {
         .collect()
 }
 
-/// Per-step reference integration of the same equations, for tests and for checking the batched
+/// Per-step reference integration of the same equations, for tests and for checking the per-cycle
 /// form: every step `c` gets its pairings, `s += lr·c·(d + tonic)·dt`, then `c` and `d` decay.
 pub mod reference {
     use super::PlasticityConfig;
