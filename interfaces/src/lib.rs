@@ -9,13 +9,20 @@
 //! - [`groups`]: the nine neuron groups, their index ranges and the four TCR→PY pathways.
 //! - [`stage_values`]: what one stage hands the next each cycle (sensor reading, TCR currents,
 //!   PY spike counts, velocity, dopamine release).
+//! - [`msg`]: the shared-memory messages of the pipeline, one type per file.
+//! - [`services`]: every service, its message type, publisher and subscribers.
+//! - [`seeds`]: `stream_seed` and the named generator streams.
 
 #![warn(missing_docs)]
 
 pub mod groups;
+pub mod msg;
+pub mod seeds;
+pub mod services;
 pub mod stage_values;
 pub mod timing;
 
 pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};
+pub use seeds::{stream_seed, streams};
 pub use stage_values::{CycleSpikes, DopamineRelease, MotorCommand, SensorReading, TcrCurrents};
 pub use timing::{CYCLE_MS, CYCLE_S, DT_MS, STEPS_PER_CYCLE};

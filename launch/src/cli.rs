@@ -2,6 +2,7 @@
 
 use crate::config::{ExperimentConfig, Regime};
 use crate::experiment::{self, ExperimentOptions};
+use crate::pipeline::launch::{self, GatewayBackend, LaunchOptions, Outcome, RunPart};
 use crate::report;
 use crate::training::TrainOptions;
 use anyhow::{Context, bail};
@@ -9,7 +10,9 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use tct_brain::{IzhikevichParams, NeuronType};
+use tct_runtime::Clock;
 
 /// The TCT robot pipeline: a spiking thalamo-cortico-thalamic brain that learns to catch a
 /// target by dopamine-modulated STDP.
@@ -25,11 +28,87 @@ enum Command {
     /// Evaluate the untrained brain, train it in the linear world, evaluate it again and
     /// evaluate a direction control, in one process; print a table beside the paper's figures.
     Experiment(ExperimentArgs),
+    /// Run the five-process pipeline over iceoryx2 from a graph file: train and evaluate
+    /// (lockstep clock) or drive the robot in real time (wall clock); print the result and the
+    /// latency/deadline report.
+    Launch(Box<LaunchArgs>),
     /// Simulate one Izhikevich neuron at a constant current with the brain's own integration
     /// code; print its spike times in ms, one per line.
     Neuron(NeuronArgs),
     /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
     Summary(SummaryArgs),
+}
+
+#[derive(Debug, Args)]
+struct LaunchArgs {
+    /// Process graph file (default: the built-in copy of launch/graph.toml).
+    graph: Option<PathBuf>,
+    /// Robot backend of the gateway.
+    #[arg(long, value_enum, default_value = "sim")]
+    gateway: GatewayBackend,
+    /// lockstep: the world advances when the cycle's motor command arrives (fast, exactly
+    /// reproducible); wall: a 16 ms cycle in real time, late messages counted.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    clock: Clock,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Simulated training time, s [default: 12000 with the lockstep clock, 0 with the wall clock].
+    #[arg(long)]
+    train_s: Option<f64>,
+    /// Stop training early after this many catches.
+    #[arg(long)]
+    until_catches: Option<u64>,
+    /// Evaluation trials per condition, before and after training and for the direction
+    /// control [default: 50 with the lockstep clock, 0 with the wall clock].
+    #[arg(long)]
+    eval_trials: Option<usize>,
+    /// After everything else, drive the robot with the frozen brain this long, simulated s.
+    #[arg(long, default_value_t = 0.0)]
+    duration_s: f64,
+    /// Start from a saved brain.
+    #[arg(long, value_name = "PATH")]
+    load_brain: Option<PathBuf>,
+    /// Save the brain at the end.
+    #[arg(long, value_name = "PATH")]
+    save_brain: Option<PathBuf>,
+    /// Write the report (experiment fields and latency percentiles) as JSON here.
+    #[arg(long, value_name = "PATH")]
+    report: Option<PathBuf>,
+    /// Parameter regime to start from.
+    #[arg(long, value_enum, default_value = "tuned")]
+    regime: Regime,
+    /// Read the whole configuration from this TOML file instead.
+    #[arg(long, value_name = "PATH", conflicts_with = "regime")]
+    config: Option<PathBuf>,
+    /// Network description instead of the shipped Table III file.
+    #[arg(long, value_name = "PATH")]
+    network: Option<PathBuf>,
+    /// iceoryx2 prefix of the run: graphs under different prefixes never see each other.
+    #[arg(long, default_value = "tct_")]
+    prefix: String,
+    /// Keep the run's files (configuration, summaries) in this directory.
+    #[arg(long, value_name = "DIR")]
+    run_dir: Option<PathBuf>,
+    /// Processes spin on their inputs instead of blocking (lowest latency, burns the cores).
+    #[arg(long)]
+    spin: bool,
+    /// Wall clock: processes wake this long before their next input is due and spin until it
+    /// arrives, µs (0: always block).
+    #[arg(long, default_value_t = 0)]
+    prewake_us: u64,
+    /// Sampling period of the training time series, s.
+    #[arg(long, default_value_t = 10.0)]
+    sample_every_s: f64,
+    /// A process not ready after this long is a failure, s.
+    #[arg(long, default_value_t = 60.0)]
+    ready_timeout_s: f64,
+    /// A process that receives nothing for this long gives up, s.
+    #[arg(long, default_value_t = 60.0)]
+    idle_timeout_s: f64,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Debug, Args)]
@@ -111,24 +190,97 @@ struct NeuronArgs {
 }
 
 /// Runs the command line.
-pub fn run(cli: Cli) -> anyhow::Result<()> {
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Experiment(a) => experiment_cmd(a),
-        Command::Neuron(a) => neuron_cmd(a),
+        Command::Experiment(a) => experiment_cmd(a).map(|()| ExitCode::SUCCESS),
+        Command::Launch(a) => launch_cmd(*a),
+        Command::Neuron(a) => neuron_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Summary(a) => {
             print!("{}", crate::summary::table(&a.files)?);
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
     }
 }
 
-fn load_config(a: &ExperimentArgs) -> anyhow::Result<ExperimentConfig> {
-    let cfg = match &a.config {
+fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
+    let cfg = load_config(a.regime, a.config.as_deref())?;
+    let wall = a.clock == Clock::Wall;
+    for (p, what) in [(&a.report, "--report"), (&a.save_brain, "--save-brain")] {
+        if let Some(p) = p {
+            check_writable(p, what)?;
+        }
+    }
+    if !(a.sample_every_s > 0.0) {
+        bail!("--sample-every-s must be > 0");
+    }
+    if !(a.ready_timeout_s > 0.0 && a.idle_timeout_s >= 0.0) {
+        bail!("--ready-timeout-s must be > 0 and --idle-timeout-s >= 0");
+    }
+    let opts = LaunchOptions {
+        graph: a.graph,
+        gateway: a.gateway,
+        clock: a.clock,
+        seed: a.seed,
+        train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
+        until_catches: a.until_catches,
+        eval_trials: a.eval_trials.unwrap_or(if wall { 0 } else { 50 }),
+        duration_s: a.duration_s,
+        load_brain: a.load_brain,
+        save_brain: a.save_brain,
+        network: a.network,
+        report: a.report.clone(),
+        prefix: a.prefix,
+        run_dir: a.run_dir,
+        spin: a.spin,
+        prewake_us: a.prewake_us,
+        sample_every_s: a.sample_every_s,
+        quiet: a.quiet,
+        ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
+        idle_timeout_s: a.idle_timeout_s,
+    };
+    let (report, outcome) = launch::run(&cfg, &opts)?;
+    if let Some(r) = &report {
+        if let Some(path) = &a.report {
+            let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+            serde_json::to_writer_pretty(&mut f, r)?;
+            writeln!(f)?;
+        }
+        if let RunPart::Experiment(e) = &r.run {
+            print!("{}", report::table(e));
+        } else if let RunPart::Run(f) = &r.run {
+            println!(
+                "TCT pipeline  seed {}  trained {:.0} s ({} catches)  frozen run {:.0} s ({} catches)  weights {}",
+                f.seed,
+                f.train_sim_s,
+                f.catches_during_training,
+                f.run_cycles as f64 * tct_interfaces::CYCLE_S,
+                f.run_catches,
+                f.weights_sha256
+            );
+        }
+        println!();
+        print!("{}", r.pipeline.table());
+    }
+    Ok(match outcome {
+        Outcome::Finished => ExitCode::SUCCESS,
+        Outcome::Interrupted => {
+            eprintln!("interrupted: every process stopped cleanly");
+            ExitCode::from(130)
+        }
+        Outcome::Failed => {
+            eprintln!("error: the pipeline failed (see the messages above)");
+            ExitCode::FAILURE
+        }
+    })
+}
+
+fn load_config(regime: Regime, config: Option<&Path>) -> anyhow::Result<ExperimentConfig> {
+    let cfg = match config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
             toml::from_str(&text).with_context(|| format!("config {}", path.display()))?
         }
-        None => a.regime.config(),
+        None => regime.config(),
     };
     cfg.validate()?;
     Ok(cfg)
@@ -167,7 +319,7 @@ fn check_writable(path: &Path, what: &str) -> anyhow::Result<()> {
 }
 
 fn experiment_cmd(a: ExperimentArgs) -> anyhow::Result<()> {
-    let cfg = load_config(&a)?;
+    let cfg = load_config(a.regime, a.config.as_deref())?;
     if a.print_config {
         print!("{}", config_toml(&cfg)?);
         return Ok(());

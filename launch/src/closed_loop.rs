@@ -6,22 +6,11 @@ use dopamine::Dopamine;
 use motor_command::MotorConfig;
 use robot_gateway::{LinearWorld, Placement};
 use sensor_ingest::SensorIngest;
-use tct_brain::{Brain, stream_seed};
+use tct_brain::Brain;
+use tct_interfaces::stream_seed;
 use tct_interfaces::{CycleSpikes, DopamineRelease};
 
-/// Generator streams of the experiment (the brain's own are in `tct_brain::brain`).
-pub mod streams {
-    /// The training world's placements.
-    pub const WORLD: u64 = 101;
-    /// Sensor-ingest's Poisson draws.
-    pub const SENSOR: u64 = 102;
-    /// Evaluation start positions.
-    pub const EVAL_PLACEMENTS: u64 = 103;
-    /// Evaluation trial seeds.
-    pub const EVAL_TRIALS: u64 = 104;
-    /// The direction control's shuffle.
-    pub const CONTROL: u64 = 105;
-}
+pub use tct_interfaces::streams;
 
 /// What one cycle produced.
 #[derive(Debug, Clone, Copy)]

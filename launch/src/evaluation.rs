@@ -5,35 +5,15 @@
 //! and the same noise: the comparison is paired. Trials run on several threads; each trial is
 //! self-contained, so the result does not depend on the thread count.
 
-use crate::closed_loop::{ClosedLoop, streams};
+use crate::closed_loop::ClosedLoop;
 use crate::config::ExperimentConfig;
 use crate::stats;
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use robot_gateway::Placement;
 use serde::Serialize;
-use tct_brain::{Brain, stream_seed};
+use tct_brain::Brain;
 use tct_interfaces::CYCLE_S;
 
-/// The fixed trials of an experiment.
-#[derive(Debug, Clone)]
-pub struct TrialSet {
-    /// Start positions.
-    pub placements: Vec<Placement>,
-    /// Per-trial seed of babbling and sensor noise.
-    pub seeds: Vec<u64>,
-}
-
-impl TrialSet {
-    /// `n` trials drawn from `seed`.
-    pub fn new(cfg: &ExperimentConfig, seed: u64, n: usize) -> TrialSet {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, streams::EVAL_PLACEMENTS));
-        TrialSet {
-            placements: (0..n).map(|_| Placement::random(&cfg.world, &mut rng)).collect(),
-            seeds: (0..n as u64).map(|k| stream_seed(stream_seed(seed, streams::EVAL_TRIALS), k)).collect(),
-        }
-    }
-}
+pub use robot_gateway::TrialSet;
 
 /// Catch times of one evaluation.
 #[derive(Debug, Clone, Serialize)]
@@ -69,13 +49,20 @@ pub fn evaluate(brain: &Brain, cfg: &ExperimentConfig, set: &TrialSet, threads: 
             });
         }
     });
-    let times: Vec<f64> = results.iter().map(|r| r.0).collect();
-    Evaluation {
-        trials: n,
-        mean_s: stats::mean(&times),
-        sd_s: stats::sd(&times),
-        timeouts: results.iter().filter(|r| r.1).count(),
-        times_s: times,
+    Evaluation::from_trials(&results)
+}
+
+impl Evaluation {
+    /// From each trial's catch time and whether it timed out.
+    pub fn from_trials(results: &[(f64, bool)]) -> Evaluation {
+        let times: Vec<f64> = results.iter().map(|r| r.0).collect();
+        Evaluation {
+            trials: results.len(),
+            mean_s: stats::mean(&times),
+            sd_s: stats::sd(&times),
+            timeouts: results.iter().filter(|r| r.1).count(),
+            times_s: times,
+        }
     }
 }
 

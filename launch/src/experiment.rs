@@ -33,14 +33,7 @@ pub struct ExperimentOptions {
     pub network: Option<PathBuf>,
 }
 
-/// A weight histogram.
-#[derive(Debug, Clone, Serialize)]
-pub struct Histogram {
-    /// Bin edges, mV (one more than counts).
-    pub edges_mv: Vec<f32>,
-    /// Synapses per bin.
-    pub counts: Vec<u64>,
-}
+pub use tct_brain::series::{Histogram, histogram};
 
 /// Time series sampled during training.
 #[derive(Debug, Clone, Serialize)]
@@ -130,7 +123,7 @@ pub fn run(
     cfg.validate()?;
     let start = Instant::now();
     let mut brain = initial_brain(cfg, opts)?;
-    let set = TrialSet::new(cfg, opts.seed, opts.eval_trials);
+    let set = TrialSet::new(&cfg.world, opts.seed, opts.eval_trials);
     phase("evaluating the untrained brain");
     let before = evaluate(&brain, cfg, &set, opts.threads);
     let weights_before = pathway_map(&brain);
@@ -148,35 +141,76 @@ pub fn run(
     let mut control_brain = brain.clone();
     control_brain.shuffle_tcr_to_py(stream_seed(opts.seed, streams::CONTROL));
     let control = evaluate(&control_brain, cfg, &set, opts.threads);
-    let report = ExperimentReport {
+    let report = ExperimentReport::assemble(Parts {
         seed: opts.seed,
-        regime: cfg.regime.clone(),
-        train_sim_s: rec.sim_s,
-        catches_during_training: rec.catches.len() as u64,
-        reduction: 1.0 - after.mean_s / before.mean_s,
-        p_value: stats::paired_t_test_p(&before.times_s, &after.times_s),
-        reduction_vs_control: 1.0 - after.mean_s / control.mean_s,
-        p_value_vs_control: stats::paired_t_test_p(&control.times_s, &after.times_s),
+        cfg,
+        rec,
         before,
         after,
         control,
-        weights_before_mv: weights_before,
-        weights_mv: pathway_map(&brain),
-        weight_histogram: histogram(&brain.plastic_weights(), cfg.brain.plasticity.w_max_mv, 30),
-        weights_sha256: brain.weights_sha256(),
-        final_rates_hz: final_rates(&rec),
+        weights_before,
+        brain: &brain,
         wall_s: start.elapsed().as_secs_f64(),
-        train_wall_s: rec.wall_s,
-        realtime_factor: if rec.wall_s > 0.0 { rec.sim_s / rec.wall_s } else { 0.0 },
-        series: Series {
-            catches: rec.catches,
-            pathways: pathway_names(),
-            groups: tct_interfaces::GROUPS.iter().map(|g| g.name()).collect(),
-            samples: rec.samples,
-        },
-        config: cfg.clone(),
-    };
+    });
     Ok((report, brain))
+}
+
+/// What an experiment's report is made of (one process or the pipeline).
+#[derive(Debug)]
+pub struct Parts<'a> {
+    /// Seed.
+    pub seed: u64,
+    /// Configuration.
+    pub cfg: &'a ExperimentConfig,
+    /// The training.
+    pub rec: TrainRecord,
+    /// Untrained evaluation.
+    pub before: Evaluation,
+    /// Trained evaluation.
+    pub after: Evaluation,
+    /// Direction control.
+    pub control: Evaluation,
+    /// Pathway weights before training.
+    pub weights_before: BTreeMap<&'static str, f32>,
+    /// The trained brain.
+    pub brain: &'a Brain,
+    /// Whole wall time, s.
+    pub wall_s: f64,
+}
+
+impl ExperimentReport {
+    /// Assembles the report and its derived figures.
+    pub fn assemble(p: Parts<'_>) -> ExperimentReport {
+        let Parts { seed, cfg, rec, before, after, control, weights_before, brain, wall_s } = p;
+        ExperimentReport {
+            seed,
+            regime: cfg.regime.clone(),
+            train_sim_s: rec.sim_s,
+            catches_during_training: rec.catches.len() as u64,
+            reduction: 1.0 - after.mean_s / before.mean_s,
+            p_value: stats::paired_t_test_p(&before.times_s, &after.times_s),
+            reduction_vs_control: 1.0 - after.mean_s / control.mean_s,
+            p_value_vs_control: stats::paired_t_test_p(&control.times_s, &after.times_s),
+            before,
+            after,
+            control,
+            weights_before_mv: weights_before,
+            weights_mv: pathway_map(brain),
+            weight_histogram: tct_brain::series::weight_histogram(brain),
+            weights_sha256: brain.weights_sha256(),
+            final_rates_hz: final_rates(&rec),
+            wall_s,
+            train_wall_s: rec.wall_s,
+            realtime_factor: if rec.wall_s > 0.0 { rec.sim_s / rec.wall_s } else { 0.0 },
+            series: Series {
+                catches: rec.catches,
+                pathways: pathway_names(),
+                groups: tct_interfaces::GROUPS.iter().map(|g| g.name()).collect(),
+                samples: rec.samples,
+            },
+            config: cfg.clone(),
+        }
+    }
 }
 
 fn pathway_map(brain: &Brain) -> BTreeMap<&'static str, f32> {
@@ -191,30 +225,4 @@ fn final_rates(rec: &TrainRecord) -> BTreeMap<&'static str, f32> {
         .enumerate()
         .map(|(i, g)| (g.name(), tail.iter().map(|s| s.rates_hz[i]).sum::<f32>() / tail.len().max(1) as f32))
         .collect()
-}
-
-/// Histogram of `w` over `[0, w_max]` in `bins` equal bins (the top edge is inclusive).
-pub fn histogram(w: &[f32], w_max: f32, bins: usize) -> Histogram {
-    let edges_mv = (0..=bins).map(|k| w_max * k as f32 / bins as f32).collect();
-    let mut counts = vec![0u64; bins];
-    for &x in w {
-        let k = ((x / w_max) * bins as f32).floor() as isize;
-        counts[k.clamp(0, bins as isize - 1) as usize] += 1;
-    }
-    Histogram { edges_mv, counts }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn histogram_puts_bounds_in_the_end_bins() {
-        let h = histogram(&[0.0, 0.05, 0.1, 2.95, 3.0], 3.0, 30);
-        assert_eq!(h.edges_mv.len(), 31);
-        assert_eq!(h.counts[0], 2);
-        assert_eq!(h.counts[1], 1);
-        assert_eq!(h.counts[29], 2);
-        assert_eq!(h.counts.iter().sum::<u64>(), 5);
-    }
 }

@@ -5,6 +5,7 @@
 //! - [`config`]: the experiment's configuration and its named regimes.
 //! - [`closed_loop`]: the five stage libraries wired directly in one process.
 //! - [`training`], [`evaluation`], [`experiment`]: `tct experiment`.
+//! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
 //! - [`report`]: the result table; [`stats`]: the paired t-test; [`summary`]: many runs in one
 //!   table.
 
@@ -15,6 +16,7 @@ pub mod closed_loop;
 pub mod config;
 pub mod evaluation;
 pub mod experiment;
+pub mod pipeline;
 pub mod report;
 pub mod stats;
 pub mod summary;
@@ -24,7 +26,7 @@ pub mod training;
 pub fn main_entry() -> std::process::ExitCode {
     use clap::Parser;
     match cli::run(cli::Cli::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

@@ -4,7 +4,8 @@ use crate::closed_loop::ClosedLoop;
 use serde::Serialize;
 use std::time::Instant;
 use tct_brain::Brain;
-use tct_interfaces::{CYCLE_S, GROUPS, Pathway};
+use tct_brain::series::SeriesRecorder;
+use tct_interfaces::{CYCLE_S, Pathway};
 
 /// How long to train and how often to sample.
 #[derive(Debug, Clone, Copy)]
@@ -17,30 +18,8 @@ pub struct TrainOptions {
     pub sample_every_s: f64,
 }
 
-/// One catch during training.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct CatchEvent {
-    /// Simulated time of the catch, s.
-    pub t_s: f64,
-    /// How long the target had been there, s.
-    pub catch_s: f64,
-}
-
-/// One sample of the training's time series.
-#[derive(Debug, Clone, Serialize)]
-pub struct Sample {
-    /// Simulated time at the end of the window, s.
-    pub t_s: f64,
-    /// Catches so far.
-    pub catches: u64,
-    /// Mean weight of the four pathways, mV, in `TCR_R->PY_R, TCR_R->PY_L, TCR_L->PY_R,
-    /// TCR_L->PY_L` order.
-    pub weights_mv: [f32; 4],
-    /// Firing rate of each group over the window, Hz, in group order.
-    pub rates_hz: [f32; 9],
-    /// Mean phasic dopamine over the window.
-    pub dopamine: f32,
-}
+pub use robot_gateway::process::CatchEvent;
+pub use tct_brain::series::Sample;
 
 /// Progress of a running training.
 #[derive(Debug, Clone, Copy)]
@@ -77,43 +56,18 @@ pub fn train(
 ) -> TrainRecord {
     brain.set_plastic(true);
     let cycles = (opts.train_s / CYCLE_S).round() as u64;
-    let sample_cycles = ((opts.sample_every_s / CYCLE_S).round() as u64).max(1);
     let progress_cycles = (10.0 / CYCLE_S) as u64;
     let start = Instant::now();
     let mut rec = TrainRecord { sim_s: 0.0, wall_s: 0.0, catches: Vec::new(), samples: Vec::new() };
-    let mut window = [0u64; 9];
-    let mut window_dopamine = 0.0f64;
-    let mut window_cycles = 0u64;
+    let mut series = SeriesRecorder::new(opts.sample_every_s);
     let mut done = 0u64;
     for k in 1..=cycles {
         let r = world.cycle(brain);
         done = k;
-        for (w, s) in window.iter_mut().zip(r.spikes.0) {
-            *w += s as u64;
-        }
-        window_dopamine += brain.dopamine() as f64;
-        window_cycles += 1;
         if let Some(age) = r.caught_after_cycles {
             rec.catches.push(CatchEvent { t_s: k as f64 * CYCLE_S, catch_s: age as f64 * CYCLE_S });
         }
-        let stop = opts.until_catches.is_some_and(|n| rec.catches.len() as u64 >= n);
-        if k % sample_cycles == 0 || k == cycles || stop {
-            let secs = window_cycles as f64 * CYCLE_S;
-            let mut rates = [0.0f32; 9];
-            for (g, r) in GROUPS.iter().zip(rates.iter_mut()) {
-                *r = (window[g.index()] as f64 / secs / g.count() as f64) as f32;
-            }
-            rec.samples.push(Sample {
-                t_s: k as f64 * CYCLE_S,
-                catches: rec.catches.len() as u64,
-                weights_mv: brain.pathway_weights(),
-                rates_hz: rates,
-                dopamine: (window_dopamine / window_cycles as f64) as f32,
-            });
-            window = [0; 9];
-            window_dopamine = 0.0;
-            window_cycles = 0;
-        }
+        series.push(brain, &r.spikes, rec.catches.len() as u64);
         if k % progress_cycles == 0 {
             progress(Progress {
                 sim_s: k as f64 * CYCLE_S,
@@ -122,10 +76,12 @@ pub fn train(
                 wall_s: start.elapsed().as_secs_f64(),
             });
         }
-        if stop {
+        if opts.until_catches.is_some_and(|n| rec.catches.len() as u64 >= n) {
             break;
         }
     }
+    series.finish(brain, rec.catches.len() as u64);
+    rec.samples = series.samples;
     rec.sim_s = done as f64 * CYCLE_S;
     rec.wall_s = start.elapsed().as_secs_f64();
     rec

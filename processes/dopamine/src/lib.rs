@@ -142,3 +142,5 @@ mod tests {
         assert!(d.release(None).amount < 0.0);
     }
 }
+
+pub mod process;

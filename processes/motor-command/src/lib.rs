@@ -61,3 +61,5 @@ mod tests {
         assert_eq!(m.command(&spikes(0, 100)).velocity_cm_s, -20.0);
     }
 }
+
+pub mod process;

@@ -3,9 +3,14 @@
 //!
 //! # Layout
 //! - [`linear_world`]: robot and target on a 100 cm line.
+//! - [`schedule`]: the episodes of a run (evaluations, training, free run) and the paired trials.
+//! - [`process`]: the robot-gateway process (sim backend) that drives the pipeline's clock.
 
 #![warn(missing_docs)]
 
 pub mod linear_world;
+pub mod process;
+pub mod schedule;
 
 pub use linear_world::{LinearWorld, Placement, WorldConfig};
+pub use schedule::{EpisodeSpec, ScheduleOptions, TrialSet, schedule};

@@ -119,3 +119,5 @@ mod tests {
         assert!(cur.0.iter().all(|&x| x == 0.0), "out of range on both sides");
     }
 }
+
+pub mod process;

@@ -41,13 +41,7 @@ impl BrainConfig {
     }
 }
 
-/// Derives independent generator seeds from one seed (SplitMix64 over `seed ^ stream`).
-pub fn stream_seed(seed: u64, stream: u64) -> u64 {
-    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use tct_interfaces::stream_seed;
 
 /// Generator streams of the brain.
 const STREAM_WIRING: u64 = 1;

@@ -13,6 +13,8 @@
 //! - [`babbling`]: the random motor current into PY.
 //! - [`brain`]: [`Brain`], one 16 ms cycle at a time.
 //! - [`brain_file`]: saving and loading a trained brain (versioned, checksummed).
+//! - [`series`]: the training time series and the weight histogram.
+//! - [`process`]: the tct-brain process of the pipeline (the only part that does IPC).
 
 #![warn(missing_docs)]
 
@@ -22,6 +24,8 @@ pub mod brain_file;
 pub mod connectivity;
 pub mod error;
 pub mod neuron;
+pub mod process;
+pub mod series;
 pub mod stdp;
 pub mod weights;
 

@@ -1,0 +1,118 @@
+//! The services of the pipeline, declared once: name, message type, who publishes and who
+//! subscribes. The graph file is checked against this table, and every process opens its
+//! services from it.
+
+use crate::msg::{
+    BrainStats, Message, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SensorFrame, SpikeCounts,
+};
+
+/// One service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceSpec {
+    /// Key in the graph file.
+    pub key: &'static str,
+    /// iceoryx2 service name (under the run's prefix).
+    pub name: &'static str,
+    /// Message type name.
+    pub type_name: &'static str,
+    /// The publisher (`None`: every process publishes).
+    pub publisher: Option<ProcessKind>,
+    /// The subscribing processes (the launcher also subscribes to the stats services).
+    pub subscribers: &'static [ProcessKind],
+}
+
+use ProcessKind::{Dopamine, MotorCommand, RobotGateway, SensorIngest, TctBrain};
+
+/// Robot state from the gateway.
+pub const ROBOT_STATE: ServiceSpec = ServiceSpec {
+    key: "robot_state",
+    name: "tct/robot_state",
+    type_name: RobotState::TYPE_NAME,
+    publisher: Some(RobotGateway),
+    subscribers: &[SensorIngest, Dopamine],
+};
+/// TCR currents from sensor-ingest.
+pub const SENSOR_FRAME: ServiceSpec = ServiceSpec {
+    key: "sensor_frame",
+    name: "tct/sensor_frame",
+    type_name: SensorFrame::TYPE_NAME,
+    publisher: Some(SensorIngest),
+    subscribers: &[TctBrain],
+};
+/// Dopamine release.
+pub const REWARD: ServiceSpec = ServiceSpec {
+    key: "reward",
+    name: "tct/reward",
+    type_name: RewardSignal::TYPE_NAME,
+    publisher: Some(Dopamine),
+    subscribers: &[TctBrain],
+};
+/// Spike counts from the brain.
+pub const SPIKES: ServiceSpec = ServiceSpec {
+    key: "spikes",
+    name: "tct/spikes",
+    type_name: SpikeCounts::TYPE_NAME,
+    publisher: Some(TctBrain),
+    subscribers: &[MotorCommand],
+};
+/// Motor command to the gateway.
+pub const MOTOR: ServiceSpec = ServiceSpec {
+    key: "motor",
+    name: "tct/motor",
+    type_name: MotorFrame::TYPE_NAME,
+    publisher: Some(MotorCommand),
+    subscribers: &[RobotGateway],
+};
+/// Brain statistics.
+pub const BRAIN_STATS: ServiceSpec = ServiceSpec {
+    key: "brain_stats",
+    name: "tct/brain_stats",
+    type_name: BrainStats::TYPE_NAME,
+    publisher: Some(TctBrain),
+    subscribers: &[],
+};
+/// Per-process timing statistics.
+pub const PROCESS_STATS: ServiceSpec = ServiceSpec {
+    key: "process_stats",
+    name: "tct/process_stats",
+    type_name: ProcessStats::TYPE_NAME,
+    publisher: None,
+    subscribers: &[],
+};
+
+/// Every service.
+pub const SERVICES: [ServiceSpec; 7] = [ROBOT_STATE, SENSOR_FRAME, REWARD, SPIKES, MOTOR, BRAIN_STATS, PROCESS_STATS];
+
+/// A service by graph key.
+pub fn by_key(key: &str) -> Option<&'static ServiceSpec> {
+    SERVICES.iter().find(|s| s.key == key)
+}
+
+/// The services a process publishes.
+pub fn published_by(p: ProcessKind) -> Vec<&'static ServiceSpec> {
+    SERVICES.iter().filter(|s| s.publisher.is_none_or(|x| x == p)).collect()
+}
+
+/// The services a process subscribes to.
+pub fn subscribed_by(p: ProcessKind) -> Vec<&'static ServiceSpec> {
+    SERVICES.iter().filter(|s| s.subscribers.contains(&p)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_process_has_inputs_and_outputs_and_keys_are_unique() {
+        for p in ProcessKind::ALL {
+            assert!(!subscribed_by(p).is_empty(), "{p:?}");
+            assert!(published_by(p).len() >= 2, "{p:?}");
+        }
+        let mut keys: Vec<_> = SERVICES.iter().map(|s| s.key).collect();
+        keys.sort();
+        keys.dedup();
+        assert_eq!(keys.len(), SERVICES.len());
+        assert_eq!(by_key("spikes"), Some(&SPIKES));
+        assert_eq!(by_key("nope"), None);
+    }
+}

@@ -1,0 +1,468 @@
+//! One run of the graph: check, start, watch, stop, report.
+
+use super::graph::{CheckedGraph, Graph};
+use super::supervisor::{self, Running, describe};
+use super::timing::TimingReport;
+use crate::cli::config_toml;
+use crate::config::ExperimentConfig;
+use crate::evaluation::Evaluation;
+use crate::experiment::{ExperimentReport, Parts};
+use crate::training::TrainRecord;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use nix::sys::signal::Signal;
+use robot_gateway::process::GatewayResult;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use tct_brain::Brain;
+use tct_brain::brain_file::BrainFile;
+use tct_brain::series::Sample;
+use tct_interfaces::msg::{Phase, ProcessKind, ProcessStats};
+use tct_interfaces::services;
+use tct_runtime::summary::Summary;
+use tct_runtime::{Clock, Ipc, ipc};
+
+/// Which robot the gateway talks to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GatewayBackend {
+    /// The simulated linear world.
+    Sim,
+}
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// Graph file (`None`: the default graph).
+    pub graph: Option<PathBuf>,
+    /// Gateway backend.
+    pub gateway: GatewayBackend,
+    /// Clock.
+    pub clock: Clock,
+    /// Seed.
+    pub seed: u64,
+    /// Training, simulated s.
+    pub train_s: f64,
+    /// Stop training after this many catches.
+    pub until_catches: Option<u64>,
+    /// Evaluation trials per condition (0: none).
+    pub eval_trials: usize,
+    /// Frozen run at the end, simulated s.
+    pub duration_s: f64,
+    /// Start from this brain.
+    pub load_brain: Option<PathBuf>,
+    /// Save the brain here.
+    pub save_brain: Option<PathBuf>,
+    /// Network file.
+    pub network: Option<PathBuf>,
+    /// Write the report JSON here.
+    pub report: Option<PathBuf>,
+    /// iceoryx2 prefix.
+    pub prefix: String,
+    /// Directory for the run's files (default: a new temporary directory, removed afterwards).
+    pub run_dir: Option<PathBuf>,
+    /// Spin instead of blocking.
+    pub spin: bool,
+    /// Pre-wake before an expected input, µs (wall clock).
+    pub prewake_us: u64,
+    /// Training time-series sampling, s.
+    pub sample_every_s: f64,
+    /// No progress bar.
+    pub quiet: bool,
+    /// A process that has not announced itself after this long is a failure.
+    pub ready_timeout: Duration,
+    /// A process that receives nothing for this long gives up, s.
+    pub idle_timeout_s: f64,
+}
+
+/// What a launch ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every process finished its work.
+    Finished,
+    /// Stopped by SIGINT/SIGTERM; every process stopped cleanly.
+    Interrupted,
+    /// A process failed.
+    Failed,
+}
+
+/// The run's own fields when there was no evaluation.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFields {
+    /// Seed.
+    pub seed: u64,
+    /// Simulated training time, s.
+    pub train_sim_s: f64,
+    /// Catches during training.
+    pub catches_during_training: u64,
+    /// Mean weight of the four pathways at the end, mV.
+    pub weights_mv: serde_json::Value,
+    /// SHA-256 of the final weights.
+    pub weights_sha256: String,
+    /// Cycles of the frozen run and its catches.
+    pub run_cycles: u64,
+    /// Catches in the frozen run.
+    pub run_catches: u64,
+    /// Whole wall time, s.
+    pub wall_s: f64,
+    /// Simulated training seconds per wall second.
+    pub realtime_factor: f64,
+}
+
+/// The experiment part of the report.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum RunPart {
+    /// Evaluations ran: the same fields as `tct experiment --json`.
+    Experiment(Box<ExperimentReport>),
+    /// No evaluation.
+    Run(RunFields),
+}
+
+/// The `--report` JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct LaunchReport {
+    /// Experiment fields.
+    #[serde(flatten)]
+    pub run: RunPart,
+    /// How the launch ended.
+    pub outcome: String,
+    /// Graph name.
+    pub graph: String,
+    /// Gateway backend.
+    pub gateway: GatewayBackend,
+    /// iceoryx2 prefix.
+    pub prefix: String,
+    /// Timing.
+    pub pipeline: TimingReport,
+}
+
+fn common_args(o: &LaunchOptions, config: &std::path::Path, summary: &std::path::Path) -> Vec<String> {
+    let mut a = vec![
+        "--prefix".into(),
+        o.prefix.clone(),
+        "--clock".into(),
+        o.clock.name().into(),
+        "--config".into(),
+        config.display().to_string(),
+        "--summary".into(),
+        summary.display().to_string(),
+        "--prewake-us".into(),
+        o.prewake_us.to_string(),
+        "--idle-timeout-s".into(),
+        o.idle_timeout_s.to_string(),
+    ];
+    if o.spin {
+        a.push("--spin".into());
+    }
+    a
+}
+
+fn process_args(o: &LaunchOptions, kind: ProcessKind, brain_path: &std::path::Path) -> Vec<String> {
+    let mut a = Vec::new();
+    match kind {
+        ProcessKind::RobotGateway => {
+            a.extend([
+                "--seed".into(),
+                o.seed.to_string(),
+                "--train-s".into(),
+                o.train_s.to_string(),
+                "--eval-trials".into(),
+                o.eval_trials.to_string(),
+                "--duration-s".into(),
+                o.duration_s.to_string(),
+            ]);
+            if let Some(n) = o.until_catches {
+                a.extend(["--until-catches".into(), n.to_string()]);
+            }
+        }
+        ProcessKind::TctBrain => {
+            a.extend([
+                "--seed".into(),
+                o.seed.to_string(),
+                "--save-brain".into(),
+                brain_path.display().to_string(),
+                "--sample-every-s".into(),
+                o.sample_every_s.to_string(),
+            ]);
+            if let Some(p) = &o.load_brain {
+                a.extend(["--load-brain".into(), p.display().to_string()]);
+            }
+            if let Some(p) = &o.network {
+                a.extend(["--network".into(), p.display().to_string()]);
+            }
+        }
+        _ => {}
+    }
+    a
+}
+
+/// Removes what iceoryx2 leaves under `prefix` once no node is alive: the resources of dead
+/// nodes and the prefix's persistent node counter in `/dev/shm`.
+pub fn clean_prefix(prefix: &str) -> Result<usize> {
+    let mut n = ipc::clean_dead_nodes(prefix)?;
+    if ipc::alive_nodes(prefix)?.is_empty()
+        && let Ok(dir) = std::fs::read_dir("/dev/shm")
+    {
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with(prefix) && name.ends_with(".global_mgmt") {
+                std::fs::remove_file(e.path()).with_context(|| format!("removing /dev/shm/{name}"))?;
+                n += 1;
+            }
+        }
+    }
+    Ok(n)
+}
+
+/// Files under `/dev/shm` whose name starts with `prefix`.
+pub fn shm_files(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten().map(|e| e.file_name().to_string_lossy().to_string()).filter(|n| n.starts_with(prefix)).collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Runs the graph. Returns the report (when the processes got far enough to write one) and
+/// how the run ended.
+pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
+    cfg.validate()?;
+    let graph = Graph::load(o.graph.as_deref())?;
+    if !(o.train_s >= 0.0 && o.train_s.is_finite() && o.duration_s >= 0.0 && o.duration_s.is_finite()) {
+        bail!("--train-s and --duration-s must be finite and >= 0");
+    }
+    if o.train_s == 0.0 && o.eval_trials == 0 && o.duration_s == 0.0 {
+        bail!("nothing to run: give --train-s, --eval-trials or --duration-s");
+    }
+    if o.prefix.is_empty() || o.prefix.contains('/') || o.prefix.len() > 32 {
+        bail!("--prefix must be 1-32 characters without '/'");
+    }
+    let alive = ipc::alive_nodes(&o.prefix)?;
+    if !alive.is_empty() {
+        bail!(
+            "another graph is running under the iceoryx2 prefix {:?} (nodes: {}); stop it or use --prefix",
+            o.prefix,
+            alive.join(", ")
+        );
+    }
+    let stale = clean_prefix(&o.prefix)?;
+    if stale > 0 && !o.quiet {
+        eprintln!("removed the stale iceoryx2 resources of {stale} dead node(s) under {:?}", o.prefix);
+    }
+    let (run_dir, temp) = match &o.run_dir {
+        Some(d) => {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+            (d.clone(), false)
+        }
+        None => {
+            let d = std::env::temp_dir().join(format!("tct-run-{}-{}", std::process::id(), o.prefix));
+            std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+            (d, true)
+        }
+    };
+    let config_path = run_dir.join("config.toml");
+    std::fs::write(&config_path, config_toml(cfg)?).with_context(|| format!("writing {}", config_path.display()))?;
+    let brain_path = o.save_brain.clone().unwrap_or_else(|| run_dir.join("brain.tctbrain"));
+    let result = supervise(cfg, o, &graph, &run_dir, &config_path, &brain_path);
+    let cleaned = clean_prefix(&o.prefix);
+    if temp {
+        let _ = std::fs::remove_dir_all(&run_dir);
+    }
+    let (report, outcome) = result?;
+    cleaned?;
+    Ok((report, outcome))
+}
+
+fn supervise(
+    cfg: &ExperimentConfig,
+    o: &LaunchOptions,
+    graph: &CheckedGraph,
+    run_dir: &std::path::Path,
+    config_path: &std::path::Path,
+    brain_path: &std::path::Path,
+) -> Result<(Option<LaunchReport>, Outcome)> {
+    let start = Instant::now();
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing the signal handler")?;
+    }
+    let me = Ipc::new(&o.prefix, "tct-launch")?;
+    let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
+    let bar = progress_bar(o);
+    let mut procs: Vec<Running> = Vec::new();
+    for node in &graph.nodes {
+        let summary = run_dir.join(format!("{}.json", node.kind.name()));
+        let _ = std::fs::remove_file(&summary);
+        let mut args = common_args(o, config_path, &summary);
+        if let Some(core) = node.decl.core {
+            args.extend(["--core".into(), core.to_string()]);
+        }
+        args.extend(process_args(o, node.kind, brain_path));
+        bar.set_prefix(format!("starting {}", node.kind.name()));
+        match supervisor::start(node, args, summary, o.ready_timeout) {
+            Ok(r) => procs.push(r),
+            Err(e) => {
+                supervisor::stop_all(&mut procs, Duration::from_secs(10))?;
+                bar.finish_and_clear();
+                return Err(e.context("starting the graph"));
+            }
+        }
+    }
+    let mut outcome = Outcome::Finished;
+    let mut failure: Option<String> = None;
+    let mut train_base: Option<f64> = None;
+    let mut last_phase = u8::MAX;
+    while procs.iter().any(|p| p.status.is_none()) {
+        if stop.load(Ordering::Relaxed) && outcome == Outcome::Finished {
+            outcome = Outcome::Interrupted;
+            bar.set_prefix("stopping");
+            supervisor::signal_all(&mut procs, Signal::SIGINT);
+        }
+        for (kind, status) in supervisor::reap(&mut procs)? {
+            let finished_ok = status.success()
+                && Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
+                    .is_ok_and(|s| s.ended == "finished");
+            if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {
+                failure = Some(format!("{} stopped unexpectedly ({})", kind.name(), describe(status)));
+                outcome = Outcome::Failed;
+                supervisor::signal_all(&mut procs, Signal::SIGINT);
+            }
+        }
+        while let Some(s) = stats_rx.try_recv()? {
+            if s.process == ProcessKind::RobotGateway as u8 {
+                if s.phase != last_phase {
+                    last_phase = s.phase;
+                    bar.set_prefix(Phase::from_u8(s.phase).map_or("running", Phase::name).to_string());
+                }
+                if s.phase == Phase::Train as u8 {
+                    let base = *train_base.get_or_insert(s.sim_s);
+                    bar.set_position((s.sim_s - base).round() as u64);
+                }
+                let rtf = s.sim_s / start.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!("{} catches  {:.0}x real time  {} misses", s.catches, rtf, s.cycle_misses));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    bar.finish_and_clear();
+    drop(stats_rx);
+    drop(me);
+    if let Some(f) = &failure {
+        eprintln!("error: {f}");
+    }
+    let summaries: Vec<Summary> = procs.iter().filter_map(|p| Summary::read(&p.summary).ok()).collect();
+    if summaries.len() < procs.len() {
+        return Ok((None, Outcome::Failed));
+    }
+    let report = assemble(cfg, o, graph, &summaries, brain_path, start, outcome)?;
+    Ok((Some(report), if failure.is_some() { Outcome::Failed } else { outcome }))
+}
+
+fn progress_bar(o: &LaunchOptions) -> ProgressBar {
+    let bar = if o.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(o.train_s.round() as u64), ProgressDrawTarget::stderr())
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {prefix} [{bar:30}] {pos}/{len} train s  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    bar
+}
+
+fn summary_of(summaries: &[Summary], kind: ProcessKind) -> Result<&Summary> {
+    summaries.iter().find(|s| s.process == kind.name()).with_context(|| format!("no summary from {}", kind.name()))
+}
+
+fn assemble(
+    cfg: &ExperimentConfig,
+    o: &LaunchOptions,
+    graph: &CheckedGraph,
+    summaries: &[Summary],
+    brain_path: &std::path::Path,
+    start: Instant,
+    outcome: Outcome,
+) -> Result<LaunchReport> {
+    let gw: GatewayResult = {
+        let s = summary_of(summaries, ProcessKind::RobotGateway)?;
+        serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?
+    };
+    let brain_summary = &summary_of(summaries, ProcessKind::TctBrain)?.result;
+    let sha = brain_summary["weights_sha256"].as_str().unwrap_or_default().to_string();
+    let mut samples: Vec<Sample> = serde_json::from_value(brain_summary["samples"].clone()).unwrap_or_default();
+    for s in &mut samples {
+        s.catches = gw.train_catches.iter().filter(|c| c.t_s <= s.t_s).count() as u64;
+    }
+    let timing = TimingReport::gather(o.clock.name(), summaries);
+    let wall_s = start.elapsed().as_secs_f64();
+    let evals = |p: Phase| {
+        gw.evaluations.get(p.name()).map(|t| {
+            let trials: Vec<(f64, bool)> = t.times_s.iter().copied().zip(t.timed_out.iter().copied()).collect();
+            Evaluation::from_trials(&trials)
+        })
+    };
+    let complete = |e: &Option<Evaluation>| e.as_ref().is_some_and(|e| e.trials == o.eval_trials && o.eval_trials > 0);
+    let (before, after, control) = (evals(Phase::EvalBefore), evals(Phase::EvalAfter), evals(Phase::EvalControl));
+    let run = if complete(&before) && complete(&after) && complete(&control) && gw.complete {
+        let file = BrainFile::load(brain_path, cfg.brain.plasticity.w_max_mv)
+            .with_context(|| format!("loading the brain the pipeline saved ({})", brain_path.display()))?;
+        let brain = Brain::from_parts(cfg.brain, file.params, file.synapses, o.seed)?;
+        if brain.weights_sha256() != sha {
+            bail!(
+                "the saved brain's weights ({}) differ from what the brain process reported ({sha})",
+                brain.weights_sha256()
+            );
+        }
+        let weights_before = serde_json::from_value(brain_summary["weights_before_mv"].clone()).unwrap_or_default();
+        let rec =
+            TrainRecord { sim_s: gw.train_sim_s, wall_s: gw.train_wall_s, catches: gw.train_catches.clone(), samples };
+        RunPart::Experiment(Box::new(ExperimentReport::assemble(Parts {
+            seed: o.seed,
+            cfg,
+            rec,
+            before: before.unwrap_or_else(|| unreachable!()),
+            after: after.unwrap_or_else(|| unreachable!()),
+            control: control.unwrap_or_else(|| unreachable!()),
+            weights_before: weights_to_static(weights_before),
+            brain: &brain,
+            wall_s,
+        })))
+    } else {
+        RunPart::Run(RunFields {
+            seed: o.seed,
+            train_sim_s: gw.train_sim_s,
+            catches_during_training: gw.train_catches.len() as u64,
+            weights_mv: brain_summary["weights_mv"].clone(),
+            weights_sha256: sha,
+            run_cycles: gw.run_cycles,
+            run_catches: gw.run_catches,
+            wall_s,
+            realtime_factor: if gw.train_wall_s > 0.0 { gw.train_sim_s / gw.train_wall_s } else { 0.0 },
+        })
+    };
+    Ok(LaunchReport {
+        run,
+        outcome: match outcome {
+            Outcome::Finished => "finished",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Failed => "failed",
+        }
+        .into(),
+        graph: graph.name.clone(),
+        gateway: o.gateway,
+        prefix: o.prefix.clone(),
+        pipeline: timing,
+    })
+}
+
+fn weights_to_static(m: BTreeMap<String, f32>) -> BTreeMap<&'static str, f32> {
+    tct_interfaces::Pathway::ALL.iter().filter_map(|p| m.get(p.name()).map(|w| (p.name(), *w))).collect()
+}

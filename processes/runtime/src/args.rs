@@ -1,0 +1,74 @@
+//! Options every process takes.
+
+use std::path::PathBuf;
+
+/// How the pipeline keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Clock {
+    /// The gateway advances one cycle only when that cycle's motor command arrives: as fast as
+    /// the processes can go, exactly reproducible.
+    Lockstep,
+    /// The 16 ms cycle runs in real time; nothing waits for a late message, it is counted.
+    Wall,
+}
+
+impl Clock {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Clock::Lockstep => "lockstep",
+            Clock::Wall => "wall",
+        }
+    }
+}
+
+/// Options shared by every process (the launcher passes them).
+#[derive(Debug, Clone, clap::Args)]
+pub struct CommonArgs {
+    /// iceoryx2 resource prefix: processes see each other only under the same prefix.
+    #[arg(long, default_value = "tct_")]
+    pub prefix: String,
+    /// Clock of the run.
+    #[arg(long, value_enum, default_value_t = Clock::Lockstep)]
+    pub clock: Clock,
+    /// Experiment configuration (TOML, as `tct experiment --print-config` writes it).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Write the final summary (JSON) here.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Pin the process to this core.
+    #[arg(long)]
+    pub core: Option<usize>,
+    /// Spin on the inputs instead of blocking on events (lowest latency, burns a core).
+    #[arg(long)]
+    pub spin: bool,
+    /// Wall clock: wake this long before the next input is due and spin until it arrives
+    /// (0 = always block).
+    #[arg(long, default_value_t = 0)]
+    pub prewake_us: u64,
+    /// Period of the statistics this process publishes, ms.
+    #[arg(long, default_value_t = 1000)]
+    pub stats_every_ms: u64,
+    /// Give up when no input has arrived for this long, s (0 = wait forever).
+    #[arg(long, default_value_t = 0.0)]
+    pub idle_timeout_s: f64,
+}
+
+impl CommonArgs {
+    /// Pins the process when asked to; an unknown core is an error.
+    pub fn pin(&self) -> anyhow::Result<()> {
+        if let Some(core) = self.core {
+            let ids = core_affinity::get_core_ids().unwrap_or_default();
+            let id = ids
+                .into_iter()
+                .find(|c| c.id == core)
+                .ok_or_else(|| anyhow::anyhow!("--core {core}: no such core on this machine"))?;
+            if !core_affinity::set_for_current(id) {
+                anyhow::bail!("could not pin to core {core}");
+            }
+        }
+        Ok(())
+    }
+}

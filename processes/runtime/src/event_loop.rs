@@ -1,0 +1,131 @@
+//! The event loop of a process: block on the inputs' events through a WaitSet, wake for timed
+//! work, stop on SIGINT/SIGTERM. Opt-in alternatives for latency: spin on the inputs, or wake
+//! shortly before an input is due and spin until it arrives.
+
+use crate::ipc::Ipc;
+use anyhow::Result;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::time::{Duration, Instant};
+
+/// What one step of the loop decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep going; run the step again at `wake_at` even if nothing arrives. `got_input` says
+    /// whether this step consumed an input (for the pre-wake).
+    Continue {
+        /// When to run again at the latest.
+        wake_at: Option<Instant>,
+        /// Whether an input was consumed.
+        got_input: bool,
+    },
+    /// The work is done.
+    Stop,
+}
+
+/// How the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// The step returned [`Flow::Stop`].
+    Finished,
+    /// SIGINT or SIGTERM.
+    Interrupted,
+}
+
+impl Ended {
+    /// Name for summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Ended::Finished => "finished",
+            Ended::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// How to wait.
+#[derive(Debug, Clone, Copy)]
+pub struct EventLoop {
+    /// Spin instead of blocking.
+    pub spin: bool,
+    /// Wake this long before an expected input or a timed wake and spin (0: never).
+    pub prewake: Duration,
+    /// Expected period of the inputs (wall clock), for the pre-wake.
+    pub input_period: Option<Duration>,
+}
+
+impl EventLoop {
+    /// Runs `step` whenever one of `listeners` fires, at the wake time it asks for, or (spin)
+    /// continuously, until it returns [`Flow::Stop`] or a termination signal arrives.
+    pub fn run(
+        &self,
+        ipc: &Ipc,
+        listeners: &[&Listener<ipc::Service>],
+        mut step: impl FnMut() -> Result<Flow>,
+    ) -> Result<Ended> {
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow::anyhow!("creating the WaitSet: {e:?}"))?;
+        let mut guards = Vec::with_capacity(listeners.len());
+        for l in listeners {
+            guards.push(waitset.attach_notification(*l).map_err(|e| anyhow::anyhow!("attaching a listener: {e:?}"))?);
+        }
+        let mut last_input: Option<Instant> = None;
+        let mut spins = 0u32;
+        loop {
+            let (wake_at, got_input) = match step()? {
+                Flow::Stop => return Ok(Ended::Finished),
+                Flow::Continue { wake_at, got_input } => (wake_at, got_input),
+            };
+            let now = Instant::now();
+            if got_input {
+                last_input = Some(now);
+            }
+            let mut timeout = Duration::from_millis(200);
+            if let Some(t) = wake_at {
+                timeout = timeout.min(t.saturating_duration_since(now));
+            }
+            let mut spin_now = self.spin;
+            if !self.prewake.is_zero() {
+                let expected = match (self.input_period, last_input) {
+                    (Some(p), Some(t)) => Some(t + p),
+                    _ => None,
+                };
+                for target in [wake_at, expected].into_iter().flatten() {
+                    let from = target.checked_sub(self.prewake).unwrap_or(target);
+                    if now >= from && now < target + self.prewake * 4 {
+                        spin_now = true;
+                    } else if now < from {
+                        timeout = timeout.min(from - now);
+                    }
+                }
+            }
+            if spin_now {
+                spins += 1;
+                if spins.is_multiple_of(256) && self.poll_signals(ipc, &waitset)? {
+                    return Ok(Ended::Interrupted);
+                }
+                std::hint::spin_loop();
+                continue;
+            }
+            let r = waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+                .map_err(|e| anyhow::anyhow!("waiting for events: {e:?}"))?;
+            match r {
+                WaitSetRunResult::TerminationRequest => return Ok(Ended::Interrupted),
+                WaitSetRunResult::Interrupt if ipc.node.wait(Duration::ZERO).is_err() => return Ok(Ended::Interrupted),
+                _ => {}
+            }
+            for l in listeners {
+                let _ = l.try_wait(|_| {});
+            }
+        }
+    }
+
+    fn poll_signals(&self, ipc: &Ipc, waitset: &WaitSet<ipc::Service>) -> Result<bool> {
+        let r = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
+            .map_err(|e| anyhow::anyhow!("polling events: {e:?}"))?;
+        Ok(matches!(r, WaitSetRunResult::TerminationRequest) || ipc.node.wait(Duration::ZERO).is_err())
+    }
+}

@@ -1,0 +1,223 @@
+//! iceoryx2 ports: every service is a publish/subscribe service plus an event service of the
+//! same name that wakes the subscribers.
+
+use anyhow::{Context, Result};
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use tct_interfaces::msg::{Message, now_ns};
+use tct_interfaces::services::ServiceSpec;
+
+/// Queue depth of every subscriber: lockstep has one message in flight per service; the wall
+/// clock keeps the newest.
+pub const BUFFER: usize = 16;
+/// Publishers per service (the stats service has one per process).
+pub const MAX_PUBLISHERS: usize = 16;
+/// Subscribers per service.
+pub const MAX_SUBSCRIBERS: usize = 16;
+
+/// The iceoryx2 configuration for a prefix.
+pub fn config(prefix: &str) -> Result<Config> {
+    let mut cfg = Config::default();
+    cfg.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| anyhow::anyhow!("bad iceoryx2 prefix {prefix:?}: {e:?}"))?;
+    Ok(cfg)
+}
+
+/// A process's iceoryx2 node.
+#[derive(Debug)]
+pub struct Ipc {
+    /// The node.
+    pub node: Node<ipc::Service>,
+}
+
+impl Ipc {
+    /// A node named `name` under `prefix`.
+    pub fn new(prefix: &str, name: &str) -> Result<Ipc> {
+        let cfg = config(prefix)?;
+        let node_name: NodeName = name.try_into().map_err(|e| anyhow::anyhow!("node name {name}: {e:?}"))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&cfg)
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow::anyhow!("creating iceoryx2 node {name}: {e:?}"))?;
+        Ok(Ipc { node })
+    }
+
+    fn service_name(spec: &ServiceSpec) -> Result<ServiceName> {
+        spec.name.try_into().map_err(|e| anyhow::anyhow!("service name {}: {e:?}", spec.name))
+    }
+
+    fn pubsub<T: Message>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>> {
+        anyhow::ensure!(
+            spec.type_name == T::TYPE_NAME,
+            "service {} carries {}, not {}",
+            spec.name,
+            spec.type_name,
+            T::TYPE_NAME
+        );
+        self.node
+            .service_builder(&Self::service_name(spec)?)
+            .publish_subscribe::<T>()
+            .subscriber_max_buffer_size(BUFFER)
+            .history_size(0)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(32)
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("opening service {}: {e:?}", spec.name))
+    }
+
+    fn event(&self, spec: &ServiceSpec) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+        self.node
+            .service_builder(&Self::service_name(spec)?)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(32)
+            .open_or_create()
+            .map_err(|e| anyhow::anyhow!("opening event service {}: {e:?}", spec.name))
+    }
+
+    /// A sender on `spec`.
+    pub fn sender<T: Message>(&self, spec: &ServiceSpec) -> Result<Sender<T>> {
+        let service = self.pubsub::<T>(spec)?;
+        let publisher = service
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| anyhow::anyhow!("publisher on {}: {e:?}", spec.name))?;
+        let notifier = self
+            .event(spec)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("notifier on {}: {e:?}", spec.name))?;
+        Ok(Sender { publisher, notifier, service: spec.name, sent: 0, service_factory: service })
+    }
+
+    /// A receiver on `spec`.
+    pub fn receiver<T: Message>(&self, spec: &ServiceSpec) -> Result<Receiver<T>> {
+        let subscriber = self
+            .pubsub::<T>(spec)?
+            .subscriber_builder()
+            .buffer_size(BUFFER)
+            .create()
+            .map_err(|e| anyhow::anyhow!("subscriber on {}: {e:?}", spec.name))?;
+        let listener = self
+            .event(spec)?
+            .listener_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("listener on {}: {e:?}", spec.name))?;
+        Ok(Receiver { subscriber, listener, service: spec.name })
+    }
+}
+
+/// Publishes one message type and wakes its subscribers.
+#[derive(Debug)]
+pub struct Sender<T: Message> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    service_factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    service: &'static str,
+    sent: u64,
+}
+
+impl<T: Message> Sender<T> {
+    /// Stamps `sent_ns`, writes `msg` into shared memory and wakes the subscribers. Returns
+    /// how many subscribers it reached.
+    pub fn send(&mut self, mut msg: T) -> Result<usize> {
+        msg.header_mut().sent_ns = now_ns();
+        let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan on {}: {e:?}", self.service))?;
+        let n = sample.write_payload(msg).send().map_err(|e| anyhow::anyhow!("send on {}: {e:?}", self.service))?;
+        self.notifier.notify().map_err(|e| anyhow::anyhow!("notify on {}: {e:?}", self.service))?;
+        self.sent += 1;
+        Ok(n)
+    }
+
+    /// Subscribers connected now.
+    pub fn subscribers(&self) -> usize {
+        self.service_factory.dynamic_config().number_of_subscribers()
+    }
+
+    /// Messages sent.
+    pub fn sent(&self) -> u64 {
+        self.sent
+    }
+}
+
+/// Receives one message type.
+#[derive(Debug)]
+pub struct Receiver<T: Message> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    /// The wake-up listener (attach it to a WaitSet).
+    pub listener: Listener<ipc::Service>,
+    service: &'static str,
+}
+
+impl<T: Message> Receiver<T> {
+    /// The next message, copied out of shared memory, if any.
+    pub fn try_recv(&self) -> Result<Option<T>> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(anyhow::anyhow!("receive on {}: {e:?}", self.service)),
+        }
+    }
+
+    /// Clears pending wake-ups.
+    pub fn clear_events(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+}
+
+/// Removes the resources of dead nodes under `prefix`; returns how many nodes were cleaned.
+pub fn clean_dead_nodes(prefix: &str) -> Result<usize> {
+    let cfg = config(prefix)?;
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("listing iceoryx2 nodes: {e:?}"))?;
+    let n = dead.len();
+    for view in dead {
+        view.try_remove_stale_resources().map_err(|e| anyhow::anyhow!("cleaning a dead node: {e:?}"))?;
+    }
+    Ok(n)
+}
+
+/// Nodes alive under `prefix`, by name.
+pub fn alive_nodes(prefix: &str) -> Result<Vec<String>> {
+    let cfg = config(prefix)?;
+    let mut names = Vec::new();
+    Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Alive(view) = state
+            && let Some(d) = view.details()
+        {
+            names.push(d.name().as_str().to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("listing iceoryx2 nodes: {e:?}"))?;
+    Ok(names)
+}
+
+/// Context for error messages.
+pub trait IpcContext<T> {
+    /// Adds the service name.
+    fn on_service(self, spec: &ServiceSpec) -> Result<T>;
+}
+
+impl<T> IpcContext<T> for Result<T> {
+    fn on_service(self, spec: &ServiceSpec) -> Result<T> {
+        self.with_context(|| format!("service {}", spec.name))
+    }
+}

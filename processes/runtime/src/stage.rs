@@ -1,0 +1,115 @@
+//! The shape of a one-input, one-output stage (sensor-ingest, dopamine, motor-command): take
+//! each input as it arrives, compute, forward with the same cycle and sample time, measure.
+
+use crate::args::{Clock, CommonArgs};
+use crate::event_loop::{EventLoop, Flow};
+use crate::ipc::Ipc;
+use crate::metrics::Metrics;
+use crate::stats::{Counters, StatsPublisher, summary};
+use anyhow::Result;
+use std::time::{Duration, Instant};
+use tct_interfaces::msg::{Episodic, Message, Metric, ProcessKind, RunState, now_ns};
+use tct_interfaces::services::ServiceSpec;
+
+/// The 16 ms cycle in ns.
+pub const CYCLE_NS: u64 = (tct_interfaces::CYCLE_S * 1e9) as u64;
+
+/// The event loop the common options ask for.
+pub fn event_loop(args: &CommonArgs) -> EventLoop {
+    EventLoop {
+        spin: args.spin,
+        prewake: Duration::from_micros(args.prewake_us),
+        input_period: (args.clock == Clock::Wall).then_some(Duration::from_nanos(CYCLE_NS)),
+    }
+}
+
+/// Fails when no input has come for longer than the idle timeout.
+#[derive(Debug, Clone, Copy)]
+pub struct IdleGuard {
+    limit: Option<Duration>,
+    last: Instant,
+}
+
+impl IdleGuard {
+    /// From the common options.
+    pub fn new(args: &CommonArgs) -> IdleGuard {
+        IdleGuard {
+            limit: (args.idle_timeout_s > 0.0).then(|| Duration::from_secs_f64(args.idle_timeout_s)),
+            last: Instant::now(),
+        }
+    }
+
+    /// Notes whether input came; fails after the limit.
+    pub fn check(&mut self, got_input: bool, what: &str) -> Result<()> {
+        if got_input {
+            self.last = Instant::now();
+        } else if let Some(limit) = self.limit {
+            anyhow::ensure!(self.last.elapsed() <= limit, "no {what} for {:.1} s; giving up", limit.as_secs_f64());
+        }
+        Ok(())
+    }
+}
+
+/// Runs a stage until the schedule's stop message or a termination signal; writes its summary.
+pub fn run_stage<I: Episodic, O: Message>(
+    kind: ProcessKind,
+    args: &CommonArgs,
+    input: &ServiceSpec,
+    output: &ServiceSpec,
+    hop: Metric,
+    mut compute: impl FnMut(&I) -> O,
+    result: impl FnOnce() -> serde_json::Value,
+) -> Result<()> {
+    args.pin()?;
+    let ipc = Ipc::new(&args.prefix, kind.name())?;
+    let rx = ipc.receiver::<I>(input)?;
+    let mut tx = ipc.sender::<O>(output)?;
+    let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
+    let mut metrics = Metrics::default();
+    let mut c = Counters::default();
+    let mut idle = IdleGuard::new(args);
+    crate::announce_ready(kind);
+    let ended = event_loop(args).run(&ipc, &[&rx.listener], || {
+        let mut got_input = false;
+        let mut stop = false;
+        while let Some(msg) = rx.try_recv()? {
+            got_input = true;
+            let t0 = now_ns();
+            metrics.record_span(hop, msg.header().sent_ns, t0);
+            let mut out = compute(&msg);
+            *out.header_mut() = msg.header().forward();
+            tx.send(out)?;
+            let t1 = now_ns();
+            metrics.record_span(Metric::Processing, t0, t1);
+            if t1.saturating_sub(t0) > CYCLE_NS {
+                c.cycle_misses += 1;
+            }
+            c.cycles += 1;
+            c.last = *msg.header();
+            c.phase = msg.episode().phase;
+            if msg.episode().stops() {
+                stop = true;
+                break;
+            }
+        }
+        idle.check(got_input, input.name)?;
+        stats.tick(&c, &metrics)?;
+        Ok(if stop { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
+    })?;
+    stats.publish(&c, &metrics, RunState::Finished)?;
+    if let Some(path) = &args.summary {
+        summary(kind, ended.name(), &c, &metrics, result()).write(path)?;
+    }
+    Ok(())
+}
+
+/// `main` of a process: runs `f`, prints an error chain and exits 1 on failure.
+pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::process::ExitCode {
+    match f() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{}: error: {e:#}", kind.name());
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
