@@ -3,7 +3,8 @@
 //! services from it.
 
 use crate::msg::{
-    BrainStats, Message, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SensorFrame, SpikeCounts,
+    BenchPing, BrainStats, Message, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SensorFrame,
+    SpikeCounts,
 };
 
 /// One service.
@@ -80,7 +81,24 @@ pub const PROCESS_STATS: ServiceSpec = ServiceSpec {
     subscribers: &[],
 };
 
-/// Every service.
+/// `tct bench latency`: the ping of the raw iceoryx2 baseline (not part of the graph).
+pub const BENCH_PING: ServiceSpec = ServiceSpec {
+    key: "bench_ping",
+    name: "tct/bench/ping",
+    type_name: BenchPing::TYPE_NAME,
+    publisher: None,
+    subscribers: &[],
+};
+/// `tct bench latency`: the pong of the raw iceoryx2 baseline (not part of the graph).
+pub const BENCH_PONG: ServiceSpec = ServiceSpec {
+    key: "bench_pong",
+    name: "tct/bench/pong",
+    type_name: BenchPing::TYPE_NAME,
+    publisher: None,
+    subscribers: &[],
+};
+
+/// Every service of the graph.
 pub const SERVICES: [ServiceSpec; 7] = [ROBOT_STATE, SENSOR_FRAME, REWARD, SPIKES, MOTOR, BRAIN_STATS, PROCESS_STATS];
 
 /// A service by graph key.

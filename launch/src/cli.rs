@@ -1,5 +1,6 @@
 //! The command line of `tct`.
 
+use crate::bench;
 use crate::config::{ExperimentConfig, Regime};
 use crate::experiment::{self, ExperimentOptions};
 use crate::pipeline::launch::{self, GatewayBackend, LaunchOptions, Outcome, RunPart};
@@ -32,6 +33,10 @@ enum Command {
     /// (lockstep clock) or drive the robot in real time (wall clock); print the result and the
     /// latency/deadline report.
     Launch(Box<LaunchArgs>),
+    /// Benchmarks: `tct bench latency` measures a raw iceoryx2 ping-pong and the pipeline's
+    /// per-hop and end-to-end latency in one run.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// Simulate one Izhikevich neuron at a constant current with the brain's own integration
     /// code; print its spike times in ms, one per line.
     Neuron(NeuronArgs),
@@ -107,6 +112,57 @@ struct LaunchArgs {
     #[arg(long, default_value_t = 60.0)]
     idle_timeout_s: f64,
     /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Raw iceoryx2 ping-pong between two processes (the baseline), then the pipeline in
+    /// wall-clock mode; prints both and their ratio.
+    Latency(LatencyArgs),
+    /// The other side of the ping-pong (started by `bench latency`).
+    #[command(hide = true)]
+    Pong {
+        /// iceoryx2 prefix.
+        #[arg(long)]
+        prefix: String,
+        /// Spin instead of blocking.
+        #[arg(long)]
+        spin: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+struct LatencyArgs {
+    /// Ping-pong samples.
+    #[arg(long, default_value_t = 1000)]
+    samples: usize,
+    /// Period between pings, ms (16: the sensor cycle).
+    #[arg(long, default_value_t = 16.0)]
+    period_ms: f64,
+    /// Length of the wall-clock pipeline run, s.
+    #[arg(long, default_value_t = 30.0)]
+    duration_s: f64,
+    /// Brain for the pipeline run (default: a freshly wired one).
+    #[arg(long, value_name = "PATH")]
+    load_brain: Option<PathBuf>,
+    /// Seed of the pipeline run.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Base of the iceoryx2 prefixes of the two parts.
+    #[arg(long, default_value = "tctbench_")]
+    prefix: String,
+    /// Spin instead of blocking, in both parts.
+    #[arg(long)]
+    spin: bool,
+    /// Pipeline processes wake this long before their next input is due, µs.
+    #[arg(long, default_value_t = 0)]
+    prewake_us: u64,
+    /// Write the result as JSON here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// No progress messages.
     #[arg(long, short)]
     quiet: bool,
 }
@@ -194,6 +250,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Experiment(a) => experiment_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Launch(a) => launch_cmd(*a),
+        Command::Bench(BenchCommand::Latency(a)) => latency_cmd(a).map(|()| ExitCode::SUCCESS),
+        Command::Bench(BenchCommand::Pong { prefix, spin }) => bench::pong(&prefix, spin).map(|()| ExitCode::SUCCESS),
         Command::Neuron(a) => neuron_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Summary(a) => {
             print!("{}", crate::summary::table(&a.files)?);
@@ -272,6 +330,34 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
             ExitCode::FAILURE
         }
     })
+}
+
+fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
+    if let Some(p) = &a.json {
+        check_writable(p, "--json")?;
+    }
+    let cfg = Regime::Tuned.config();
+    let b = bench::latency(
+        &cfg,
+        &bench::BenchOptions {
+            samples: a.samples,
+            period_ms: a.period_ms,
+            duration_s: a.duration_s,
+            load_brain: a.load_brain,
+            prefix: a.prefix,
+            spin: a.spin,
+            prewake_us: a.prewake_us,
+            seed: a.seed,
+            quiet: a.quiet,
+        },
+    )?;
+    if let Some(path) = &a.json {
+        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, &b)?;
+        writeln!(f)?;
+    }
+    print!("{}", bench::table(&b));
+    Ok(())
 }
 
 fn load_config(regime: Regime, config: Option<&Path>) -> anyhow::Result<ExperimentConfig> {

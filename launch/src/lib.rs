@@ -6,11 +6,13 @@
 //! - [`closed_loop`]: the five stage libraries wired directly in one process.
 //! - [`training`], [`evaluation`], [`experiment`]: `tct experiment`.
 //! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
+//! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
 //! - [`report`]: the result table; [`stats`]: the paired t-test; [`summary`]: many runs in one
 //!   table.
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod cli;
 pub mod closed_loop;
 pub mod config;

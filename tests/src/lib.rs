@@ -6,7 +6,8 @@
 #![warn(missing_docs)]
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// Path of the workspace binary `name` in the same target directory as this test.
 pub fn bin(name: &str) -> PathBuf {
@@ -35,4 +36,80 @@ pub fn stderr(o: &Output) -> String {
 /// Standard output as text.
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// An iceoryx2 prefix of this test alone (process id and a tag), so tests run in parallel and
+/// never see each other's shared memory.
+pub fn prefix(tag: &str) -> String {
+    format!("tt{}{}_", std::process::id(), tag)
+}
+
+/// Files in `/dev/shm` that belong to `prefix`.
+pub fn shm_files(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Starts `tct` with `args`, output captured.
+pub fn spawn_tct(args: &[&str]) -> Child {
+    Command::new(bin("tct"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn tct")
+}
+
+/// Waits for `child` at most `limit`; kills it and panics when the limit passes (the hard
+/// timeout of every pipeline test).
+pub fn wait_with_timeout(mut child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("try_wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!("timed out after {limit:?}; stderr:\n{}", String::from_utf8_lossy(&out.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Runs `tct` with a hard timeout.
+pub fn tct_timeout(args: &[&str], limit: Duration) -> Output {
+    wait_with_timeout(spawn_tct(args), limit)
+}
+
+/// Process ids whose command line contains every one of `needles`.
+pub fn pids_with(needles: &[&str]) -> Vec<i32> {
+    let mut out = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/proc") else { return out };
+    for e in dir.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        if needles.iter().all(|n| cmd.contains(n)) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// Sends `sig` to `pid`.
+pub fn signal(pid: i32, sig: nix::sys::signal::Signal) {
+    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), sig).expect("kill");
+}
+
+/// The exit code, or panics when it was killed by a signal.
+pub fn code(s: ExitStatus) -> i32 {
+    s.code().unwrap_or_else(|| panic!("killed by a signal: {s:?}"))
 }

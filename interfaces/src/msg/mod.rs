@@ -7,6 +7,7 @@
 //! compile error here, not a silent misread in another process). They also derive serde, for
 //! the zenoh bridge.
 
+mod bench_ping;
 mod brain_stats;
 mod episode;
 mod header;
@@ -17,6 +18,7 @@ mod robot_state;
 mod sensor_frame;
 mod spike_counts;
 
+pub use bench_ping::BenchPing;
 pub use brain_stats::BrainStats;
 pub use episode::{Episode, Phase};
 pub use header::{Header, now_ns};
@@ -94,6 +96,7 @@ mod tests {
             pinned::<MotorFrame>(),
             pinned::<BrainStats>(),
             pinned::<ProcessStats>(),
+            pinned::<BenchPing>(),
         ];
         for (wire, declared) in names {
             assert_eq!(wire, declared);

@@ -1,0 +1,205 @@
+//! `tct launch`: the real five processes over real iceoryx2 shared memory. Every test has its own
+//! iceoryx2 prefix and a hard timeout.
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::time::{Duration, Instant};
+use tct_tests::{code, pids_with, prefix, shm_files, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
+}
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+#[test]
+fn lockstep_pipeline_gives_the_one_process_answer() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("same");
+    let report = dir.path().join("launch.json");
+    let json = dir.path().join("exp.json");
+    let common = ["--seed", "11", "--train-s", "300", "--eval-trials", "3", "-q"];
+    let mut args = vec!["launch", "--prefix", &p, "--report", report.to_str().expect("utf8")];
+    args.extend(common);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let mut args = vec!["experiment", "--json", json.to_str().expect("utf8")];
+    args.extend(common);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let (l, e) = (read_json(&report), read_json(&json));
+    assert_eq!(l["weights_sha256"], e["weights_sha256"]);
+    assert!(e["weights_sha256"].as_str().is_some_and(|s| s.len() == 64));
+    for key in ["catches_during_training", "train_sim_s", "weights_mv", "weight_histogram"] {
+        assert_eq!(l[key], e[key], "{key}");
+    }
+    for phase in ["before", "after", "control"] {
+        assert_eq!(l[phase]["times_s"], e[phase]["times_s"], "{phase}");
+    }
+    assert_eq!(l["outcome"], "finished");
+    let t = &l["pipeline"];
+    // Every cycle went through every hop exactly once: nothing lost or duplicated.
+    let cycles = t["cycles"].as_u64().expect("cycles");
+    assert!(cycles > 300 * 62, "{cycles}");
+    for hop in [
+        "robot-gateway->sensor-ingest",
+        "robot-gateway->dopamine",
+        "sensor-ingest->tct-brain",
+        "dopamine->tct-brain",
+        "tct-brain->motor-command",
+        "motor-command->robot-gateway",
+    ] {
+        let n = t["hops"][hop]["count"].as_u64().unwrap_or_else(|| panic!("hop {hop}"));
+        assert!(n == cycles || n == cycles + 1, "{hop}: {n} of {cycles}");
+    }
+    assert_eq!(t["end_to_end"]["count"].as_u64(), Some(cycles));
+    assert_eq!(t["misses"]["dropped"].as_u64(), Some(0));
+    assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+}
+
+fn wait_until_running(p: &str, child: &mut std::process::Child) {
+    let start = Instant::now();
+    while pids_with(&["robot-gateway", "--prefix", p]).is_empty() {
+        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+}
+
+#[test]
+fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("int");
+    let report = dir.path().join("r.json");
+    let mut child = spawn_tct(&[
+        "launch",
+        "--prefix",
+        &p,
+        "--train-s",
+        "100000",
+        "--eval-trials",
+        "0",
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ]);
+    wait_until_running(&p, &mut child);
+    assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
+    signal(child.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(child, Duration::from_secs(60));
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "interrupted");
+    for (name, s) in r["pipeline"]["processes"].as_object().expect("processes") {
+        assert_eq!(s["ended"], "interrupted", "{name}");
+    }
+    assert_eq!(r["pipeline"]["processes"].as_object().map(|o| o.len()), Some(5));
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+    assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+}
+
+#[test]
+fn a_killed_process_is_reported_and_the_rest_are_stopped() {
+    let p = prefix("kill");
+    let mut child = spawn_tct(&["launch", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
+    wait_until_running(&p, &mut child);
+    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    assert_eq!(brain.len(), 1, "{brain:?}");
+    signal(brain[0], Signal::SIGKILL);
+    let out = wait_with_timeout(child, Duration::from_secs(90));
+    assert_eq!(code(out.status), 1);
+    let err = stderr(&out);
+    assert!(err.contains("tct-brain stopped unexpectedly (killed by SIGKILL)"), "{err}");
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+    // The dead brain's resources were cleaned up by the launcher.
+    assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+}
+
+#[test]
+fn a_bad_graph_is_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("bad");
+    let good = tct_tests::bin("tct");
+    assert!(good.exists());
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/graph.toml")).expect("graph");
+    for (from, to, message) in [
+        ("name = \"dopamine\"", "name = \"serotonin\"", "unknown process \"serotonin\""),
+        ("key = \"reward\"", "key = \"rewards\"", "unknown service \"rewards\""),
+        ("type = \"tct::SpikeCounts\"", "type = \"tct::Spikes\"", "carries tct::SpikeCounts"),
+        (
+            "publishes = [\"motor\", \"process_stats\"]",
+            "publishes = [\"process_stats\"]",
+            "exactly [motor, process_stats]",
+        ),
+    ] {
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, text.replacen(from, to, 1)).expect("write");
+        let out = tct_timeout(&["launch", bad.to_str().expect("utf8"), "--prefix", &p, "--train-s", "10", "-q"], LIMIT);
+        assert_eq!(code(out.status), 1);
+        assert!(stderr(&out).contains(message), "{from} -> {to}: {}", stderr(&out));
+        assert!(pids_with(&["--prefix", &p]).is_empty());
+        assert!(shm_files(&p).is_empty());
+    }
+    let out = tct_timeout(&["launch", "/nonexistent/graph.toml", "--prefix", &p, "-q"], LIMIT);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("reading graph /nonexistent/graph.toml"), "{}", stderr(&out));
+}
+
+#[test]
+fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wall");
+    let brain = dir.path().join("b.tctbrain");
+    let out = tct_timeout(
+        &[
+            "launch",
+            "--prefix",
+            &p,
+            "--seed",
+            "5",
+            "--train-s",
+            "60",
+            "--eval-trials",
+            "0",
+            "-q",
+            "--save-brain",
+            brain.to_str().expect("utf8"),
+        ],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let report = dir.path().join("wall.json");
+    let out = tct_timeout(
+        &[
+            "launch",
+            "--prefix",
+            &p,
+            "--clock",
+            "wall",
+            "--load-brain",
+            brain.to_str().expect("utf8"),
+            "--duration-s",
+            "3",
+            "-q",
+            "--report",
+            report.to_str().expect("utf8"),
+        ],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    let t = &r["pipeline"];
+    assert_eq!(t["clock"], "wall");
+    // 3 s at 16 ms per cycle.
+    assert_eq!(t["cycles"].as_u64(), Some(188));
+    assert_eq!(r["run_cycles"].as_u64(), Some(188));
+    for key in ["p50_us", "p90_us", "p99_us", "p999_us", "max_us"] {
+        assert!(t["end_to_end"][key].as_f64().is_some_and(|x| x > 0.0), "{key}");
+    }
+    // The wall clock really is a 16 ms clock.
+    let period = t["cycle_period"]["p50_us"].as_f64().expect("period");
+    assert!((10_000.0..22_000.0).contains(&period), "{period}");
+    assert!(t["misses"]["cycle_16ms"].as_u64().is_some());
+    assert!(shm_files(&p).is_empty());
+}
