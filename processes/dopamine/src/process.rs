@@ -7,7 +7,12 @@ use tct_runtime::{CommonArgs, config_section, stage};
 
 /// Command line of the process (the launcher starts it).
 #[derive(Debug, clap::Parser)]
-#[command(name = "dopamine", version, about = "Pipeline stage: catch → dopamine release (dop = γ / t_ms, Eq. 11)")]
+#[command(
+    name = "dopamine",
+    version,
+    args_override_self = true,
+    about = "Pipeline stage: catch → dopamine release (dop = γ / t_ms, Eq. 11)"
+)]
 pub struct Args {
     /// Options every process takes.
     #[command(flatten)]

@@ -20,7 +20,12 @@ use tct_runtime::{Clock, CommonArgs, Counters, Ipc, Metrics, StatsPublisher, con
 
 /// Command line of the process (the launcher starts it).
 #[derive(Debug, clap::Parser)]
-#[command(name = "robot-gateway", version, about = "Pipeline stage: the robot (sim backend) and the cycle clock")]
+#[command(
+    name = "robot-gateway",
+    version,
+    args_override_self = true,
+    about = "Pipeline stage: the robot (sim backend) and the cycle clock"
+)]
 pub struct Args {
     /// Options every process takes.
     #[command(flatten)]

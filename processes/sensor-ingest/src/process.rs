@@ -7,7 +7,12 @@ use tct_runtime::{CommonArgs, config_section, stage};
 
 /// Command line of the process (the launcher starts it).
 #[derive(Debug, clap::Parser)]
-#[command(name = "sensor-ingest", version, about = "Pipeline stage: distance readings → TCR input currents (Eqs. 8-9)")]
+#[command(
+    name = "sensor-ingest",
+    version,
+    args_override_self = true,
+    about = "Pipeline stage: distance readings → TCR input currents (Eqs. 8-9)"
+)]
 pub struct Args {
     /// Options every process takes.
     #[command(flatten)]

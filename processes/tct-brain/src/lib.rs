@@ -1,8 +1,9 @@
 //! The TCT brain: 1090 Izhikevich neurons wired as the thalamo-cortico-thalamic loop of
 //! Azimirad & Fattahi Sani (2019), learning by dopamine-modulated STDP.
 //!
-//! Pure code: no IPC, no threads, every random draw from a seed given through the API, so the
-//! in-process experiment and the multi-process pipeline run the same computation.
+//! The model is pure code: no IPC, no threads, every random draw from a seed given through the
+//! API, so the in-process experiment and the multi-process pipeline run the same computation.
+//! Only [`process`] (the pipeline's tct-brain process) talks to other processes.
 //!
 //! # Layout
 //! - [`neuron`]: the Izhikevich model and its one integration step (order documented there).

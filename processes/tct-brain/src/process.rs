@@ -24,7 +24,12 @@ use tct_runtime::{CommonArgs, Counters, Ipc, Metrics, StatsPublisher, config_sec
 
 /// Command line of the process (the launcher starts it).
 #[derive(Debug, clap::Parser)]
-#[command(name = "tct-brain", version, about = "Pipeline stage: the TCT spiking network (1090 neurons, DA-STDP)")]
+#[command(
+    name = "tct-brain",
+    version,
+    args_override_self = true,
+    about = "Pipeline stage: the TCT spiking network (1090 neurons, DA-STDP)"
+)]
 pub struct Args {
     /// Options every process takes.
     #[command(flatten)]
