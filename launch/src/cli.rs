@@ -95,13 +95,14 @@ struct LaunchArgs {
     /// Keep the run's files (configuration, summaries) in this directory.
     #[arg(long, value_name = "DIR")]
     run_dir: Option<PathBuf>,
-    /// Processes spin on their inputs instead of blocking (lowest latency, burns the cores).
+    /// Processes poll their inputs continuously (yielding the core between polls) instead of
+    /// blocking: the lowest latency, at the price of every core the machine has.
     #[arg(long)]
     spin: bool,
-    /// Wall clock: processes wake this long before their next input is due and spin until it
-    /// arrives, µs (0: always block).
-    #[arg(long, default_value_t = 0)]
-    prewake_us: u64,
+    /// Wall clock: processes wake this long before their next input is due and poll (yielding)
+    /// until it arrives, µs; 0: always block [default: 1000 with the wall clock, 0 with lockstep].
+    #[arg(long)]
+    prewake_us: Option<u64>,
     /// Sampling period of the training time series, s.
     #[arg(long, default_value_t = 10.0)]
     sample_every_s: f64,
@@ -156,8 +157,8 @@ struct LatencyArgs {
     /// Spin instead of blocking, in both parts.
     #[arg(long)]
     spin: bool,
-    /// Pipeline processes wake this long before their next input is due, µs.
-    #[arg(long, default_value_t = 0)]
+    /// Pipeline processes wake this long before their next input is due, µs (0: always block).
+    #[arg(long, default_value_t = DEFAULT_PREWAKE_US)]
     prewake_us: u64,
     /// Write the result as JSON here.
     #[arg(long, value_name = "PATH")]
@@ -290,7 +291,7 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         prefix: a.prefix,
         run_dir: a.run_dir,
         spin: a.spin,
-        prewake_us: a.prewake_us,
+        prewake_us: a.prewake_us.unwrap_or(if wall { DEFAULT_PREWAKE_US } else { 0 }),
         sample_every_s: a.sample_every_s,
         quiet: a.quiet,
         ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
@@ -331,6 +332,9 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         }
     })
 }
+
+/// Default pre-wake on the wall clock, µs (README: measured against blocking and spinning).
+const DEFAULT_PREWAKE_US: u64 = 1000;
 
 fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.json {

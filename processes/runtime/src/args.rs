@@ -41,7 +41,8 @@ pub struct CommonArgs {
     /// Pin the process to this core.
     #[arg(long)]
     pub core: Option<usize>,
-    /// Spin on the inputs instead of blocking on events (lowest latency, burns a core).
+    /// Poll the inputs continuously (yielding between polls) instead of blocking on events:
+    /// lowest latency, keeps a core busy.
     #[arg(long)]
     pub spin: bool,
     /// Wall clock: wake this long before the next input is due and spin until it arrives

@@ -105,7 +105,9 @@ impl EventLoop {
                 if spins.is_multiple_of(256) && self.poll_signals(ipc, &waitset)? {
                     return Ok(Ended::Interrupted);
                 }
-                std::hint::spin_loop();
+                // Yield rather than burn: on a machine with fewer cores than processes a pure
+                // spin starves the process that has the work (measured: most cycles missed).
+                std::thread::yield_now();
                 continue;
             }
             let r = waitset
