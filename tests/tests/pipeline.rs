@@ -72,8 +72,15 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("int");
     let report = dir.path().join("r.json");
+    // A graph that pins the brain to core 1.
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/graph.toml")).expect("graph");
+    let graph = dir.path().join("pinned.toml");
+    let pinned = text.replacen("name = \"tct-brain\"\n", "name = \"tct-brain\"\ncore = 1\n", 1);
+    assert_ne!(pinned, text);
+    std::fs::write(&graph, pinned).expect("write");
     let mut child = spawn_tct(&[
         "launch",
+        graph.to_str().expect("utf8"),
         "--prefix",
         &p,
         "--train-s",
@@ -86,6 +93,11 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     ]);
     wait_until_running(&p, &mut child);
     assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
+    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    assert_eq!(brain.len(), 1);
+    let status = std::fs::read_to_string(format!("/proc/{}/status", brain[0])).expect("status");
+    let allowed = status.lines().find(|l| l.starts_with("Cpus_allowed_list:")).expect("affinity line");
+    assert_eq!(allowed.split_whitespace().nth(1), Some("1"), "{allowed}");
     signal(child.id() as i32, Signal::SIGINT);
     let out = wait_with_timeout(child, Duration::from_secs(60));
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
