@@ -11,12 +11,14 @@
 //!   PY spike counts, velocity, dopamine release).
 //! - [`msg`]: the shared-memory messages of the pipeline, one type per file.
 //! - [`services`]: every service, its message type, publisher and subscribers.
+//! - [`robot_link`]: the framed TCP protocol between the host and the robot.
 //! - [`seeds`]: `stream_seed` and the named generator streams.
 
 #![warn(missing_docs)]
 
 pub mod groups;
 pub mod msg;
+pub mod robot_link;
 pub mod seeds;
 pub mod services;
 pub mod stage_values;

@@ -197,6 +197,8 @@ pub fn latency(cfg: &ExperimentConfig, o: &BenchOptions) -> Result<LatencyBench>
     let opts = LaunchOptions {
         graph: None,
         gateway: GatewayBackend::Sim,
+        robot: None,
+        stop_at_target: false,
         clock: Clock::Wall,
         seed: o.seed,
         train_s: 0.0,

@@ -37,6 +37,12 @@ enum Command {
     /// per-hop and end-to-end latency in one run.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// A TCP server that behaves like the Tabrizbot's firmware (Algorithm A1): ultrasonic
+    /// sensors, motors, watchdog, and injectable link faults; runs until Ctrl-C.
+    RobotEmulator(EmulatorArgs),
+    /// The paper's Table V: a trained brain drives the emulated robot through the hardware
+    /// gateway to targets 20/30/40 cm away on the right and on the left.
+    Table5(Table5Args),
     /// Simulate one Izhikevich neuron at a constant current with the brain's own integration
     /// code; print its spike times in ms, one per line.
     Neuron(NeuronArgs),
@@ -48,9 +54,12 @@ enum Command {
 struct LaunchArgs {
     /// Process graph file (default: the built-in copy of launch/graph.toml).
     graph: Option<PathBuf>,
-    /// Robot backend of the gateway.
+    /// Robot backend of the gateway: the simulated world, or a robot over TCP (`--robot`).
     #[arg(long, value_enum, default_value = "sim")]
     gateway: GatewayBackend,
+    /// The robot's address for `--gateway hardware` (the Tabrizbot, or `tct robot-emulator`).
+    #[arg(long, value_name = "HOST:PORT")]
+    robot: Option<String>,
     /// lockstep: the world advances when the cycle's motor command arrives (fast, exactly
     /// reproducible); wall: a 16 ms cycle in real time, late messages counted.
     #[arg(long, value_enum, default_value = "lockstep")]
@@ -115,6 +124,122 @@ struct LaunchArgs {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct EmulatorFaults {
+    /// Ultrasonic range, cm (out of range reads as the maximum).
+    #[arg(long, default_value_t = 80.0)]
+    range_cm: f32,
+    /// Sensor noise, sd in cm.
+    #[arg(long, default_value_t = 0.3)]
+    noise_cm: f32,
+    /// How long the motors run after each command before they stop, ms.
+    #[arg(long, default_value_t = 60)]
+    burst_ms: u64,
+    /// Motors off when no command came for this long, ms.
+    #[arg(long, default_value_t = 200)]
+    watchdog_ms: u64,
+    /// Extra delay before each reply, ms.
+    #[arg(long, default_value_t = 0.0)]
+    latency_ms: f64,
+    /// Uniform jitter on that delay, ± ms.
+    #[arg(long, default_value_t = 0.0)]
+    jitter_ms: f64,
+    /// Probability that a reply is lost.
+    #[arg(long, default_value_t = 0.0)]
+    loss: f64,
+    /// Probability that a reply is corrupted or replaced by garbage.
+    #[arg(long, default_value_t = 0.0)]
+    corrupt: f64,
+    /// Within this distance the robot is at the target, cm.
+    #[arg(long, default_value_t = 2.0)]
+    target_radius_cm: f32,
+    /// Seed of the noise and the faults.
+    #[arg(long, default_value_t = 1)]
+    emulator_seed: u64,
+}
+
+impl EmulatorFaults {
+    fn config(&self, drive: crate::emulator::Drive) -> anyhow::Result<crate::emulator::EmulatorConfig> {
+        for (p, name) in [(self.loss, "--loss"), (self.corrupt, "--corrupt")] {
+            if !(0.0..=1.0).contains(&p) {
+                bail!("{name} must be a probability in [0, 1]");
+            }
+        }
+        if !(self.range_cm > 0.0 && self.noise_cm >= 0.0 && self.latency_ms >= 0.0 && self.jitter_ms >= 0.0) {
+            bail!("--range-cm must be > 0 and --noise-cm, --latency-ms, --jitter-ms >= 0");
+        }
+        if self.burst_ms == 0 || self.watchdog_ms == 0 {
+            bail!("--burst-ms and --watchdog-ms must be > 0");
+        }
+        Ok(crate::emulator::EmulatorConfig {
+            drive,
+            range_cm: self.range_cm,
+            noise_cm: self.noise_cm,
+            burst_ms: self.burst_ms,
+            watchdog_ms: self.watchdog_ms,
+            latency_ms: self.latency_ms,
+            jitter_ms: self.jitter_ms,
+            loss: self.loss,
+            corrupt: self.corrupt,
+            target_radius_cm: self.target_radius_cm,
+            seed: self.emulator_seed,
+        })
+    }
+}
+
+#[derive(Debug, Args)]
+struct EmulatorArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:7878")]
+    listen: String,
+    /// The robot's body.
+    #[arg(long, value_enum, default_value = "linear")]
+    drive: crate::emulator::Drive,
+    /// Where the target is: this far to the robot's right, cm (negative: left).
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    target_cm: f32,
+    /// Append every event as a JSON line to this file.
+    #[arg(long, value_name = "PATH")]
+    log: Option<PathBuf>,
+    /// Sensor, motor and link fault settings.
+    #[command(flatten)]
+    faults: EmulatorFaults,
+}
+
+#[derive(Debug, Args)]
+struct Table5Args {
+    /// The trained brain (`tct launch --save-brain` or `tct experiment --save-brain`).
+    #[arg(long, value_name = "PATH")]
+    load_brain: PathBuf,
+    /// Trials per side and distance.
+    #[arg(long, default_value_t = 3)]
+    trials: usize,
+    /// Target distances, cm.
+    #[arg(long, value_delimiter = ',', default_value = "20,30,40")]
+    distances: Vec<f32>,
+    /// A trial that has not reached the target by then is stopped and counted at this time, s.
+    #[arg(long, default_value_t = 120.0)]
+    timeout_s: f64,
+    /// Base seed of the trials' babbling.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Parameter regime of the brain.
+    #[arg(long, value_enum, default_value = "tuned")]
+    regime: Regime,
+    /// iceoryx2 prefix.
+    #[arg(long, default_value = "tcttable5_")]
+    prefix: String,
+    /// Write the result as JSON here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// No progress messages.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Emulator settings.
+    #[command(flatten)]
+    faults: EmulatorFaults,
 }
 
 #[derive(Debug, Subcommand)]
@@ -253,6 +378,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Launch(a) => launch_cmd(*a),
         Command::Bench(BenchCommand::Latency(a)) => latency_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Bench(BenchCommand::Pong { prefix, spin }) => bench::pong(&prefix, spin).map(|()| ExitCode::SUCCESS),
+        Command::RobotEmulator(a) => emulator_cmd(a).map(|()| ExitCode::SUCCESS),
+        Command::Table5(a) => table5_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Neuron(a) => neuron_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Summary(a) => {
             print!("{}", crate::summary::table(&a.files)?);
@@ -278,6 +405,8 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     let opts = LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,
+        robot: a.robot,
+        stop_at_target: false,
         clock: a.clock,
         seed: a.seed,
         train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
@@ -316,6 +445,12 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
                 f.run_catches,
                 f.weights_sha256
             );
+            if let Some(l) = &f.link {
+                println!(
+                    "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {} safety stops, {} bad frames ({} bytes skipped)",
+                    l.sent, l.answered, l.deadline_misses, l.connects, l.disconnects, l.safety_stops, l.decode.rejected(), l.decode.skipped_bytes
+                );
+            }
         }
         println!();
         print!("{}", r.pipeline.table());
@@ -361,6 +496,76 @@ fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
         writeln!(f)?;
     }
     print!("{}", bench::table(&b));
+    Ok(())
+}
+
+fn emulator_cmd(a: EmulatorArgs) -> anyhow::Result<()> {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let cfg = a.faults.config(a.drive)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+    }
+    let emu = crate::emulator::Emulator::start(&a.listen, cfg, a.target_cm)?;
+    println!("robot emulator listening on {}", emu.addr);
+    let mut log = match &a.log {
+        Some(p) => Some(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .with_context(|| format!("opening {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let mut shown = 0;
+    loop {
+        let events: Vec<_> = {
+            let s = emu.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            s.events[shown..].to_vec()
+        };
+        shown += events.len();
+        for e in events {
+            println!("{:10.1} ms  {}", e.t_ms, e.what);
+            if let Some(f) = log.as_mut() {
+                writeln!(f, "{}", serde_json::to_string(&e)?)?;
+            }
+        }
+        std::io::stdout().flush()?;
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    emu.shutdown();
+    Ok(())
+}
+
+fn table5_cmd(a: Table5Args) -> anyhow::Result<()> {
+    if let Some(p) = &a.json {
+        check_writable(p, "--json")?;
+    }
+    let cfg = a.regime.config();
+    let t = crate::table5::run(
+        &cfg,
+        &crate::table5::Table5Options {
+            brain: a.load_brain,
+            trials: a.trials,
+            distances: a.distances,
+            timeout_s: a.timeout_s,
+            emulator: a.faults.config(crate::emulator::Drive::Linear)?,
+            seed: a.seed,
+            prefix: a.prefix,
+            quiet: a.quiet,
+        },
+    )?;
+    if let Some(path) = &a.json {
+        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, &t)?;
+        writeln!(f)?;
+    }
+    print!("{}", crate::table5::table(&t));
     Ok(())
 }
 

@@ -32,6 +32,8 @@ use tct_runtime::{Clock, Ipc, ipc};
 pub enum GatewayBackend {
     /// The simulated linear world.
     Sim,
+    /// A robot (or `tct robot-emulator`) over TCP at `--robot HOST:PORT`; wall clock only.
+    Hardware,
 }
 
 /// What to launch.
@@ -41,6 +43,10 @@ pub struct LaunchOptions {
     pub graph: Option<PathBuf>,
     /// Gateway backend.
     pub gateway: GatewayBackend,
+    /// The robot's address (hardware backend).
+    pub robot: Option<String>,
+    /// Hardware: end the run when the robot reports it is at its target.
+    pub stop_at_target: bool,
     /// Clock.
     pub clock: Clock,
     /// Seed.
@@ -111,6 +117,10 @@ pub struct RunFields {
     pub wall_s: f64,
     /// Simulated training seconds per wall second.
     pub realtime_factor: f64,
+    /// Hardware: seconds until the robot reported being at its target.
+    pub at_target_s: Option<f64>,
+    /// Hardware: the robot link's counters.
+    pub link: Option<robot_gateway::hardware::LinkCounters>,
 }
 
 /// The experiment part of the report.
@@ -120,7 +130,7 @@ pub enum RunPart {
     /// Evaluations ran: the same fields as `tct experiment --json`.
     Experiment(Box<ExperimentReport>),
     /// No evaluation.
-    Run(RunFields),
+    Run(Box<RunFields>),
 }
 
 /// The `--report` JSON.
@@ -178,6 +188,15 @@ fn process_args(o: &LaunchOptions, kind: ProcessKind, brain_path: &std::path::Pa
             ]);
             if let Some(n) = o.until_catches {
                 a.extend(["--until-catches".into(), n.to_string()]);
+            }
+            if o.gateway == GatewayBackend::Hardware {
+                a.extend(["--backend".into(), "hardware".into()]);
+                if let Some(r) = &o.robot {
+                    a.extend(["--robot".into(), r.clone()]);
+                }
+                if o.stop_at_target {
+                    a.push("--stop-at-target".into());
+                }
             }
         }
         ProcessKind::TctBrain => {
@@ -238,6 +257,19 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     }
     if o.train_s == 0.0 && o.eval_trials == 0 && o.duration_s == 0.0 {
         bail!("nothing to run: give --train-s, --eval-trials or --duration-s");
+    }
+    if o.gateway == GatewayBackend::Hardware {
+        if o.clock != Clock::Wall {
+            bail!("--gateway hardware runs on the wall clock: add --clock wall");
+        }
+        if o.robot.is_none() {
+            bail!("--gateway hardware needs --robot HOST:PORT");
+        }
+        if o.train_s > 0.0 || o.eval_trials > 0 || o.duration_s == 0.0 {
+            bail!("--gateway hardware drives a trained brain for --duration-s; it does not train or evaluate");
+        }
+    } else if o.robot.is_some() {
+        bail!("--robot is for --gateway hardware");
     }
     if o.prefix.is_empty() || o.prefix.contains('/') || o.prefix.len() > 32 {
         bail!("--prefix must be 1-32 characters without '/'");
@@ -436,7 +468,7 @@ fn assemble(
             wall_s,
         })))
     } else {
-        RunPart::Run(RunFields {
+        RunPart::Run(Box::new(RunFields {
             seed: o.seed,
             train_sim_s: gw.train_sim_s,
             catches_during_training: gw.train_catches.len() as u64,
@@ -446,7 +478,9 @@ fn assemble(
             run_catches: gw.run_catches,
             wall_s,
             realtime_factor: if gw.train_wall_s > 0.0 { gw.train_sim_s / gw.train_wall_s } else { 0.0 },
-        })
+            at_target_s: gw.at_target_s,
+            link: gw.link,
+        }))
     };
     Ok(LaunchReport {
         run,

@@ -35,6 +35,8 @@ pub struct TimingReport {
     pub cycle_period: Option<Percentiles>,
     /// Processing time per stage, µs.
     pub processing: BTreeMap<String, Percentiles>,
+    /// Robot link round trip (hardware backend), µs.
+    pub link_round_trip: Option<Percentiles>,
     /// Deadline misses.
     pub misses: Misses,
     /// Every process's summary.
@@ -51,6 +53,7 @@ impl TimingReport {
             end_to_end: None,
             cycle_period: None,
             processing: BTreeMap::new(),
+            link_round_trip: None,
             misses: Misses::default(),
             processes: BTreeMap::new(),
         };
@@ -64,6 +67,7 @@ impl TimingReport {
                     }
                     Some(Metric::EndToEnd) => r.end_to_end = Some(*p),
                     Some(Metric::CyclePeriod) => r.cycle_period = Some(*p),
+                    Some(Metric::LinkRoundTrip) => r.link_round_trip = Some(*p),
                     Some(Metric::Processing) => {
                         r.processing.insert(s.process.clone(), *p);
                     }
@@ -117,6 +121,9 @@ impl TimingReport {
         }
         for (name, p) in &self.processing {
             row(&format!("processing {name}"), p);
+        }
+        if let Some(p) = &self.link_round_trip {
+            row("robot link round trip (10 Hz)", p);
         }
         let _ = writeln!(
             s,

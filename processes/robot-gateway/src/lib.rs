@@ -5,11 +5,15 @@
 //! - [`linear_world`]: robot and target on a 100 cm line.
 //! - [`schedule`]: the episodes of a run (evaluations, training, free run) and the paired trials.
 //! - [`process`]: the robot-gateway process (sim backend) that drives the pipeline's clock.
+//! - [`hardware`], [`process_hardware`]: the hardware backend: the TCP robot link and the process
+//!   around it.
 
 #![warn(missing_docs)]
 
+pub mod hardware;
 pub mod linear_world;
 pub mod process;
+pub mod process_hardware;
 pub mod schedule;
 
 pub use linear_world::{LinearWorld, Placement, WorldConfig};

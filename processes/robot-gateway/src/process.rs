@@ -48,6 +48,27 @@ pub struct Args {
     /// Wait for this many subscribers on the robot state before the first cycle.
     #[arg(long, default_value_t = 2)]
     pub expect_subscribers: usize,
+    /// sim: the simulated linear world; hardware: a robot over TCP (`--robot`), wall clock only.
+    #[arg(long, value_enum, default_value_t = Backend::Sim)]
+    pub backend: Backend,
+    /// The robot's address for the hardware backend.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub robot: Option<String>,
+    /// Range of the robot's ultrasonic sensors, cm: a reading at the range is nothing in range.
+    #[arg(long, default_value_t = 80.0)]
+    pub robot_range_cm: f32,
+    /// Hardware: end the run when the robot reports it is at its target (Table V trials).
+    #[arg(long)]
+    pub stop_at_target: bool,
+}
+
+/// Where the robot is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// The simulated linear world.
+    Sim,
+    /// A robot (or the emulator) over TCP.
+    Hardware,
 }
 
 #[derive(serde::Deserialize)]
@@ -94,6 +115,11 @@ pub struct GatewayResult {
     pub run_wall_s: f64,
     /// Whether the schedule ran to its end.
     pub complete: bool,
+    /// Hardware: the robot link's counters.
+    pub link: Option<crate::hardware::LinkCounters>,
+    /// Hardware: seconds from the start of the run until the robot reported being at its
+    /// target.
+    pub at_target_s: Option<f64>,
 }
 
 struct Gateway {
@@ -234,6 +260,9 @@ impl Gateway {
 
 /// Runs the process.
 pub fn run(args: &Args) -> Result<()> {
+    if args.backend == Backend::Hardware {
+        return crate::process_hardware::run(args);
+    }
     let common = &args.common;
     let cfg: WorldConfig = config_section(&common.config, "world")?;
     cfg.validate().map_err(anyhow::Error::msg)?;

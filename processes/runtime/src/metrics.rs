@@ -48,6 +48,20 @@ impl Metrics {
         self.record(metric, to_ns.saturating_sub(from_ns));
     }
 
+    /// Adds every histogram of `other` to this one.
+    pub fn absorb(&mut self, other: &Metrics) {
+        for (m, h) in &other.hist {
+            match self.hist.get_mut(m) {
+                Some(mine) => {
+                    let _ = mine.add(h);
+                }
+                None => {
+                    self.hist.insert(*m, h.clone());
+                }
+            }
+        }
+    }
+
     /// The histogram of `metric`, if anything was recorded.
     pub fn get(&self, metric: Metric) -> Option<&Histogram<u64>> {
         self.hist.get(&metric)

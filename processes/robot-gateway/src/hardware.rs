@@ -1,0 +1,250 @@
+//! The hardware backend's robot link: a TCP client of the robot (or `tct robot-emulator`)
+//! speaking `tct_interfaces::robot_link` at 10 Hz.
+//!
+//! Every link period it sends the motor command the pipeline asked for (the mean velocity of the
+//! 16 ms commands since the last send, so the robot covers the distance the brain intended) and
+//! waits up to one period for the robot's report; a report later than that is a 100 ms link
+//! deadline miss. It reconnects with backoff when the connection drops. Safety: when no motor
+//! command has come from the pipeline for two link periods it sends Stop instead, and it sends
+//! Stop when it shuts down; the robot's own watchdog covers a stalled link.
+
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream, ToSocketAddrs};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tct_interfaces::SensorReading;
+use tct_interfaces::msg::Metric;
+use tct_interfaces::robot_link::{Command, DecodeStats, Decoder, Frame, LINK_PERIOD_MS, Mode, Report, status};
+use tct_runtime::Metrics;
+
+/// Link counters, reported in the gateway's summary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkCounters {
+    /// Commands sent.
+    pub sent: u64,
+    /// Reports answered in time.
+    pub answered: u64,
+    /// 100 ms link deadline misses (no report within one link period).
+    pub deadline_misses: u64,
+    /// Connections made.
+    pub connects: u64,
+    /// Connections lost.
+    pub disconnects: u64,
+    /// Stop commands sent because the pipeline went quiet.
+    pub safety_stops: u64,
+    /// What the frame decoder threw away.
+    pub decode: DecodeStats,
+}
+
+/// What the link and the gateway's cycle share.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// The latest report and when it came.
+    pub latest: Option<(Report, Instant)>,
+    /// Sum of the velocities (cm/s) of the pipeline's commands since the last send.
+    pub velocity_sum: f64,
+    /// Their number.
+    pub velocity_count: u32,
+    /// The last velocity sent.
+    pub last_velocity: f64,
+    /// When the pipeline's last command came.
+    pub last_motor: Option<Instant>,
+    /// Counters.
+    pub counters: LinkCounters,
+    /// Link round-trip histogram.
+    pub metrics: Metrics,
+    /// Whether connected now.
+    pub connected: bool,
+    /// Whether the last command sent was a Stop.
+    pub stopped: bool,
+}
+
+/// A running link.
+#[derive(Debug)]
+pub struct Link {
+    /// Shared state.
+    pub shared: Arc<Mutex<Shared>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+fn lock(s: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
+    s.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl Link {
+    /// Starts the link to `robot` (`HOST:PORT`).
+    pub fn start(robot: &str) -> Result<Link> {
+        let addr: SocketAddr = robot
+            .to_socket_addrs()
+            .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
+            .next()
+            .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
+        let shared = Arc::new(Mutex::new(Shared::default()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
+            std::thread::spawn(move || run(addr, &shared, &stop))
+        };
+        Ok(Link { shared, stop, thread: Some(thread) })
+    }
+
+    /// Notes one of the pipeline's 16 ms commands.
+    pub fn command(&self, velocity_cm_s: f32) {
+        let mut s = lock(&self.shared);
+        s.velocity_sum += f64::from(velocity_cm_s);
+        s.velocity_count += 1;
+        s.last_motor = Some(Instant::now());
+    }
+
+    /// Stops the link (the robot is told to stop first).
+    pub fn shutdown(&mut self) -> LinkCounters {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        lock(&self.shared).counters
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// The reading a report carries: a distance at (or beyond) the range is nothing in range.
+pub fn reading(r: &Report, range_cm: f32) -> SensorReading {
+    let cm = |mm: u16| {
+        let d = f32::from(mm) / 10.0;
+        (d < range_cm - 0.05).then_some(d)
+    };
+    SensorReading { right_cm: cm(r.right_mm), left_cm: cm(r.left_mm) }
+}
+
+/// Whether the robot reports being at its target.
+pub fn at_target(r: &Report) -> bool {
+    r.status & status::AT_TARGET != 0
+}
+
+fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
+    let period = Duration::from_millis(LINK_PERIOD_MS);
+    let quiet = s.last_motor.is_none_or(|t| now - t > 2 * period);
+    if quiet && !s.stopped && s.last_motor.is_some() {
+        s.counters.safety_stops += 1;
+    }
+    s.stopped = quiet;
+    let v = if quiet {
+        0.0
+    } else if s.velocity_count > 0 {
+        s.velocity_sum / f64::from(s.velocity_count)
+    } else {
+        s.last_velocity
+    };
+    s.velocity_sum = 0.0;
+    s.velocity_count = 0;
+    s.last_velocity = v;
+    let mm = (v * 10.0).round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
+    Command {
+        seq,
+        mode: if quiet { Mode::Stop } else { Mode::Linear },
+        velocity_mm_s: mm,
+        left_mm_s: mm,
+        right_mm_s: mm,
+    }
+}
+
+fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
+    let period = Duration::from_millis(LINK_PERIOD_MS);
+    let mut backoff = Duration::from_millis(100);
+    let mut seq = 0u32;
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(mut stream) = TcpStream::connect_timeout(&addr, Duration::from_millis(500)) else {
+            std::thread::sleep(backoff);
+            backoff = (backoff * 2).min(Duration::from_secs(2));
+            continue;
+        };
+        backoff = Duration::from_millis(100);
+        let _ = stream.set_nodelay(true);
+        {
+            let mut s = lock(shared);
+            s.counters.connects += 1;
+            s.connected = true;
+        }
+        let mut decoder = Decoder::default();
+        let mut next = Instant::now();
+        let mut buf = [0u8; 512];
+        let ok = loop {
+            if stop.load(Ordering::Relaxed) {
+                seq = seq.wrapping_add(1);
+                let bye = Command { seq, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 };
+                let _ = stream.write_all(&Frame::Command(bye).encode());
+                break true;
+            }
+            let now = Instant::now();
+            if now < next {
+                std::thread::sleep(next - now);
+            }
+            next += period;
+            if next < Instant::now() {
+                next = Instant::now() + period;
+            }
+            seq = seq.wrapping_add(1);
+            let cmd = next_command(&mut lock(shared), seq, Instant::now());
+            let t0 = Instant::now();
+            if stream.write_all(&Frame::Command(cmd).encode()).is_err() {
+                break false;
+            }
+            lock(shared).counters.sent += 1;
+            // Wait up to one link period for the answer.
+            let deadline = t0 + period;
+            let mut answered = false;
+            let mut broken = false;
+            while !answered && Instant::now() < deadline {
+                let left = deadline.saturating_duration_since(Instant::now()).max(Duration::from_millis(1));
+                let _ = stream.set_read_timeout(Some(left));
+                match stream.read(&mut buf) {
+                    Ok(0) => {
+                        broken = true;
+                        break;
+                    }
+                    Ok(n) => decoder.push(&buf[..n]),
+                    Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
+                    Err(_) => {
+                        broken = true;
+                        break;
+                    }
+                }
+                while let Some(f) = decoder.next_frame() {
+                    if let Frame::Report(r) = f {
+                        let mut s = lock(shared);
+                        s.latest = Some((r, Instant::now()));
+                        if r.seq == seq {
+                            answered = true;
+                            s.counters.answered += 1;
+                            s.metrics.record(Metric::LinkRoundTrip, t0.elapsed().as_nanos() as u64);
+                        }
+                    }
+                }
+            }
+            {
+                let mut s = lock(shared);
+                s.counters.decode = decoder.stats;
+                if !answered {
+                    s.counters.deadline_misses += 1;
+                }
+            }
+            if broken {
+                break false;
+            }
+        };
+        let mut s = lock(shared);
+        s.connected = false;
+        if !ok {
+            s.counters.disconnects += 1;
+        }
+    }
+}
