@@ -448,7 +448,14 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
             if let Some(l) = &f.link {
                 println!(
                     "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {} safety stops, {} bad frames ({} bytes skipped)",
-                    l.sent, l.answered, l.deadline_misses, l.connects, l.disconnects, l.safety_stops, l.decode.rejected(), l.decode.skipped_bytes
+                    l.sent,
+                    l.answered,
+                    l.deadline_misses,
+                    l.connects,
+                    l.disconnects,
+                    l.safety_stops,
+                    l.decode.rejected(),
+                    l.decode.skipped_bytes
                 );
             }
         }

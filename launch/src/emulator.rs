@@ -220,7 +220,15 @@ impl Emulator {
     /// Puts the robot at the origin and the target `target_x_cm` to its right (negative: left).
     pub fn place(&self, target_x_cm: f32) {
         let mut s = lock(&self.state);
-        s.body = Body { x_cm: 0.0, y_cm: 0.0, heading: std::f32::consts::FRAC_PI_2, target_x_cm, target_y_cm: 0.0, wheels_cm_s: (0.0, 0.0), moving: false };
+        s.body = Body {
+            x_cm: 0.0,
+            y_cm: 0.0,
+            heading: std::f32::consts::FRAC_PI_2,
+            target_x_cm,
+            target_y_cm: 0.0,
+            wheels_cm_s: (0.0, 0.0),
+            moving: false,
+        };
         s.burst_until = None;
         s.reached = None;
         s.placed = Instant::now();
@@ -322,7 +330,8 @@ impl Emulator {
             while let Some(frame) = decoder.next_frame() {
                 let Frame::Command(c) = frame else { continue };
                 let report = self.apply(&c, cfg, top, &noise, rng);
-                let delay = cfg.latency_ms + if cfg.jitter_ms > 0.0 { rng.random_range(-cfg.jitter_ms..=cfg.jitter_ms) } else { 0.0 };
+                let delay = cfg.latency_ms
+                    + if cfg.jitter_ms > 0.0 { rng.random_range(-cfg.jitter_ms..=cfg.jitter_ms) } else { 0.0 };
                 if delay > 0.0 {
                     std::thread::sleep(Duration::from_secs_f64(delay / 1000.0));
                 }
@@ -346,7 +355,14 @@ impl Emulator {
     }
 
     /// Takes a command (starts a burst) and reads the sensors for the reply.
-    fn apply(&self, c: &Command, cfg: &EmulatorConfig, top: f32, noise: &Normal<f32>, rng: &mut Xoshiro256PlusPlus) -> Report {
+    fn apply(
+        &self,
+        c: &Command,
+        cfg: &EmulatorConfig,
+        top: f32,
+        noise: &Normal<f32>,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> Report {
         let now = Instant::now();
         let mut s = lock(&self.state);
         s.commands += 1;
@@ -379,7 +395,11 @@ impl Emulator {
         };
         let d = (dx * dx + dy * dy).sqrt();
         let read = |on_side: bool, rng: &mut Xoshiro256PlusPlus| -> u16 {
-            let v = if on_side && d <= cfg.range_cm { (d + noise.sample(rng)).clamp(0.0, cfg.range_cm) } else { cfg.range_cm };
+            let v = if on_side && d <= cfg.range_cm {
+                (d + noise.sample(rng)).clamp(0.0, cfg.range_cm)
+            } else {
+                cfg.range_cm
+            };
             (v * 10.0).round() as u16
         };
         let right_mm = read(lateral >= 0.0, rng);

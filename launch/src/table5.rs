@@ -166,8 +166,15 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
 /// Renders the table.
 pub fn table(t: &Table5) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "Table V through the hardware gateway and the robot emulator ({} trials each, timeout {:.0} s)", t.trials, t.timeout_s);
-    let _ = writeln!(s, "target          accomplishment time, s     timeouts | paper (Tabrizbot)   | link misses  cycle misses");
+    let _ = writeln!(
+        s,
+        "Table V through the hardware gateway and the robot emulator ({} trials each, timeout {:.0} s)",
+        t.trials, t.timeout_s
+    );
+    let _ = writeln!(
+        s,
+        "target          accomplishment time, s     timeouts | paper (Tabrizbot)   | link misses  cycle misses"
+    );
     for c in &t.conditions {
         let paper = match (c.paper_mean_s, c.paper_sd_s) {
             (Some(m), Some(sd)) => format!("{m:4.0} ± {sd:2.0}"),

@@ -243,7 +243,13 @@ impl Decoder {
                     // An unknown mode is read as the safe one.
                     _ => Mode::Stop,
                 };
-                Frame::Command(Command { seq, mode, velocity_mm_s: i16_at(2), left_mm_s: i16_at(4), right_mm_s: i16_at(6) })
+                Frame::Command(Command {
+                    seq,
+                    mode,
+                    velocity_mm_s: i16_at(2),
+                    left_mm_s: i16_at(4),
+                    right_mm_s: i16_at(6),
+                })
             } else {
                 Frame::Report(Report {
                     seq,

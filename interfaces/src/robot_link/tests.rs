@@ -131,7 +131,8 @@ fn pure_noise_never_panics_and_yields_nothing() {
 
 #[test]
 fn wire_format_is_pinned() {
-    let b = Frame::Command(Command { seq: 7, mode: Mode::Linear, velocity_mm_s: -120, left_mm_s: 0, right_mm_s: 0 }).encode();
+    let b = Frame::Command(Command { seq: 7, mode: Mode::Linear, velocity_mm_s: -120, left_mm_s: 0, right_mm_s: 0 })
+        .encode();
     assert_eq!(&b[..10], &[0x54, 0x52, 1, 1, 7, 0, 0, 0, 8, 0]);
     assert_eq!(&b[10..14], &[1, 0, 0x88, 0xFF]);
     assert_eq!(b.len(), 22);

@@ -132,7 +132,9 @@ pub fn at_target(r: &Report) -> bool {
 
 fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     let period = Duration::from_millis(LINK_PERIOD_MS);
-    let quiet = s.last_motor.is_none_or(|t| now - t > 2 * period);
+    // More than one link period without a command (six 16 ms cycles): the next send, at most
+    // one more period away, is a Stop, so the robot hears it within two link periods.
+    let quiet = s.last_motor.is_none_or(|t| now - t > period);
     if quiet && !s.stopped && s.last_motor.is_some() {
         s.counters.safety_stops += 1;
     }

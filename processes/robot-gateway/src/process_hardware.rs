@@ -96,7 +96,8 @@ pub fn run(args: &Args) -> Result<()> {
                 stopping = true;
                 s.episode = Episode { stop: 1, phase: Phase::Run as u8, seed: args.seed, ..Episode::default() };
             } else {
-                s.episode = Episode { start: u8::from(k == 0), phase: Phase::Run as u8, seed: args.seed, ..Episode::default() };
+                s.episode =
+                    Episode { start: u8::from(k == 0), phase: Phase::Run as u8, seed: args.seed, ..Episode::default() };
                 if let Some((r, _)) = latest {
                     s.set_reading(reading(&r, args.robot_range_cm));
                     let at = at_target(&r);

@@ -1,0 +1,214 @@
+//! The hardware path: the real pipeline with `--gateway hardware` talking over a real TCP socket
+//! to `tct robot-emulator`. Every test has its own iceoryx2 prefix, its own port and a hard
+//! timeout.
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::io::BufRead;
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tct_tests::{bin, code, pids_with, prefix, shm_files, signal, spawn_tct, stderr, wait_with_timeout};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+/// A running emulator: its address and the lines it printed.
+struct Emu {
+    child: Child,
+    addr: String,
+    lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl Emu {
+    fn start(listen: &str, extra: &[&str]) -> Emu {
+        let mut child = Command::new(bin("tct"))
+            .args(["robot-emulator", "--listen", listen, "--target-cm", "25"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn emulator");
+        let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let first = out.next().expect("a line").expect("utf8");
+        let addr = first.rsplit(' ').next().expect("address").to_string();
+        assert!(first.starts_with("robot emulator listening on"), "{first}");
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let l = Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for line in out.map_while(Result::ok) {
+                l.lock().expect("lock").push(line);
+            }
+        });
+        Emu { child, addr, lines }
+    }
+
+    fn saw(&self, what: &str) -> bool {
+        self.count(what) > 0
+    }
+
+    fn count(&self, what: &str) -> usize {
+        self.lines.lock().expect("lock").iter().filter(|l| l.contains(what)).count()
+    }
+
+    fn wait_for(&self, what: &str, limit: Duration) {
+        self.wait_for_nth(what, 1, limit);
+    }
+
+    fn wait_for_nth(&self, what: &str, n: usize, limit: Duration) {
+        let start = Instant::now();
+        while self.count(what) < n {
+            assert!(start.elapsed() < limit, "emulator never printed {what:?}: {:?}", self.lines.lock().expect("lock"));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    fn stop(mut self) {
+        signal(self.child.id() as i32, Signal::SIGINT);
+        let _ = self.child.wait();
+    }
+}
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
+}
+
+fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) -> Child {
+    spawn_tct(&[
+        "launch",
+        "--gateway",
+        "hardware",
+        "--robot",
+        addr,
+        "--clock",
+        "wall",
+        "--duration-s",
+        seconds,
+        "--prefix",
+        p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ])
+}
+
+fn link(r: &Value) -> &Value {
+    &r["link"]
+}
+
+#[test]
+fn the_graph_drives_the_emulator_over_tcp_and_reports_the_link() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("hw");
+    let emu = Emu::start("127.0.0.1:0", &[]);
+    let report = dir.path().join("r.json");
+    let out = wait_with_timeout(hardware_run(&p, &emu.addr, "3", &report), LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    let l = link(&r);
+    let sent = l["sent"].as_u64().expect("sent");
+    // 10 Hz for 3 s.
+    assert!((25..=35).contains(&sent), "{sent}");
+    assert!(l["answered"].as_u64().expect("answered") > 0);
+    assert_eq!(l["connects"].as_u64(), Some(1));
+    let rtt = &r["pipeline"]["link_round_trip"];
+    assert!(rtt["p99_us"].as_f64().is_some_and(|x| x > 0.0), "{rtt}");
+    assert!(r["pipeline"]["misses"]["link_100ms"].as_u64().is_some());
+    assert_eq!(r["pipeline"]["cycles"].as_u64(), Some(188));
+    assert!(emu.saw("host connected"));
+    emu.wait_for("host disconnected", Duration::from_secs(5));
+    emu.stop();
+    assert!(shm_files(&p).is_empty());
+}
+
+#[test]
+fn the_robot_is_told_to_stop_when_the_pipeline_stalls() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("stall");
+    let emu = Emu::start("127.0.0.1:0", &[]);
+    let report = dir.path().join("r.json");
+    let launcher = hardware_run(&p, &emu.addr, "60", &report);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    // Let commands flow, then freeze the brain: the pipeline stops producing commands.
+    std::thread::sleep(Duration::from_millis(1500));
+    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    assert_eq!(brain.len(), 1);
+    let before = emu.count("motors stopped: host");
+    signal(brain[0], Signal::SIGSTOP);
+    let frozen = Instant::now();
+    emu.wait_for_nth("motors stopped: host", before + 1, Duration::from_secs(5));
+    let waited = frozen.elapsed();
+    signal(brain[0], Signal::SIGCONT);
+    signal(launcher.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert!(link(&r)["safety_stops"].as_u64().expect("safety_stops") >= 1, "{r}");
+    eprintln!("stop reached the robot {waited:?} after the brain froze");
+    emu.stop();
+    assert!(shm_files(&p).is_empty());
+}
+
+#[test]
+fn the_robot_stops_when_the_pipeline_is_killed() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("dead");
+    let emu = Emu::start("127.0.0.1:0", &[]);
+    let report = dir.path().join("r.json");
+    let launcher = hardware_run(&p, &emu.addr, "60", &report);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(1000));
+    // Kill the whole graph without warning, the gateway first.
+    for pid in pids_with(&["robot-gateway", "--prefix", &p]) {
+        signal(pid, Signal::SIGKILL);
+    }
+    emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("robot-gateway stopped unexpectedly"), "{}", stderr(&out));
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+#[test]
+fn the_gateway_reconnects_after_the_emulator_restarts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("recon");
+    let emu = Emu::start("127.0.0.1:0", &[]);
+    let addr = emu.addr.clone();
+    let report = dir.path().join("r.json");
+    let launcher = hardware_run(&p, &addr, "8", &report);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(1000));
+    emu.stop();
+    std::thread::sleep(Duration::from_millis(500));
+    let emu = Emu::start(&addr, &[]);
+    emu.wait_for("host connected", Duration::from_secs(10));
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    let l = link(&r);
+    assert!(l["connects"].as_u64().expect("connects") >= 2, "{l}");
+    assert!(l["disconnects"].as_u64().expect("disconnects") >= 1, "{l}");
+    assert!(l["answered"].as_u64().expect("answered") > 0);
+    emu.stop();
+}
+
+#[test]
+fn corrupted_and_lost_frames_are_counted_and_skipped() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("junk");
+    let emu =
+        Emu::start("127.0.0.1:0", &["--corrupt", "0.3", "--loss", "0.1", "--jitter-ms", "5", "--latency-ms", "5"]);
+    let report = dir.path().join("r.json");
+    let out = wait_with_timeout(hardware_run(&p, &emu.addr, "5", &report), LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    let l = link(&r);
+    let d = &l["decode"];
+    let rejected = ["bad_version", "bad_header", "bad_checksum"].iter().map(|k| d[k].as_u64().expect(k)).sum::<u64>();
+    assert!(rejected + d["skipped_bytes"].as_u64().expect("skipped") > 0, "{l}");
+    assert!(l["deadline_misses"].as_u64().expect("misses") > 0, "{l}");
+    assert!(l["answered"].as_u64().expect("answered") > 10, "{l}");
+    assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
+    emu.stop();
+}
