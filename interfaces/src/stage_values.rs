@@ -45,9 +45,14 @@ pub struct DopamineRelease {
     pub amount: f32,
 }
 
-/// The command that moves the linear robot for one cycle.
+/// The command that moves the robot for one cycle: the linear robot takes the velocity, the
+/// differential-drive robot the two wheel speeds.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct MotorCommand {
     /// Signed velocity, cm/s; positive moves right.
     pub velocity_cm_s: f32,
+    /// Left wheel speed, cm/s (driven by PY_L).
+    pub left_cm_s: f32,
+    /// Right wheel speed, cm/s (driven by PY_R).
+    pub right_cm_s: f32,
 }

@@ -92,6 +92,9 @@ struct LaunchArgs {
     /// Parameter regime to start from.
     #[arg(long, value_enum, default_value = "tuned")]
     regime: Regime,
+    /// Which world the robot lives in (overrides the configuration's `world_kind`).
+    #[arg(long, value_enum)]
+    world: Option<robot_gateway::WorldKind>,
     /// Read the whole configuration from this TOML file instead.
     #[arg(long, value_name = "PATH", conflicts_with = "regime")]
     config: Option<PathBuf>,
@@ -326,6 +329,9 @@ struct ExperimentArgs {
     /// Parameter regime to start from.
     #[arg(long, value_enum, default_value = "tuned")]
     regime: Regime,
+    /// Which world the robot lives in (overrides the configuration's `world_kind`).
+    #[arg(long, value_enum)]
+    world: Option<robot_gateway::WorldKind>,
     /// Read the whole configuration from this TOML file (see --print-config) instead.
     #[arg(long, value_name = "PATH", conflicts_with = "regime")]
     config: Option<PathBuf>,
@@ -389,7 +395,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
-    let cfg = load_config(a.regime, a.config.as_deref())?;
+    let mut cfg = load_config(a.regime, a.config.as_deref())?;
+    if let Some(w) = a.world {
+        cfg.world_kind = w;
+    }
     let wall = a.clock == Clock::Wall;
     for (p, what) in [(&a.report, "--report"), (&a.save_brain, "--save-brain")] {
         if let Some(p) = p {
@@ -621,7 +630,10 @@ fn check_writable(path: &Path, what: &str) -> anyhow::Result<()> {
 }
 
 fn experiment_cmd(a: ExperimentArgs) -> anyhow::Result<()> {
-    let cfg = load_config(a.regime, a.config.as_deref())?;
+    let mut cfg = load_config(a.regime, a.config.as_deref())?;
+    if let Some(w) = a.world {
+        cfg.world_kind = w;
+    }
     if a.print_config {
         print!("{}", config_toml(&cfg)?);
         return Ok(());

@@ -4,7 +4,7 @@
 use crate::config::ExperimentConfig;
 use dopamine::Dopamine;
 use motor_command::MotorConfig;
-use robot_gateway::{LinearWorld, Placement};
+use robot_gateway::{Placement, World};
 use sensor_ingest::SensorIngest;
 use tct_brain::Brain;
 use tct_interfaces::stream_seed;
@@ -25,7 +25,7 @@ pub struct CycleResult {
 #[derive(Debug, Clone)]
 pub struct ClosedLoop {
     /// The world.
-    pub world: LinearWorld,
+    pub world: World,
     /// Sensor-ingest.
     pub sensor: SensorIngest,
     /// Dopamine.
@@ -39,7 +39,7 @@ impl ClosedLoop {
     /// Stages seeded from `seed` (one stream per stage).
     pub fn new(cfg: &ExperimentConfig, seed: u64) -> ClosedLoop {
         ClosedLoop {
-            world: LinearWorld::new(cfg.world, stream_seed(seed, streams::WORLD)),
+            world: World::new(cfg.world_kind, cfg.world, cfg.diff_drive, stream_seed(seed, streams::WORLD), true),
             sensor: SensorIngest::new(cfg.sensor, stream_seed(seed, streams::SENSOR)),
             dopamine: Dopamine::new(cfg.dopamine),
             motor: cfg.motor,

@@ -6,7 +6,7 @@
 
 use dopamine::DopamineConfig;
 use motor_command::MotorConfig;
-use robot_gateway::WorldConfig;
+use robot_gateway::{DiffDriveConfig, WorldConfig, WorldKind};
 use sensor_ingest::SensorConfig;
 use serde::{Deserialize, Serialize};
 use tct_brain::BrainConfig;
@@ -34,8 +34,14 @@ pub struct ExperimentConfig {
     pub dopamine: DopamineConfig,
     /// Readout.
     pub motor: MotorConfig,
-    /// World.
+    /// Which world the robot lives in.
+    #[serde(default)]
+    pub world_kind: WorldKind,
+    /// The linear world.
     pub world: WorldConfig,
+    /// The differential-drive world.
+    #[serde(default)]
+    pub diff_drive: DiffDriveConfig,
     /// Evaluation.
     pub eval: EvalConfig,
 }
@@ -61,7 +67,9 @@ impl Regime {
             sensor: SensorConfig::SIMULATION,
             dopamine: DopamineConfig::PAPER,
             motor: MotorConfig::LINEAR,
+            world_kind: WorldKind::Linear,
             world: WorldConfig::PAPER,
+            diff_drive: DiffDriveConfig::TABRIZBOT,
             eval: EvalConfig { timeout_s: 120.0 },
         };
         match self {
@@ -84,6 +92,7 @@ impl ExperimentConfig {
         self.dopamine.validate().map_err(anyhow::Error::msg)?;
         self.motor.validate().map_err(anyhow::Error::msg)?;
         self.world.validate().map_err(anyhow::Error::msg)?;
+        self.diff_drive.validate().map_err(anyhow::Error::msg)?;
         if !(self.eval.timeout_s > 0.0 && self.eval.timeout_s.is_finite()) {
             anyhow::bail!("eval.timeout_s must be > 0");
         }

@@ -51,25 +51,32 @@ pub fn table(r: &ExperimentReport) -> String {
         r.p_value_vs_control
     );
     let _ = writeln!(s);
-    let _ = writeln!(s, "pathway mean weight, mV   before   after | paper Fig. 6 (linear robot)");
+    // The paper: same-side pathways win for the linear robot (Fig. 6), crossed ones for a
+    // differential-drive robot (its left wheel must turn it towards a target on the right).
+    let crossed = r.config.world_kind == robot_gateway::WorldKind::DiffDrive;
+    let (robot, winner) = if crossed { ("diff-drive robot", "crossed") } else { ("linear robot", "same side") };
+    let _ = writeln!(s, "pathway mean weight, mV   before   after | paper ({robot})");
     for p in Pathway::ALL {
         let name = p.name();
         let after = r.weights_mv.get(name).copied().unwrap_or(f32::NAN);
         let before = r.weights_before_mv.get(name).copied().unwrap_or(f32::NAN);
-        let same = p.is_same_side();
+        let wins = p.is_same_side() != crossed;
         let _ = writeln!(
             s,
             "  {name:<22} {before:7.3} {after:7.3} | {}",
-            if same { "same side: ends stronger" } else { "opposite side: ends weaker" }
+            if wins { format!("{winner}: ends stronger") } else { "ends weaker".to_string() }
         );
     }
     let w = &r.weights_mv;
     let get = |k: &str| w.get(k).copied().unwrap_or(f32::NAN);
-    let right_ok = get("TCR_R->PY_R") > get("TCR_R->PY_L");
-    let left_ok = get("TCR_L->PY_L") > get("TCR_L->PY_R");
+    let (right_ok, left_ok) = if crossed {
+        (get("TCR_R->PY_L") > get("TCR_R->PY_R"), get("TCR_L->PY_R") > get("TCR_L->PY_L"))
+    } else {
+        (get("TCR_R->PY_R") > get("TCR_R->PY_L"), get("TCR_L->PY_L") > get("TCR_L->PY_R"))
+    };
     let _ = writeln!(
         s,
-        "  same side stronger: right sensor {}, left sensor {}",
+        "  {winner} stronger: right sensor {}, left sensor {}",
         if right_ok { "yes" } else { "no" },
         if left_ok { "yes" } else { "no" }
     );

@@ -57,6 +57,48 @@ fn lockstep_pipeline_gives_the_one_process_answer() {
     assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
 }
 
+#[test]
+fn the_diff_drive_world_also_gives_the_one_process_answer() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("dd");
+    let report = dir.path().join("launch.json");
+    let json = dir.path().join("exp.json");
+    let common = ["--world", "diff-drive", "--seed", "4", "--train-s", "120", "--eval-trials", "2", "-q"];
+    let mut args = vec!["launch", "--prefix", &p, "--report", report.to_str().expect("utf8")];
+    args.extend(common);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let mut args = vec!["experiment", "--json", json.to_str().expect("utf8")];
+    args.extend(common);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let (l, e) = (read_json(&report), read_json(&json));
+    assert_eq!(e["config"]["world_kind"], "diff-drive");
+    assert_eq!(l["weights_sha256"], e["weights_sha256"]);
+    for phase in ["before", "after", "control"] {
+        assert_eq!(l[phase]["times_s"], e[phase]["times_s"], "{phase}");
+    }
+    // A different world is a different run.
+    let linear = dir.path().join("lin.json");
+    let out = tct_timeout(
+        &[
+            "experiment",
+            "--json",
+            linear.to_str().expect("utf8"),
+            "--seed",
+            "4",
+            "--train-s",
+            "120",
+            "--eval-trials",
+            "2",
+            "-q",
+        ],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert_ne!(read_json(&linear)["weights_sha256"], e["weights_sha256"]);
+}
+
 fn wait_until_running(p: &str, child: &mut std::process::Child) {
     let start = Instant::now();
     while pids_with(&["robot-gateway", "--prefix", p]).is_empty() {

@@ -16,13 +16,17 @@ pub struct MotorFrame {
     pub velocity_cm_s: f32,
     /// `SP_PY_R − SP_PY_L`, the spike difference the velocity came from.
     pub spike_difference: i32,
+    /// Left wheel speed, cm/s (differential drive).
+    pub left_cm_s: f32,
+    /// Right wheel speed, cm/s (differential drive).
+    pub right_cm_s: f32,
 }
 
 impl MotorFrame {
     /// As the world takes it.
     pub fn command(&self) -> MotorCommand {
-        MotorCommand { velocity_cm_s: self.velocity_cm_s }
+        MotorCommand { velocity_cm_s: self.velocity_cm_s, left_cm_s: self.left_cm_s, right_cm_s: self.right_cm_s }
     }
 }
 
-message!(MotorFrame, "tct::MotorFrame", 48, 8);
+message!(MotorFrame, "tct::MotorFrame", 56, 8);

@@ -56,7 +56,7 @@ fn every_frame_round_trips_whatever_the_chunking() {
 #[test]
 fn damaged_frames_are_counted_and_skipped_and_the_good_ones_survive() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
-    for case in 0..3000 {
+    for case in 0..20_000 {
         let mut bytes = Vec::new();
         let mut good = Vec::new();
         let mut damaged = 0u64;
@@ -72,9 +72,13 @@ fn damaged_frames_are_counted_and_skipped_and_the_good_ones_survive() {
                     b[i] ^= 1 << rng.random_range(0..8);
                     damaged += 1;
                 }
-                // Truncated: the frame stops early and the next one starts.
+                // Truncated: the frame stops early and the next one starts. It loses at least
+                // five bytes: a frame missing only k ≤ 4 bytes of its CRC is accepted, intact,
+                // when the next k bytes happen to equal them (probability 2^-8k), and the next
+                // frame then loses those bytes; no byte-stream framing can tell that case from
+                // a complete frame (docs/robot-link.md).
                 3 => {
-                    b.truncate(rng.random_range(1..b.len()));
+                    b.truncate(rng.random_range(1..b.len() - 4));
                     damaged += 1;
                 }
                 // Another protocol version.

@@ -17,15 +17,43 @@ pub struct MotorConfig {
     pub gain_cm_s_per_spike: f32,
     /// Top speed, cm/s.
     pub max_speed_cm_s: f32,
+    /// Differential drive: cm/s of a wheel per spike of its PY half in one cycle.
+    #[serde(default = "default_wheel_gain")]
+    pub wheel_gain_cm_s_per_spike: f32,
+    /// Differential drive: top wheel speed, cm/s.
+    #[serde(default = "default_wheel_max")]
+    pub max_wheel_cm_s: f32,
+}
+
+fn default_wheel_gain() -> f32 {
+    MotorConfig::LINEAR.wheel_gain_cm_s_per_spike
+}
+
+fn default_wheel_max() -> f32 {
+    MotorConfig::LINEAR.max_wheel_cm_s
 }
 
 impl MotorConfig {
-    /// The linear robot of the simulation (SPEC: 2 cm/s per spike, top speed 20 cm/s).
-    pub const LINEAR: MotorConfig = MotorConfig { gain_cm_s_per_spike: 2.0, max_speed_cm_s: 20.0 };
+    /// The linear robot of the simulation (SPEC: 2 cm/s per spike, top speed 20 cm/s); for the
+    /// differential drive 0.6 cm/s of a wheel per spike of its PY half, up to 60 cm/s (about 27
+    /// cm/s per wheel at the untrained ~46 spikes per cycle; 0.3 and 20 gave 13 catches in 3000 s
+    /// of training against 19, seed 1).
+    pub const LINEAR: MotorConfig = MotorConfig {
+        gain_cm_s_per_spike: 2.0,
+        max_speed_cm_s: 20.0,
+        wheel_gain_cm_s_per_spike: 0.6,
+        max_wheel_cm_s: 60.0,
+    };
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.gain_cm_s_per_spike >= 0.0 && self.max_speed_cm_s >= 0.0 && self.max_speed_cm_s.is_finite()) {
+        if !(self.gain_cm_s_per_spike >= 0.0
+            && self.max_speed_cm_s >= 0.0
+            && self.max_speed_cm_s.is_finite()
+            && self.wheel_gain_cm_s_per_spike >= 0.0
+            && self.max_wheel_cm_s >= 0.0
+            && self.max_wheel_cm_s.is_finite())
+        {
             return Err(format!("motor config out of range: {self:?}"));
         }
         Ok(())
@@ -35,7 +63,8 @@ impl MotorConfig {
     pub fn command(&self, spikes: &CycleSpikes) -> MotorCommand {
         let diff = spikes.of(Group::PyR) as f32 - spikes.of(Group::PyL) as f32;
         let v = (diff * self.gain_cm_s_per_spike).clamp(-self.max_speed_cm_s, self.max_speed_cm_s);
-        MotorCommand { velocity_cm_s: v }
+        let wheel = |g: Group| (spikes.of(g) as f32 * self.wheel_gain_cm_s_per_spike).min(self.max_wheel_cm_s);
+        MotorCommand { velocity_cm_s: v, left_cm_s: wheel(Group::PyL), right_cm_s: wheel(Group::PyR) }
     }
 }
 

@@ -31,11 +31,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Metric::HopBrainMotor,
         |s| {
             let spikes = s.spikes();
+            let cmd = cfg.command(&spikes);
             MotorFrame {
                 header: s.header,
                 episode: s.episode,
-                velocity_cm_s: cfg.command(&spikes).velocity_cm_s,
+                velocity_cm_s: cmd.velocity_cm_s,
                 spike_difference: spikes.of(Group::PyR) as i32 - spikes.of(Group::PyL) as i32,
+                left_cm_s: cmd.left_cm_s,
+                right_cm_s: cmd.right_cm_s,
             }
         },
         || serde_json::json!({}),

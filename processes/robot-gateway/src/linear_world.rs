@@ -205,20 +205,20 @@ mod tests {
     fn robot_moves_stops_at_the_ends_and_catches() {
         let mut w = LinearWorld::new(WorldConfig::PAPER, 2);
         w.place(Placement { robot_cm: 99.9, target_cm: 10.0 });
-        w.advance(MotorCommand { velocity_cm_s: 20.0 });
+        w.advance(MotorCommand { velocity_cm_s: 20.0, ..MotorCommand::default() });
         assert_eq!(w.placement().robot_cm, 100.0, "stops at the right end");
         w.place(Placement { robot_cm: 0.1, target_cm: 50.0 });
-        w.advance(MotorCommand { velocity_cm_s: -20.0 });
+        w.advance(MotorCommand { velocity_cm_s: -20.0, ..MotorCommand::default() });
         assert_eq!(w.placement().robot_cm, 0.0, "stops at the left end");
         w.place(Placement { robot_cm: 50.0, target_cm: 50.2 });
-        let out = w.advance(MotorCommand { velocity_cm_s: 20.0 });
+        let out = w.advance(MotorCommand { velocity_cm_s: 20.0, ..MotorCommand::default() });
         assert_eq!(out.caught_after_cycles, Some(1), "passed over within the cycle");
         let p = w.placement();
         assert!((p.robot_cm - p.target_cm).abs() >= 2.0 - 1e-4, "a new target appeared away from the robot");
         assert_eq!(w.target_age_cycles(), 0);
         // 20 cm/s for one 16 ms cycle is 0.32 cm.
         w.place(Placement { robot_cm: 50.0, target_cm: 80.0 });
-        w.advance(MotorCommand { velocity_cm_s: 20.0 });
+        w.advance(MotorCommand { velocity_cm_s: 20.0, ..MotorCommand::default() });
         assert!((w.placement().robot_cm - 50.32).abs() < 1e-4);
     }
 

@@ -7,7 +7,7 @@
 //! the last velocity).
 
 use crate::schedule::{EpisodeSpec, ScheduleOptions, schedule};
-use crate::{LinearWorld, WorldConfig};
+use crate::{DiffDriveConfig, World, WorldConfig, WorldKind};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -124,11 +124,13 @@ pub struct GatewayResult {
 
 struct Gateway {
     cfg: WorldConfig,
+    kind: WorldKind,
+    diff: DiffDriveConfig,
     seed: u64,
     episodes: Vec<EpisodeSpec>,
     next_episode: usize,
     current: Option<EpisodeSpec>,
-    world: LinearWorld,
+    world: World,
     ep_cycle: u64,
     ep_start: Instant,
     start_flag: bool,
@@ -152,11 +154,11 @@ impl Gateway {
         self.last_cmd = MotorCommand::default();
         match self.current {
             Some(EpisodeSpec::Trial { placement, seed, .. }) => {
-                self.world = LinearWorld::new(self.cfg, stream_seed(seed, streams::WORLD));
+                self.world = World::new(self.kind, self.cfg, self.diff, stream_seed(seed, streams::WORLD), true);
                 self.world.place(placement);
             }
             Some(EpisodeSpec::Train { .. } | EpisodeSpec::Run { .. }) => {
-                self.world = LinearWorld::new(self.cfg, stream_seed(self.seed, streams::WORLD));
+                self.world = World::new(self.kind, self.cfg, self.diff, stream_seed(self.seed, streams::WORLD), true);
             }
             None => {}
         }
@@ -266,6 +268,9 @@ pub fn run(args: &Args) -> Result<()> {
     let common = &args.common;
     let cfg: WorldConfig = config_section(&common.config, "world")?;
     cfg.validate().map_err(anyhow::Error::msg)?;
+    let world_kind: WorldKind = config_section(&common.config, "world_kind")?;
+    let diff: DiffDriveConfig = config_section(&common.config, "diff_drive")?;
+    diff.validate().map_err(anyhow::Error::msg)?;
     let eval: EvalSection = config_section(&common.config, "eval")?;
     anyhow::ensure!(args.train_s >= 0.0 && args.duration_s >= 0.0, "--train-s and --duration-s must be >= 0");
     let episodes = schedule(
@@ -290,11 +295,13 @@ pub fn run(args: &Args) -> Result<()> {
     let mut idle = IdleGuard::new(common);
     let mut gw = Gateway {
         cfg,
+        kind: world_kind,
+        diff,
         seed: args.seed,
         episodes,
         next_episode: 0,
         current: None,
-        world: LinearWorld::new(cfg, stream_seed(args.seed, streams::WORLD)),
+        world: World::new(world_kind, cfg, diff, stream_seed(args.seed, streams::WORLD), true),
         ep_cycle: 0,
         ep_start: Instant::now(),
         start_flag: true,
