@@ -397,7 +397,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     let mut cfg = load_config(a.regime, a.config.as_deref())?;
     if let Some(w) = a.world {
-        cfg.world_kind = w;
+        // A configuration file is taken as written; a named regime adapts to the world.
+        cfg = if a.config.is_some() { ExperimentConfig { world_kind: w, ..cfg } } else { cfg.for_world(w) };
     }
     let wall = a.clock == Clock::Wall;
     for (p, what) in [(&a.report, "--report"), (&a.save_brain, "--save-brain")] {
@@ -632,7 +633,8 @@ fn check_writable(path: &Path, what: &str) -> anyhow::Result<()> {
 fn experiment_cmd(a: ExperimentArgs) -> anyhow::Result<()> {
     let mut cfg = load_config(a.regime, a.config.as_deref())?;
     if let Some(w) = a.world {
-        cfg.world_kind = w;
+        // A configuration file is taken as written; a named regime adapts to the world.
+        cfg = if a.config.is_some() { ExperimentConfig { world_kind: w, ..cfg } } else { cfg.for_world(w) };
     }
     if a.print_config {
         print!("{}", config_toml(&cfg)?);

@@ -84,7 +84,24 @@ impl Regime {
     }
 }
 
+/// Learning rate of the tuned regime in the differential-drive world. Catches are some twelve
+/// times rarer there than on the line (178 against 2210 in 12 000 s, seed 1), so each one has
+/// to teach more: at the linear 1/32 the crossed pathways led by only 0.03-0.06 mV after
+/// 12 000 s and the catch time did not improve; 1/8 and 1/4 were tried on 6000 s (33 % and
+/// 32 % faster, crossed lead 0.19-0.42 mV), 1/4 kept.
+pub const DIFF_DRIVE_LEARNING_RATE: f32 = 0.25;
+
 impl ExperimentConfig {
+    /// The configuration for `kind`: the world switched, and for the differential drive the
+    /// tuned regime's learning rate raised to [`DIFF_DRIVE_LEARNING_RATE`].
+    pub fn for_world(mut self, kind: WorldKind) -> ExperimentConfig {
+        self.world_kind = kind;
+        if kind == WorldKind::DiffDrive && self.regime == "tuned" {
+            self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
+        }
+        self
+    }
+
     /// Checks every stage's values.
     pub fn validate(&self) -> anyhow::Result<()> {
         self.brain.validate()?;

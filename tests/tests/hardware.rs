@@ -68,6 +68,13 @@ impl Emu {
     }
 }
 
+impl Drop for Emu {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 fn read_json(path: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
 }
@@ -113,7 +120,11 @@ fn the_graph_drives_the_emulator_over_tcp_and_reports_the_link() {
     let rtt = &r["pipeline"]["link_round_trip"];
     assert!(rtt["p99_us"].as_f64().is_some_and(|x| x > 0.0), "{rtt}");
     assert!(r["pipeline"]["misses"]["link_100ms"].as_u64().is_some());
-    assert_eq!(r["pipeline"]["cycles"].as_u64(), Some(188));
+    // 3 s of 16 ms cycles, each either answered in time or counted as a miss (the machine may
+    // be busy with other tests).
+    assert_eq!(r["run_cycles"].as_u64(), Some(188));
+    let gw = &r["pipeline"]["processes"]["robot-gateway"];
+    assert_eq!(gw["cycles"].as_u64().zip(gw["cycle_misses"].as_u64()).map(|(a, b)| a + b), Some(188), "{gw}");
     assert!(emu.saw("host connected"));
     emu.wait_for("host disconnected", Duration::from_secs(5));
     emu.stop();

@@ -23,6 +23,10 @@ pub struct MotorConfig {
     /// Differential drive: top wheel speed, cm/s.
     #[serde(default = "default_wheel_max")]
     pub max_wheel_cm_s: f32,
+    /// Differential drive: spikes per cycle subtracted from each PY half before the gain (a
+    /// wheel turns backwards below it).
+    #[serde(default)]
+    pub wheel_offset_spikes: f32,
 }
 
 fn default_wheel_gain() -> f32 {
@@ -41,8 +45,9 @@ impl MotorConfig {
     pub const LINEAR: MotorConfig = MotorConfig {
         gain_cm_s_per_spike: 2.0,
         max_speed_cm_s: 20.0,
-        wheel_gain_cm_s_per_spike: 0.6,
-        max_wheel_cm_s: 60.0,
+        wheel_gain_cm_s_per_spike: 1.5,
+        max_wheel_cm_s: 40.0,
+        wheel_offset_spikes: 40.0,
     };
 
     /// Checks ranges.
@@ -52,7 +57,8 @@ impl MotorConfig {
             && self.max_speed_cm_s.is_finite()
             && self.wheel_gain_cm_s_per_spike >= 0.0
             && self.max_wheel_cm_s >= 0.0
-            && self.max_wheel_cm_s.is_finite())
+            && self.max_wheel_cm_s.is_finite()
+            && self.wheel_offset_spikes.is_finite())
         {
             return Err(format!("motor config out of range: {self:?}"));
         }
@@ -63,7 +69,10 @@ impl MotorConfig {
     pub fn command(&self, spikes: &CycleSpikes) -> MotorCommand {
         let diff = spikes.of(Group::PyR) as f32 - spikes.of(Group::PyL) as f32;
         let v = (diff * self.gain_cm_s_per_spike).clamp(-self.max_speed_cm_s, self.max_speed_cm_s);
-        let wheel = |g: Group| (spikes.of(g) as f32 * self.wheel_gain_cm_s_per_spike).min(self.max_wheel_cm_s);
+        let wheel = |g: Group| {
+            ((spikes.of(g) as f32 - self.wheel_offset_spikes) * self.wheel_gain_cm_s_per_spike)
+                .clamp(-self.max_wheel_cm_s, self.max_wheel_cm_s)
+        };
         MotorCommand { velocity_cm_s: v, left_cm_s: wheel(Group::PyL), right_cm_s: wheel(Group::PyR) }
     }
 }

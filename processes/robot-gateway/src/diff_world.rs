@@ -28,6 +28,9 @@ pub struct DiffDriveConfig {
     pub catch_radius_cm: f32,
     /// Nearest a new target appears, cm.
     pub min_distance_cm: f32,
+    /// Farthest a new target appears, cm (at most the sensor range).
+    #[serde(default = "default_max_distance")]
+    pub max_distance_cm: f32,
     /// A target not sensed for this long is replaced during training, s (0: never).
     pub lost_after_s: f32,
 }
@@ -41,6 +44,7 @@ impl DiffDriveConfig {
         sensor_range_cm: 80.0,
         catch_radius_cm: 10.0,
         min_distance_cm: 15.0,
+        max_distance_cm: 43.0,
         lost_after_s: 10.0,
     };
 
@@ -48,6 +52,7 @@ impl DiffDriveConfig {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.wheel_base_cm > 0.0
             && self.sensor_range_cm > self.min_distance_cm
+            && self.max_distance_cm > self.min_distance_cm
             && self.min_distance_cm > self.catch_radius_cm
             && self.catch_radius_cm > 0.0
             && self.lost_after_s >= 0.0)
@@ -56,6 +61,10 @@ impl DiffDriveConfig {
         }
         Ok(())
     }
+}
+
+fn default_max_distance() -> f32 {
+    DiffDriveConfig::TABRIZBOT.max_distance_cm
 }
 
 impl Default for DiffDriveConfig {
@@ -105,7 +114,7 @@ impl DiffWorld {
     /// the same trial set as the linear world.
     pub fn place(&mut self, p: Placement) {
         let d = p.target_cm - p.robot_cm;
-        let reach = self.cfg.sensor_range_cm * 0.95;
+        let reach = self.cfg.max_distance_cm.min(self.cfg.sensor_range_cm * 0.95);
         let d = d.signum() * d.abs().clamp(self.cfg.min_distance_cm, reach);
         self.x = 0.0;
         self.y = 0.0;
@@ -119,7 +128,8 @@ impl DiffWorld {
     /// A new target around the robot: side first, then distance and bearing on that side.
     fn respawn(&mut self) {
         let right = self.rng.random::<bool>();
-        let d = self.rng.random_range(self.cfg.min_distance_cm..self.cfg.sensor_range_cm * 0.95);
+        let far = self.cfg.max_distance_cm.min(self.cfg.sensor_range_cm * 0.95);
+        let d = self.rng.random_range(self.cfg.min_distance_cm..far);
         // Bearing from straight ahead, 10°..170° towards the chosen side.
         let off = self.rng.random_range(10f32.to_radians()..170f32.to_radians());
         let a = if right { self.heading - off } else { self.heading + off };

@@ -48,6 +48,12 @@ pub struct Shared {
     pub velocity_sum: f64,
     /// Their number.
     pub velocity_count: u32,
+    /// Sums of the left and right wheel speeds (cm/s) since the last send.
+    pub wheel_sum: (f64, f64),
+    /// The last wheel speeds sent.
+    pub last_wheels: (f64, f64),
+    /// Send wheel speeds (differential drive) instead of one velocity.
+    pub wheels: bool,
     /// The last velocity sent.
     pub last_velocity: f64,
     /// When the pipeline's last command came.
@@ -76,14 +82,15 @@ fn lock(s: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 }
 
 impl Link {
-    /// Starts the link to `robot` (`HOST:PORT`).
-    pub fn start(robot: &str) -> Result<Link> {
+    /// Starts the link to `robot` (`HOST:PORT`); `wheels` sends each wheel's speed
+    /// (differential drive) instead of one velocity.
+    pub fn start(robot: &str, wheels: bool) -> Result<Link> {
         let addr: SocketAddr = robot
             .to_socket_addrs()
             .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
             .next()
             .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
-        let shared = Arc::new(Mutex::new(Shared::default()));
+        let shared = Arc::new(Mutex::new(Shared { wheels, ..Shared::default() }));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
@@ -93,9 +100,11 @@ impl Link {
     }
 
     /// Notes one of the pipeline's 16 ms commands.
-    pub fn command(&self, velocity_cm_s: f32) {
+    pub fn command(&self, cmd: tct_interfaces::MotorCommand) {
         let mut s = lock(&self.shared);
-        s.velocity_sum += f64::from(velocity_cm_s);
+        s.velocity_sum += f64::from(cmd.velocity_cm_s);
+        s.wheel_sum.0 += f64::from(cmd.left_cm_s);
+        s.wheel_sum.1 += f64::from(cmd.right_cm_s);
         s.velocity_count += 1;
         s.last_motor = Some(Instant::now());
     }
@@ -139,24 +148,26 @@ fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
         s.counters.safety_stops += 1;
     }
     s.stopped = quiet;
-    let v = if quiet {
-        0.0
+    let (v, wl, wr) = if quiet {
+        (0.0, 0.0, 0.0)
     } else if s.velocity_count > 0 {
-        s.velocity_sum / f64::from(s.velocity_count)
+        let n = f64::from(s.velocity_count);
+        (s.velocity_sum / n, s.wheel_sum.0 / n, s.wheel_sum.1 / n)
     } else {
-        s.last_velocity
+        (s.last_velocity, s.last_wheels.0, s.last_wheels.1)
     };
     s.velocity_sum = 0.0;
+    s.wheel_sum = (0.0, 0.0);
     s.velocity_count = 0;
     s.last_velocity = v;
-    let mm = (v * 10.0).round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
-    Command {
-        seq,
-        mode: if quiet { Mode::Stop } else { Mode::Linear },
-        velocity_mm_s: mm,
-        left_mm_s: mm,
-        right_mm_s: mm,
-    }
+    s.last_wheels = (wl, wr);
+    let mm = |x: f64| (x * 10.0).round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
+    let mode = match (quiet, s.wheels) {
+        (true, _) => Mode::Stop,
+        (false, false) => Mode::Linear,
+        (false, true) => Mode::Wheels,
+    };
+    Command { seq, mode, velocity_mm_s: mm(v), left_mm_s: mm(wl), right_mm_s: mm(wr) }
 }
 
 fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
@@ -248,5 +259,52 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
         if !ok {
             s.counters.disconnects += 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn push(s: &mut Shared, v: f32, l: f32, r: f32, at: Instant) {
+        s.velocity_sum += f64::from(v);
+        s.wheel_sum.0 += f64::from(l);
+        s.wheel_sum.1 += f64::from(r);
+        s.velocity_count += 1;
+        s.last_motor = Some(at);
+    }
+
+    #[test]
+    fn the_link_sends_the_mean_command_and_stops_when_the_pipeline_is_quiet() {
+        let t0 = Instant::now();
+        let mut s = Shared::default();
+        // Nothing from the pipeline yet: Stop, not counted as a safety stop.
+        assert_eq!(next_command(&mut s, 1, t0).mode, Mode::Stop);
+        assert_eq!(s.counters.safety_stops, 0);
+        push(&mut s, 10.0, 0.0, 0.0, t0);
+        push(&mut s, 20.0, 0.0, 0.0, t0);
+        let c = next_command(&mut s, 2, t0);
+        assert_eq!((c.mode, c.velocity_mm_s), (Mode::Linear, 150));
+        // No new command, still within one period: the last velocity again.
+        let c = next_command(&mut s, 3, t0 + Duration::from_millis(50));
+        assert_eq!((c.mode, c.velocity_mm_s), (Mode::Linear, 150));
+        // Quiet for more than one period: Stop, counted once.
+        let late = t0 + Duration::from_millis(150);
+        assert_eq!(next_command(&mut s, 4, late).mode, Mode::Stop);
+        assert_eq!(next_command(&mut s, 5, late).mode, Mode::Stop);
+        assert_eq!(s.counters.safety_stops, 1);
+        // Differential drive: each wheel's mean.
+        let mut w = Shared { wheels: true, ..Shared::default() };
+        push(&mut w, 0.0, 4.0, 8.0, t0);
+        push(&mut w, 0.0, 6.0, 12.0, t0);
+        let c = next_command(&mut w, 1, t0);
+        assert_eq!((c.mode, c.left_mm_s, c.right_mm_s), (Mode::Wheels, 50, 100));
+    }
+
+    #[test]
+    fn a_reading_at_the_range_is_nothing_in_range() {
+        let r = Report { seq: 1, right_mm: 800, left_mm: 253, status: status::AT_TARGET, robot_ms: 0 };
+        assert_eq!(reading(&r, 80.0), SensorReading { right_cm: None, left_cm: Some(25.3) });
+        assert!(at_target(&r));
     }
 }

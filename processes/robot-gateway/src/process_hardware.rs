@@ -34,7 +34,8 @@ pub fn run(args: &Args) -> Result<()> {
     let mut metrics = Metrics::default();
     let mut idle = IdleGuard::new(common);
     let mut c = Counters::default();
-    let mut link = Link::start(robot)?;
+    let world_kind: crate::WorldKind = tct_runtime::config_section(&common.config, "world_kind")?;
+    let mut link = Link::start(robot, world_kind == crate::WorldKind::DiffDrive)?;
     tct_runtime::announce_ready(kind);
     let wait_start = Instant::now();
     while tx.subscribers() < args.expect_subscribers {
@@ -64,7 +65,7 @@ pub fn run(args: &Args) -> Result<()> {
             if awaiting == Some(m.header.cycle) {
                 awaiting = None;
                 metrics.record_span(Metric::EndToEnd, m.header.sample_ns, now);
-                link.command(m.velocity_cm_s);
+                link.command(m.command());
                 c.cycles += 1;
                 c.last = m.header;
             } else {
