@@ -12,6 +12,7 @@
 //! - [`msg`]: the shared-memory messages of the pipeline, one type per file.
 //! - [`services`]: every service, its message type, publisher and subscribers.
 //! - [`robot_link`]: the framed TCP protocol between the host and the robot.
+//! - [`zenoh_keys`]: the zenoh key expressions.
 //! - [`seeds`]: `stream_seed` and the named generator streams.
 
 #![warn(missing_docs)]
@@ -23,6 +24,7 @@ pub mod seeds;
 pub mod services;
 pub mod stage_values;
 pub mod timing;
+pub mod zenoh_keys;
 
 pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};
 pub use seeds::{stream_seed, streams};

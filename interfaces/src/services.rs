@@ -16,13 +16,13 @@ pub struct ServiceSpec {
     pub name: &'static str,
     /// Message type name.
     pub type_name: &'static str,
-    /// The publisher (`None`: every process publishes).
+    /// The publisher (`None`: every pipeline process publishes).
     pub publisher: Option<ProcessKind>,
     /// The subscribing processes (the launcher also subscribes to the stats services).
     pub subscribers: &'static [ProcessKind],
 }
 
-use ProcessKind::{Dopamine, MotorCommand, RobotGateway, SensorIngest, TctBrain};
+use ProcessKind::{Dopamine, MotorCommand, RobotGateway, SensorIngest, TctBrain, ZenohBridge};
 
 /// Robot state from the gateway.
 pub const ROBOT_STATE: ServiceSpec = ServiceSpec {
@@ -30,7 +30,7 @@ pub const ROBOT_STATE: ServiceSpec = ServiceSpec {
     name: "tct/robot_state",
     type_name: RobotState::TYPE_NAME,
     publisher: Some(RobotGateway),
-    subscribers: &[SensorIngest, Dopamine],
+    subscribers: &[SensorIngest, Dopamine, ZenohBridge],
 };
 /// TCR currents from sensor-ingest.
 pub const SENSOR_FRAME: ServiceSpec = ServiceSpec {
@@ -46,7 +46,7 @@ pub const REWARD: ServiceSpec = ServiceSpec {
     name: "tct/reward",
     type_name: RewardSignal::TYPE_NAME,
     publisher: Some(Dopamine),
-    subscribers: &[TctBrain],
+    subscribers: &[TctBrain, ZenohBridge],
 };
 /// Spike counts from the brain.
 pub const SPIKES: ServiceSpec = ServiceSpec {
@@ -54,7 +54,7 @@ pub const SPIKES: ServiceSpec = ServiceSpec {
     name: "tct/spikes",
     type_name: SpikeCounts::TYPE_NAME,
     publisher: Some(TctBrain),
-    subscribers: &[MotorCommand],
+    subscribers: &[MotorCommand, ZenohBridge],
 };
 /// Motor command to the gateway.
 pub const MOTOR: ServiceSpec = ServiceSpec {
@@ -62,7 +62,7 @@ pub const MOTOR: ServiceSpec = ServiceSpec {
     name: "tct/motor",
     type_name: MotorFrame::TYPE_NAME,
     publisher: Some(MotorCommand),
-    subscribers: &[RobotGateway],
+    subscribers: &[RobotGateway, ZenohBridge],
 };
 /// Brain statistics.
 pub const BRAIN_STATS: ServiceSpec = ServiceSpec {
@@ -70,7 +70,7 @@ pub const BRAIN_STATS: ServiceSpec = ServiceSpec {
     name: "tct/brain_stats",
     type_name: BrainStats::TYPE_NAME,
     publisher: Some(TctBrain),
-    subscribers: &[],
+    subscribers: &[ZenohBridge],
 };
 /// Per-process timing statistics.
 pub const PROCESS_STATS: ServiceSpec = ServiceSpec {
@@ -78,7 +78,7 @@ pub const PROCESS_STATS: ServiceSpec = ServiceSpec {
     name: "tct/process_stats",
     type_name: ProcessStats::TYPE_NAME,
     publisher: None,
-    subscribers: &[],
+    subscribers: &[ZenohBridge],
 };
 
 /// `tct bench latency`: the ping of the raw iceoryx2 baseline (not part of the graph).
@@ -108,7 +108,13 @@ pub fn by_key(key: &str) -> Option<&'static ServiceSpec> {
 
 /// The services a process publishes.
 pub fn published_by(p: ProcessKind) -> Vec<&'static ServiceSpec> {
-    SERVICES.iter().filter(|s| s.publisher.is_none_or(|x| x == p)).collect()
+    SERVICES
+        .iter()
+        .filter(|s| match s.publisher {
+            Some(x) => x == p,
+            None => ProcessKind::PIPELINE.contains(&p),
+        })
+        .collect()
 }
 
 /// The services a process subscribes to.
@@ -122,10 +128,13 @@ mod tests {
 
     #[test]
     fn every_process_has_inputs_and_outputs_and_keys_are_unique() {
-        for p in ProcessKind::ALL {
+        for p in ProcessKind::PIPELINE {
             assert!(!subscribed_by(p).is_empty(), "{p:?}");
             assert!(published_by(p).len() >= 2, "{p:?}");
         }
+        // The bridge listens to every service and publishes none of them.
+        assert_eq!(subscribed_by(ProcessKind::ZenohBridge).len(), SERVICES.len() - 1);
+        assert!(published_by(ProcessKind::ZenohBridge).is_empty());
         let mut keys: Vec<_> = SERVICES.iter().map(|s| s.key).collect();
         keys.sort();
         keys.dedup();

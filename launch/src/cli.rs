@@ -33,6 +33,9 @@ enum Command {
     /// (lockstep clock) or drive the robot in real time (wall clock); print the result and the
     /// latency/deadline report.
     Launch(Box<LaunchArgs>),
+    /// Watch a running graph over zenoh (alive processes, cycle rate, latency, misses, the
+    /// brain's weights and rates, the robot); read-only.
+    Monitor(MonitorArgs),
     /// Benchmarks: `tct bench latency` measures a raw iceoryx2 ping-pong and the pipeline's
     /// per-hop and end-to-end latency in one run.
     #[command(subcommand)]
@@ -101,6 +104,18 @@ struct LaunchArgs {
     /// Network description instead of the shipped Table III file.
     #[arg(long, value_name = "PATH")]
     network: Option<PathBuf>,
+    /// Robot id of the zenoh keys (`tct/<ID>/...`), what `tct monitor --robot` asks for.
+    #[arg(long, default_value = "tct")]
+    robot_id: String,
+    /// Where the zenoh bridge listens (repeatable).
+    #[arg(long, value_name = "ENDPOINT", default_value = "tcp/0.0.0.0:7447")]
+    zenoh_listen: Vec<String>,
+    /// Whom the zenoh bridge connects to (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+    /// Do not start the graph's zenoh bridge.
+    #[arg(long)]
+    no_bridge: bool,
     /// iceoryx2 prefix of the run: graphs under different prefixes never see each other.
     #[arg(long, default_value = "tct_")]
     prefix: String,
@@ -245,6 +260,25 @@ struct Table5Args {
     faults: EmulatorFaults,
 }
 
+#[derive(Debug, Args)]
+struct MonitorArgs {
+    /// The graph's zenoh endpoint (repeatable).
+    #[arg(long, value_name = "ENDPOINT", default_value = "tcp/127.0.0.1:7447")]
+    connect: Vec<String>,
+    /// Robot id (`tct launch --robot-id`).
+    #[arg(long, default_value = "tct")]
+    robot: String,
+    /// One snapshot, then exit.
+    #[arg(long)]
+    once: bool,
+    /// Print the snapshot as JSON.
+    #[arg(long)]
+    json: bool,
+    /// How long each snapshot watches the data keys, s.
+    #[arg(long, default_value_t = 1.5)]
+    window_s: f64,
+}
+
 #[derive(Debug, Subcommand)]
 enum BenchCommand {
     /// Raw iceoryx2 ping-pong between two processes (the baseline), then the pipeline in
@@ -382,6 +416,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Experiment(a) => experiment_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Launch(a) => launch_cmd(*a),
+        Command::Monitor(a) => monitor_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Bench(BenchCommand::Latency(a)) => latency_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Bench(BenchCommand::Pong { prefix, spin }) => bench::pong(&prefix, spin).map(|()| ExitCode::SUCCESS),
         Command::RobotEmulator(a) => emulator_cmd(a).map(|()| ExitCode::SUCCESS),
@@ -417,6 +452,10 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         gateway: a.gateway,
         robot: a.robot,
         stop_at_target: false,
+        bridge: !a.no_bridge,
+        robot_id: a.robot_id,
+        zenoh_listen: a.zenoh_listen,
+        zenoh_connect: a.zenoh_connect,
         clock: a.clock,
         seed: a.seed,
         train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
@@ -514,6 +553,38 @@ fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
     }
     print!("{}", bench::table(&b));
     Ok(())
+}
+
+fn monitor_cmd(a: MonitorArgs) -> anyhow::Result<()> {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    if !tct_interfaces::zenoh_keys::valid_robot(&a.robot) {
+        bail!("--robot {:?}: letters, digits, '-' and '_' only", a.robot);
+    }
+    if !(a.window_s > 0.0) {
+        bail!("--window-s must be > 0");
+    }
+    let window = std::time::Duration::from_secs_f64(a.window_s);
+    let session = crate::monitor::session(&a.connect)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+    }
+    loop {
+        let snap = crate::monitor::snapshot(&session, &a.robot, window)?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&snap)?);
+        } else {
+            if !a.once {
+                print!("\x1b[2J\x1b[H");
+            }
+            print!("{}", crate::monitor::render(&snap));
+        }
+        std::io::stdout().flush()?;
+        if a.once || stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+    }
 }
 
 fn emulator_cmd(a: EmulatorArgs) -> anyhow::Result<()> {

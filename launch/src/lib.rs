@@ -8,6 +8,7 @@
 //! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
 //! - [`emulator`]: `tct robot-emulator`, the Tabrizbot's firmware over TCP.
 //! - [`table5`]: `tct table5`, the paper's hardware experiment through the emulator.
+//! - [`monitor`]: `tct monitor`, the graph seen over zenoh.
 //! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
 //! - [`report`]: the result table; [`stats`]: the paired t-test; [`summary`]: many runs in one
 //!   table.
@@ -21,6 +22,7 @@ pub mod config;
 pub mod emulator;
 pub mod evaluation;
 pub mod experiment;
+pub mod monitor;
 pub mod pipeline;
 pub mod report;
 pub mod stats;

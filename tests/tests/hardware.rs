@@ -82,6 +82,7 @@ fn read_json(path: &std::path::Path) -> Value {
 fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) -> Child {
     spawn_tct(&[
         "launch",
+        "--no-bridge",
         "--gateway",
         "hardware",
         "--robot",

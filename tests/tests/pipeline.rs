@@ -19,7 +19,7 @@ fn lockstep_pipeline_gives_the_one_process_answer() {
     let report = dir.path().join("launch.json");
     let json = dir.path().join("exp.json");
     let common = ["--seed", "11", "--train-s", "300", "--eval-trials", "3", "-q"];
-    let mut args = vec!["launch", "--prefix", &p, "--report", report.to_str().expect("utf8")];
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", report.to_str().expect("utf8")];
     args.extend(common);
     let out = tct_timeout(&args, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
@@ -64,7 +64,7 @@ fn the_diff_drive_world_also_gives_the_one_process_answer() {
     let report = dir.path().join("launch.json");
     let json = dir.path().join("exp.json");
     let common = ["--world", "diff-drive", "--seed", "4", "--train-s", "120", "--eval-trials", "2", "-q"];
-    let mut args = vec!["launch", "--prefix", &p, "--report", report.to_str().expect("utf8")];
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", report.to_str().expect("utf8")];
     args.extend(common);
     let out = tct_timeout(&args, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
@@ -122,6 +122,7 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     std::fs::write(&graph, pinned).expect("write");
     let mut child = spawn_tct(&[
         "launch",
+        "--no-bridge",
         graph.to_str().expect("utf8"),
         "--prefix",
         &p,
@@ -156,7 +157,8 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
 #[test]
 fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let p = prefix("kill");
-    let mut child = spawn_tct(&["launch", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
+    let mut child =
+        spawn_tct(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
     wait_until_running(&p, &mut child);
     let brain = pids_with(&["tct-brain", "--prefix", &p]);
     assert_eq!(brain.len(), 1, "{brain:?}");
@@ -189,13 +191,16 @@ fn a_bad_graph_is_refused_before_anything_starts() {
     ] {
         let bad = dir.path().join("bad.toml");
         std::fs::write(&bad, text.replacen(from, to, 1)).expect("write");
-        let out = tct_timeout(&["launch", bad.to_str().expect("utf8"), "--prefix", &p, "--train-s", "10", "-q"], LIMIT);
+        let out = tct_timeout(
+            &["launch", "--no-bridge", bad.to_str().expect("utf8"), "--prefix", &p, "--train-s", "10", "-q"],
+            LIMIT,
+        );
         assert_eq!(code(out.status), 1);
         assert!(stderr(&out).contains(message), "{from} -> {to}: {}", stderr(&out));
         assert!(pids_with(&["--prefix", &p]).is_empty());
         assert!(shm_files(&p).is_empty());
     }
-    let out = tct_timeout(&["launch", "/nonexistent/graph.toml", "--prefix", &p, "-q"], LIMIT);
+    let out = tct_timeout(&["launch", "--no-bridge", "/nonexistent/graph.toml", "--prefix", &p, "-q"], LIMIT);
     assert_eq!(code(out.status), 1);
     assert!(stderr(&out).contains("reading graph /nonexistent/graph.toml"), "{}", stderr(&out));
 }
@@ -208,6 +213,7 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
     let out = tct_timeout(
         &[
             "launch",
+            "--no-bridge",
             "--prefix",
             &p,
             "--seed",
@@ -227,6 +233,7 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
     let out = tct_timeout(
         &[
             "launch",
+            "--no-bridge",
             "--prefix",
             &p,
             "--clock",

@@ -16,16 +16,28 @@ pub enum ProcessKind {
     TctBrain = 3,
     /// Motor-command.
     MotorCommand = 4,
+    /// The zenoh bridge (optional in a graph).
+    ZenohBridge = 5,
 }
 
 impl ProcessKind {
-    /// Every process, in start order.
-    pub const ALL: [ProcessKind; 5] = [
+    /// The five processes every graph needs.
+    pub const PIPELINE: [ProcessKind; 5] = [
         ProcessKind::RobotGateway,
         ProcessKind::SensorIngest,
         ProcessKind::Dopamine,
         ProcessKind::TctBrain,
         ProcessKind::MotorCommand,
+    ];
+
+    /// Every process a graph can have.
+    pub const ALL: [ProcessKind; 6] = [
+        ProcessKind::RobotGateway,
+        ProcessKind::SensorIngest,
+        ProcessKind::Dopamine,
+        ProcessKind::TctBrain,
+        ProcessKind::MotorCommand,
+        ProcessKind::ZenohBridge,
     ];
 
     /// Its binary and graph name.
@@ -36,6 +48,7 @@ impl ProcessKind {
             ProcessKind::Dopamine => "dopamine",
             ProcessKind::TctBrain => "tct-brain",
             ProcessKind::MotorCommand => "motor-command",
+            ProcessKind::ZenohBridge => "zenoh-bridge",
         }
     }
 

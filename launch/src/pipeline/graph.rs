@@ -154,7 +154,7 @@ impl Graph {
             }
             nodes.push(Node { kind, decl: p.clone() });
         }
-        for kind in ProcessKind::ALL {
+        for kind in ProcessKind::PIPELINE {
             if !nodes.iter().any(|n| n.kind == kind) {
                 bail!("the graph has no {} process; the pipeline needs all of them", kind.name());
             }
@@ -188,7 +188,8 @@ mod tests {
     #[test]
     fn the_default_graph_is_valid_and_starts_the_gateway_last() {
         let g = Graph::parse(DEFAULT_GRAPH).unwrap_or_else(|e| panic!("{e:#}"));
-        assert_eq!(g.nodes.len(), 5);
+        assert_eq!(g.nodes.len(), 6);
+        assert_eq!(g.nodes.first().map(|n| n.kind), Some(ProcessKind::ZenohBridge));
         assert_eq!(g.nodes.last().map(|n| n.kind), Some(ProcessKind::RobotGateway));
     }
 

@@ -47,6 +47,14 @@ pub struct LaunchOptions {
     pub robot: Option<String>,
     /// Hardware: end the run when the robot reports it is at its target.
     pub stop_at_target: bool,
+    /// Run the graph's zenoh bridge (if the graph has one).
+    pub bridge: bool,
+    /// Robot id of the zenoh keys (`tct/<robot>/...`).
+    pub robot_id: String,
+    /// Where the bridge's zenoh session listens.
+    pub zenoh_listen: Vec<String>,
+    /// Whom it connects to.
+    pub zenoh_connect: Vec<String>,
     /// Clock.
     pub clock: Clock,
     /// Seed.
@@ -215,6 +223,15 @@ fn process_args(o: &LaunchOptions, kind: ProcessKind, brain_path: &std::path::Pa
                 a.extend(["--network".into(), p.display().to_string()]);
             }
         }
+        ProcessKind::ZenohBridge => {
+            a.extend(["--robot".into(), o.robot_id.clone()]);
+            for e in &o.zenoh_listen {
+                a.extend(["--zenoh-listen".into(), e.clone()]);
+            }
+            for e in &o.zenoh_connect {
+                a.extend(["--zenoh-connect".into(), e.clone()]);
+            }
+        }
         _ => {}
     }
     a
@@ -327,7 +344,7 @@ fn supervise(
     let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
     let bar = progress_bar(o);
     let mut procs: Vec<Running> = Vec::new();
-    for node in &graph.nodes {
+    for node in graph.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
         let summary = run_dir.join(format!("{}.json", node.kind.name()));
         let _ = std::fs::remove_file(&summary);
         let mut args = common_args(o, config_path, &summary);

@@ -1,0 +1,193 @@
+//! `tct monitor`: watch a running graph over zenoh, from this host or another. Read-only: it
+//! declares no publisher, only queries and subscribers.
+
+use anyhow::Result;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::time::{Duration, Instant};
+use tct_interfaces::msg::{BrainStats, Phase, RobotState};
+use tct_interfaces::{GROUPS, Pathway, zenoh_keys};
+use zenoh::Wait;
+use zenoh_bridge::{Status, decode, zenoh_config};
+
+/// What the brain reported last.
+#[derive(Debug, Clone, Serialize)]
+pub struct BrainView {
+    /// Simulated time, s.
+    pub sim_s: f64,
+    /// Phase.
+    pub phase: String,
+    /// The four pathway weights, mV.
+    pub weights_mv: BTreeMap<&'static str, f32>,
+    /// Firing rate per group, Hz.
+    pub rates_hz: BTreeMap<&'static str, f32>,
+    /// Mean phasic dopamine.
+    pub dopamine: f32,
+}
+
+/// What the robot reported last.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotView {
+    /// Cycle.
+    pub cycle: u64,
+    /// Robot position, cm.
+    pub robot_cm: f32,
+    /// Target position, cm.
+    pub target_cm: f32,
+    /// Right and left readings, cm (null: nothing in range).
+    pub right_cm: Option<f32>,
+    /// Left reading.
+    pub left_cm: Option<f32>,
+    /// Catches so far.
+    pub catches: u64,
+}
+
+/// One look at the graph.
+#[derive(Debug, Clone, Serialize)]
+pub struct Snapshot {
+    /// Robot id.
+    pub robot: String,
+    /// Processes with a liveliness token.
+    pub alive: Vec<String>,
+    /// Their status.
+    pub processes: BTreeMap<String, Status>,
+    /// Cycles per second seen on the robot state.
+    pub cycle_rate_hz: Option<f64>,
+    /// The brain.
+    pub brain: Option<BrainView>,
+    /// The robot.
+    pub robot_state: Option<RobotView>,
+    /// Payloads on the watched keys that did not decode.
+    pub undecodable: u64,
+}
+
+/// Opens a read-only session to `connect`.
+pub fn session(connect: &[String]) -> Result<zenoh::Session> {
+    let cfg = zenoh_config(None, "peer", &[], connect)?;
+    zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+}
+
+/// Takes one snapshot, watching the data keys for `window`.
+pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Snapshot> {
+    let err = |e: zenoh::Error| anyhow::anyhow!("zenoh: {e}");
+    let brain_sub = s.declare_subscriber(zenoh_keys::topic(robot, "brain_stats")).wait().map_err(err)?;
+    let robot_sub = s.declare_subscriber(zenoh_keys::topic(robot, "robot_state")).wait().map_err(err)?;
+    let start = Instant::now();
+    let mut brain: Option<BrainStats> = None;
+    let mut first: Option<(u64, Instant)> = None;
+    let mut last: Option<(RobotState, Instant)> = None;
+    let mut undecodable = 0;
+    while start.elapsed() < window {
+        if let Ok(Some(sample)) = brain_sub.recv_timeout(Duration::from_millis(5)) {
+            match decode::<BrainStats>(&sample.payload().to_bytes()) {
+                Ok(b) => brain = Some(b),
+                Err(_) => undecodable += 1,
+            }
+        }
+        while let Ok(Some(sample)) = robot_sub.try_recv() {
+            match decode::<RobotState>(&sample.payload().to_bytes()) {
+                Ok(r) => {
+                    first.get_or_insert((r.header.cycle, Instant::now()));
+                    last = Some((r, Instant::now()));
+                }
+                Err(_) => undecodable += 1,
+            }
+        }
+    }
+    let mut alive: Vec<String> = Vec::new();
+    let replies =
+        s.liveliness().get(format!("tct/{robot}/alive/*")).timeout(Duration::from_secs(2)).wait().map_err(err)?;
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result() {
+            alive.push(sample.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string());
+        }
+    }
+    alive.sort();
+    let mut processes = BTreeMap::new();
+    let replies = s.get(format!("tct/{robot}/status/*")).timeout(Duration::from_secs(2)).wait().map_err(err)?;
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result()
+            && let Ok(st) = serde_json::from_slice::<Status>(&sample.payload().to_bytes())
+        {
+            processes.insert(st.process.clone(), st);
+        }
+    }
+    let cycle_rate_hz = match (first, &last) {
+        (Some((c0, t0)), Some((r, t1))) if *t1 > t0 => Some((r.header.cycle - c0) as f64 / (*t1 - t0).as_secs_f64()),
+        _ => None,
+    };
+    Ok(Snapshot {
+        robot: robot.into(),
+        alive,
+        processes,
+        cycle_rate_hz,
+        brain: brain.map(|b| BrainView {
+            sim_s: b.sim_s,
+            phase: Phase::from_u8(b.phase).map_or("unknown", Phase::name).into(),
+            weights_mv: Pathway::ALL.iter().map(|p| p.name()).zip(b.weights_mv).collect(),
+            rates_hz: GROUPS.iter().map(|g| g.name()).zip(b.rates_hz).collect(),
+            dopamine: b.dopamine,
+        }),
+        robot_state: last.map(|(r, _)| {
+            let reading = r.reading();
+            RobotView {
+                cycle: r.header.cycle,
+                robot_cm: r.robot_cm,
+                target_cm: r.target_cm,
+                right_cm: reading.right_cm,
+                left_cm: reading.left_cm,
+                catches: r.catches,
+            }
+        }),
+        undecodable,
+    })
+}
+
+/// Renders a snapshot for the terminal.
+pub fn render(s: &Snapshot) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "tct monitor  robot {}  alive: {}",
+        s.robot,
+        if s.alive.is_empty() { "none".into() } else { s.alive.join(", ") }
+    );
+    if let Some(r) = s.cycle_rate_hz {
+        let _ = writeln!(o, "cycle rate {r:.1} Hz");
+    }
+    let _ = writeln!(
+        o,
+        "{:15} {:>10} {:>8} {:>8} {:>8}  latency µs p50/p99/p99.9",
+        "process", "cycles", "misses", "link", "dropped"
+    );
+    for (name, st) in &s.processes {
+        let lat: Vec<String> =
+            st.metrics.iter().map(|(m, v)| format!("{m} {:.0}/{:.0}/{:.0}", v[0], v[2], v[3])).collect();
+        let _ = writeln!(
+            o,
+            "{:15} {:>10} {:>8} {:>8} {:>8}  {}",
+            name,
+            st.cycles,
+            st.cycle_misses,
+            st.link_misses,
+            st.dropped,
+            lat.join("; ")
+        );
+    }
+    if let Some(b) = &s.brain {
+        let w: Vec<String> = b.weights_mv.iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
+        let r: Vec<String> = b.rates_hz.iter().map(|(k, v)| format!("{k} {v:.1}")).collect();
+        let _ = writeln!(o, "brain  {} {:.0} s  dopamine {:.4}", b.phase, b.sim_s, b.dopamine);
+        let _ = writeln!(o, "  weights mV: {}", w.join(", "));
+        let _ = writeln!(o, "  rates Hz: {}", r.join(", "));
+    }
+    if let Some(r) = &s.robot_state {
+        let _ = writeln!(
+            o,
+            "robot  cycle {}  at {:.1} cm, target {:.1} cm, right {:?}, left {:?}, {} catches",
+            r.cycle, r.robot_cm, r.target_cm, r.right_cm, r.left_cm, r.catches
+        );
+    }
+    o
+}

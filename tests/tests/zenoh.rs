@@ -1,0 +1,81 @@
+//! The zenoh bridge and `tct monitor`, over real zenoh sessions on loopback TCP. Every test has
+//! its own iceoryx2 prefix, its own zenoh port and a hard timeout.
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::time::{Duration, Instant};
+use tct_tests::{code, pids_with, prefix, signal, spawn_tct, stderr, stdout, tct_timeout, wait_with_timeout};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+fn monitor(endpoint: &str, robot: &str) -> Value {
+    let out = tct_timeout(
+        &["monitor", "--connect", endpoint, "--robot", robot, "--once", "--json", "--window-s", "1.0"],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    serde_json::from_str(&stdout(&out)).expect("monitor json")
+}
+
+fn alive(v: &Value) -> Vec<String> {
+    v["alive"].as_array().expect("alive").iter().map(|x| x.as_str().expect("name").to_string()).collect()
+}
+
+#[test]
+fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
+    let p = prefix("zmon");
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut launcher = spawn_tct(&[
+        "launch",
+        "--prefix",
+        &p,
+        "--robot-id",
+        "bot7",
+        "--zenoh-listen",
+        &endpoint,
+        "--train-s",
+        "100000",
+        "--eval-trials",
+        "0",
+        "-q",
+    ]);
+    let start = Instant::now();
+    while pids_with(&["robot-gateway", "--prefix", &p]).is_empty() {
+        assert!(launcher.try_wait().expect("try_wait").is_none(), "launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Statistics are published once a second.
+    std::thread::sleep(Duration::from_millis(2500));
+    let snap = monitor(&endpoint, "bot7");
+    let names = alive(&snap);
+    for p in ["robot-gateway", "sensor-ingest", "dopamine", "tct-brain", "motor-command"] {
+        assert!(names.iter().any(|n| n == p), "{p} not alive: {names:?}");
+        let st = &snap["processes"][p];
+        assert!(st["cycles"].as_u64().is_some_and(|c| c > 0), "{p}: {st}");
+    }
+    assert!(snap["cycle_rate_hz"].as_f64().is_some_and(|r| r > 0.0), "{snap}");
+    assert_eq!(snap["brain"]["phase"], "train");
+    assert_eq!(snap["brain"]["weights_mv"].as_object().map(|o| o.len()), Some(4));
+    assert!(snap["robot_state"]["cycle"].as_u64().is_some_and(|c| c > 0));
+    assert_eq!(snap["undecodable"].as_u64(), Some(0));
+    // Another robot id sees nothing.
+    assert!(alive(&monitor(&endpoint, "other")).is_empty());
+    // Hold the launcher so it cannot react, kill one process, look again.
+    signal(launcher.id() as i32, Signal::SIGSTOP);
+    let motor = pids_with(&["motor-command", "--prefix", &p]);
+    assert_eq!(motor.len(), 1);
+    signal(motor[0], Signal::SIGKILL);
+    std::thread::sleep(Duration::from_millis(1000));
+    let names = alive(&monitor(&endpoint, "bot7"));
+    assert!(!names.iter().any(|n| n == "motor-command"), "{names:?}");
+    assert!(names.iter().any(|n| n == "tct-brain"), "{names:?}");
+    signal(launcher.id() as i32, Signal::SIGCONT);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+}
