@@ -263,3 +263,33 @@ pub fn run(args: &Args) -> Result<()> {
     let _ = session.close().wait();
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn payloads_round_trip_and_malformed_ones_are_refused() {
+        let mut m = RobotState::default();
+        m.header.cycle = 42;
+        m.robot_cm = 12.5;
+        m.catches = 3;
+        let bytes = encode(&m).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(bytes[0], zenoh_keys::PAYLOAD_VERSION);
+        assert_eq!(decode::<RobotState>(&bytes).ok(), Some(m));
+        // Every truncation, another version, trailing bytes, garbage, empty.
+        for n in 0..bytes.len() {
+            assert!(decode::<RobotState>(&bytes[..n]).is_err(), "truncated to {n}");
+        }
+        let mut v2 = bytes.clone();
+        v2[0] = 2;
+        assert!(decode::<RobotState>(&v2).is_err());
+        let mut long = bytes.clone();
+        long.push(0);
+        assert!(decode::<RobotState>(&long).is_err());
+        assert!(decode::<RobotState>(&[1, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0x7F]).is_err());
+        // A valid payload of another type is not this type.
+        let spikes = encode(&SpikeCounts::default()).unwrap_or_else(|e| panic!("{e}"));
+        assert!(decode::<BrainStats>(&spikes).is_err());
+    }
+}
