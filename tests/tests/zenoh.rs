@@ -79,3 +79,35 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
     let out = wait_with_timeout(launcher, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
 }
+
+#[test]
+fn a_run_with_the_bridge_ends_by_itself() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("zend");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let report = dir.path().join("r.json");
+    let out = tct_timeout(
+        &[
+            "launch",
+            "--prefix",
+            &p,
+            "--zenoh-listen",
+            &endpoint,
+            "--seed",
+            "3",
+            "--train-s",
+            "30",
+            "--eval-trials",
+            "1",
+            "-q",
+            "--report",
+            report.to_str().expect("utf8"),
+        ],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(r["outcome"], "finished");
+    assert_eq!(r["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+}

@@ -366,16 +366,27 @@ fn supervise(
     let mut failure: Option<String> = None;
     let mut train_base: Option<f64> = None;
     let mut last_phase = u8::MAX;
+    let mut aux_stopped = false;
     while procs.iter().any(|p| p.status.is_none()) {
+        // The bridge serves the pipeline: once the five are gone, it is told to stop too.
+        if !aux_stopped && procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).all(|p| p.status.is_some())
+        {
+            aux_stopped = true;
+            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+                let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p.child.id() as i32), Signal::SIGINT);
+            }
+        }
         if stop.load(Ordering::Relaxed) && outcome == Outcome::Finished {
             outcome = Outcome::Interrupted;
             bar.set_prefix("stopping");
             supervisor::signal_all(&mut procs, Signal::SIGINT);
         }
         for (kind, status) in supervisor::reap(&mut procs)? {
+            // The bridge may be stopped by the launcher itself once the pipeline is done.
             let finished_ok = status.success()
-                && Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
-                    .is_ok_and(|s| s.ended == "finished");
+                && (kind == ProcessKind::ZenohBridge
+                    || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
+                        .is_ok_and(|s| s.ended == "finished"));
             if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {
                 failure = Some(format!("{} stopped unexpectedly ({})", kind.name(), describe(status)));
                 outcome = Outcome::Failed;

@@ -219,8 +219,10 @@ pub fn run(args: &Args) -> Result<()> {
         &stats.rx.listener,
     ];
     let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
+    let mut stopped = false;
     let mut step = || -> Result<Flow> {
-        let mut got = robot_state.drain(|_| {})?;
+        // The schedule's stop message ends the bridge with the graph.
+        let mut got = robot_state.drain(|s| stopped |= s.episode.stops())?;
         got |= reward.drain(|_| {})?;
         got |= spikes.drain(|_| {})?;
         got |= motor.drain(|_| {})?;
@@ -256,11 +258,18 @@ pub fn run(args: &Args) -> Result<()> {
                 }
             }
         }
+        if stopped {
+            return Ok(Flow::Stop);
+        }
         Ok(Flow::Continue { wake_at: Some(next_poll), got_input: got })
     };
-    let _ = el.run(&ipc, &listeners, &mut step)?;
+    let ended = el.run(&ipc, &listeners, &mut step)?;
     drop(tokens);
     let _ = session.close().wait();
+    if let Some(path) = &common.summary {
+        tct_runtime::Summary::new(ProcessKind::ZenohBridge.name(), ended.name(), &tct_runtime::Metrics::default())
+            .write(path)?;
+    }
     Ok(())
 }
 
