@@ -2,20 +2,8 @@
 //! bridged services, `tct/<robot>/alive/<process>` for the liveliness tokens and
 //! `tct/<robot>/status/<process>` for the status queryables.
 
-use crate::services::{self, ServiceSpec};
-
 /// The first byte of every bridged payload: the encoding version (postcard of the message).
 pub const PAYLOAD_VERSION: u8 = 1;
-
-/// Services the bridge forwards by default, with their topic.
-pub const FORWARDED: [(&ServiceSpec, &str); 6] = [
-    (&services::ROBOT_STATE, "robot_state"),
-    (&services::REWARD, "reward"),
-    (&services::SPIKES, "spikes"),
-    (&services::MOTOR, "motor"),
-    (&services::BRAIN_STATS, "brain_stats"),
-    (&services::PROCESS_STATS, "process_stats"),
-];
 
 /// `tct/<robot>/<topic>`.
 pub fn topic(robot: &str, topic: &str) -> String {

@@ -255,15 +255,6 @@ pub fn clean_prefix(prefix: &str) -> Result<usize> {
     Ok(n)
 }
 
-/// Files under `/dev/shm` whose name starts with `prefix`.
-pub fn shm_files(prefix: &str) -> Vec<String> {
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten().map(|e| e.file_name().to_string_lossy().to_string()).filter(|n| n.starts_with(prefix)).collect()
-        })
-        .unwrap_or_default()
-}
-
 /// Runs the graph. Returns the report (when the processes got far enough to write one) and
 /// how the run ended.
 pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
@@ -382,9 +373,10 @@ fn supervise(
             supervisor::signal_all(&mut procs, Signal::SIGINT);
         }
         for (kind, status) in supervisor::reap(&mut procs)? {
-            // The bridge may be stopped by the launcher itself once the pipeline is done.
+            // Auxiliary processes (the bridge) are stopped by the launcher itself once the
+            // pipeline is done, so for them a clean exit is enough.
             let finished_ok = status.success()
-                && (kind == ProcessKind::ZenohBridge
+                && (!ProcessKind::PIPELINE.contains(&kind)
                     || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
                         .is_ok_and(|s| s.ended == "finished"));
             if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {

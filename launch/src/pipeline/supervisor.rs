@@ -1,6 +1,6 @@
 //! Starting, watching and stopping the processes of a graph.
 
-use super::graph::{CheckedGraph, Node};
+use super::graph::Node;
 use anyhow::{Context, Result, bail};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
@@ -133,9 +133,4 @@ pub fn stop_all(procs: &mut [Running], grace: Duration) -> Result<()> {
         std::thread::sleep(Duration::from_millis(10));
     }
     Ok(())
-}
-
-/// The graph's processes in start order (for messages).
-pub fn names(g: &CheckedGraph) -> String {
-    g.nodes.iter().map(|n| n.kind.name()).collect::<Vec<_>>().join(" → ")
 }

@@ -316,17 +316,7 @@ pub fn run(args: &Args) -> Result<()> {
     gw.begin_next_episode();
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
-    let wait_start = Instant::now();
-    while tx.subscribers() < args.expect_subscribers {
-        anyhow::ensure!(
-            wait_start.elapsed() < Duration::from_secs(30),
-            "only {} of {} subscribers on {} after 30 s",
-            tx.subscribers(),
-            args.expect_subscribers,
-            services::ROBOT_STATE.name
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs(30))?;
     let period = Duration::from_nanos(CYCLE_NS);
     let wall = common.clock == Clock::Wall;
     let mut next_tick = Instant::now();

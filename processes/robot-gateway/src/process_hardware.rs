@@ -37,11 +37,7 @@ pub fn run(args: &Args) -> Result<()> {
     let world_kind: crate::WorldKind = tct_runtime::config_section(&common.config, "world_kind")?;
     let mut link = Link::start(robot, world_kind == crate::WorldKind::DiffDrive)?;
     tct_runtime::announce_ready(kind);
-    let wait_start = Instant::now();
-    while tx.subscribers() < args.expect_subscribers {
-        anyhow::ensure!(wait_start.elapsed() < Duration::from_secs(30), "downstream stages did not subscribe in 30 s");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs(30))?;
     let period = Duration::from_nanos(CYCLE_NS);
     let start = Instant::now();
     let mut next_tick = start;

@@ -1,7 +1,7 @@
 //! iceoryx2 ports: every service is a publish/subscribe service plus an event service of the
 //! same name that wakes the subscribers.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -98,7 +98,7 @@ impl Ipc {
             .notifier_builder()
             .create()
             .map_err(|e| anyhow::anyhow!("notifier on {}: {e:?}", spec.name))?;
-        Ok(Sender { publisher, notifier, service: spec.name, sent: 0, service_factory: service })
+        Ok(Sender { publisher, notifier, service: spec.name, service_factory: service })
     }
 
     /// A receiver on `spec`.
@@ -125,7 +125,6 @@ pub struct Sender<T: Message> {
     notifier: Notifier<ipc::Service>,
     service_factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
     service: &'static str,
-    sent: u64,
 }
 
 impl<T: Message> Sender<T> {
@@ -136,7 +135,6 @@ impl<T: Message> Sender<T> {
         let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan on {}: {e:?}", self.service))?;
         let n = sample.write_payload(msg).send().map_err(|e| anyhow::anyhow!("send on {}: {e:?}", self.service))?;
         self.notifier.notify().map_err(|e| anyhow::anyhow!("notify on {}: {e:?}", self.service))?;
-        self.sent += 1;
         Ok(n)
     }
 
@@ -145,9 +143,20 @@ impl<T: Message> Sender<T> {
         self.service_factory.dynamic_config().number_of_subscribers()
     }
 
-    /// Messages sent.
-    pub fn sent(&self) -> u64 {
-        self.sent
+    /// Waits until at least `n` subscribers are connected, so a first message is not lost.
+    pub fn wait_for_subscribers(&self, n: usize, limit: std::time::Duration) -> Result<()> {
+        let start = std::time::Instant::now();
+        while self.subscribers() < n {
+            anyhow::ensure!(
+                start.elapsed() < limit,
+                "only {} of {n} subscribers on {} after {:.0} s",
+                self.subscribers(),
+                self.service,
+                limit.as_secs_f64()
+            );
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        Ok(())
     }
 }
 
@@ -168,11 +177,6 @@ impl<T: Message> Receiver<T> {
             Ok(None) => Ok(None),
             Err(e) => Err(anyhow::anyhow!("receive on {}: {e:?}", self.service)),
         }
-    }
-
-    /// Clears pending wake-ups.
-    pub fn clear_events(&self) {
-        let _ = self.listener.try_wait(|_| {});
     }
 }
 
@@ -208,16 +212,4 @@ pub fn alive_nodes(prefix: &str) -> Result<Vec<String>> {
     })
     .map_err(|e| anyhow::anyhow!("listing iceoryx2 nodes: {e:?}"))?;
     Ok(names)
-}
-
-/// Context for error messages.
-pub trait IpcContext<T> {
-    /// Adds the service name.
-    fn on_service(self, spec: &ServiceSpec) -> Result<T>;
-}
-
-impl<T> IpcContext<T> for Result<T> {
-    fn on_service(self, spec: &ServiceSpec) -> Result<T> {
-        self.with_context(|| format!("service {}", spec.name))
-    }
 }
