@@ -24,3 +24,25 @@ pub fn status(robot: &str, process: &str) -> String {
 pub fn valid_robot(robot: &str) -> bool {
     !robot.is_empty() && robot.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
+
+/// `tct/<robot>/ready/<host>`: the bridge of `host` holds this liveliness token once every
+/// process of that host that takes an input from another host is subscribed, so the gateway's
+/// host knows it can start the clock.
+pub fn ready(robot: &str, host: &str) -> String {
+    format!("tct/{robot}/ready/{host}")
+}
+
+/// `tct/<robot>/bridge/<host>`: the queryable of the bridge of `host`, answering with its
+/// counters (forwarded, received, malformed per key).
+pub fn bridge(robot: &str, host: &str) -> String {
+    format!("tct/{robot}/bridge/{host}")
+}
+
+/// The services a bridge forwards to zenoh when nothing else is asked: what `tct monitor`
+/// shows. (The sensor frame, 248 bytes a cycle, is only bridged when it crosses hosts.)
+pub const MONITORED: [&str; 6] = ["robot_state", "reward", "spikes", "motor", "brain_stats", "process_stats"];
+
+/// Checks a host name of a graph: it becomes one key chunk.
+pub fn valid_host(host: &str) -> bool {
+    valid_robot(host)
+}

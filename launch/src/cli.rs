@@ -107,12 +107,27 @@ struct LaunchArgs {
     /// Robot id of the zenoh keys (`tct/<ID>/...`), what `tct monitor --robot` asks for.
     #[arg(long, default_value = "tct")]
     robot_id: String,
-    /// Where the zenoh bridge listens (repeatable).
-    #[arg(long, value_name = "ENDPOINT", default_value = "tcp/0.0.0.0:7447")]
+    /// Start the part of a graph across hosts that runs on this host (its `[[host]]` name).
+    #[arg(long, value_name = "NAME")]
+    host: Option<String>,
+    /// Where the zenoh bridge listens (repeatable) [default: the graph's host entry; on one
+    /// host tcp/0.0.0.0:7447].
+    #[arg(long, value_name = "ENDPOINT")]
     zenoh_listen: Vec<String>,
-    /// Whom the zenoh bridge connects to (repeatable).
+    /// Whom the zenoh bridge connects to (repeatable) [default: the graph's host entry].
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_connect: Vec<String>,
+    /// The bridge's zenoh configuration (JSON5), e.g. launch/zenoh/bridge.json5 for the
+    /// access-control policy [default: the graph's host entry].
+    #[arg(long, value_name = "PATH")]
+    zenoh_config: Option<PathBuf>,
+    /// Mutual TLS for the bridge with the certificates in this directory (`tct tls-certs`)
+    /// [default: the graph's host entry].
+    #[arg(long, value_name = "DIR")]
+    tls_dir: Option<PathBuf>,
+    /// Across hosts: how long the gateway's host waits for the other hosts to start, s.
+    #[arg(long, default_value_t = 120.0)]
+    host_wait_s: f64,
     /// Do not start the graph's zenoh bridge.
     #[arg(long)]
     no_bridge: bool,
@@ -277,6 +292,13 @@ struct MonitorArgs {
     /// How long each snapshot watches the data keys, s.
     #[arg(long, default_value_t = 1.5)]
     window_s: f64,
+    /// A zenoh configuration (JSON5) to start from, e.g. launch/zenoh/monitor.json5.
+    #[arg(long, value_name = "PATH")]
+    zenoh_config: Option<PathBuf>,
+    /// Mutual TLS as a monitor with the certificates in this directory (`tct tls-certs`);
+    /// connect to a tls/HOST:PORT endpoint.
+    #[arg(long, value_name = "DIR")]
+    tls_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -454,8 +476,12 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         stop_at_target: false,
         bridge: !a.no_bridge,
         robot_id: a.robot_id,
+        host: a.host,
         zenoh_listen: a.zenoh_listen,
         zenoh_connect: a.zenoh_connect,
+        zenoh_config: a.zenoh_config,
+        tls_dir: a.tls_dir,
+        host_wait_s: a.host_wait_s,
         clock: a.clock,
         seed: a.seed,
         train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
@@ -506,6 +532,20 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
                     l.decode.rejected(),
                     l.decode.skipped_bytes
                 );
+            }
+        } else if let RunPart::Host(h) = &r.run {
+            println!("TCT pipeline, host {}  ({})  seed {}", h.host, h.processes.join(", "), h.seed);
+            if let (Some(t), Some(c)) = (h.train_sim_s, h.catches_during_training) {
+                println!("trained {t:.0} s, {c} catches");
+            }
+            for (phase, e) in h.evaluations.iter().flatten() {
+                println!(
+                    "{phase}: {} trials, mean catch time {:.1} s (sd {:.1}), {} timeouts",
+                    e.trials, e.mean_s, e.sd_s, e.timeouts
+                );
+            }
+            if let Some(sha) = &h.weights_sha256 {
+                println!("weights {sha}  {}", h.weights_mv.as_ref().map(|w| w.to_string()).unwrap_or_default());
             }
         }
         println!();
@@ -565,7 +605,7 @@ fn monitor_cmd(a: MonitorArgs) -> anyhow::Result<()> {
         bail!("--window-s must be > 0");
     }
     let window = std::time::Duration::from_secs_f64(a.window_s);
-    let session = crate::monitor::session(&a.connect)?;
+    let session = crate::monitor::session(&a.connect, a.zenoh_config.as_deref(), a.tls_dir.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop))?;

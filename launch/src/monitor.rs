@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use tct_interfaces::msg::{BrainStats, Phase, RobotState};
 use tct_interfaces::{GROUPS, Pathway, zenoh_keys};
 use zenoh::Wait;
-use zenoh_bridge::{Status, decode, zenoh_config};
+use zenoh_bridge::{BridgeStatus, Status, decode, zenoh_config};
 
 /// What the brain reported last.
 #[derive(Debug, Clone, Serialize)]
@@ -60,11 +60,21 @@ pub struct Snapshot {
     pub robot_state: Option<RobotView>,
     /// Payloads on the watched keys that did not decode.
     pub undecodable: u64,
+    /// The bridges by host: what they forwarded, received and dropped.
+    pub bridges: BTreeMap<String, BridgeStatus>,
 }
 
-/// Opens a read-only session to `connect`.
-pub fn session(connect: &[String]) -> Result<zenoh::Session> {
-    let cfg = zenoh_config(None, "peer", &[], connect)?;
+/// Opens a read-only session to `connect`, from a configuration file (e.g.
+/// launch/zenoh/monitor.json5) and with mutual TLS as a monitor when given.
+pub fn session(
+    connect: &[String],
+    file: Option<&std::path::Path>,
+    tls_dir: Option<&std::path::Path>,
+) -> Result<zenoh::Session> {
+    let mut cfg = zenoh_config(file, "peer", &[], connect)?;
+    if let Some(dir) = tls_dir {
+        zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Monitor)?;
+    }
     zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
 }
 
@@ -113,6 +123,15 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
             processes.insert(st.process.clone(), st);
         }
     }
+    let mut bridges = BTreeMap::new();
+    let replies = s.get(zenoh_keys::bridge(robot, "*")).timeout(Duration::from_secs(2)).wait().map_err(err)?;
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result()
+            && let Ok(b) = serde_json::from_slice::<BridgeStatus>(&sample.payload().to_bytes())
+        {
+            bridges.insert(b.host.clone(), b);
+        }
+    }
     let cycle_rate_hz = match (first, &last) {
         (Some((c0, t0)), Some((r, t1))) if *t1 > t0 => Some((r.header.cycle - c0) as f64 / (*t1 - t0).as_secs_f64()),
         _ => None,
@@ -141,6 +160,7 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
             }
         }),
         undecodable,
+        bridges,
     })
 }
 
@@ -187,6 +207,17 @@ pub fn render(s: &Snapshot) -> String {
             o,
             "robot  cycle {}  at {:.1} cm, target {:.1} cm, right {:?}, left {:?}, {} catches",
             r.cycle, r.robot_cm, r.target_cm, r.right_cm, r.left_cm, r.catches
+        );
+    }
+    for (host, b) in &s.bridges {
+        let sum = |m: &BTreeMap<String, u64>| m.values().sum::<u64>();
+        let _ = writeln!(
+            o,
+            "bridge {host}{}  out {}  in {}  malformed {}",
+            if b.ready { "" } else { " (not ready)" },
+            sum(&b.exported),
+            sum(&b.imported),
+            sum(&b.malformed)
         );
     }
     o

@@ -113,3 +113,98 @@ pub fn signal(pid: i32, sig: nix::sys::signal::Signal) {
 pub fn code(s: ExitStatus) -> i32 {
     s.code().unwrap_or_else(|| panic!("killed by a signal: {s:?}"))
 }
+
+/// Two hosts made of network namespaces joined by a veth pair: `a` at 10.77.0.1, `b` at
+/// 10.77.0.2, each with its own loopback. Traffic between them never leaves the machine.
+/// Removed on drop.
+#[derive(Debug)]
+pub struct TwoHosts {
+    /// Namespace of host a.
+    pub a: String,
+    /// Namespace of host b.
+    pub b: String,
+}
+
+/// Host a's address.
+pub const HOST_A: &str = "10.77.0.1";
+/// Host b's address.
+pub const HOST_B: &str = "10.77.0.2";
+
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().expect("running ip (iproute2)");
+    assert!(
+        out.status.success(),
+        "ip {}: {} (the two-host tests need root and iproute2)",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+impl TwoHosts {
+    /// Makes the two namespaces; `tag` tells this test's apart from others running at once.
+    pub fn new(tag: &str) -> TwoHosts {
+        let id = format!("{}{tag}", std::process::id() % 100_000);
+        let hosts = TwoHosts { a: format!("tct{id}a"), b: format!("tct{id}b") };
+        let (va, vb) = (format!("v{id}a"), format!("v{id}b"));
+        assert!(va.len() <= 15, "interface name {va} too long: use a shorter tag");
+        ip(&["netns", "add", &hosts.a]);
+        ip(&["netns", "add", &hosts.b]);
+        ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb]);
+        ip(&["link", "set", &va, "netns", &hosts.a]);
+        ip(&["link", "set", &vb, "netns", &hosts.b]);
+        for (ns, dev, addr) in [(&hosts.a, &va, HOST_A), (&hosts.b, &vb, HOST_B)] {
+            ip(&["-n", ns, "addr", "add", &format!("{addr}/24"), "dev", dev]);
+            ip(&["-n", ns, "link", "set", dev, "up"]);
+            ip(&["-n", ns, "link", "set", "lo", "up"]);
+        }
+        hosts
+    }
+
+    /// Starts `tct args` on host `ns`, output captured.
+    pub fn spawn_tct(&self, ns: &str, args: &[&str]) -> Child {
+        Command::new("ip")
+            .args(["netns", "exec", ns])
+            .arg(bin("tct"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn ip netns exec tct")
+    }
+
+    /// Runs `tct args` on host `ns` with a hard timeout.
+    pub fn tct(&self, ns: &str, args: &[&str], limit: Duration) -> Output {
+        wait_with_timeout(self.spawn_tct(ns, args), limit)
+    }
+}
+
+impl Drop for TwoHosts {
+    fn drop(&mut self) {
+        for ns in [&self.a, &self.b] {
+            let _ = Command::new("ip").args(["netns", "del", ns]).output();
+        }
+    }
+}
+
+/// The two-host graph shipped in `launch/`.
+pub fn two_hosts_graph() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/two_hosts.toml"))
+}
+
+/// Process ids of the pipeline process `name` (its binary) running under the iceoryx2 prefix
+/// `prefix`.
+pub fn process_pids(name: &str, prefix: &str) -> Vec<i32> {
+    let mut out = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/proc") else { return out };
+    for e in dir.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmd.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let is_it = args.first().is_some_and(|a0| std::path::Path::new(a0).file_name().is_some_and(|f| f == name));
+        if is_it && args.windows(2).any(|w| w[0] == "--prefix" && w[1] == prefix) {
+            out.push(pid);
+        }
+    }
+    out
+}

@@ -8,7 +8,7 @@ use std::io::BufRead;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tct_tests::{bin, code, pids_with, prefix, shm_files, signal, spawn_tct, stderr, wait_with_timeout};
+use tct_tests::{bin, code, prefix, process_pids, shm_files, signal, spawn_tct, stderr, wait_with_timeout};
 
 const LIMIT: Duration = Duration::from_secs(120);
 
@@ -142,7 +142,7 @@ fn the_robot_is_told_to_stop_when_the_pipeline_stalls() {
     emu.wait_for("host connected", Duration::from_secs(30));
     // Let commands flow, then freeze the brain: the pipeline stops producing commands.
     std::thread::sleep(Duration::from_millis(1500));
-    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
     let before = emu.count("motors stopped: host");
     signal(brain[0], Signal::SIGSTOP);
@@ -170,7 +170,7 @@ fn the_robot_stops_when_the_pipeline_is_killed() {
     emu.wait_for("host connected", Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(1000));
     // Kill the whole graph without warning, the gateway first.
-    for pid in pids_with(&["robot-gateway", "--prefix", &p]) {
+    for pid in process_pids("robot-gateway", &p) {
         signal(pid, Signal::SIGKILL);
     }
     emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));

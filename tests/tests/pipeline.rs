@@ -4,7 +4,9 @@
 use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
-use tct_tests::{code, pids_with, prefix, shm_files, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+use tct_tests::{
+    code, pids_with, prefix, process_pids, shm_files, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
+};
 
 fn read_json(path: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
@@ -101,7 +103,7 @@ fn the_diff_drive_world_also_gives_the_one_process_answer() {
 
 fn wait_until_running(p: &str, child: &mut std::process::Child) {
     let start = Instant::now();
-    while pids_with(&["robot-gateway", "--prefix", p]).is_empty() {
+    while process_pids("robot-gateway", p).is_empty() {
         assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
         assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
         std::thread::sleep(Duration::from_millis(50));
@@ -136,7 +138,7 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     ]);
     wait_until_running(&p, &mut child);
     assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
-    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
     let status = std::fs::read_to_string(format!("/proc/{}/status", brain[0])).expect("status");
     let allowed = status.lines().find(|l| l.starts_with("Cpus_allowed_list:")).expect("affinity line");
@@ -160,7 +162,7 @@ fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let mut child =
         spawn_tct(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
     wait_until_running(&p, &mut child);
-    let brain = pids_with(&["tct-brain", "--prefix", &p]);
+    let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1, "{brain:?}");
     signal(brain[0], Signal::SIGKILL);
     let out = wait_with_timeout(child, Duration::from_secs(90));

@@ -4,7 +4,9 @@
 use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
-use tct_tests::{code, pids_with, prefix, signal, spawn_tct, stderr, stdout, tct_timeout, wait_with_timeout};
+use tct_tests::{
+    code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, stdout, tct_timeout, wait_with_timeout,
+};
 
 const LIMIT: Duration = Duration::from_secs(120);
 
@@ -45,7 +47,7 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
         "-q",
     ]);
     let start = Instant::now();
-    while pids_with(&["robot-gateway", "--prefix", &p]).is_empty() {
+    while process_pids("robot-gateway", &p).is_empty() {
         assert!(launcher.try_wait().expect("try_wait").is_none(), "launcher exited early");
         assert!(start.elapsed() < Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(50));
@@ -68,7 +70,7 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
     assert!(alive(&monitor(&endpoint, "other")).is_empty());
     // Hold the launcher so it cannot react, kill one process, look again.
     signal(launcher.id() as i32, Signal::SIGSTOP);
-    let motor = pids_with(&["motor-command", "--prefix", &p]);
+    let motor = process_pids("motor-command", &p);
     assert_eq!(motor.len(), 1);
     signal(motor[0], Signal::SIGKILL);
     std::thread::sleep(Duration::from_millis(1000));

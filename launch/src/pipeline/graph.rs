@@ -23,12 +23,35 @@ pub struct ServiceDecl {
     pub type_name: String,
 }
 
+/// A host of a graph that spans machines (`[[host]]`).
+#[derive(Debug, Clone, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct HostDecl {
+    /// Its name (`tct launch --host NAME`, and `host = "NAME"` on its processes).
+    pub name: String,
+    /// Where its bridge's zenoh session listens.
+    #[serde(default)]
+    pub zenoh_listen: Vec<String>,
+    /// Whom its bridge connects to.
+    #[serde(default)]
+    pub zenoh_connect: Vec<String>,
+    /// A zenoh configuration file for its bridge (relative to the graph file).
+    pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with the certificates in this directory (relative to the graph file).
+    pub tls_dir: Option<PathBuf>,
+}
+
+/// The name of the one host of a graph without `[[host]]`.
+pub const LOCAL_HOST: &str = "local";
+
 /// A process in the graph.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProcessDecl {
     /// Process name (one of the five).
     pub name: String,
+    /// The host it runs on (graphs with `[[host]]`; the bridge runs on every host).
+    pub host: Option<String>,
     /// Executable to run (default: the process's binary next to `tct`).
     pub binary: Option<PathBuf>,
     /// Pin to this core.
@@ -48,6 +71,9 @@ pub struct ProcessDecl {
 pub struct Graph {
     /// Name of the graph.
     pub name: String,
+    /// Hosts (none: everything on this machine).
+    #[serde(default, rename = "host")]
+    pub hosts: Vec<HostDecl>,
     /// Services.
     #[serde(rename = "service")]
     pub services: Vec<ServiceDecl>,
@@ -63,6 +89,8 @@ pub struct Node {
     pub kind: ProcessKind,
     /// Its declaration.
     pub decl: ProcessDecl,
+    /// Its host (`None`: the bridge, which runs on every host).
+    pub host: Option<String>,
 }
 
 /// A checked graph.
@@ -74,6 +102,107 @@ pub struct CheckedGraph {
     pub source: String,
     /// Processes in start order.
     pub nodes: Vec<Node>,
+    /// Hosts (one, [`LOCAL_HOST`], when the file declares none).
+    pub hosts: Vec<HostDecl>,
+    /// The graph file's directory: relative paths in it are relative to this.
+    pub dir: PathBuf,
+}
+
+/// What one host of a graph runs and what its bridge carries.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct HostPlan {
+    /// The host.
+    pub host: HostDecl,
+    /// Its processes in start order (the bridge first, if the graph has one).
+    pub nodes: Vec<Node>,
+    /// Its pipeline processes.
+    pub local: Vec<ProcessKind>,
+    /// Services its bridge forwards to zenoh.
+    pub export: Vec<&'static str>,
+    /// Services its bridge takes from zenoh, with the number of local subscribers.
+    pub import: Vec<(&'static str, usize)>,
+    /// The gateway's host: the hosts to wait for before the clock starts.
+    pub await_hosts: Vec<String>,
+    /// Subscribers the gateway waits for on the robot state (if it runs here).
+    pub gateway_subscribers: usize,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, other: &Node) -> bool {
+        self.kind == other.kind && self.host == other.host
+    }
+}
+impl Eq for Node {}
+
+impl CheckedGraph {
+    /// Whether the graph spans more than one host.
+    pub fn multi_host(&self) -> bool {
+        self.hosts.len() > 1
+    }
+
+    /// The host `name` asks for (`None`: the graph's only host).
+    pub fn host(&self, name: Option<&str>) -> Result<&HostDecl> {
+        let names = || self.hosts.iter().map(|h| h.name.as_str()).collect::<Vec<_>>().join(", ");
+        match name {
+            None if self.multi_host() => {
+                bail!("graph {} spans the hosts {}: say which one this is with --host NAME", self.name, names())
+            }
+            None => Ok(&self.hosts[0]),
+            Some(n) => self
+                .hosts
+                .iter()
+                .find(|h| h.name == n)
+                .with_context(|| format!("--host {n}: graph {} has the hosts {}", self.name, names())),
+        }
+    }
+
+    /// What `host` runs.
+    pub fn plan(&self, host: &HostDecl) -> HostPlan {
+        let here = |n: &Node| n.host.as_deref().is_none_or(|h| h == host.name);
+        let nodes: Vec<Node> = self.nodes.iter().filter(|n| here(n)).cloned().collect();
+        let local: Vec<ProcessKind> =
+            nodes.iter().map(|n| n.kind).filter(|k| ProcessKind::PIPELINE.contains(k)).collect();
+        let subscribers = |key: &str, local_only: bool| {
+            self.nodes
+                .iter()
+                .filter(|n| n.kind != ProcessKind::ZenohBridge && n.decl.subscribes.iter().any(|s| s == key))
+                .filter(|n| !local_only || here(n))
+                .count()
+        };
+        let mut export = Vec::new();
+        let mut import = Vec::new();
+        for spec in services::SERVICES {
+            match spec.publisher {
+                Some(p) if local.contains(&p) => {
+                    let remote = subscribers(spec.key, false) > subscribers(spec.key, true);
+                    if remote || tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key) {
+                        export.push(spec.key);
+                    }
+                }
+                Some(_) => {
+                    let n = subscribers(spec.key, true);
+                    if n > 0 {
+                        import.push((spec.key, n));
+                    }
+                }
+                None => {
+                    export.push(spec.key);
+                    if self.multi_host() {
+                        // The other hosts' statistics, for this host's progress display.
+                        import.push((spec.key, 0));
+                    }
+                }
+            }
+        }
+        let gateway_here = local.contains(&ProcessKind::RobotGateway);
+        let await_hosts = if gateway_here && self.multi_host() {
+            self.hosts.iter().filter(|h| h.name != host.name).map(|h| h.name.clone()).collect()
+        } else {
+            Vec::new()
+        };
+        let gateway_subscribers = subscribers(services::ROBOT_STATE.key, true) + usize::from(self.multi_host());
+        HostPlan { host: host.clone(), nodes, local, export, import, await_hosts, gateway_subscribers }
+    }
 }
 
 impl Graph {
@@ -88,6 +217,7 @@ impl Graph {
         };
         Graph::parse(&text).with_context(|| format!("graph {source}")).map(|mut g| {
             g.source = source;
+            g.dir = path.and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default();
             g
         })
     }
@@ -113,6 +243,24 @@ impl Graph {
             if !declared.insert(s.key.clone()) {
                 bail!("service {} declared twice", s.key);
             }
+        }
+        let mut hosts = self.hosts.clone();
+        for (i, h) in hosts.iter().enumerate() {
+            if !tct_interfaces::zenoh_keys::valid_host(&h.name) {
+                bail!("host {:?}: letters, digits, '-' and '_' only", h.name);
+            }
+            if hosts[..i].iter().any(|o| o.name == h.name) {
+                bail!("host {} declared twice", h.name);
+            }
+        }
+        if hosts.is_empty() {
+            hosts.push(HostDecl {
+                name: LOCAL_HOST.into(),
+                zenoh_listen: vec!["tcp/0.0.0.0:7447".into()],
+                zenoh_connect: Vec::new(),
+                zenoh_config: None,
+                tls_dir: None,
+            });
         }
         let mut nodes: Vec<Node> = Vec::new();
         for p in &self.processes {
@@ -152,7 +300,22 @@ impl Graph {
                     );
                 }
             }
-            nodes.push(Node { kind, decl: p.clone() });
+            let host = match (&p.host, kind) {
+                (Some(_), ProcessKind::ZenohBridge) => {
+                    bail!("process zenoh-bridge: no host; it runs on every host of the graph")
+                }
+                (None, ProcessKind::ZenohBridge) => None,
+                (Some(h), _) if self.hosts.iter().any(|d| d.name == *h) => Some(h.clone()),
+                (Some(h), _) if self.hosts.is_empty() => {
+                    bail!("process {} is on host {h:?}, but the graph declares no [[host]]", p.name)
+                }
+                (Some(h), _) => bail!("process {} is on host {h:?}, which the graph does not declare", p.name),
+                (None, _) if self.hosts.len() > 1 => {
+                    bail!("process {}: the graph spans hosts, so say which one it runs on (host = \"...\")", p.name)
+                }
+                (None, _) => Some(hosts[0].name.clone()),
+            };
+            nodes.push(Node { kind, decl: p.clone(), host });
         }
         for kind in ProcessKind::PIPELINE {
             if !nodes.iter().any(|n| n.kind == kind) {
@@ -164,9 +327,19 @@ impl Graph {
         if nodes.last().map(|n| n.kind) != Some(ProcessKind::RobotGateway) {
             bail!("robot-gateway must be the last process: it starts the cycle clock once the others are listening");
         }
+        for h in &hosts {
+            if !nodes.iter().any(|n| n.host.as_deref() == Some(&h.name)) {
+                bail!("host {} runs no process", h.name);
+            }
+        }
+        if hosts.len() > 1 && !nodes.iter().any(|n| n.kind == ProcessKind::ZenohBridge) {
+            bail!("the graph spans hosts, so it needs the zenoh-bridge process: it carries the edges between them");
+        }
+        // (Across hosts, the bridges hold the clock until every host is ready.)
+        let same_host = |a: &Node, b: &Node| a.host.is_none() || b.host.is_none() || a.host == b.host;
         for (i, n) in nodes.iter().enumerate() {
             for key in &n.decl.publishes {
-                for later in &nodes[i + 1..] {
+                for later in nodes[i + 1..].iter().filter(|l| same_host(n, l)) {
                     if later.kind != ProcessKind::RobotGateway && later.decl.subscribes.contains(key) {
                         bail!(
                             "process {} must start after {}, which subscribes to its {key} (list processes downstream first)",
@@ -177,7 +350,7 @@ impl Graph {
                 }
             }
         }
-        Ok(CheckedGraph { name: self.name, source: String::new(), nodes })
+        Ok(CheckedGraph { name: self.name, source: String::new(), nodes, hosts, dir: PathBuf::new() })
     }
 }
 

@@ -1,6 +1,6 @@
 //! One run of the graph: check, start, watch, stop, report.
 
-use super::graph::{CheckedGraph, Graph};
+use super::graph::{CheckedGraph, Graph, HostPlan};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
 use crate::cli::config_toml;
@@ -51,10 +51,18 @@ pub struct LaunchOptions {
     pub bridge: bool,
     /// Robot id of the zenoh keys (`tct/<robot>/...`).
     pub robot_id: String,
-    /// Where the bridge's zenoh session listens.
+    /// The graph's host this launch starts (`None`: the graph has one host).
+    pub host: Option<String>,
+    /// Where the bridge's zenoh session listens (empty: what the graph says).
     pub zenoh_listen: Vec<String>,
-    /// Whom it connects to.
+    /// Whom it connects to (empty: what the graph says).
     pub zenoh_connect: Vec<String>,
+    /// The bridge's zenoh configuration file (default: the graph's).
+    pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with the certificates in this directory (default: the graph's).
+    pub tls_dir: Option<PathBuf>,
+    /// Across hosts: how long the gateway's host waits for the others, s.
+    pub host_wait_s: f64,
     /// Clock.
     pub clock: Clock,
     /// Seed.
@@ -131,6 +139,29 @@ pub struct RunFields {
     pub link: Option<robot_gateway::hardware::LinkCounters>,
 }
 
+/// What one host of a graph across hosts knows of the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct HostFields {
+    /// This host.
+    pub host: String,
+    /// Its pipeline processes.
+    pub processes: Vec<String>,
+    /// Seed.
+    pub seed: u64,
+    /// Simulated training time, s (the gateway's host).
+    pub train_sim_s: Option<f64>,
+    /// Catches during training (the gateway's host).
+    pub catches_during_training: Option<u64>,
+    /// Evaluations by phase (the gateway's host).
+    pub evaluations: Option<BTreeMap<String, Evaluation>>,
+    /// Mean weight of the four pathways at the end, mV (the brain's host).
+    pub weights_mv: Option<serde_json::Value>,
+    /// SHA-256 of the final weights (the brain's host).
+    pub weights_sha256: Option<String>,
+    /// Whole wall time, s.
+    pub wall_s: f64,
+}
+
 /// The experiment part of the report.
 #[derive(Debug, Clone, Serialize)]
 #[serde(untagged)]
@@ -139,6 +170,8 @@ pub enum RunPart {
     Experiment(Box<ExperimentReport>),
     /// No evaluation.
     Run(Box<RunFields>),
+    /// One host of a graph across hosts.
+    Host(Box<HostFields>),
 }
 
 /// The `--report` JSON.
@@ -180,11 +213,22 @@ fn common_args(o: &LaunchOptions, config: &std::path::Path, summary: &std::path:
     a
 }
 
-fn process_args(o: &LaunchOptions, kind: ProcessKind, brain_path: &std::path::Path) -> Vec<String> {
+fn process_args(
+    o: &LaunchOptions,
+    graph: &CheckedGraph,
+    plan: &HostPlan,
+    kind: ProcessKind,
+    brain_path: &std::path::Path,
+) -> Vec<String> {
     let mut a = Vec::new();
+    let list = |v: Vec<String>| v.join(",");
     match kind {
         ProcessKind::RobotGateway => {
             a.extend([
+                "--expect-subscribers".into(),
+                plan.gateway_subscribers.to_string(),
+                "--subscribers-timeout-s".into(),
+                (if graph.multi_host() { o.host_wait_s + 30.0 } else { 30.0 }).to_string(),
                 "--seed".into(),
                 o.seed.to_string(),
                 "--train-s".into(),
@@ -224,17 +268,51 @@ fn process_args(o: &LaunchOptions, kind: ProcessKind, brain_path: &std::path::Pa
             }
         }
         ProcessKind::ZenohBridge => {
-            a.extend(["--robot".into(), o.robot_id.clone()]);
-            for e in &o.zenoh_listen {
-                a.extend(["--zenoh-listen".into(), e.clone()]);
+            let h = &plan.host;
+            a.extend(["--robot".into(), o.robot_id.clone(), "--host".into(), h.name.clone()]);
+            let or = |cli: &Vec<String>, graph: &Vec<String>| if cli.is_empty() { graph.clone() } else { cli.clone() };
+            for e in or(&o.zenoh_listen, &h.zenoh_listen) {
+                a.extend(["--zenoh-listen".into(), e]);
             }
-            for e in &o.zenoh_connect {
-                a.extend(["--zenoh-connect".into(), e.clone()]);
+            for e in or(&o.zenoh_connect, &h.zenoh_connect) {
+                a.extend(["--zenoh-connect".into(), e]);
+            }
+            let file = |cli: &Option<PathBuf>, graph: &Option<PathBuf>| {
+                cli.clone().or_else(|| graph.as_ref().map(|p| graph_dir(graph_dir_of(o), p)))
+            };
+            if let Some(p) = file(&o.zenoh_config, &h.zenoh_config) {
+                a.extend(["--zenoh-config".into(), p.display().to_string()]);
+            }
+            if let Some(p) = file(&o.tls_dir, &h.tls_dir) {
+                a.extend(["--tls-dir".into(), p.display().to_string()]);
+            }
+            a.extend(["--processes".into(), list(plan.local.iter().map(|k| k.name().to_string()).collect())]);
+            a.extend(["--export".into(), list(plan.export.iter().map(|k| k.to_string()).collect())]);
+            if !plan.import.is_empty() {
+                a.extend(["--import".into(), list(plan.import.iter().map(|(k, n)| format!("{k}={n}")).collect())]);
+            }
+            if !plan.await_hosts.is_empty() {
+                a.extend([
+                    "--await-hosts".into(),
+                    list(plan.await_hosts.clone()),
+                    "--await-timeout-s".into(),
+                    o.host_wait_s.to_string(),
+                ]);
             }
         }
         _ => {}
     }
     a
+}
+
+/// The directory relative paths of the graph file are relative to.
+fn graph_dir_of(o: &LaunchOptions) -> &std::path::Path {
+    o.graph.as_deref().and_then(std::path::Path::parent).unwrap_or(std::path::Path::new(""))
+}
+
+/// `p` relative to `dir` (absolute paths as they are).
+fn graph_dir(dir: &std::path::Path, p: &std::path::Path) -> PathBuf {
+    if p.is_absolute() { p.to_path_buf() } else { dir.join(p) }
 }
 
 /// Removes what iceoryx2 leaves under `prefix` once no node is alive: the resources of dead
@@ -260,6 +338,16 @@ pub fn clean_prefix(prefix: &str) -> Result<usize> {
 pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
     cfg.validate()?;
     let graph = Graph::load(o.graph.as_deref())?;
+    let plan = graph.plan(graph.host(o.host.as_deref())?);
+    if graph.multi_host() && !o.bridge {
+        bail!(
+            "graph {} spans hosts: its bridges carry the edges between them, so --no-bridge cannot be used",
+            graph.name
+        );
+    }
+    if !(o.host_wait_s > 0.0 && o.host_wait_s.is_finite()) {
+        bail!("--host-wait-s must be > 0");
+    }
     if !(o.train_s >= 0.0 && o.train_s.is_finite() && o.duration_s >= 0.0 && o.duration_s.is_finite()) {
         bail!("--train-s and --duration-s must be finite and >= 0");
     }
@@ -308,7 +396,7 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     let config_path = run_dir.join("config.toml");
     std::fs::write(&config_path, config_toml(cfg)?).with_context(|| format!("writing {}", config_path.display()))?;
     let brain_path = o.save_brain.clone().unwrap_or_else(|| run_dir.join("brain.tctbrain"));
-    let result = supervise(cfg, o, &graph, &run_dir, &config_path, &brain_path);
+    let result = supervise(cfg, o, &graph, &plan, &run_dir, &config_path, &brain_path);
     let cleaned = clean_prefix(&o.prefix);
     if temp {
         let _ = std::fs::remove_dir_all(&run_dir);
@@ -322,6 +410,7 @@ fn supervise(
     cfg: &ExperimentConfig,
     o: &LaunchOptions,
     graph: &CheckedGraph,
+    plan: &HostPlan,
     run_dir: &std::path::Path,
     config_path: &std::path::Path,
     brain_path: &std::path::Path,
@@ -335,14 +424,14 @@ fn supervise(
     let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
     let bar = progress_bar(o);
     let mut procs: Vec<Running> = Vec::new();
-    for node in graph.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
+    for node in plan.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
         let summary = run_dir.join(format!("{}.json", node.kind.name()));
         let _ = std::fs::remove_file(&summary);
         let mut args = common_args(o, config_path, &summary);
         if let Some(core) = node.decl.core {
             args.extend(["--core".into(), core.to_string()]);
         }
-        args.extend(process_args(o, node.kind, brain_path));
+        args.extend(process_args(o, graph, plan, node.kind, brain_path));
         bar.set_prefix(format!("starting {}", node.kind.name()));
         match supervisor::start(node, args, summary, o.ready_timeout) {
             Ok(r) => procs.push(r),
@@ -411,7 +500,7 @@ fn supervise(
     if summaries.len() < procs.len() {
         return Ok((None, Outcome::Failed));
     }
-    let report = assemble(cfg, o, graph, &summaries, brain_path, start, outcome)?;
+    let report = assemble(cfg, o, graph, plan, &summaries, brain_path, start, outcome)?;
     Ok((Some(report), if failure.is_some() { Outcome::Failed } else { outcome }))
 }
 
@@ -438,11 +527,67 @@ fn assemble(
     cfg: &ExperimentConfig,
     o: &LaunchOptions,
     graph: &CheckedGraph,
+    plan: &HostPlan,
     summaries: &[Summary],
     brain_path: &std::path::Path,
     start: Instant,
     outcome: Outcome,
 ) -> Result<LaunchReport> {
+    let timing = TimingReport::gather(o.clock.name(), summaries);
+    let has = |k: ProcessKind| summaries.iter().any(|s| s.process == k.name());
+    let run = if has(ProcessKind::RobotGateway) && has(ProcessKind::TctBrain) {
+        whole_run(cfg, o, summaries, brain_path, start)?
+    } else {
+        // One host of a graph across hosts: what this host's processes know.
+        let gw: Option<GatewayResult> = match summary_of(summaries, ProcessKind::RobotGateway) {
+            Ok(s) => Some(serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?),
+            Err(_) => None,
+        };
+        let brain = summary_of(summaries, ProcessKind::TctBrain).ok().map(|s| &s.result);
+        RunPart::Host(Box::new(HostFields {
+            host: plan.host.name.clone(),
+            processes: plan.local.iter().map(|k| k.name().to_string()).collect(),
+            seed: o.seed,
+            train_sim_s: gw.as_ref().map(|g| g.train_sim_s),
+            catches_during_training: gw.as_ref().map(|g| g.train_catches.len() as u64),
+            evaluations: gw.as_ref().map(|g| {
+                g.evaluations
+                    .iter()
+                    .map(|(phase, t)| {
+                        let trials: Vec<(f64, bool)> =
+                            t.times_s.iter().copied().zip(t.timed_out.iter().copied()).collect();
+                        (phase.clone(), Evaluation::from_trials(&trials))
+                    })
+                    .collect()
+            }),
+            weights_mv: brain.map(|b| b["weights_mv"].clone()),
+            weights_sha256: brain.and_then(|b| b["weights_sha256"].as_str().map(str::to_string)),
+            wall_s: start.elapsed().as_secs_f64(),
+        }))
+    };
+    Ok(LaunchReport {
+        run,
+        outcome: match outcome {
+            Outcome::Finished => "finished",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Failed => "failed",
+        }
+        .into(),
+        graph: graph.name.clone(),
+        gateway: o.gateway,
+        prefix: o.prefix.clone(),
+        pipeline: timing,
+    })
+}
+
+/// The run's fields when the gateway and the brain ran on this host.
+fn whole_run(
+    cfg: &ExperimentConfig,
+    o: &LaunchOptions,
+    summaries: &[Summary],
+    brain_path: &std::path::Path,
+    start: Instant,
+) -> Result<RunPart> {
     let gw: GatewayResult = {
         let s = summary_of(summaries, ProcessKind::RobotGateway)?;
         serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?
@@ -453,7 +598,6 @@ fn assemble(
     for s in &mut samples {
         s.catches = gw.train_catches.iter().filter(|c| c.t_s <= s.t_s).count() as u64;
     }
-    let timing = TimingReport::gather(o.clock.name(), summaries);
     let wall_s = start.elapsed().as_secs_f64();
     let evals = |p: Phase| {
         gw.evaluations.get(p.name()).map(|t| {
@@ -502,19 +646,7 @@ fn assemble(
             link: gw.link,
         }))
     };
-    Ok(LaunchReport {
-        run,
-        outcome: match outcome {
-            Outcome::Finished => "finished",
-            Outcome::Interrupted => "interrupted",
-            Outcome::Failed => "failed",
-        }
-        .into(),
-        graph: graph.name.clone(),
-        gateway: o.gateway,
-        prefix: o.prefix.clone(),
-        pipeline: timing,
-    })
+    Ok(run)
 }
 
 fn weights_to_static(m: BTreeMap<String, f32>) -> BTreeMap<&'static str, f32> {

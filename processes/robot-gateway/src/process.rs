@@ -48,6 +48,9 @@ pub struct Args {
     /// Wait for this many subscribers on the robot state before the first cycle.
     #[arg(long, default_value_t = 2)]
     pub expect_subscribers: usize,
+    /// How long to wait for them, s (across hosts: until every host is up).
+    #[arg(long, default_value_t = 30.0)]
+    pub subscribers_timeout_s: f64,
     /// sim: the simulated linear world; hardware: a robot over TCP (`--robot`), wall clock only.
     #[arg(long, value_enum, default_value_t = Backend::Sim)]
     pub backend: Backend,
@@ -316,7 +319,7 @@ pub fn run(args: &Args) -> Result<()> {
     gw.begin_next_episode();
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
-    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs(30))?;
+    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
     let period = Duration::from_nanos(CYCLE_NS);
     let wall = common.clock == Clock::Wall;
     let mut next_tick = Instant::now();

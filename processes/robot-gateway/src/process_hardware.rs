@@ -37,7 +37,7 @@ pub fn run(args: &Args) -> Result<()> {
     let world_kind: crate::WorldKind = tct_runtime::config_section(&common.config, "world_kind")?;
     let mut link = Link::start(robot, world_kind == crate::WorldKind::DiffDrive)?;
     tct_runtime::announce_ready(kind);
-    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs(30))?;
+    tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
     let period = Duration::from_nanos(CYCLE_NS);
     let start = Instant::now();
     let mut next_tick = start;

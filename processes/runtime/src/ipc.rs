@@ -132,6 +132,12 @@ impl<T: Message> Sender<T> {
     /// how many subscribers it reached.
     pub fn send(&mut self, mut msg: T) -> Result<usize> {
         msg.header_mut().sent_ns = now_ns();
+        self.forward(msg)
+    }
+
+    /// Writes `msg` as it is, keeping its `sent_ns`: a bridge relaying a message from another
+    /// host, so the receiver's hop latency covers the whole way from the original sender.
+    pub fn forward(&mut self, msg: T) -> Result<usize> {
         let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan on {}: {e:?}", self.service))?;
         let n = sample.write_payload(msg).send().map_err(|e| anyhow::anyhow!("send on {}: {e:?}", self.service))?;
         self.notifier.notify().map_err(|e| anyhow::anyhow!("notify on {}: {e:?}", self.service))?;

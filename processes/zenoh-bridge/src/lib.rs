@@ -1,23 +1,32 @@
 //! The zenoh bridge: the pipeline's hot path stays on iceoryx2; this process carries it to zenoh
 //! so it can be watched from another host.
 //!
-//! - Every forwarded iceoryx2 service is published on `tct/<robot>/<topic>`, postcard-encoded
+//! - Every exported iceoryx2 service is published on `tct/<robot>/<topic>`, postcard-encoded
 //!   behind a version byte (`tct_interfaces::zenoh_keys`).
-//! - For every process of the graph whose iceoryx2 node is alive it holds a liveliness token
+//! - Every imported key (a service whose producer runs on another host) is decoded and
+//!   published into iceoryx2; a payload that does not decode is counted and dropped.
+//! - For every process of this host whose iceoryx2 node is alive it holds a liveliness token
 //!   `tct/<robot>/alive/<process>`, dropped when the node goes.
 //! - `tct/<robot>/status/<process>` answers with the process's latest statistics (JSON):
-//!   counters and latency percentiles.
+//!   counters and latency percentiles; `tct/<robot>/bridge/<host>` with the bridge's own
+//!   counters.
+//! - In a graph across hosts, `tct/<robot>/ready/<host>` says that every process of this host
+//!   that takes an input from another host is subscribed; the bridge of the gateway's host
+//!   waits for the other hosts' tokens before it lets the gateway start the clock.
 
-use anyhow::{Context, Result};
+pub mod lanes;
+pub mod security;
+
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{
-    BrainStats, Message, Metric, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SpikeCounts,
-};
-use tct_interfaces::zenoh_keys;
+use tct_interfaces::msg::{Message, Metric, ProcessKind, ProcessStats};
+use tct_interfaces::{services, zenoh_keys};
 use tct_runtime::event_loop::{EventLoop, Flow};
-use tct_runtime::{CommonArgs, Ipc, Receiver};
+use tct_runtime::{CommonArgs, Ipc};
 use zenoh::Wait;
 
 /// Command line of the process.
@@ -44,6 +53,29 @@ pub struct Args {
     /// A zenoh configuration file (JSON5: access control, TLS) to start from.
     #[arg(long = "zenoh-config", value_name = "PATH")]
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Mutual TLS with the certificates in this directory (`tct tls-certs`), as a bridge.
+    #[arg(long = "tls-dir", value_name = "DIR")]
+    pub tls_dir: Option<std::path::PathBuf>,
+    /// This host's name in the graph.
+    #[arg(long, default_value = "local")]
+    pub host: String,
+    /// The pipeline processes of this host [default: all five].
+    #[arg(long, value_delimiter = ',', value_name = "PROCESS,...")]
+    pub processes: Vec<String>,
+    /// Services to forward to zenoh [default: what `tct monitor` shows].
+    #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
+    pub export: Option<Vec<String>>,
+    /// Services to take from zenoh into iceoryx2, each `SERVICE=N`: N processes of this host
+    /// subscribe to it (the host is ready once they are).
+    #[arg(long = "import", value_delimiter = ',', value_name = "SERVICE=N,...")]
+    pub imports: Vec<String>,
+    /// The gateway's host: forward nothing (so the gateway does not start) until these hosts
+    /// are ready.
+    #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
+    pub await_hosts: Vec<String>,
+    /// How long to wait for `--await-hosts`, s.
+    #[arg(long, default_value_t = 120.0)]
+    pub await_timeout_s: f64,
 }
 
 /// A zenoh configuration: from a file or the defaults, peer mode, no multicast scouting, with
@@ -143,20 +175,76 @@ pub fn decode<T: Message + serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<
     Ok(m)
 }
 
-struct Forward<T: Message> {
-    rx: Receiver<T>,
-    publisher: zenoh::pubsub::Publisher<'static>,
+/// The bridge's own counters (`tct/<robot>/bridge/<host>`).
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
+pub struct BridgeStatus {
+    /// Host.
+    pub host: String,
+    /// Every process of this host that takes an input from another host is subscribed.
+    pub ready: bool,
+    /// Messages put on zenoh, by service.
+    pub exported: BTreeMap<String, u64>,
+    /// Payloads taken from zenoh and published into iceoryx2, by service.
+    pub imported: BTreeMap<String, u64>,
+    /// Payloads that did not decode, dropped, by service.
+    pub malformed: BTreeMap<String, u64>,
+    /// The last reason a payload was refused.
+    pub last_malformed: Option<String>,
+    /// Statistics of this host's processes that came back from zenoh (ignored).
+    pub echoes: u64,
+    /// Services whose stop message has passed.
+    pub stopped: BTreeSet<String>,
 }
 
-impl<T: Message + Serialize> Forward<T> {
-    fn drain(&self, mut also: impl FnMut(&T)) -> Result<bool> {
-        let mut any = false;
-        while let Some(m) = self.rx.try_recv()? {
-            any = true;
-            also(&m);
-            self.publisher.put(encode(&m)?).wait().map_err(|e| anyhow::anyhow!("zenoh put: {e}"))?;
+/// What the bridge of one host does, from its arguments.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// This host's pipeline processes.
+    pub local: Vec<ProcessKind>,
+    /// Services to zenoh.
+    pub export: Vec<&'static services::ServiceSpec>,
+    /// Services from zenoh, with the number of local subscribers to wait for.
+    pub import: Vec<(&'static services::ServiceSpec, usize)>,
+}
+
+impl Plan {
+    /// Checks the arguments.
+    pub fn of(args: &Args) -> Result<Plan> {
+        let spec = |k: &str| services::by_key(k).with_context(|| format!("unknown service {k:?}"));
+        let local = if args.processes.is_empty() {
+            ProcessKind::PIPELINE.to_vec()
+        } else {
+            args.processes
+                .iter()
+                .map(|p| {
+                    ProcessKind::from_name(p)
+                        .filter(|k| ProcessKind::PIPELINE.contains(k))
+                        .with_context(|| format!("--processes: {p:?} is not a pipeline process"))
+                })
+                .collect::<Result<_>>()?
+        };
+        let export = match &args.export {
+            Some(keys) => keys.iter().map(|k| spec(k)).collect::<Result<Vec<_>>>()?,
+            None => zenoh_keys::MONITORED.iter().map(|k| spec(k)).collect::<Result<Vec<_>>>()?,
+        };
+        let mut import = Vec::new();
+        for i in &args.imports {
+            let (k, n) = i.split_once('=').unwrap_or((i, "0"));
+            let n: usize = n.parse().with_context(|| format!("--import {i}: N must be a number"))?;
+            let s = spec(k)?;
+            // Only the stats service (one publisher per process) can go both ways: each
+            // bridge sends its own host's statistics and takes the others'.
+            if export.contains(&s) && s.publisher.is_some() {
+                bail!("--import {k}: it is exported too; a service is produced on one host");
+            }
+            if let Some(p) = s.publisher
+                && local.contains(&p)
+            {
+                bail!("--import {k}: its producer {} runs on this host", p.name());
+            }
+            import.push((s, n));
         }
-        Ok(any)
+        Ok(Plan { local, export, import })
     }
 }
 
@@ -167,110 +255,242 @@ pub fn run(args: &Args) -> Result<()> {
         "--robot {:?}: letters, digits, '-' and '_' only",
         args.robot
     );
+    anyhow::ensure!(zenoh_keys::valid_host(&args.host), "--host {:?}: letters, digits, '-' and '_' only", args.host);
+    let plan = Plan::of(args)?;
     let common = &args.common;
     common.pin()?;
-    let ipc = Ipc::new(&common.prefix, "zenoh-bridge")?;
-    let session = zenoh::open(zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?)
-        .wait()
-        .map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
+    let ipc = Ipc::new(&common.prefix, ProcessKind::ZenohBridge.name())?;
+    let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
+    if let Some(dir) = &args.tls_dir {
+        security::apply_tls(&mut cfg, dir, security::Role::Bridge)?;
+    }
+    let session = zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
     let robot = args.robot.clone();
-    let publisher = |topic: &str| -> Result<zenoh::pubsub::Publisher<'static>> {
-        session
-            .declare_publisher(zenoh_keys::topic(&robot, topic))
-            .wait()
-            .map_err(|e| anyhow::anyhow!("zenoh publisher {topic}: {e}"))
+    let status = Arc::new(Mutex::new(BridgeStatus { host: args.host.clone(), ..BridgeStatus::default() }));
+    let err = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("zenoh {what}: {e}");
+    let queryable = session.declare_queryable(format!("tct/{robot}/status/*")).wait().map_err(err("queryable"))?;
+    let bridge_q =
+        session.declare_queryable(zenoh_keys::bridge(&robot, &args.host)).wait().map_err(err("queryable"))?;
+    // Inbound: one thread with its own iceoryx2 node publishes what the zenoh subscribers
+    // hand it, so a payload from another host reaches its process at once.
+    let quit = Arc::new(AtomicBool::new(false));
+    let inbound = if plan.import.is_empty() {
+        None
+    } else {
+        let (tx, rx) = mpsc::channel::<(usize, Vec<u8>)>();
+        let mut subs = Vec::new();
+        for (i, (spec, _)) in plan.import.iter().enumerate() {
+            let tx = tx.clone();
+            subs.push(
+                session
+                    .declare_subscriber(zenoh_keys::topic(&robot, spec.key))
+                    .callback(move |s| {
+                        let _ = tx.send((i, s.payload().to_bytes().into_owned()));
+                    })
+                    .wait()
+                    .map_err(err("subscriber"))?,
+            );
+        }
+        let thread = {
+            let (prefix, plan, status, quit) = (common.prefix.clone(), plan.clone(), status.clone(), quit.clone());
+            let (session, key) = (session.clone(), zenoh_keys::ready(&robot, &args.host));
+            std::thread::Builder::new()
+                .name("inbound".into())
+                .spawn(move || inbound_loop(&prefix, &plan, &status, &quit, &session, &key, &rx))
+                .context("starting the inbound thread")?
+        };
+        Some((subs, thread))
     };
-    let robot_state = Forward::<RobotState> {
-        rx: ipc.receiver(&tct_interfaces::services::ROBOT_STATE)?,
-        publisher: publisher("robot_state")?,
-    };
-    let reward = Forward::<RewardSignal> {
-        rx: ipc.receiver(&tct_interfaces::services::REWARD)?,
-        publisher: publisher("reward")?,
-    };
-    let spikes = Forward::<SpikeCounts> {
-        rx: ipc.receiver(&tct_interfaces::services::SPIKES)?,
-        publisher: publisher("spikes")?,
-    };
-    let motor =
-        Forward::<MotorFrame> { rx: ipc.receiver(&tct_interfaces::services::MOTOR)?, publisher: publisher("motor")? };
-    let brain = Forward::<BrainStats> {
-        rx: ipc.receiver(&tct_interfaces::services::BRAIN_STATS)?,
-        publisher: publisher("brain_stats")?,
-    };
-    let stats = Forward::<ProcessStats> {
-        rx: ipc.receiver(&tct_interfaces::services::PROCESS_STATS)?,
-        publisher: publisher("process_stats")?,
-    };
-    let queryable = session
-        .declare_queryable(format!("tct/{robot}/status/*"))
-        .wait()
-        .map_err(|e| anyhow::anyhow!("zenoh queryable: {e}"))?;
-    let mut latest: BTreeMap<String, Status> = BTreeMap::new();
-    let mut tokens: BTreeMap<String, zenoh::liveliness::LivelinessToken> = BTreeMap::new();
-    let mut next_poll = Instant::now();
+    if plan.import.is_empty()
+        && let Ok(mut s) = status.lock()
+    {
+        s.ready = true;
+    }
     tct_runtime::announce_ready(ProcessKind::ZenohBridge);
-    let listeners = [
-        &robot_state.rx.listener,
-        &reward.rx.listener,
-        &spikes.rx.listener,
-        &motor.rx.listener,
-        &brain.rx.listener,
-        &stats.rx.listener,
-    ];
-    let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
-    let mut stopped = false;
-    let mut step = || -> Result<Flow> {
-        // The schedule's stop message ends the bridge with the graph.
-        let mut got = robot_state.drain(|s| stopped |= s.episode.stops())?;
-        got |= reward.drain(|_| {})?;
-        got |= spikes.drain(|_| {})?;
-        got |= motor.drain(|_| {})?;
-        got |= brain.drain(|_| {})?;
-        got |= stats.drain(|s| {
-            let st = Status::of(s);
-            latest.insert(st.process.clone(), st);
-        })?;
+    let cx = lanes::Context { local: &plan.local, status: &status };
+    let mut latest: BTreeMap<String, Status> = BTreeMap::new();
+    let answer = |latest: &BTreeMap<String, Status>| -> Result<()> {
         while let Ok(Some(q)) = queryable.try_recv() {
             let name = q.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string();
             for (process, st) in latest.iter().filter(|(p, _)| name == "*" || **p == name) {
                 let _ = q.reply(zenoh_keys::status(&robot, process), serde_json::to_vec(st)?).wait();
             }
         }
-        if Instant::now() >= next_poll {
-            next_poll = Instant::now() + Duration::from_millis(100);
-            let alive = tct_runtime::ipc::alive_nodes(&common.prefix)?;
-            for kind in ProcessKind::PIPELINE {
-                let name = kind.name();
-                let up = alive.iter().any(|n| n == name);
-                if up && !tokens.contains_key(name) {
-                    let t = session
-                        .liveliness()
-                        .declare_token(zenoh_keys::alive(&robot, name))
-                        .wait()
-                        .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
-                    tokens.insert(name.to_string(), t);
-                } else if !up {
-                    if let Some(t) = tokens.remove(name) {
-                        let _ = t.undeclare().wait();
+        while let Ok(Some(q)) = bridge_q.try_recv() {
+            let body = status.lock().map(|s| serde_json::to_vec(&*s)).map_err(|_| anyhow::anyhow!("status lock"))??;
+            let _ = q.reply(zenoh_keys::bridge(&robot, &args.host), body).wait();
+        }
+        Ok(())
+    };
+    let ended = 'run: {
+        // The gateway's host: the gateway waits for this bridge's subscriber on the robot
+        // state, which exists only once every other host is ready.
+        if !args.await_hosts.is_empty() {
+            let start = Instant::now();
+            let mut said = false;
+            loop {
+                let mut ready = BTreeSet::new();
+                let replies = session
+                    .liveliness()
+                    .get(zenoh_keys::ready(&robot, "*"))
+                    .timeout(Duration::from_millis(500))
+                    .wait()
+                    .map_err(err("liveliness get"))?;
+                while let Ok(reply) = replies.recv() {
+                    if let Ok(s) = reply.result() {
+                        ready.insert(s.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string());
                     }
-                    latest.remove(name);
+                }
+                let missing: Vec<&String> = args.await_hosts.iter().filter(|h| !ready.contains(*h)).collect();
+                if missing.is_empty() {
+                    break;
+                }
+                if !said && start.elapsed() > Duration::from_secs(2) {
+                    said = true;
+                    eprintln!("zenoh-bridge: waiting for host(s) {:?} (tct launch --host on each)", missing);
+                }
+                if start.elapsed().as_secs_f64() > args.await_timeout_s {
+                    bail!("host(s) {missing:?} not ready after {:.0} s", args.await_timeout_s);
+                }
+                answer(&latest)?;
+                if ipc.node.wait(Duration::from_millis(50)).is_err() {
+                    break 'run tct_runtime::event_loop::Ended::Interrupted;
                 }
             }
         }
-        if stopped {
-            return Ok(Flow::Stop);
+        let outs: Vec<Box<dyn lanes::Outbound>> =
+            plan.export.iter().map(|s| lanes::outbound(&ipc, &session, &robot, s)).collect::<Result<_>>()?;
+        let listeners: Vec<_> = outs.iter().map(|o| o.listener()).collect();
+        // The services whose stop message ends the bridge: the chain services it carries.
+        let chain: Vec<&str> = plan
+            .export
+            .iter()
+            .map(|s| s.key)
+            .chain(plan.import.iter().map(|(s, _)| s.key))
+            .filter(|k| lanes::CHAIN.contains(k))
+            .collect();
+        let mut tokens: BTreeMap<String, zenoh::liveliness::LivelinessToken> = BTreeMap::new();
+        let mut next_poll = Instant::now();
+        let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
+        let mut statuses = Vec::new();
+        let mut step = || -> Result<Flow> {
+            let mut got = false;
+            for o in &outs {
+                got |= o.pump(&cx, &mut statuses)?;
+            }
+            for st in statuses.drain(..) {
+                latest.insert(st.process.clone(), st);
+            }
+            answer(&latest)?;
+            if Instant::now() >= next_poll {
+                next_poll = Instant::now() + Duration::from_millis(100);
+                let alive = tct_runtime::ipc::alive_nodes(&common.prefix)?;
+                for kind in &plan.local {
+                    let name = kind.name();
+                    let up = alive.iter().any(|n| n == name);
+                    if up && !tokens.contains_key(name) {
+                        let t = session
+                            .liveliness()
+                            .declare_token(zenoh_keys::alive(&robot, name))
+                            .wait()
+                            .map_err(err("liveliness token"))?;
+                        tokens.insert(name.to_string(), t);
+                    } else if !up {
+                        if let Some(t) = tokens.remove(name) {
+                            let _ = t.undeclare().wait();
+                        }
+                        latest.remove(name);
+                    }
+                }
+            }
+            let done = status.lock().is_ok_and(|s| !chain.is_empty() && chain.iter().all(|k| s.stopped.contains(*k)));
+            if done {
+                return Ok(Flow::Stop);
+            }
+            Ok(Flow::Continue { wake_at: Some(next_poll), got_input: got })
+        };
+        let ended = el.run(&ipc, &listeners, &mut step)?;
+        // What is still queued goes out before the session closes.
+        for o in &outs {
+            o.pump(&cx, &mut Vec::new())?;
         }
-        Ok(Flow::Continue { wake_at: Some(next_poll), got_input: got })
+        drop(tokens);
+        ended
     };
-    let ended = el.run(&ipc, &listeners, &mut step)?;
-    drop(tokens);
+    quit.store(true, Ordering::Relaxed);
+    if let Some((subs, thread)) = inbound {
+        drop(subs);
+        match thread.join() {
+            Ok(r) => r?,
+            Err(_) => bail!("the inbound thread panicked"),
+        }
+    }
+    // Let the last puts leave before the links close.
+    std::thread::sleep(Duration::from_millis(100));
     let _ = session.close().wait();
     if let Some(path) = &common.summary {
-        tct_runtime::Summary::new(ProcessKind::ZenohBridge.name(), ended.name(), &tct_runtime::Metrics::default())
-            .write(path)?;
+        let mut s =
+            tct_runtime::Summary::new(ProcessKind::ZenohBridge.name(), ended.name(), &tct_runtime::Metrics::default());
+        s.result = serde_json::to_value(&*status.lock().map_err(|_| anyhow::anyhow!("status lock"))?)?;
+        s.write(path)?;
     }
     Ok(())
+}
+
+/// The inbound thread: decodes what the zenoh subscribers received and publishes it into
+/// iceoryx2; declares this host ready once every imported service has its subscribers.
+fn inbound_loop(
+    prefix: &str,
+    plan: &Plan,
+    status: &Mutex<BridgeStatus>,
+    quit: &AtomicBool,
+    session: &zenoh::Session,
+    ready_key: &str,
+    rx: &mpsc::Receiver<(usize, Vec<u8>)>,
+) -> Result<()> {
+    let ipc = Ipc::new(prefix, "zenoh-bridge-in")?;
+    let mut lanes: Vec<Box<dyn lanes::Inbound>> =
+        plan.import.iter().map(|(s, _)| lanes::inbound(&ipc, s)).collect::<Result<_>>()?;
+    let cx = lanes::Context { local: &plan.local, status };
+    let mut token = None;
+    loop {
+        if token.is_none() && lanes.iter().zip(&plan.import).all(|(l, (_, want))| l.subscribers() >= *want) {
+            token = Some(
+                session
+                    .liveliness()
+                    .declare_token(ready_key)
+                    .wait()
+                    .map_err(|e| anyhow::anyhow!("zenoh ready token: {e}"))?,
+            );
+            if let Ok(mut s) = status.lock() {
+                s.ready = true;
+            }
+        }
+        match rx.recv_timeout(Duration::from_millis(if token.is_some() { 100 } else { 5 })) {
+            Ok((i, bytes)) => {
+                let lane = &mut lanes[i];
+                let key = lane.key();
+                let d = lane.deliver(&bytes, &cx)?;
+                if let Ok(mut s) = status.lock() {
+                    match d {
+                        lanes::Delivery::Sent { stops } => {
+                            *s.imported.entry(key.into()).or_default() += 1;
+                            if stops {
+                                s.stopped.insert(key.into());
+                            }
+                        }
+                        lanes::Delivery::Echo => s.echoes += 1,
+                        lanes::Delivery::Malformed(why) => {
+                            *s.malformed.entry(key.into()).or_default() += 1;
+                            s.last_malformed = Some(format!("{key}: {why}"));
+                        }
+                    }
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) if !quit.load(Ordering::Relaxed) => {}
+            Err(_) => return Ok(()),
+        }
+    }
 }
 
 #[cfg(test)]

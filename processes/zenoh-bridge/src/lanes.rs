@@ -1,0 +1,218 @@
+//! The lanes of the bridge: one per bridged service and direction.
+//!
+//! - Out: an iceoryx2 subscriber whose messages are put on `tct/<robot>/<topic>`.
+//! - In: a zenoh subscriber whose payloads are decoded and published into iceoryx2, for a
+//!   service whose producer runs on another host. A payload that does not decode is counted
+//!   and dropped; it never reaches a process.
+
+use crate::{BridgeStatus, Status, decode, encode};
+use anyhow::Result;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::sync::Mutex;
+use tct_interfaces::msg::{
+    BrainStats, Episodic, Message, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SensorFrame,
+    SpikeCounts,
+};
+use tct_interfaces::services::ServiceSpec;
+use tct_runtime::{Ipc, Receiver, Sender};
+use zenoh::Wait;
+
+/// Calls `make::<T>(args)` with the message type of `spec`.
+macro_rules! dispatch {
+    ($spec:expr, $make:ident, $($arg:expr),*) => {{
+        use tct_interfaces::services as s;
+        match $spec.key {
+            k if k == s::ROBOT_STATE.key => $make::<RobotState>($($arg),*),
+            k if k == s::SENSOR_FRAME.key => $make::<SensorFrame>($($arg),*),
+            k if k == s::REWARD.key => $make::<RewardSignal>($($arg),*),
+            k if k == s::SPIKES.key => $make::<SpikeCounts>($($arg),*),
+            k if k == s::MOTOR.key => $make::<MotorFrame>($($arg),*),
+            k if k == s::BRAIN_STATS.key => $make::<BrainStats>($($arg),*),
+            k if k == s::PROCESS_STATS.key => $make::<ProcessStats>($($arg),*),
+            k => anyhow::bail!("service {k} cannot be bridged"),
+        }
+    }};
+}
+
+/// The services of the cycle chain, each ending with the schedule's stop message.
+pub const CHAIN: [&str; 5] = ["robot_state", "sensor_frame", "reward", "spikes", "motor"];
+
+/// A message the bridge carries.
+pub trait Bridgeable: Message + Serialize + DeserializeOwned {
+    /// The schedule's stop message.
+    fn stops(&self) -> bool {
+        false
+    }
+    /// The process that produced it, for services every process publishes.
+    fn origin(&self) -> Option<ProcessKind> {
+        None
+    }
+    /// What the status queryable answers for it.
+    fn status(&self) -> Option<Status> {
+        None
+    }
+}
+
+macro_rules! episodic_bridgeable {
+    ($($t:ty),*) => {
+        $(impl Bridgeable for $t {
+            fn stops(&self) -> bool {
+                self.episode().stops()
+            }
+        })*
+    };
+}
+episodic_bridgeable!(RobotState, SensorFrame, RewardSignal, SpikeCounts, MotorFrame);
+impl Bridgeable for BrainStats {}
+impl Bridgeable for ProcessStats {
+    fn origin(&self) -> Option<ProcessKind> {
+        ProcessKind::from_u8(self.process)
+    }
+    fn status(&self) -> Option<Status> {
+        Some(Status::of(self))
+    }
+}
+
+/// What a lane sees of the bridge.
+pub struct Context<'a> {
+    /// The processes of this host.
+    pub local: &'a [ProcessKind],
+    /// Counters, shared with the inbound thread and the status queryable.
+    pub status: &'a Mutex<BridgeStatus>,
+}
+
+impl Context<'_> {
+    fn is_local(&self, origin: Option<ProcessKind>) -> bool {
+        origin.is_none_or(|o| self.local.contains(&o))
+    }
+
+    fn count(&self, f: impl FnOnce(&mut BridgeStatus)) {
+        if let Ok(mut s) = self.status.lock() {
+            f(&mut s);
+        }
+    }
+}
+
+/// iceoryx2 → zenoh.
+pub trait Outbound {
+    /// Its wake-up listener.
+    fn listener(&self) -> &Listener<ipc::Service>;
+    /// Forwards everything waiting; returns whether anything came, and the statistics seen.
+    fn pump(&self, cx: &Context<'_>, statuses: &mut Vec<Status>) -> Result<bool>;
+}
+
+struct Out<T: Message> {
+    key: &'static str,
+    rx: Receiver<T>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+}
+
+impl<T: Bridgeable> Outbound for Out<T> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.rx.listener
+    }
+
+    fn pump(&self, cx: &Context<'_>, statuses: &mut Vec<Status>) -> Result<bool> {
+        let mut any = false;
+        while let Some(m) = self.rx.try_recv()? {
+            any = true;
+            // Statistics of another host's processes came in through this bridge: not ours
+            // to send back.
+            if !cx.is_local(m.origin()) {
+                continue;
+            }
+            statuses.extend(m.status());
+            self.publisher.put(encode(&m)?).wait().map_err(|e| anyhow::anyhow!("zenoh put on {}: {e}", self.key))?;
+            cx.count(|s| {
+                *s.exported.entry(self.key.into()).or_default() += 1;
+                if m.stops() {
+                    s.stopped.insert(self.key.into());
+                }
+            });
+        }
+        Ok(any)
+    }
+}
+
+/// An outbound lane for `spec`.
+pub fn outbound(ipc: &Ipc, session: &zenoh::Session, robot: &str, spec: &ServiceSpec) -> Result<Box<dyn Outbound>> {
+    fn make<T: Bridgeable>(
+        ipc: &Ipc,
+        session: &zenoh::Session,
+        robot: &str,
+        spec: &ServiceSpec,
+    ) -> Result<Box<dyn Outbound>> {
+        let publisher = session
+            .declare_publisher(tct_interfaces::zenoh_keys::topic(robot, spec.key))
+            // Lossless: a lockstep run across hosts needs every message, in order.
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .express(true)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("zenoh publisher {}: {e}", spec.key))?;
+        Ok(Box::new(Out::<T> { key: spec.key, rx: ipc.receiver(spec)?, publisher }))
+    }
+    dispatch!(spec, make, ipc, session, robot, spec)
+}
+
+/// What became of one inbound payload.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Delivery {
+    /// Published into iceoryx2; whether it was the stop message.
+    Sent {
+        /// The schedule's stop message.
+        stops: bool,
+    },
+    /// Statistics of a process of this host, coming back: ignored.
+    Echo,
+    /// Did not decode: dropped.
+    Malformed(String),
+}
+
+/// zenoh → iceoryx2.
+pub trait Inbound {
+    /// The service key.
+    fn key(&self) -> &'static str;
+    /// Decodes and publishes one payload.
+    fn deliver(&mut self, bytes: &[u8], cx: &Context<'_>) -> Result<Delivery>;
+    /// Subscribers on this host now.
+    fn subscribers(&self) -> usize;
+}
+
+struct In<T: Message> {
+    key: &'static str,
+    tx: Sender<T>,
+}
+
+impl<T: Bridgeable> Inbound for In<T> {
+    fn key(&self) -> &'static str {
+        self.key
+    }
+
+    fn deliver(&mut self, bytes: &[u8], cx: &Context<'_>) -> Result<Delivery> {
+        let m = match decode::<T>(bytes) {
+            Ok(m) => m,
+            Err(e) => return Ok(Delivery::Malformed(format!("{e:#}"))),
+        };
+        if cx.is_local(m.origin()) && m.origin().is_some() {
+            return Ok(Delivery::Echo);
+        }
+        let stops = m.stops();
+        self.tx.forward(m)?;
+        Ok(Delivery::Sent { stops })
+    }
+
+    fn subscribers(&self) -> usize {
+        self.tx.subscribers()
+    }
+}
+
+/// An inbound lane for `spec` (its iceoryx2 publisher).
+pub fn inbound(ipc: &Ipc, spec: &ServiceSpec) -> Result<Box<dyn Inbound>> {
+    fn make<T: Bridgeable>(ipc: &Ipc, spec: &ServiceSpec) -> Result<Box<dyn Inbound>> {
+        Ok(Box::new(In::<T> { key: spec.key, tx: ipc.sender(spec)? }))
+    }
+    dispatch!(spec, make, ipc, spec)
+}

@@ -1,0 +1,154 @@
+//! The graph across two real hosts, made of network namespaces joined by a veth pair: the
+//! robot gateway on one, the rest of the pipeline on the other, the shipped
+//! `launch/two_hosts.toml`, real zenoh sessions between the two bridges. Each host has its own
+//! iceoryx2 prefix, so nothing passes between them but the zenoh link.
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::time::{Duration, Instant};
+use tct_tests::{
+    HOST_A, TwoHosts, code, pids_with, prefix, process_pids, shm_files, signal, stderr, stdout, tct_timeout,
+};
+
+const LIMIT: Duration = Duration::from_secs(300);
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
+}
+
+fn graph() -> String {
+    tct_tests::two_hosts_graph().display().to_string()
+}
+
+#[test]
+fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = |n: &str| dir.path().join(n).display().to_string();
+    let run = ["--seed", "5", "--train-s", "60", "--eval-trials", "2", "-q"];
+    // One host, no bridge.
+    let p1 = prefix("th1");
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p1];
+    let one = path("one.json");
+    args.extend(run);
+    args.extend(["--report", one.as_str()]);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let one = read_json(std::path::Path::new(&one));
+    // Two hosts: the PC half starts first, the robot's bridge holds the clock until it is ready.
+    let hosts = TwoHosts::new("l");
+    let (pa, pb) = (prefix("tha"), prefix("thb"));
+    let (ra, rb) = (path("robot.json"), path("pc.json"));
+    let (listen, connect) = (format!("tcp/{HOST_A}:7447"), format!("tcp/{HOST_A}:7447"));
+    let g = graph();
+    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &connect];
+    pc_args.extend(run);
+    pc_args.extend(["--report", rb.as_str()]);
+    let pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &listen];
+    robot_args.extend(run);
+    robot_args.extend(["--report", ra.as_str()]);
+    let robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
+    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    let (ra, rb) = (read_json(std::path::Path::new(&ra)), read_json(std::path::Path::new(&rb)));
+    // The brain's host has the weights: the same as on one host.
+    assert!(one["weights_sha256"].as_str().is_some_and(|s| s.len() == 64), "{one}");
+    assert_eq!(rb["weights_sha256"], one["weights_sha256"], "pc report: {rb}");
+    assert_eq!(rb["host"], "pc");
+    // The gateway's host has the world: the same catches and evaluation trials.
+    assert_eq!(ra["host"], "robot");
+    assert_eq!(ra["catches_during_training"], one["catches_during_training"]);
+    for (phase, field) in [("eval-before", "before"), ("eval-after", "after"), ("eval-control", "control")] {
+        assert_eq!(ra["evaluations"][phase]["mean_s"], one[field]["mean_s"], "{phase}");
+    }
+    // The hops that crossed hosts were measured where they arrived, every cycle.
+    let cycles = one["pipeline"]["processes"]["robot-gateway"]["cycles"].as_u64().expect("cycles");
+    assert!(cycles > 3000, "{cycles}");
+    let hops = &rb["pipeline"]["hops"];
+    assert!(hops["robot-gateway->sensor-ingest"]["count"].as_u64() >= Some(cycles), "{hops}");
+    let hops = &ra["pipeline"]["hops"];
+    assert!(hops["motor-command->robot-gateway"]["count"].as_u64() >= Some(cycles), "{hops}");
+    assert_eq!(ra["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
+    assert_eq!(rb["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
+    for p in [&pa, &pb] {
+        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+        assert!(shm_files(p).is_empty(), "{:?}", shm_files(p));
+    }
+}
+
+fn monitor(hosts: &TwoHosts) -> Value {
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let out = hosts.tct(
+        &hosts.a,
+        &["monitor", "--connect", &endpoint, "--robot", "bot2", "--once", "--json", "--window-s", "1.0"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    serde_json::from_str(&stdout(&out)).expect("monitor json")
+}
+
+fn alive(v: &Value) -> Vec<String> {
+    v["alive"].as_array().expect("alive").iter().map(|x| x.as_str().expect("name").to_string()).collect()
+}
+
+#[test]
+fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappears() {
+    let hosts = TwoHosts::new("m");
+    let (pa, pb) = (prefix("tma"), prefix("tmb"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let g = graph();
+    let long = ["--robot-id", "bot2", "--train-s", "100000", "--eval-trials", "0", "-q"];
+    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint];
+    robot_args.extend(long);
+    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint];
+    pc_args.extend(long);
+    let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let start = Instant::now();
+    while process_pids("robot-gateway", &pa).is_empty() {
+        assert!(robot.try_wait().expect("try_wait").is_none(), "robot launcher exited early");
+        assert!(pc.try_wait().expect("try_wait").is_none(), "pc launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Statistics are published once a second.
+    std::thread::sleep(Duration::from_millis(3000));
+    let snap = monitor(&hosts);
+    let names = alive(&snap);
+    for p in ["robot-gateway", "sensor-ingest", "dopamine", "tct-brain", "motor-command"] {
+        assert!(names.iter().any(|n| n == p), "{p} not alive: {names:?}");
+        let st = &snap["processes"][p];
+        assert!(st["cycles"].as_u64().is_some_and(|c| c > 0), "{p}: {st}");
+    }
+    assert!(snap["cycle_rate_hz"].as_f64().is_some_and(|r| r > 0.0), "{snap}");
+    assert_eq!(snap["brain"]["phase"], "train");
+    for h in ["robot", "pc"] {
+        let b = &snap["bridges"][h];
+        assert_eq!(b["ready"], true, "{h}: {b}");
+        assert!(b["imported"].as_object().is_some_and(|m| !m.is_empty()), "{h}: {b}");
+        assert_eq!(b["malformed"].as_object().map(|m| m.len()), Some(0), "{h}: {b}");
+    }
+    // Hold the PC's launcher so it cannot react, kill its brain, look again from the robot.
+    signal(pc.id() as i32, Signal::SIGSTOP);
+    let brain = process_pids("tct-brain", &pb);
+    assert_eq!(brain.len(), 1);
+    signal(brain[0], Signal::SIGKILL);
+    std::thread::sleep(Duration::from_millis(1000));
+    let names = alive(&monitor(&hosts));
+    assert!(!names.iter().any(|n| n == "tct-brain"), "{names:?}");
+    assert!(names.iter().any(|n| n == "robot-gateway"), "{names:?}");
+    assert!(names.iter().any(|n| n == "motor-command"), "{names:?}");
+    signal(pc.id() as i32, Signal::SIGCONT);
+    let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(pc_out.status), 1, "{}", stderr(&pc_out));
+    assert!(stderr(&pc_out).contains("tct-brain stopped unexpectedly"), "{}", stderr(&pc_out));
+    signal(robot.id() as i32, Signal::SIGINT);
+    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    assert_eq!(code(robot_out.status), 130, "{}", stderr(&robot_out));
+    for p in [&pa, &pb] {
+        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+    }
+}
