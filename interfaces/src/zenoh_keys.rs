@@ -46,3 +46,17 @@ pub const MONITORED: [&str; 6] = ["robot_state", "reward", "spikes", "motor", "b
 pub fn valid_host(host: &str) -> bool {
     valid_robot(host)
 }
+
+/// `tct/<robot>/ping/<host>`: the bridge of `host` echoes every payload put here on
+/// [`pong`] at once: the raw zenoh round trip between hosts, measured beside the pipeline.
+pub fn ping(robot: &str, host: &str) -> String {
+    format!("tct/{robot}/ping/{host}")
+}
+
+/// `tct/<robot>/pong/<host>`: the echoes of the bridge of `host`.
+pub fn pong(robot: &str, host: &str) -> String {
+    format!("tct/{robot}/pong/{host}")
+}
+
+/// Size of a ping, bytes: about a robot-state message.
+pub const PING_BYTES: usize = 80;

@@ -36,6 +36,9 @@ enum Command {
     /// Watch a running graph over zenoh (alive processes, cycle rate, latency, misses, the
     /// brain's weights and rates, the robot); read-only.
     Monitor(MonitorArgs),
+    /// Make the certificates for mutual TLS between bridges and monitors (docs/zenoh-security.md):
+    /// a CA, a bridge certificate (CN tct-bridge) and a monitor certificate (CN tct-monitor).
+    TlsCerts(TlsCertsArgs),
     /// Benchmarks: `tct bench latency` measures a raw iceoryx2 ping-pong and the pipeline's
     /// per-hop and end-to-end latency in one run.
     #[command(subcommand)]
@@ -276,6 +279,68 @@ struct Table5Args {
 }
 
 #[derive(Debug, Args)]
+struct CrossHostArgs {
+    /// The graph across hosts (e.g. launch/two_hosts.toml).
+    graph: PathBuf,
+    /// This host's name in the graph: the gateway's host.
+    #[arg(long, value_name = "NAME")]
+    host: String,
+    /// Wall-clock run, s.
+    #[arg(long, default_value_t = 60.0)]
+    duration_s: f64,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Robot id of the zenoh keys.
+    #[arg(long, default_value = "tct")]
+    robot_id: String,
+    /// Where the bridge listens (repeatable) [default: the graph's host entry].
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// Whom the bridge connects to (repeatable) [default: the graph's host entry].
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+    /// The bridge's zenoh configuration (JSON5).
+    #[arg(long, value_name = "PATH")]
+    zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with the certificates in this directory.
+    #[arg(long, value_name = "DIR")]
+    tls_dir: Option<PathBuf>,
+    /// How long to wait for the other host, s.
+    #[arg(long, default_value_t = 120.0)]
+    host_wait_s: f64,
+    /// iceoryx2 prefix.
+    #[arg(long, default_value = "tct_")]
+    prefix: String,
+    /// Pre-wake before an expected input, µs.
+    #[arg(long, default_value_t = DEFAULT_PREWAKE_US)]
+    prewake_us: u64,
+    /// Poll instead of blocking.
+    #[arg(long)]
+    spin: bool,
+    /// Also write the result as JSON here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// No progress messages.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct TlsCertsArgs {
+    /// Directory to write them to (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Host names and addresses the bridges are reached at (repeatable); localhost and
+    /// 127.0.0.1 are always included.
+    #[arg(long = "san", value_name = "NAME|IP")]
+    sans: Vec<String>,
+    /// Replace certificates that are already there.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Debug, Args)]
 struct MonitorArgs {
     /// The graph's zenoh endpoint (repeatable).
     #[arg(long, value_name = "ENDPOINT", default_value = "tcp/127.0.0.1:7447")]
@@ -306,6 +371,11 @@ enum BenchCommand {
     /// Raw iceoryx2 ping-pong between two processes (the baseline), then the pipeline in
     /// wall-clock mode; prints both and their ratio.
     Latency(LatencyArgs),
+    /// The gateway's half of a graph across hosts on the wall clock: the hops that cross hosts
+    /// next to a raw zenoh ping-pong between the bridges over the same link, in the same run,
+    /// and the deadline report. Start the other half with `tct launch GRAPH --host NAME
+    /// --clock wall`.
+    CrossHost(Box<CrossHostArgs>),
     /// The other side of the ping-pong (started by `bench latency`).
     #[command(hide = true)]
     Pong {
@@ -439,7 +509,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Experiment(a) => experiment_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Launch(a) => launch_cmd(*a),
         Command::Monitor(a) => monitor_cmd(a).map(|()| ExitCode::SUCCESS),
+        Command::TlsCerts(a) => {
+            for p in zenoh_bridge::security::generate(&a.out, &a.sans, a.force)? {
+                println!("{}", p.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench(BenchCommand::Latency(a)) => latency_cmd(a).map(|()| ExitCode::SUCCESS),
+        Command::Bench(BenchCommand::CrossHost(a)) => cross_host_cmd(*a).map(|()| ExitCode::SUCCESS),
         Command::Bench(BenchCommand::Pong { prefix, spin }) => bench::pong(&prefix, spin).map(|()| ExitCode::SUCCESS),
         Command::RobotEmulator(a) => emulator_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::Table5(a) => table5_cmd(a).map(|()| ExitCode::SUCCESS),
@@ -566,6 +643,55 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
 
 /// Default pre-wake on the wall clock, µs (README: measured against blocking and spinning).
 const DEFAULT_PREWAKE_US: u64 = 1000;
+
+fn cross_host_cmd(a: CrossHostArgs) -> anyhow::Result<()> {
+    if let Some(p) = &a.json {
+        check_writable(p, "--json")?;
+    }
+    if !(a.duration_s > 0.0) {
+        bail!("--duration-s must be > 0");
+    }
+    let opts = LaunchOptions {
+        graph: Some(a.graph),
+        gateway: GatewayBackend::Sim,
+        robot: None,
+        stop_at_target: false,
+        bridge: true,
+        robot_id: a.robot_id,
+        host: Some(a.host),
+        zenoh_listen: a.zenoh_listen,
+        zenoh_connect: a.zenoh_connect,
+        zenoh_config: a.zenoh_config,
+        tls_dir: a.tls_dir,
+        host_wait_s: a.host_wait_s,
+        clock: Clock::Wall,
+        seed: a.seed,
+        train_s: 0.0,
+        until_catches: None,
+        eval_trials: 0,
+        duration_s: a.duration_s,
+        load_brain: None,
+        save_brain: None,
+        network: None,
+        report: None,
+        prefix: a.prefix,
+        run_dir: None,
+        spin: a.spin,
+        prewake_us: a.prewake_us,
+        sample_every_s: 10.0,
+        quiet: a.quiet,
+        ready_timeout: std::time::Duration::from_secs(60),
+        idle_timeout_s: 60.0,
+    };
+    let b = crate::bench_cross::cross_host(&Regime::Tuned.config(), &opts)?;
+    if let Some(path) = &a.json {
+        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, &b)?;
+        writeln!(f)?;
+    }
+    print!("{}", crate::bench_cross::table(&b));
+    Ok(())
+}
 
 fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.json {

@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod bench_cross;
 pub mod cli;
 pub mod closed_loop;
 pub mod config;

@@ -152,3 +152,68 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
         assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
     }
 }
+
+#[test]
+fn the_cross_host_bench_measures_the_crossing_hops_beside_a_raw_zenoh_ping_pong() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("cross.json").display().to_string();
+    let hosts = TwoHosts::new("b");
+    let (pa, pb) = (prefix("tba"), prefix("tbb"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let g = graph();
+    let pc = hosts.spawn_tct(
+        &hosts.b,
+        &[
+            "launch",
+            &g,
+            "--host",
+            "pc",
+            "--clock",
+            "wall",
+            "--duration-s",
+            "4",
+            "--prefix",
+            &pb,
+            "--zenoh-connect",
+            &endpoint,
+            "-q",
+        ],
+    );
+    let out = hosts.tct(
+        &hosts.a,
+        &[
+            "bench",
+            "cross-host",
+            &g,
+            "--host",
+            "robot",
+            "--duration-s",
+            "4",
+            "--prefix",
+            &pa,
+            "--zenoh-listen",
+            &endpoint,
+            "--json",
+            &json,
+            "-q",
+        ],
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    let b = read_json(std::path::Path::new(&json));
+    // 4 s at 10 Hz: tens of pings; 4 s at 62.5 Hz: some 250 cycles.
+    assert!(b["raw_round_trip"]["count"].as_u64().is_some_and(|n| n >= 20), "{}", b["raw_round_trip"]);
+    let hops = b["crossing_hops"].as_array().expect("hops");
+    let names: Vec<&str> = hops.iter().map(|h| h["name"].as_str().expect("name")).collect();
+    assert_eq!(names, ["robot-gateway->sensor-ingest", "robot-gateway->dopamine", "motor-command->robot-gateway"]);
+    for h in hops {
+        assert!(h["count"].as_u64().is_some_and(|n| n > 100), "{h}");
+        assert!(h["p50_us"].as_f64().is_some_and(|p| p > 0.0), "{h}");
+    }
+    assert_eq!(hops[0]["measured_on"], "pc");
+    assert_eq!(hops[2]["measured_on"], "robot");
+    assert!(b["end_to_end"]["count"].as_u64().is_some_and(|n| n > 100));
+    assert!(stdout(&out).contains("raw zenoh ping-pong"), "{}", stdout(&out));
+}

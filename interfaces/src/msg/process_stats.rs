@@ -87,11 +87,13 @@ pub enum Metric {
     Processing = 8,
     /// Round trip of the robot link (hardware backend).
     LinkRoundTrip = 9,
+    /// Raw zenoh ping-pong between the bridges of two hosts, round trip.
+    ZenohRoundTrip = 10,
 }
 
 impl Metric {
     /// Every metric.
-    pub const ALL: [Metric; 10] = [
+    pub const ALL: [Metric; 11] = [
         Metric::HopGatewaySensor,
         Metric::HopGatewayDopamine,
         Metric::HopSensorBrain,
@@ -102,6 +104,7 @@ impl Metric {
         Metric::CyclePeriod,
         Metric::Processing,
         Metric::LinkRoundTrip,
+        Metric::ZenohRoundTrip,
     ];
 
     /// Report name.
@@ -117,6 +120,7 @@ impl Metric {
             Metric::CyclePeriod => "cycle-period",
             Metric::Processing => "processing",
             Metric::LinkRoundTrip => "link-round-trip",
+            Metric::ZenohRoundTrip => "zenoh-round-trip",
         }
     }
 

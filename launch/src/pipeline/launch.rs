@@ -447,6 +447,7 @@ fn supervise(
     let mut train_base: Option<f64> = None;
     let mut last_phase = u8::MAX;
     let mut aux_stopped = false;
+    let mut remote: BTreeMap<String, zenoh_bridge::Status> = BTreeMap::new();
     while procs.iter().any(|p| p.status.is_none()) {
         // The bridge serves the pipeline: once the five are gone, it is told to stop too.
         if !aux_stopped && procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).all(|p| p.status.is_some())
@@ -475,6 +476,10 @@ fn supervise(
             }
         }
         while let Some(s) = stats_rx.try_recv()? {
+            if ProcessKind::from_u8(s.process).is_some_and(|k| !plan.local.contains(&k)) {
+                let st = zenoh_bridge::Status::of(&s);
+                remote.insert(st.process.clone(), st);
+            }
             if s.process == ProcessKind::RobotGateway as u8 {
                 if s.phase != last_phase {
                     last_phase = s.phase;
@@ -500,7 +505,14 @@ fn supervise(
     if summaries.len() < procs.len() {
         return Ok((None, Outcome::Failed));
     }
-    let report = assemble(cfg, o, graph, plan, &summaries, brain_path, start, outcome)?;
+    let mut report = assemble(cfg, o, graph, plan, &summaries, brain_path, start, outcome)?;
+    if report.pipeline.cycles == 0
+        && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
+    {
+        // The gateway runs on another host: its count, as it last reported it.
+        report.pipeline.cycles = gw.cycles;
+    }
+    report.pipeline.remote = remote;
     Ok((Some(report), if failure.is_some() { Outcome::Failed } else { outcome }))
 }
 

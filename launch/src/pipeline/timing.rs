@@ -37,6 +37,13 @@ pub struct TimingReport {
     pub processing: BTreeMap<String, Percentiles>,
     /// Robot link round trip (hardware backend), µs.
     pub link_round_trip: Option<Percentiles>,
+    /// Across hosts: the raw zenoh ping-pong between this host's bridge and the others', round
+    /// trip, µs (10 Hz, measured during the run).
+    pub zenoh_round_trip: Option<Percentiles>,
+    /// Across hosts: the latest statistics of the other hosts' processes, as their bridges
+    /// forwarded them (hops are measured where they arrive, so the hops into the other host
+    /// are here).
+    pub remote: BTreeMap<String, zenoh_bridge::Status>,
     /// Deadline misses.
     pub misses: Misses,
     /// Every process's summary.
@@ -54,6 +61,8 @@ impl TimingReport {
             cycle_period: None,
             processing: BTreeMap::new(),
             link_round_trip: None,
+            zenoh_round_trip: None,
+            remote: BTreeMap::new(),
             misses: Misses::default(),
             processes: BTreeMap::new(),
         };
@@ -68,6 +77,7 @@ impl TimingReport {
                     Some(Metric::EndToEnd) => r.end_to_end = Some(*p),
                     Some(Metric::CyclePeriod) => r.cycle_period = Some(*p),
                     Some(Metric::LinkRoundTrip) => r.link_round_trip = Some(*p),
+                    Some(Metric::ZenohRoundTrip) => r.zenoh_round_trip = Some(*p),
                     Some(Metric::Processing) => {
                         r.processing.insert(s.process.clone(), *p);
                     }
@@ -124,6 +134,24 @@ impl TimingReport {
         }
         if let Some(p) = &self.link_round_trip {
             row("robot link round trip (10 Hz)", p);
+        }
+        if let Some(p) = &self.zenoh_round_trip {
+            row("raw zenoh round trip between hosts", p);
+        }
+        for (process, st) in &self.remote {
+            for (metric, v) in st.metrics.iter().filter(|(m, _)| m.contains("->")) {
+                let _ = writeln!(
+                    s,
+                    "  {:34} {:9.1} {:9.1} {:9.1} {:9.1} {:9.1} {:10}",
+                    format!("hop {metric} (at {process}, other host)"),
+                    v[0],
+                    v[1],
+                    v[2],
+                    v[3],
+                    v[4],
+                    v[5]
+                );
+            }
         }
         let _ = writeln!(
             s,

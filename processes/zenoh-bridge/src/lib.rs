@@ -306,6 +306,49 @@ pub fn run(args: &Args) -> Result<()> {
     {
         s.ready = true;
     }
+    // Every bridge echoes pings at once, from zenoh's own thread; the gateway's host pings the
+    // others at 10 Hz (the robot link's rate) for the whole run.
+    let echo = {
+        let publisher = session
+            .declare_publisher(zenoh_keys::pong(&robot, &args.host))
+            .express(true)
+            .wait()
+            .map_err(err("publisher"))?;
+        session
+            .declare_subscriber(zenoh_keys::ping(&robot, &args.host))
+            .callback(move |s| {
+                let _ = publisher.put(s.payload().clone()).wait();
+            })
+            .wait()
+            .map_err(err("subscriber"))?
+    };
+    let round_trips = Arc::new(Mutex::new(tct_runtime::Metrics::default()));
+    let mut pingers = Vec::new();
+    for h in &args.await_hosts {
+        let rt = round_trips.clone();
+        let pong = session
+            .declare_subscriber(zenoh_keys::pong(&robot, h))
+            .callback(move |s| {
+                let b = s.payload().to_bytes();
+                if let Some(t) = b.get(..8).and_then(|t| <[u8; 8]>::try_from(t).ok())
+                    && let Ok(mut m) = rt.lock()
+                {
+                    m.record_span(Metric::ZenohRoundTrip, u64::from_le_bytes(t), tct_interfaces::msg::now_ns());
+                }
+            })
+            .wait()
+            .map_err(err("subscriber"))?;
+        let ping =
+            session.declare_publisher(zenoh_keys::ping(&robot, h)).express(true).wait().map_err(err("publisher"))?;
+        pingers.push((ping, pong));
+    }
+    let ping_all = || {
+        for (p, _) in &pingers {
+            let mut b = vec![0u8; zenoh_keys::PING_BYTES];
+            b[..8].copy_from_slice(&tct_interfaces::msg::now_ns().to_le_bytes());
+            let _ = p.put(b).wait();
+        }
+    };
     tct_runtime::announce_ready(ProcessKind::ZenohBridge);
     let cx = lanes::Context { local: &plan.local, status: &status };
     let mut latest: BTreeMap<String, Status> = BTreeMap::new();
@@ -384,6 +427,7 @@ pub fn run(args: &Args) -> Result<()> {
             answer(&latest)?;
             if Instant::now() >= next_poll {
                 next_poll = Instant::now() + Duration::from_millis(100);
+                ping_all();
                 let alive = tct_runtime::ipc::alive_nodes(&common.prefix)?;
                 for kind in &plan.local {
                     let name = kind.name();
@@ -427,10 +471,11 @@ pub fn run(args: &Args) -> Result<()> {
     }
     // Let the last puts leave before the links close.
     std::thread::sleep(Duration::from_millis(100));
+    drop((echo, pingers));
     let _ = session.close().wait();
     if let Some(path) = &common.summary {
-        let mut s =
-            tct_runtime::Summary::new(ProcessKind::ZenohBridge.name(), ended.name(), &tct_runtime::Metrics::default());
+        let metrics = round_trips.lock().map_err(|_| anyhow::anyhow!("metrics lock"))?.clone();
+        let mut s = tct_runtime::Summary::new(ProcessKind::ZenohBridge.name(), ended.name(), &metrics);
         s.result = serde_json::to_value(&*status.lock().map_err(|_| anyhow::anyhow!("status lock"))?)?;
         s.write(path)?;
     }

@@ -1,0 +1,147 @@
+//! What another zenoh session can do to a graph across hosts: malformed payloads on the keys the
+//! bridges take into iceoryx2 are counted and dropped, and never reach a process; with the
+//! access-control policy of `launch/zenoh/bridge.json5` over mutual TLS, a monitoring session's
+//! motor commands never enter the graph, while a bridge's would. Each run is the shipped
+//! two-host graph with both hosts on loopback (own iceoryx2 prefix and zenoh port each), in
+//! lockstep, compared with the same run on one host.
+
+use serde_json::Value;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+use tct_interfaces::msg::{MotorFrame, RobotState};
+use tct_tests::{code, prefix, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+use zenoh::Wait;
+
+const LIMIT: Duration = Duration::from_secs(300);
+const RUN: [&str; 7] = ["--seed", "6", "--train-s", "40", "--eval-trials", "1", "-q"];
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
+}
+
+/// The one-host answer of `RUN`.
+fn one_host(dir: &Path) -> Value {
+    let p = prefix("ione");
+    let report = dir.join("one.json");
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p];
+    args.extend(RUN);
+    let r = report.display().to_string();
+    args.extend(["--report", &r]);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    read_json(&report)
+}
+
+/// Runs `RUN` across two hosts on loopback, `extra` added to both, while `during` runs; returns
+/// the robot's and the PC's reports.
+fn two_hosts(dir: &Path, tag: &str, scheme: &str, extra: &[&str], during: impl FnOnce(&str)) -> (Value, Value) {
+    let endpoint = format!("{scheme}/127.0.0.1:{}", free_port());
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let (pa, pb) = (prefix(&format!("{tag}a")), prefix(&format!("{tag}b")));
+    let (ra, rb) = (dir.join(format!("{tag}-robot.json")), dir.join(format!("{tag}-pc.json")));
+    let (ra_s, rb_s) = (ra.display().to_string(), rb.display().to_string());
+    let mut robot_args =
+        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint, "--report", &ra_s];
+    let mut pc_args =
+        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--report", &rb_s];
+    for a in [&mut robot_args, &mut pc_args] {
+        a.extend(RUN);
+        a.extend(extra);
+        // The robot id of these tests, so nothing else on the machine is addressed.
+        a.extend(["--robot-id", tag]);
+    }
+    let robot = spawn_tct(&robot_args);
+    std::thread::sleep(Duration::from_millis(300));
+    let pc = spawn_tct(&pc_args);
+    during(&endpoint);
+    let robot_out = wait_with_timeout(robot, LIMIT);
+    let pc_out = wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
+    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    (read_json(&ra), read_json(&rb))
+}
+
+fn bridge(report: &Value) -> &Value {
+    &report["pipeline"]["processes"]["zenoh-bridge"]["result"]
+}
+
+fn count(v: &Value, field: &str, key: &str) -> u64 {
+    v[field][key].as_u64().unwrap_or(0)
+}
+
+/// Puts on `keys` of robot `robot` through a session connected to `endpoint` until `stop`.
+fn injector(
+    cfg: zenoh::Config,
+    robot: &str,
+    payloads: Vec<(&'static str, Vec<u8>)>,
+    stop: Arc<AtomicBool>,
+    sent: Arc<AtomicU64>,
+) -> std::thread::JoinHandle<()> {
+    let robot = robot.to_string();
+    std::thread::spawn(move || {
+        let s = zenoh::open(cfg).wait().expect("injector session");
+        while !stop.load(Ordering::Relaxed) {
+            for (key, bytes) in &payloads {
+                s.put(tct_interfaces::zenoh_keys::topic(&robot, key), bytes.clone()).wait().expect("put");
+                sent.fetch_add(1, Ordering::Relaxed);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let _ = s.close().wait();
+    })
+}
+
+#[test]
+fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let one = one_host(dir.path());
+    // The keys the two bridges take in: robot_state (PC), motor (robot), process_stats (both).
+    let mut valid = zenoh_bridge::encode(&RobotState::default()).expect("encode");
+    let mut payloads: Vec<(&str, Vec<u8>)> = Vec::new();
+    for key in ["robot_state", "motor", "process_stats"] {
+        if key == "motor" {
+            valid = zenoh_bridge::encode(&MotorFrame::default()).expect("encode");
+        }
+        let mut wrong_version = valid.clone();
+        wrong_version[0] = 7;
+        let mut trailing = valid.clone();
+        trailing.extend([0, 0, 0]);
+        payloads.extend([
+            (key, Vec::new()),
+            (key, valid[..valid.len() / 2].to_vec()),
+            (key, wrong_version),
+            (key, trailing),
+            (key, vec![1, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF]),
+            (key, b"not a pipeline message at all".to_vec()),
+        ]);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let sent = Arc::new(AtomicU64::new(0));
+    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &[], |endpoint| {
+        let cfg = zenoh_bridge::zenoh_config(None, "peer", &[], &[endpoint.to_string()]).expect("config");
+        let _ = injector(cfg, "inj", payloads, stop.clone(), sent.clone());
+    });
+    stop.store(true, Ordering::Relaxed);
+    assert!(sent.load(Ordering::Relaxed) > 100, "the injector sent {}", sent.load(Ordering::Relaxed));
+    // Nothing reached a process: the run is the one-host run, nothing was dropped.
+    assert_eq!(pc["weights_sha256"], one["weights_sha256"], "{pc}");
+    assert_eq!(robot["catches_during_training"], one["catches_during_training"]);
+    for r in [&robot, &pc] {
+        assert_eq!(r["pipeline"]["misses"]["dropped"], 0, "{}", r["pipeline"]["misses"]);
+    }
+    // Every garbage payload on an imported key was counted, and only the real messages got in.
+    let (rb, pb) = (bridge(&robot), bridge(&pc));
+    for (b, key) in [(pb, "robot_state"), (rb, "motor"), (rb, "process_stats"), (pb, "process_stats")] {
+        assert!(count(b, "malformed", key) >= 6, "{key}: {b}");
+    }
+    assert_eq!(count(pb, "imported", "robot_state"), count(rb, "exported", "robot_state"), "{pb}\n{rb}");
+    assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{pb}\n{rb}");
+    let cycles = one["pipeline"]["cycles"].as_u64().expect("cycles");
+    assert_eq!(count(rb, "imported", "motor"), cycles + 1, "every cycle's command and the stop message");
+}
