@@ -38,9 +38,16 @@ fn one_host(dir: &Path) -> Value {
     read_json(&report)
 }
 
-/// Runs `RUN` across two hosts on loopback, `extra` added to both, while `during` runs; returns
+/// Runs `run` across two hosts on loopback, `extra` added to both, while `during` runs; returns
 /// the robot's and the PC's reports.
-fn two_hosts(dir: &Path, tag: &str, scheme: &str, extra: &[&str], during: impl FnOnce(&str)) -> (Value, Value) {
+fn two_hosts(
+    dir: &Path,
+    tag: &str,
+    scheme: &str,
+    run: &[&str],
+    extra: &[&str],
+    during: impl FnOnce(&str),
+) -> (Value, Value) {
     let endpoint = format!("{scheme}/127.0.0.1:{}", free_port());
     let g = tct_tests::two_hosts_graph().display().to_string();
     let (pa, pb) = (prefix(&format!("{tag}a")), prefix(&format!("{tag}b")));
@@ -51,7 +58,7 @@ fn two_hosts(dir: &Path, tag: &str, scheme: &str, extra: &[&str], during: impl F
     let mut pc_args =
         vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--report", &rb_s];
     for a in [&mut robot_args, &mut pc_args] {
-        a.extend(RUN);
+        a.extend(run);
         a.extend(extra);
         // The robot id of these tests, so nothing else on the machine is addressed.
         a.extend(["--robot-id", tag]);
@@ -123,7 +130,7 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     }
     let stop = Arc::new(AtomicBool::new(false));
     let sent = Arc::new(AtomicU64::new(0));
-    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &[], |endpoint| {
+    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &RUN, &[], |endpoint| {
         let cfg = zenoh_bridge::zenoh_config(None, "peer", &[], &[endpoint.to_string()]).expect("config");
         let _ = injector(cfg, "inj", payloads, stop.clone(), sent.clone());
     });
@@ -144,4 +151,70 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{pb}\n{rb}");
     let cycles = one["pipeline"]["cycles"].as_u64().expect("cycles");
     assert_eq!(count(rb, "imported", "motor"), cycles + 1, "every cycle's command and the stop message");
+}
+
+/// A session with the monitor's (or a bridge's) certificate puts valid motor commands for
+/// every cycle on the graph's motor key while a run across two hosts uses the access-control
+/// policy over mutual TLS; returns the two reports and how many it put and received.
+fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64, u64) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let certs = dir.path().join("certs");
+    zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
+    let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
+    let (bridge_cfg, monitor_cfg) = (zenoh_dir.join("bridge.json5"), zenoh_dir.join("monitor.json5"));
+    let (bridge_s, certs_s) = (bridge_cfg.display().to_string(), certs.display().to_string());
+    let run = ["--seed", "7", "--train-s", "200", "--eval-trials", "0", "-q"];
+    let extra = ["--zenoh-config", bridge_s.as_str(), "--tls-dir", certs_s.as_str()];
+    let (sent, seen) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+    let (sent2, seen2) = (sent.clone(), seen.clone());
+    let (robot, pc) = two_hosts(dir.path(), tag, "tls", &run, &extra, |endpoint| {
+        let file = if role == zenoh_bridge::security::Role::Monitor { &monitor_cfg } else { &bridge_cfg };
+        let mut cfg = zenoh_bridge::zenoh_config(Some(file), "peer", &[], &[endpoint.to_string()]).expect("config");
+        zenoh_bridge::security::apply_tls(&mut cfg, &certs, role).expect("tls");
+        let s = zenoh::open(cfg).wait().expect("session");
+        // It watches the robot state (allowed to a monitor) and answers each cycle with a
+        // command for that cycle, full speed ahead.
+        let robot_state = s.declare_subscriber(tct_interfaces::zenoh_keys::topic(tag, "robot_state")).wait().expect("sub");
+        let motor = s.declare_publisher(tct_interfaces::zenoh_keys::topic(tag, "motor")).wait().expect("pub");
+        let start = std::time::Instant::now();
+        while start.elapsed() < Duration::from_secs(120) {
+            match robot_state.recv_timeout(Duration::from_millis(500)) {
+                Ok(Some(sample)) => {
+                    let Ok(state) = zenoh_bridge::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
+                    seen2.fetch_add(1, Ordering::Relaxed);
+                    if state.episode.stops() {
+                        break;
+                    }
+                    let mut m = MotorFrame { header: state.header, episode: state.episode, ..MotorFrame::default() };
+                    m.velocity_cm_s = 40.0;
+                    m.left_cm_s = 40.0;
+                    m.right_cm_s = 40.0;
+                    motor.put(zenoh_bridge::encode(&m).expect("encode")).wait().expect("put");
+                    sent2.fetch_add(1, Ordering::Relaxed);
+                }
+                Ok(None) => {}
+                Err(_) if seen2.load(Ordering::Relaxed) > 0 => break,
+                Err(_) => {}
+            }
+        }
+        let _ = s.close().wait();
+    });
+    (robot, pc, sent.load(Ordering::Relaxed), seen.load(Ordering::Relaxed))
+}
+
+#[test]
+fn a_monitoring_sessions_motor_commands_never_enter_the_graph_but_a_bridges_would() {
+    use zenoh_bridge::security::Role;
+    let (robot, pc, sent, seen) = intruder("aclm", Role::Monitor);
+    // The monitor watched the run and answered every cycle it saw.
+    assert!(seen > 1000 && sent > 1000, "saw {seen}, sent {sent}");
+    let (rb, pb) = (bridge(&robot), bridge(&pc));
+    // Only the PC's commands came in; the gateway took each cycle's one command and dropped none.
+    assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{rb}\n{pb}");
+    assert_eq!(robot["pipeline"]["misses"]["dropped"], 0, "{}", robot["pipeline"]["misses"]);
+    // The control: the same session with a bridge's certificate does get its commands in.
+    let (robot, pc, sent, _) = intruder("aclb", Role::Bridge);
+    assert!(sent > 1000, "sent {sent}");
+    let (rb, pb) = (bridge(&robot), bridge(&pc));
+    assert!(count(rb, "imported", "motor") > count(pb, "exported", "motor"), "{rb}\n{pb}");
 }

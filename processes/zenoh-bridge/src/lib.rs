@@ -78,8 +78,8 @@ pub struct Args {
     pub await_timeout_s: f64,
 }
 
-/// A zenoh configuration: from a file or the defaults, peer mode, no multicast scouting, with
-/// the given endpoints.
+/// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
+/// multicast scouting, with the given endpoints.
 pub fn zenoh_config(
     file: Option<&std::path::Path>,
     mode: &str,
@@ -93,7 +93,10 @@ pub fn zenoh_config(
     let set = |cfg: &mut zenoh::Config, k: &str, v: String| {
         cfg.insert_json5(k, &v).map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {e}"))
     };
-    set(&mut cfg, "mode", format!("{mode:?}"))?;
+    // A file that names its mode (launch/zenoh/monitor.json5: client) keeps it.
+    if file.is_none() || cfg.get_json("mode").map_or(true, |m| m == "null") {
+        set(&mut cfg, "mode", format!("{mode:?}"))?;
+    }
     set(&mut cfg, "scouting/multicast/enabled", "false".into())?;
     if !listen.is_empty() {
         set(&mut cfg, "listen/endpoints", serde_json::to_string(listen)?)?;
