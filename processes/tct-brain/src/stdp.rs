@@ -293,27 +293,62 @@ impl Plasticity {
 
     fn normalize(&self, syn: &mut Synapses) {
         let w_max = self.cfg.w_max_mv;
-        for (range, target) in &self.norm_targets {
-            let n = range.len() as f32;
-            let ws = &mut syn.weight.excitatory_pairs_mut()[2 * range.start..2 * range.end];
+        let pairs = syn.weight.excitatory_pairs_mut();
+        // Each TCR neuron's sum is a sequential float sum, latency-bound when done one neuron
+        // after the other; NORM_LANES neurons summed side by side give the same sums, faster.
+        for block in self.norm_targets.chunks(NORM_LANES) {
+            let mut open = [false; NORM_LANES];
+            open[..block.len()].fill(true);
             // An equal shift; repeated only when a bound absorbed part of it.
             for _ in 0..4 {
-                let shift = (target - ws.iter().step_by(2).sum::<f32>()) / n;
-                if shift.abs() < 1e-6 {
-                    break;
+                let sums = interleaved_sums(pairs, block);
+                for (lane, (range, target)) in block.iter().enumerate() {
+                    if !open[lane] {
+                        continue;
+                    }
+                    let shift = (target - sums[lane]) / range.len() as f32;
+                    if shift.abs() < 1e-6 {
+                        open[lane] = false;
+                        continue;
+                    }
+                    let mut clamped = false;
+                    for wc in pairs[2 * range.start..2 * range.end].chunks_exact_mut(2) {
+                        let x = wc[0] + shift;
+                        wc[0] = x.clamp(0.0, w_max);
+                        clamped |= wc[0] != x;
+                    }
+                    open[lane] = clamped;
                 }
-                let mut clamped = false;
-                for w in ws.iter_mut().step_by(2) {
-                    let x = *w + shift;
-                    *w = x.clamp(0.0, w_max);
-                    clamped |= *w != x;
-                }
-                if !clamped {
+                if !open.contains(&true) {
                     break;
                 }
             }
         }
     }
+}
+
+/// TCR neurons whose normalisation sums are computed side by side.
+const NORM_LANES: usize = 8;
+
+/// The weight sums of `block`'s ranges of `pairs` (`[w, c]` pairs), each summed in synapse order
+/// from −0 (as `Iterator::sum` does), so each equals `range.map(|s| w[s]).sum::<f32>()` bit for
+/// bit.
+fn interleaved_sums(pairs: &[f32], block: &[(std::ops::Range<usize>, f32)]) -> [f32; NORM_LANES] {
+    let mut sums = [-0.0f32; NORM_LANES];
+    let len = block.first().map_or(0, |(r, _)| r.len());
+    if block.len() == NORM_LANES && block.iter().all(|(r, _)| r.len() == len) {
+        let lanes: [&[f32]; NORM_LANES] = std::array::from_fn(|l| &pairs[2 * block[l].0.start..][..2 * len]);
+        for k in 0..len {
+            for (sum, lane) in sums.iter_mut().zip(&lanes) {
+                *sum += lane[2 * k];
+            }
+        }
+    } else {
+        for (sum, (range, _)) in sums.iter_mut().zip(block) {
+            *sum = pairs[2 * range.start..2 * range.end].iter().step_by(2).sum();
+        }
+    }
+    sums
 }
 
 /// The plastic synapses of TCR neuron `pre` onto PY (rows are sorted by target and PY follows
