@@ -253,3 +253,21 @@ fn normalization_holds_each_tcr_neurons_sum_onto_py() {
         assert!((a - b).abs() < 1e-3, "{a} vs {b}");
     }
 }
+
+#[test]
+fn interleaved_sums_equal_sequential_sums_bit_for_bit() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mut pairs: Vec<f32> = (0..2 * 8 * 150).map(|_| rng.random_range(0.0..3.0)).collect();
+    pairs[2 * 150] = -0.0;
+    for len in [150, 149] {
+        // Eight equal ranges take the interleaved path, a short block the sequential one.
+        for lanes in [8, 3] {
+            let block: Vec<_> = (0..lanes).map(|l| (l * 150..l * 150 + len, 0.0)).collect();
+            let sums = interleaved_sums(&pairs, &block);
+            for (l, (range, _)) in block.iter().enumerate() {
+                let want: f32 = range.clone().map(|s| pairs[2 * s]).sum();
+                assert_eq!(sums[l].to_bits(), want.to_bits(), "lane {l} of {lanes}, len {len}");
+            }
+        }
+    }
+}
