@@ -174,7 +174,8 @@ fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64
         let s = zenoh::open(cfg).wait().expect("session");
         // It watches the robot state (allowed to a monitor) and answers each cycle with a
         // command for that cycle, full speed ahead.
-        let robot_state = s.declare_subscriber(tct_interfaces::zenoh_keys::topic(tag, "robot_state")).wait().expect("sub");
+        let robot_state =
+            s.declare_subscriber(tct_interfaces::zenoh_keys::topic(tag, "robot_state")).wait().expect("sub");
         let motor = s.declare_publisher(tct_interfaces::zenoh_keys::topic(tag, "motor")).wait().expect("pub");
         let start = std::time::Instant::now();
         while start.elapsed() < Duration::from_secs(120) {

@@ -383,4 +383,68 @@ mod tests {
         assert!(broken("subscribes = [\"spikes\"]", "subscribes = [\"reward\"]").contains("exactly [spikes]"));
         assert!(broken("[[process]]", "[[proces]]").contains("unknown field"));
     }
+
+    const TWO_HOSTS: &str = include_str!("../../two_hosts.toml");
+
+    #[test]
+    fn the_two_host_graph_plans_each_host_and_its_bridge() {
+        let g = Graph::parse(TWO_HOSTS).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(g.multi_host());
+        let robot = g.plan(g.host(Some("robot")).unwrap_or_else(|e| panic!("{e:#}")));
+        assert_eq!(robot.local, [ProcessKind::RobotGateway]);
+        assert_eq!(
+            robot.nodes.iter().map(|n| n.kind).collect::<Vec<_>>(),
+            [ProcessKind::ZenohBridge, ProcessKind::RobotGateway]
+        );
+        assert_eq!(robot.export, ["robot_state", "process_stats"]);
+        assert_eq!(robot.import, [("motor", 1), ("process_stats", 0)]);
+        assert_eq!(robot.await_hosts, ["pc"]);
+        // No local subscriber: the gateway waits for the bridge, which waits for the PC.
+        assert_eq!(robot.gateway_subscribers, 1);
+        let pc = g.plan(g.host(Some("pc")).unwrap_or_else(|e| panic!("{e:#}")));
+        assert_eq!(pc.local.len(), 4);
+        assert_eq!(pc.export, ["reward", "spikes", "motor", "brain_stats", "process_stats"]);
+        assert_eq!(pc.import, [("robot_state", 2), ("process_stats", 0)]);
+        assert!(pc.await_hosts.is_empty());
+        // One host: what the bridge always carried, nothing taken in, the gateway waits for two.
+        let one = Graph::parse(DEFAULT_GRAPH).unwrap_or_else(|e| panic!("{e:#}"));
+        let local = one.plan(one.host(None).unwrap_or_else(|e| panic!("{e:#}")));
+        assert_eq!(local.export.to_vec(), tct_interfaces::zenoh_keys::MONITORED.to_vec());
+        assert!(local.import.is_empty() && local.await_hosts.is_empty());
+        assert_eq!(local.gateway_subscribers, 2);
+        assert_eq!(local.host.zenoh_listen, ["tcp/0.0.0.0:7447"]);
+    }
+
+    #[test]
+    fn bad_host_placements_are_refused_with_a_reason() {
+        let refused = |from: &str, to: &str| {
+            let text = TWO_HOSTS.replacen(from, to, 1);
+            assert_ne!(text, TWO_HOSTS, "{from:?} not in the two-host graph");
+            match Graph::parse(&text) {
+                Ok(_) => panic!("accepted {from:?} -> {to:?}"),
+                Err(e) => format!("{e:#}"),
+            }
+        };
+        assert!(refused("host = \"pc\"", "host = \"laptop\"").contains("does not declare"));
+        assert!(refused("host = \"pc\"\n", "").contains("say which one it runs on"));
+        assert!(refused("name = \"zenoh-bridge\"", "name = \"zenoh-bridge\"\nhost = \"pc\"").contains("every host"));
+        assert!(refused("name = \"pc\"", "name = \"robot\"").contains("declared twice"));
+        assert!(refused("name = \"pc\"", "name = \"p c\"").contains("letters, digits"));
+        let no_bridge = TWO_HOSTS.replacen("name = \"zenoh-bridge\"", "name = \"zenoh-bridge-gone\"", 1);
+        assert!(Graph::parse(&no_bridge).is_err());
+        // A host with no process.
+        let idle = format!("{TWO_HOSTS}\n[[host]]\nname = \"spare\"\n");
+        let idle = idle.replacen("[[host]]\nname = \"spare\"\n", "", 1).replacen(
+            "name = \"tct-two-hosts\"\n",
+            "name = \"tct-two-hosts\"\n\n[[host]]\nname = \"spare\"\n",
+            1,
+        );
+        assert!(Graph::parse(&idle).err().is_some_and(|e| format!("{e:#}").contains("host spare runs no process")));
+        let g = Graph::parse(TWO_HOSTS).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(g.host(None).err().is_some_and(|e| e.to_string().contains("--host NAME")));
+        assert!(g.host(Some("moon")).err().is_some_and(|e| e.to_string().contains("robot, pc")));
+        // A one-host graph names no host on its processes.
+        let text = DEFAULT_GRAPH.replacen("name = \"tct-brain\"", "name = \"tct-brain\"\nhost = \"pc\"", 1);
+        assert!(Graph::parse(&text).err().is_some_and(|e| format!("{e:#}").contains("declares no [[host]]")));
+    }
 }
