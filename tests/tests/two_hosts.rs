@@ -145,9 +145,10 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
     let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
     assert_eq!(code(pc_out.status), 1, "{}", stderr(&pc_out));
     assert!(stderr(&pc_out).contains("tct-brain stopped unexpectedly"), "{}", stderr(&pc_out));
-    signal(robot.id() as i32, Signal::SIGINT);
+    // The PC's half is gone, so the robot's half stops by itself.
     let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
-    assert_eq!(code(robot_out.status), 130, "{}", stderr(&robot_out));
+    assert_eq!(code(robot_out.status), 1, "{}", stderr(&robot_out));
+    assert!(stderr(&robot_out).contains("host pc left the graph"), "{}", stderr(&robot_out));
     for p in [&pa, &pb] {
         assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
     }

@@ -417,6 +417,16 @@ pub fn run(args: &Args) -> Result<()> {
             .collect();
         let mut tokens: BTreeMap<String, zenoh::liveliness::LivelinessToken> = BTreeMap::new();
         let mut next_poll = Instant::now();
+        // Across hosts: a host whose bridge goes away before the run's end takes its half of the
+        // graph with it, so this half stops too (after a grace period: at the end the other
+        // bridge may leave just before its last messages are counted here).
+        let hosts_sub = session
+            .liveliness()
+            .declare_subscriber(zenoh_keys::ready(&robot, "*"))
+            .history(true)
+            .wait()
+            .map_err(err("liveliness subscriber"))?;
+        let mut lost: BTreeMap<String, Instant> = BTreeMap::new();
         let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
         let mut statuses = Vec::new();
         let mut step = || -> Result<Flow> {
@@ -453,6 +463,19 @@ pub fn run(args: &Args) -> Result<()> {
             let done = status.lock().is_ok_and(|s| !chain.is_empty() && chain.iter().all(|k| s.stopped.contains(*k)));
             if done {
                 return Ok(Flow::Stop);
+            }
+            while let Ok(Some(t)) = hosts_sub.try_recv() {
+                let host = t.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string();
+                if host == args.host {
+                    continue;
+                }
+                match t.kind() {
+                    zenoh::sample::SampleKind::Delete => lost.insert(host, Instant::now()),
+                    zenoh::sample::SampleKind::Put => lost.remove(&host),
+                };
+            }
+            if let Some((host, _)) = lost.iter().find(|(_, t)| t.elapsed() > Duration::from_secs(2)) {
+                bail!("host {host} left the graph before the run's end (its bridge is gone)");
             }
             Ok(Flow::Continue { wake_at: Some(next_poll), got_input: got })
         };
