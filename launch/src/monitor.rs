@@ -71,7 +71,9 @@ pub fn session(
     file: Option<&std::path::Path>,
     tls_dir: Option<&std::path::Path>,
 ) -> Result<zenoh::Session> {
-    let mut cfg = zenoh_config(file, "peer", &[], connect)?;
+    // A client: the bridge it connects to routes everything of the graph to it, other hosts'
+    // bridges included (a peer would only hear from the peers it reaches itself).
+    let mut cfg = zenoh_config(file, "client", &[], connect)?;
     if let Some(dir) = tls_dir {
         zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Monitor)?;
     }

@@ -111,6 +111,8 @@ pub struct CheckedGraph {
 /// What one host of a graph runs and what its bridge carries.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct HostPlan {
+    /// The graph's name.
+    pub graph: String,
     /// The host.
     pub host: HostDecl,
     /// Its processes in start order (the bridge first, if the graph has one).
@@ -201,7 +203,16 @@ impl CheckedGraph {
             Vec::new()
         };
         let gateway_subscribers = subscribers(services::ROBOT_STATE.key, true) + usize::from(self.multi_host());
-        HostPlan { host: host.clone(), nodes, local, export, import, await_hosts, gateway_subscribers }
+        HostPlan {
+            graph: self.name.clone(),
+            host: host.clone(),
+            nodes,
+            local,
+            export,
+            import,
+            await_hosts,
+            gateway_subscribers,
+        }
     }
 }
 

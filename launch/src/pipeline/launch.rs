@@ -505,7 +505,7 @@ fn supervise(
     if summaries.len() < procs.len() {
         return Ok((None, Outcome::Failed));
     }
-    let mut report = assemble(cfg, o, graph, plan, &summaries, brain_path, start, outcome)?;
+    let mut report = assemble(cfg, o, plan, &summaries, brain_path, start, outcome)?;
     if report.pipeline.cycles == 0
         && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
     {
@@ -538,7 +538,6 @@ fn summary_of(summaries: &[Summary], kind: ProcessKind) -> Result<&Summary> {
 fn assemble(
     cfg: &ExperimentConfig,
     o: &LaunchOptions,
-    graph: &CheckedGraph,
     plan: &HostPlan,
     summaries: &[Summary],
     brain_path: &std::path::Path,
@@ -585,7 +584,7 @@ fn assemble(
             Outcome::Failed => "failed",
         }
         .into(),
-        graph: graph.name.clone(),
+        graph: plan.graph.clone(),
         gateway: o.gateway,
         prefix: o.prefix.clone(),
         pipeline: timing,

@@ -567,6 +567,7 @@ fn inbound_loop(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use tct_interfaces::msg::{BrainStats, RobotState, SpikeCounts};
 
     #[test]
     fn payloads_round_trip_and_malformed_ones_are_refused() {
