@@ -613,7 +613,7 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         } else if let RunPart::Host(h) = &r.run {
             println!("TCT pipeline, host {}  ({})  seed {}", h.host, h.processes.join(", "), h.seed);
             if let (Some(t), Some(c)) = (h.train_sim_s, h.catches_during_training) {
-                println!("trained {t:.0} s, {c} catches");
+                println!("trained {t:.0} s, {c} catches, {:.0}x real time", h.realtime_factor.unwrap_or(0.0));
             }
             for (phase, e) in h.evaluations.iter().flatten() {
                 println!(

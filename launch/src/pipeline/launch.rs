@@ -152,6 +152,8 @@ pub struct HostFields {
     pub train_sim_s: Option<f64>,
     /// Catches during training (the gateway's host).
     pub catches_during_training: Option<u64>,
+    /// Simulated training seconds per wall second (the gateway's host).
+    pub realtime_factor: Option<f64>,
     /// Evaluations by phase (the gateway's host).
     pub evaluations: Option<BTreeMap<String, Evaluation>>,
     /// Mean weight of the four pathways at the end, mV (the brain's host).
@@ -561,6 +563,7 @@ fn assemble(
             seed: o.seed,
             train_sim_s: gw.as_ref().map(|g| g.train_sim_s),
             catches_during_training: gw.as_ref().map(|g| g.train_catches.len() as u64),
+            realtime_factor: gw.as_ref().filter(|g| g.train_wall_s > 0.0).map(|g| g.train_sim_s / g.train_wall_s),
             evaluations: gw.as_ref().map(|g| {
                 g.evaluations
                     .iter()

@@ -427,6 +427,7 @@ pub fn run(args: &Args) -> Result<()> {
             .wait()
             .map_err(err("liveliness subscriber"))?;
         let mut lost: BTreeMap<String, Instant> = BTreeMap::new();
+        let mut last_ping = Instant::now();
         let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
         let mut statuses = Vec::new();
         let mut step = || -> Result<Flow> {
@@ -438,9 +439,15 @@ pub fn run(args: &Args) -> Result<()> {
                 latest.insert(st.process.clone(), st);
             }
             answer(&latest)?;
+            // A ping right after the cycle's messages went out, at most every 100 ms: it crosses
+            // the link when the hops do (every 200 ms when nothing flows).
+            let since = last_ping.elapsed();
+            if (got && since >= Duration::from_millis(100)) || since >= Duration::from_millis(200) {
+                last_ping = Instant::now();
+                ping_all();
+            }
             if Instant::now() >= next_poll {
                 next_poll = Instant::now() + Duration::from_millis(100);
-                ping_all();
                 let alive = tct_runtime::ipc::alive_nodes(&common.prefix)?;
                 for kind in &plan.local {
                     let name = kind.name();
