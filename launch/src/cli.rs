@@ -58,7 +58,8 @@ enum Command {
 
 #[derive(Debug, Args)]
 struct LaunchArgs {
-    /// Process graph file (default: the built-in copy of launch/graph.toml).
+    /// Process graph file (default: the built-in copy of launch/graph.toml); a graph across
+    /// hosts (launch/two_hosts.toml) also needs --host.
     graph: Option<PathBuf>,
     /// Robot backend of the gateway: the simulated world, or a robot over TCP (`--robot`).
     #[arg(long, value_enum, default_value = "sim")]
