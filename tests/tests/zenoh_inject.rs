@@ -69,8 +69,9 @@ fn two_hosts(
     during(&endpoint);
     let robot_out = wait_with_timeout(robot, LIMIT);
     let pc_out = wait_with_timeout(pc, LIMIT);
-    assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
-    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "{both}");
+    assert_eq!(code(pc_out.status), 0, "{both}");
     (read_json(&ra), read_json(&rb))
 }
 

@@ -532,7 +532,15 @@ fn inbound_loop(
     let cx = lanes::Context { local: &plan.local, status };
     let mut token = None;
     loop {
-        if token.is_none() && lanes.iter().zip(&plan.import).all(|(l, (_, want))| l.subscribers() >= *want) {
+        // Ready once the local subscribers are there and a link to another bridge is up: the
+        // token is then a new declaration that follows this bridge's subscriber declarations
+        // on the link, so the gateway's host cannot see the token before it knows where to
+        // send the robot state (declared before the link, it could travel in the link's
+        // initial burst ahead of them, and the first cycle would be lost).
+        if token.is_none()
+            && lanes.iter().zip(&plan.import).all(|(l, (_, want))| l.subscribers() >= *want)
+            && session.info().peers_zid().wait().next().is_some()
+        {
             token = Some(
                 session
                     .liveliness()
