@@ -108,30 +108,12 @@ struct LaunchArgs {
     /// Network description instead of the shipped Table III file.
     #[arg(long, value_name = "PATH")]
     network: Option<PathBuf>,
-    /// Robot id of the zenoh keys (`tct/<ID>/...`), what `tct monitor --robot` asks for.
-    #[arg(long, default_value = "tct")]
-    robot_id: String,
     /// Start the part of a graph across hosts that runs on this host (its `[[host]]` name).
     #[arg(long, value_name = "NAME")]
     host: Option<String>,
-    /// Where the zenoh bridge listens (repeatable) [default: the graph's host entry; on one
-    /// host tcp/0.0.0.0:7447].
-    #[arg(long, value_name = "ENDPOINT")]
-    zenoh_listen: Vec<String>,
-    /// Whom the zenoh bridge connects to (repeatable) [default: the graph's host entry].
-    #[arg(long, value_name = "ENDPOINT")]
-    zenoh_connect: Vec<String>,
-    /// The bridge's zenoh configuration (JSON5), e.g. launch/zenoh/bridge.json5 for the
-    /// access-control policy [default: the graph's host entry].
-    #[arg(long, value_name = "PATH")]
-    zenoh_config: Option<PathBuf>,
-    /// Mutual TLS for the bridge with the certificates in this directory (`tct tls-certs`)
-    /// [default: the graph's host entry].
-    #[arg(long, value_name = "DIR")]
-    tls_dir: Option<PathBuf>,
-    /// Across hosts: how long the gateway's host waits for the other hosts to start, s.
-    #[arg(long, default_value_t = 120.0)]
-    host_wait_s: f64,
+    /// The zenoh bridge.
+    #[command(flatten)]
+    bridge: BridgeArgs,
     /// Do not start the graph's zenoh bridge.
     #[arg(long)]
     no_bridge: bool,
@@ -279,6 +261,32 @@ struct Table5Args {
     faults: EmulatorFaults,
 }
 
+/// The zenoh bridge's options, for `tct launch` and `tct bench cross-host`.
+#[derive(Debug, Args)]
+struct BridgeArgs {
+    /// Robot id of the zenoh keys (`tct/<ID>/...`), what `tct monitor --robot` asks for.
+    #[arg(long, default_value = "tct")]
+    robot_id: String,
+    /// Where the zenoh bridge listens (repeatable) [default: the graph's host entry; on one
+    /// host tcp/0.0.0.0:7447].
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// Whom the zenoh bridge connects to (repeatable) [default: the graph's host entry].
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+    /// The bridge's zenoh configuration (JSON5), e.g. launch/zenoh/bridge.json5 for the
+    /// access-control policy [default: the graph's host entry].
+    #[arg(long, value_name = "PATH")]
+    zenoh_config: Option<PathBuf>,
+    /// Mutual TLS for the bridge with the certificates in this directory (`tct tls-certs`)
+    /// [default: the graph's host entry].
+    #[arg(long, value_name = "DIR")]
+    tls_dir: Option<PathBuf>,
+    /// Across hosts: how long the gateway's host waits for the other hosts to start, s.
+    #[arg(long, default_value_t = 120.0)]
+    host_wait_s: f64,
+}
+
 #[derive(Debug, Args)]
 struct CrossHostArgs {
     /// The graph across hosts (e.g. launch/two_hosts.toml).
@@ -292,24 +300,9 @@ struct CrossHostArgs {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Robot id of the zenoh keys.
-    #[arg(long, default_value = "tct")]
-    robot_id: String,
-    /// Where the bridge listens (repeatable) [default: the graph's host entry].
-    #[arg(long, value_name = "ENDPOINT")]
-    zenoh_listen: Vec<String>,
-    /// Whom the bridge connects to (repeatable) [default: the graph's host entry].
-    #[arg(long, value_name = "ENDPOINT")]
-    zenoh_connect: Vec<String>,
-    /// The bridge's zenoh configuration (JSON5).
-    #[arg(long, value_name = "PATH")]
-    zenoh_config: Option<PathBuf>,
-    /// Mutual TLS with the certificates in this directory.
-    #[arg(long, value_name = "DIR")]
-    tls_dir: Option<PathBuf>,
-    /// How long to wait for the other host, s.
-    #[arg(long, default_value_t = 120.0)]
-    host_wait_s: f64,
+    /// The zenoh bridge.
+    #[command(flatten)]
+    bridge: BridgeArgs,
     /// iceoryx2 prefix.
     #[arg(long, default_value = "tct_")]
     prefix: String,
@@ -553,13 +546,13 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         robot: a.robot,
         stop_at_target: false,
         bridge: !a.no_bridge,
-        robot_id: a.robot_id,
+        robot_id: a.bridge.robot_id,
         host: a.host,
-        zenoh_listen: a.zenoh_listen,
-        zenoh_connect: a.zenoh_connect,
-        zenoh_config: a.zenoh_config,
-        tls_dir: a.tls_dir,
-        host_wait_s: a.host_wait_s,
+        zenoh_listen: a.bridge.zenoh_listen,
+        zenoh_connect: a.bridge.zenoh_connect,
+        zenoh_config: a.bridge.zenoh_config,
+        tls_dir: a.bridge.tls_dir,
+        host_wait_s: a.bridge.host_wait_s,
         clock: a.clock,
         seed: a.seed,
         train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
@@ -658,13 +651,13 @@ fn cross_host_cmd(a: CrossHostArgs) -> anyhow::Result<()> {
         robot: None,
         stop_at_target: false,
         bridge: true,
-        robot_id: a.robot_id,
+        robot_id: a.bridge.robot_id,
         host: Some(a.host),
-        zenoh_listen: a.zenoh_listen,
-        zenoh_connect: a.zenoh_connect,
-        zenoh_config: a.zenoh_config,
-        tls_dir: a.tls_dir,
-        host_wait_s: a.host_wait_s,
+        zenoh_listen: a.bridge.zenoh_listen,
+        zenoh_connect: a.bridge.zenoh_connect,
+        zenoh_config: a.bridge.zenoh_config,
+        tls_dir: a.bridge.tls_dir,
+        host_wait_s: a.bridge.host_wait_s,
         clock: Clock::Wall,
         seed: a.seed,
         train_s: 0.0,
