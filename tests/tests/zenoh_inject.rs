@@ -220,3 +220,65 @@ fn a_monitoring_sessions_motor_commands_never_enter_the_graph_but_a_bridges_woul
     let (rb, pb) = (bridge(&robot), bridge(&pc));
     assert!(count(rb, "imported", "motor") > count(pb, "exported", "motor"), "{rb}\n{pb}");
 }
+
+/// Regression (eclipse-zenoh/zenoh#2557, third_party/README.md): zenoh's TLS link used one
+/// rustls connection from its reading and writing tasks at once, and a TLS session leaving while
+/// a bridge was writing to it could crash that bridge with SIGSEGV. Monitoring sessions come and
+/// go over mutual TLS for a whole run across two hosts; both halves must finish it cleanly, and
+/// nothing may be lost between them.
+#[test]
+fn tls_monitors_coming_and_going_never_take_a_bridge_down() {
+    use zenoh_bridge::security::Role;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let certs = dir.path().join("certs");
+    zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
+    let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
+    let (bridge_cfg, monitor_cfg) = (zenoh_dir.join("bridge.json5"), zenoh_dir.join("monitor.json5"));
+    let (bridge_s, certs_s) = (bridge_cfg.display().to_string(), certs.display().to_string());
+    let run = ["--seed", "8", "--train-s", "600", "--eval-trials", "0", "-q"];
+    let extra = ["--zenoh-config", bridge_s.as_str(), "--tls-dir", certs_s.as_str()];
+    let (sessions, samples) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+    let (sessions2, samples2) = (sessions.clone(), samples.clone());
+    let tag = "tlsgo";
+    let (robot, pc) = two_hosts(dir.path(), tag, "tls", &run, &extra, |endpoint| {
+        let start = std::time::Instant::now();
+        let mut quiet = 0;
+        // Alternately as a peer (it also links to the PC's bridge, learnt by gossip) and as a
+        // client; each session takes a few samples and leaves while the bridges keep sending.
+        while start.elapsed() < Duration::from_secs(150) && quiet < 3 {
+            let mode = if sessions2.load(Ordering::Relaxed) % 2 == 0 { "peer" } else { "client" };
+            let mut cfg =
+                zenoh_bridge::zenoh_config(Some(&monitor_cfg), mode, &[], &[endpoint.to_string()]).expect("config");
+            cfg.insert_json5("mode", &format!("{mode:?}")).expect("mode");
+            zenoh_bridge::security::apply_tls(&mut cfg, &certs, Role::Monitor).expect("tls");
+            // Refused once the run has ended and the bridges are gone.
+            let Ok(s) = zenoh::open(cfg).wait() else {
+                quiet += 1;
+                std::thread::sleep(Duration::from_millis(100));
+                continue;
+            };
+            sessions2.fetch_add(1, Ordering::Relaxed);
+            let sub = s.declare_subscriber(tct_interfaces::zenoh_keys::topic(tag, "**")).wait().expect("sub");
+            let mut got = 0;
+            while got < 50 {
+                match sub.recv_timeout(Duration::from_millis(1000)) {
+                    Ok(Some(_)) => got += 1,
+                    _ => break,
+                }
+            }
+            samples2.fetch_add(got, Ordering::Relaxed);
+            // A run that has ended sends nothing more.
+            quiet = if got == 0 { quiet + 1 } else { 0 };
+            let _ = s.close().wait();
+        }
+    });
+    let (sessions, samples) = (sessions.load(Ordering::Relaxed), samples.load(Ordering::Relaxed));
+    eprintln!("{sessions} monitoring sessions came and went, {samples} samples");
+    assert!(sessions >= 10 && samples > 200, "{sessions} sessions, {samples} samples");
+    let (rb, pb) = (bridge(&robot), bridge(&pc));
+    assert_eq!(count(pb, "imported", "robot_state"), count(rb, "exported", "robot_state"), "{pb}\n{rb}");
+    assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{rb}\n{pb}");
+    for r in [&robot, &pc] {
+        assert_eq!(r["pipeline"]["misses"]["dropped"], 0, "{}", r["pipeline"]["misses"]);
+    }
+}
