@@ -2,7 +2,7 @@
 //! pipeline's per-hop and end-to-end latency in wall-clock mode, in one run.
 
 use crate::config::ExperimentConfig;
-use crate::pipeline::launch::{self, GatewayBackend, LaunchOptions};
+use crate::pipeline::launch::{self, LaunchOptions};
 use crate::pipeline::timing::TimingReport;
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
@@ -17,7 +17,7 @@ use tct_interfaces::msg::{BenchPing, Header, now_ns};
 use tct_interfaces::services::{BENCH_PING, BENCH_PONG};
 use tct_runtime::event_loop::{EventLoop, Flow};
 use tct_runtime::metrics::{Metrics, Percentiles, percentiles};
-use tct_runtime::{Clock, Ipc, READY_LINE};
+use tct_runtime::{Ipc, READY_LINE};
 
 /// What to measure.
 #[derive(Debug, Clone)]
@@ -195,36 +195,11 @@ pub fn latency(cfg: &ExperimentConfig, o: &BenchOptions) -> Result<LatencyBench>
         eprintln!("pipeline: wall clock for {} s ...", o.duration_s);
     }
     let opts = LaunchOptions {
-        graph: None,
-        gateway: GatewayBackend::Sim,
-        robot: None,
-        stop_at_target: false,
-        bridge: false,
-        robot_id: "tct".into(),
-        host: None,
-        zenoh_listen: Vec::new(),
-        zenoh_connect: Vec::new(),
-        zenoh_config: None,
-        tls_dir: None,
-        host_wait_s: 120.0,
-        clock: Clock::Wall,
-        seed: o.seed,
-        train_s: 0.0,
-        until_catches: None,
-        eval_trials: 0,
-        duration_s: o.duration_s,
         load_brain: o.load_brain.clone(),
-        save_brain: None,
-        network: None,
-        report: None,
-        prefix: format!("{}pipe_", o.prefix),
-        run_dir: None,
         spin: o.spin,
         prewake_us: o.prewake_us,
-        sample_every_s: 10.0,
         quiet: o.quiet,
-        ready_timeout: Duration::from_secs(60),
-        idle_timeout_s: 60.0,
+        ..LaunchOptions::wall_run(o.seed, o.duration_s, format!("{}pipe_", o.prefix))
     };
     let (report, outcome) = launch::run(cfg, &opts)?;
     let report = report.context("the pipeline run produced no report")?;

@@ -287,6 +287,21 @@ struct BridgeArgs {
     host_wait_s: f64,
 }
 
+impl BridgeArgs {
+    /// `opts` with these bridge options.
+    fn apply(self, opts: LaunchOptions) -> LaunchOptions {
+        LaunchOptions {
+            robot_id: self.robot_id,
+            zenoh_listen: self.zenoh_listen,
+            zenoh_connect: self.zenoh_connect,
+            zenoh_config: self.zenoh_config,
+            tls_dir: self.tls_dir,
+            host_wait_s: self.host_wait_s,
+            ..opts
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 struct CrossHostArgs {
     /// The graph across hosts (e.g. launch/two_hosts.toml).
@@ -540,30 +555,21 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     if !(a.ready_timeout_s > 0.0 && a.idle_timeout_s >= 0.0) {
         bail!("--ready-timeout-s must be > 0 and --idle-timeout-s >= 0");
     }
-    let opts = LaunchOptions {
+    let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,
         robot: a.robot,
         stop_at_target: false,
         bridge: !a.no_bridge,
-        robot_id: a.bridge.robot_id,
         host: a.host,
-        zenoh_listen: a.bridge.zenoh_listen,
-        zenoh_connect: a.bridge.zenoh_connect,
-        zenoh_config: a.bridge.zenoh_config,
-        tls_dir: a.bridge.tls_dir,
-        host_wait_s: a.bridge.host_wait_s,
         clock: a.clock,
-        seed: a.seed,
         train_s: a.train_s.unwrap_or(if wall { 0.0 } else { 12_000.0 }),
         until_catches: a.until_catches,
         eval_trials: a.eval_trials.unwrap_or(if wall { 0 } else { 50 }),
-        duration_s: a.duration_s,
         load_brain: a.load_brain,
         save_brain: a.save_brain,
         network: a.network,
         report: a.report.clone(),
-        prefix: a.prefix,
         run_dir: a.run_dir,
         spin: a.spin,
         prewake_us: a.prewake_us.unwrap_or(if wall { DEFAULT_PREWAKE_US } else { 0 }),
@@ -571,7 +577,9 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         quiet: a.quiet,
         ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
         idle_timeout_s: a.idle_timeout_s,
-    };
+        // The bridge options come from `a.bridge`; seed, length and prefix from here.
+        ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
+    });
     let (report, outcome) = launch::run(&cfg, &opts)?;
     if let Some(r) = &report {
         if let Some(path) = &a.report {
@@ -645,38 +653,15 @@ fn cross_host_cmd(a: CrossHostArgs) -> anyhow::Result<()> {
     if !(a.duration_s > 0.0) {
         bail!("--duration-s must be > 0");
     }
-    let opts = LaunchOptions {
+    let opts = a.bridge.apply(LaunchOptions {
         graph: Some(a.graph),
-        gateway: GatewayBackend::Sim,
-        robot: None,
-        stop_at_target: false,
         bridge: true,
-        robot_id: a.bridge.robot_id,
         host: Some(a.host),
-        zenoh_listen: a.bridge.zenoh_listen,
-        zenoh_connect: a.bridge.zenoh_connect,
-        zenoh_config: a.bridge.zenoh_config,
-        tls_dir: a.bridge.tls_dir,
-        host_wait_s: a.bridge.host_wait_s,
-        clock: Clock::Wall,
-        seed: a.seed,
-        train_s: 0.0,
-        until_catches: None,
-        eval_trials: 0,
-        duration_s: a.duration_s,
-        load_brain: None,
-        save_brain: None,
-        network: None,
-        report: None,
-        prefix: a.prefix,
-        run_dir: None,
         spin: a.spin,
         prewake_us: a.prewake_us,
-        sample_every_s: 10.0,
         quiet: a.quiet,
-        ready_timeout: std::time::Duration::from_secs(60),
-        idle_timeout_s: 60.0,
-    };
+        ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
+    });
     let b = crate::bench_cross::cross_host(&Regime::Tuned.config(), &opts)?;
     if let Some(path) = &a.json {
         let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;

@@ -10,8 +10,6 @@ use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::Duration;
-use tct_runtime::Clock;
 
 /// The paper's Table V: (side, distance cm, mean s, sd s).
 pub const PAPER: [(&str, f32, f64, f64); 6] = [
@@ -101,36 +99,11 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
             for trial in 0..o.trials {
                 emu.place(if side == "right" { d } else { -d });
                 let opts = LaunchOptions {
-                    graph: None,
                     gateway: GatewayBackend::Hardware,
                     robot: Some(emu.addr.to_string()),
                     stop_at_target: true,
-                    bridge: false,
-                    robot_id: "tct".into(),
-                    host: None,
-                    zenoh_listen: Vec::new(),
-                    zenoh_connect: Vec::new(),
-                    zenoh_config: None,
-                    tls_dir: None,
-                    host_wait_s: 120.0,
-                    clock: Clock::Wall,
-                    seed: o.seed + trial as u64,
-                    train_s: 0.0,
-                    until_catches: None,
-                    eval_trials: 0,
-                    duration_s: o.timeout_s,
                     load_brain: Some(o.brain.clone()),
-                    save_brain: None,
-                    network: None,
-                    report: None,
-                    prefix: o.prefix.clone(),
-                    run_dir: None,
-                    spin: false,
-                    prewake_us: 1000,
-                    sample_every_s: 10.0,
-                    quiet: true,
-                    ready_timeout: Duration::from_secs(60),
-                    idle_timeout_s: 60.0,
+                    ..LaunchOptions::wall_run(o.seed + trial as u64, o.timeout_s, o.prefix.clone())
                 };
                 let (report, outcome) = launch::run(cfg, &opts)?;
                 let report = report.context("the pipeline run produced no report")?;

@@ -6,7 +6,7 @@
 //! lockstep, compared with the same run on one host.
 
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
@@ -154,25 +154,51 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     assert_eq!(count(rb, "imported", "motor"), cycles + 1, "every cycle's command and the stop message");
 }
 
+/// A run over mutual TLS with the access-control policy: certificates made in a fresh directory,
+/// the shipped bridge and monitor configurations.
+struct Tls {
+    dir: tempfile::TempDir,
+    certs: PathBuf,
+    bridge_cfg: PathBuf,
+    monitor_cfg: PathBuf,
+}
+
+impl Tls {
+    fn new() -> Tls {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let certs = dir.path().join("certs");
+        zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
+        let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
+        Tls { dir, certs, bridge_cfg: zenoh_dir.join("bridge.json5"), monitor_cfg: zenoh_dir.join("monitor.json5") }
+    }
+
+    /// The options both halves of the graph get.
+    fn launch_args(&self) -> Vec<String> {
+        let (b, c) = (self.bridge_cfg.display().to_string(), self.certs.display().to_string());
+        vec!["--zenoh-config".into(), b, "--tls-dir".into(), c]
+    }
+
+    /// A peer session's config from `file`, with `role`'s certificate, connected to `endpoint`.
+    fn session_config(&self, file: &Path, role: zenoh_bridge::security::Role, endpoint: &str) -> zenoh::Config {
+        let mut cfg = zenoh_bridge::zenoh_config(Some(file), "peer", &[], &[endpoint.to_string()]).expect("config");
+        zenoh_bridge::security::apply_tls(&mut cfg, &self.certs, role).expect("tls");
+        cfg
+    }
+}
+
 /// A session with the monitor's (or a bridge's) certificate puts valid motor commands for
 /// every cycle on the graph's motor key while a run across two hosts uses the access-control
 /// policy over mutual TLS; returns the two reports and how many it put and received.
 fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64, u64) {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let certs = dir.path().join("certs");
-    zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
-    let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
-    let (bridge_cfg, monitor_cfg) = (zenoh_dir.join("bridge.json5"), zenoh_dir.join("monitor.json5"));
-    let (bridge_s, certs_s) = (bridge_cfg.display().to_string(), certs.display().to_string());
+    let tls = Tls::new();
+    let launch_args = tls.launch_args();
     let run = ["--seed", "7", "--train-s", "200", "--eval-trials", "0", "-q"];
-    let extra = ["--zenoh-config", bridge_s.as_str(), "--tls-dir", certs_s.as_str()];
+    let extra: Vec<&str> = launch_args.iter().map(String::as_str).collect();
     let (sent, seen) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sent2, seen2) = (sent.clone(), seen.clone());
-    let (robot, pc) = two_hosts(dir.path(), tag, "tls", &run, &extra, |endpoint| {
-        let file = if role == zenoh_bridge::security::Role::Monitor { &monitor_cfg } else { &bridge_cfg };
-        let mut cfg = zenoh_bridge::zenoh_config(Some(file), "peer", &[], &[endpoint.to_string()]).expect("config");
-        zenoh_bridge::security::apply_tls(&mut cfg, &certs, role).expect("tls");
-        let s = zenoh::open(cfg).wait().expect("session");
+    let (robot, pc) = two_hosts(tls.dir.path(), tag, "tls", &run, &extra, |endpoint| {
+        let file = if role == zenoh_bridge::security::Role::Monitor { &tls.monitor_cfg } else { &tls.bridge_cfg };
+        let s = zenoh::open(tls.session_config(file, role, endpoint)).wait().expect("session");
         // It watches the robot state (allowed to a monitor) and answers each cycle with a
         // command for that cycle, full speed ahead.
         let robot_state =
@@ -229,28 +255,22 @@ fn a_monitoring_sessions_motor_commands_never_enter_the_graph_but_a_bridges_woul
 #[test]
 fn tls_monitors_coming_and_going_never_take_a_bridge_down() {
     use zenoh_bridge::security::Role;
-    let dir = tempfile::tempdir().expect("tempdir");
-    let certs = dir.path().join("certs");
-    zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
-    let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
-    let (bridge_cfg, monitor_cfg) = (zenoh_dir.join("bridge.json5"), zenoh_dir.join("monitor.json5"));
-    let (bridge_s, certs_s) = (bridge_cfg.display().to_string(), certs.display().to_string());
+    let tls = Tls::new();
+    let launch_args = tls.launch_args();
     let run = ["--seed", "8", "--train-s", "600", "--eval-trials", "0", "-q"];
-    let extra = ["--zenoh-config", bridge_s.as_str(), "--tls-dir", certs_s.as_str()];
+    let extra: Vec<&str> = launch_args.iter().map(String::as_str).collect();
     let (sessions, samples) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sessions2, samples2) = (sessions.clone(), samples.clone());
     let tag = "tlsgo";
-    let (robot, pc) = two_hosts(dir.path(), tag, "tls", &run, &extra, |endpoint| {
+    let (robot, pc) = two_hosts(tls.dir.path(), tag, "tls", &run, &extra, |endpoint| {
         let start = std::time::Instant::now();
         let mut quiet = 0;
         // Alternately as a peer (it also links to the PC's bridge, learnt by gossip) and as a
         // client; each session takes a few samples and leaves while the bridges keep sending.
         while start.elapsed() < Duration::from_secs(150) && quiet < 3 {
             let mode = if sessions2.load(Ordering::Relaxed) % 2 == 0 { "peer" } else { "client" };
-            let mut cfg =
-                zenoh_bridge::zenoh_config(Some(&monitor_cfg), mode, &[], &[endpoint.to_string()]).expect("config");
+            let mut cfg = tls.session_config(&tls.monitor_cfg, Role::Monitor, endpoint);
             cfg.insert_json5("mode", &format!("{mode:?}")).expect("mode");
-            zenoh_bridge::security::apply_tls(&mut cfg, &certs, Role::Monitor).expect("tls");
             // Refused once the run has ended and the bridges are gone.
             let Ok(s) = zenoh::open(cfg).wait() else {
                 quiet += 1;

@@ -101,6 +101,46 @@ pub struct LaunchOptions {
     pub idle_timeout_s: f64,
 }
 
+impl LaunchOptions {
+    /// A wall-clock run of `duration_s` of the default one-host graph with the simulated robot:
+    /// no training, no evaluation, no bridge, no files, quiet. The benches and `tct table5`
+    /// start from it and change what they need.
+    pub fn wall_run(seed: u64, duration_s: f64, prefix: String) -> LaunchOptions {
+        LaunchOptions {
+            graph: None,
+            gateway: GatewayBackend::Sim,
+            robot: None,
+            stop_at_target: false,
+            bridge: false,
+            robot_id: "tct".into(),
+            host: None,
+            zenoh_listen: Vec::new(),
+            zenoh_connect: Vec::new(),
+            zenoh_config: None,
+            tls_dir: None,
+            host_wait_s: 120.0,
+            clock: Clock::Wall,
+            seed,
+            train_s: 0.0,
+            until_catches: None,
+            eval_trials: 0,
+            duration_s,
+            load_brain: None,
+            save_brain: None,
+            network: None,
+            report: None,
+            prefix,
+            run_dir: None,
+            spin: false,
+            prewake_us: 1000,
+            sample_every_s: 10.0,
+            quiet: true,
+            ready_timeout: Duration::from_secs(60),
+            idle_timeout_s: 60.0,
+        }
+    }
+}
+
 /// What a launch ends with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
