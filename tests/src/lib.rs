@@ -208,3 +208,20 @@ pub fn process_pids(name: &str, prefix: &str) -> Vec<i32> {
     }
     out
 }
+
+/// The arguments of `tct monitor --once --json` (1 s window) for robot id `robot` at `endpoint`.
+pub fn monitor_once<'a>(endpoint: &'a str, robot: &'a str) -> [&'a str; 9] {
+    ["monitor", "--connect", endpoint, "--robot", robot, "--once", "--json", "--window-s", "1.0"]
+}
+
+/// The snapshot a `tct monitor --once --json` printed; it must have exited 0.
+pub fn monitor_snapshot(out: &Output) -> serde_json::Value {
+    assert_eq!(code(out.status), 0, "{}", stderr(out));
+    serde_json::from_str(&stdout(out)).expect("monitor json")
+}
+
+/// The processes a monitor snapshot lists as alive.
+pub fn alive(snapshot: &serde_json::Value) -> Vec<String> {
+    let names = snapshot["alive"].as_array().expect("alive");
+    names.iter().map(|x| x.as_str().expect("name").to_string()).collect()
+}

@@ -7,7 +7,7 @@ use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    HOST_A, TwoHosts, code, pids_with, prefix, process_pids, shm_files, signal, stderr, stdout, tct_timeout,
+    HOST_A, TwoHosts, alive, code, pids_with, prefix, process_pids, shm_files, signal, stderr, stdout, tct_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -81,17 +81,11 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
 
 fn monitor(hosts: &TwoHosts) -> Value {
     let endpoint = format!("tcp/{HOST_A}:7447");
-    let out = hosts.tct(
+    tct_tests::monitor_snapshot(&hosts.tct(
         &hosts.a,
-        &["monitor", "--connect", &endpoint, "--robot", "bot2", "--once", "--json", "--window-s", "1.0"],
+        &tct_tests::monitor_once(&endpoint, "bot2"),
         Duration::from_secs(60),
-    );
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    serde_json::from_str(&stdout(&out)).expect("monitor json")
-}
-
-fn alive(v: &Value) -> Vec<String> {
-    v["alive"].as_array().expect("alive").iter().map(|x| x.as_str().expect("name").to_string()).collect()
+    ))
 }
 
 #[test]

@@ -5,7 +5,7 @@ use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, stdout, tct_timeout, wait_with_timeout,
+    alive, code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -15,16 +15,7 @@ fn free_port() -> u16 {
 }
 
 fn monitor(endpoint: &str, robot: &str) -> Value {
-    let out = tct_timeout(
-        &["monitor", "--connect", endpoint, "--robot", robot, "--once", "--json", "--window-s", "1.0"],
-        LIMIT,
-    );
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    serde_json::from_str(&stdout(&out)).expect("monitor json")
-}
-
-fn alive(v: &Value) -> Vec<String> {
-    v["alive"].as_array().expect("alive").iter().map(|x| x.as_str().expect("name").to_string()).collect()
+    tct_tests::monitor_snapshot(&tct_timeout(&tct_tests::monitor_once(endpoint, robot), LIMIT))
 }
 
 #[test]
