@@ -38,6 +38,39 @@ fn one_host(dir: &Path) -> Value {
     read_json(&report)
 }
 
+/// Both halves of a graph across two hosts on loopback, started (robot first).
+struct Pair {
+    robot: std::process::Child,
+    pc: std::process::Child,
+    endpoint: String,
+    reports: (PathBuf, PathBuf),
+}
+
+/// Starts a run across two hosts on loopback with run options `run` (the robot's) and `pc_run`
+/// (the PC's), `extra` added to both halves.
+fn start_two_hosts(dir: &Path, tag: &str, scheme: &str, run: &[&str], pc_run: &[&str], extra: &[&str]) -> Pair {
+    let endpoint = format!("{scheme}/127.0.0.1:{}", free_port());
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let (pa, pb) = (prefix(&format!("{tag}a")), prefix(&format!("{tag}b")));
+    let (ra, rb) = (dir.join(format!("{tag}-robot.json")), dir.join(format!("{tag}-pc.json")));
+    let (ra_s, rb_s) = (ra.display().to_string(), rb.display().to_string());
+    let mut robot_args =
+        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint, "--report", &ra_s];
+    let mut pc_args =
+        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--report", &rb_s];
+    robot_args.extend(run);
+    pc_args.extend(pc_run);
+    for a in [&mut robot_args, &mut pc_args] {
+        a.extend(extra);
+        // The robot id of these tests, so nothing else on the machine is addressed.
+        a.extend(["--robot-id", tag]);
+    }
+    let robot = spawn_tct(&robot_args);
+    std::thread::sleep(Duration::from_millis(300));
+    let pc = spawn_tct(&pc_args);
+    Pair { robot, pc, endpoint, reports: (ra, rb) }
+}
+
 /// Runs `run` across two hosts on loopback, `extra` added to both, while `during` runs; returns
 /// the robot's and the PC's reports.
 fn two_hosts(
@@ -48,31 +81,14 @@ fn two_hosts(
     extra: &[&str],
     during: impl FnOnce(&str),
 ) -> (Value, Value) {
-    let endpoint = format!("{scheme}/127.0.0.1:{}", free_port());
-    let g = tct_tests::two_hosts_graph().display().to_string();
-    let (pa, pb) = (prefix(&format!("{tag}a")), prefix(&format!("{tag}b")));
-    let (ra, rb) = (dir.join(format!("{tag}-robot.json")), dir.join(format!("{tag}-pc.json")));
-    let (ra_s, rb_s) = (ra.display().to_string(), rb.display().to_string());
-    let mut robot_args =
-        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint, "--report", &ra_s];
-    let mut pc_args =
-        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--report", &rb_s];
-    for a in [&mut robot_args, &mut pc_args] {
-        a.extend(run);
-        a.extend(extra);
-        // The robot id of these tests, so nothing else on the machine is addressed.
-        a.extend(["--robot-id", tag]);
-    }
-    let robot = spawn_tct(&robot_args);
-    std::thread::sleep(Duration::from_millis(300));
-    let pc = spawn_tct(&pc_args);
-    during(&endpoint);
-    let robot_out = wait_with_timeout(robot, LIMIT);
-    let pc_out = wait_with_timeout(pc, LIMIT);
+    let pair = start_two_hosts(dir, tag, scheme, run, run, extra);
+    during(&pair.endpoint);
+    let robot_out = wait_with_timeout(pair.robot, LIMIT);
+    let pc_out = wait_with_timeout(pair.pc, LIMIT);
     let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
     assert_eq!(code(robot_out.status), 0, "{both}");
     assert_eq!(code(pc_out.status), 0, "{both}");
-    (read_json(&ra), read_json(&rb))
+    (read_json(&pair.reports.0), read_json(&pair.reports.1))
 }
 
 fn bridge(report: &Value) -> &Value {
@@ -300,5 +316,34 @@ fn tls_monitors_coming_and_going_never_take_a_bridge_down() {
     assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{rb}\n{pb}");
     for r in [&robot, &pc] {
         assert_eq!(r["pipeline"]["misses"]["dropped"], 0, "{}", r["pipeline"]["misses"]);
+    }
+}
+
+/// The halves of a graph must be launched with the same run options: a PC half given another
+/// seed (or training length) would not compute the one-host answer, so the gateway's host
+/// refuses to start, names both sets of options, and both halves stop.
+#[test]
+fn halves_launched_with_different_run_options_refuse_to_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (tag, option, value, differs) in
+        [("optseed", "--seed", "7", "seed=7 "), ("opttrain", "--train-s", "41", "train-s=41 ")]
+    {
+        let mut pc_run = RUN.to_vec();
+        let at = pc_run.iter().position(|a| *a == option).expect("option") + 1;
+        pc_run[at] = value;
+        let pair = start_two_hosts(dir.path(), tag, "tcp", &RUN, &pc_run, &[]);
+        let robot_out = wait_with_timeout(pair.robot, LIMIT);
+        let pc_out = wait_with_timeout(pair.pc, LIMIT);
+        let (re, pe) = (stderr(&robot_out), stderr(&pc_out));
+        let both = format!("robot: {re}\npc: {pe}");
+        assert_eq!(code(robot_out.status), 1, "{both}");
+        assert!(re.contains("host pc was launched with other run options") && re.contains(differs), "{both}");
+        assert!(re.contains("host robot: seed=6 train-s=40 "), "{both}");
+        assert_ne!(code(pc_out.status), 0, "{both}");
+        // Nothing ran: the gateway never started its cycles.
+        assert!(
+            !pair.reports.0.exists() || read_json(&pair.reports.0)["pipeline"]["cycles"].as_u64() == Some(0),
+            "{both}"
+        );
     }
 }

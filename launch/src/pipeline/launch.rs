@@ -261,6 +261,7 @@ fn process_args(
     plan: &HostPlan,
     kind: ProcessKind,
     brain_path: &std::path::Path,
+    run_options: &str,
 ) -> Vec<String> {
     let mut a = Vec::new();
     let list = |v: Vec<String>| v.join(",");
@@ -312,6 +313,7 @@ fn process_args(
         ProcessKind::ZenohBridge => {
             let h = &plan.host;
             a.extend(["--robot".into(), o.robot_id.clone(), "--host".into(), h.name.clone()]);
+            a.extend(["--run-options".into(), run_options.to_string()]);
             let or = |cli: &Vec<String>, graph: &Vec<String>| if cli.is_empty() { graph.clone() } else { cli.clone() };
             for e in or(&o.zenoh_listen, &h.zenoh_listen) {
                 a.extend(["--zenoh-listen".into(), e]);
@@ -436,9 +438,11 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         }
     };
     let config_path = run_dir.join("config.toml");
-    std::fs::write(&config_path, config_toml(cfg)?).with_context(|| format!("writing {}", config_path.display()))?;
+    let config = config_toml(cfg)?;
+    std::fs::write(&config_path, &config).with_context(|| format!("writing {}", config_path.display()))?;
     let brain_path = o.save_brain.clone().unwrap_or_else(|| run_dir.join("brain.tctbrain"));
-    let result = supervise(cfg, o, &graph, &plan, &run_dir, &config_path, &brain_path);
+    let files = RunFiles { dir: &run_dir, config: &config_path, brain: &brain_path, options: run_options(o, &config) };
+    let result = supervise(cfg, o, &graph, &plan, &files);
     let cleaned = clean_prefix(&o.prefix);
     if temp {
         let _ = std::fs::remove_dir_all(&run_dir);
@@ -448,15 +452,39 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     Ok((report, outcome))
 }
 
+/// Where a launch keeps its files, and the run options every host of the graph must share.
+struct RunFiles<'a> {
+    dir: &'a std::path::Path,
+    config: &'a std::path::Path,
+    brain: &'a std::path::Path,
+    options: String,
+}
+
+/// The options that decide a run, as the bridges compare them across hosts: the halves of a
+/// graph launched with different ones would not compute the one-host answer (`config` is a hash
+/// of the experiment configuration every process reads).
+fn run_options(o: &LaunchOptions, config: &str) -> String {
+    use sha2::{Digest, Sha256};
+    let hash: String = Sha256::digest(config.as_bytes()).iter().take(6).map(|b| format!("{b:02x}")).collect();
+    let until = o.until_catches.map_or("none".to_string(), |n| n.to_string());
+    format!(
+        "seed={} train-s={} eval-trials={} duration-s={} until-catches={until} clock={} config={hash}",
+        o.seed,
+        o.train_s,
+        o.eval_trials,
+        o.duration_s,
+        o.clock.name()
+    )
+}
+
 fn supervise(
     cfg: &ExperimentConfig,
     o: &LaunchOptions,
     graph: &CheckedGraph,
     plan: &HostPlan,
-    run_dir: &std::path::Path,
-    config_path: &std::path::Path,
-    brain_path: &std::path::Path,
+    files: &RunFiles<'_>,
 ) -> Result<(Option<LaunchReport>, Outcome)> {
+    let (run_dir, config_path, brain_path) = (files.dir, files.config, files.brain);
     let start = Instant::now();
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -473,7 +501,7 @@ fn supervise(
         if let Some(core) = node.decl.core {
             args.extend(["--core".into(), core.to_string()]);
         }
-        args.extend(process_args(o, graph, plan, node.kind, brain_path));
+        args.extend(process_args(o, graph, plan, node.kind, brain_path, &files.options));
         bar.set_prefix(format!("starting {}", node.kind.name()));
         match supervisor::start(node, args, summary, o.ready_timeout) {
             Ok(r) => procs.push(r),

@@ -76,6 +76,10 @@ pub struct Args {
     /// How long to wait for `--await-hosts`, s.
     #[arg(long, default_value_t = 120.0)]
     pub await_timeout_s: f64,
+    /// The run options of this half of the graph (`tct launch` passes them). The gateway's host
+    /// refuses to start with a host whose options differ; empty: no check.
+    #[arg(long, default_value = "")]
+    pub run_options: String,
 }
 
 /// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
@@ -197,6 +201,9 @@ pub struct BridgeStatus {
     pub echoes: u64,
     /// Services whose stop message has passed.
     pub stopped: BTreeSet<String>,
+    /// The run options this half was launched with (`--run-options`).
+    #[serde(default)]
+    pub run_options: String,
 }
 
 /// What the bridge of one host does, from its arguments.
@@ -269,7 +276,11 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let session = zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
     let robot = args.robot.clone();
-    let status = Arc::new(Mutex::new(BridgeStatus { host: args.host.clone(), ..BridgeStatus::default() }));
+    let status = Arc::new(Mutex::new(BridgeStatus {
+        host: args.host.clone(),
+        run_options: args.run_options.clone(),
+        ..BridgeStatus::default()
+    }));
     let err = |what: &'static str| move |e: zenoh::Error| anyhow::anyhow!("zenoh {what}: {e}");
     let queryable = session.declare_queryable(format!("tct/{robot}/status/*")).wait().map_err(err("queryable"))?;
     let bridge_q =
@@ -388,7 +399,7 @@ pub fn run(args: &Args) -> Result<()> {
                     }
                 }
                 let missing: Vec<&String> = args.await_hosts.iter().filter(|h| !ready.contains(*h)).collect();
-                if missing.is_empty() {
+                if missing.is_empty() && same_run_options(&session, &robot, args)? {
                     break;
                 }
                 if !said && start.elapsed() > Duration::from_secs(2) {
@@ -513,6 +524,36 @@ pub fn run(args: &Args) -> Result<()> {
         s.write(path)?;
     }
     Ok(())
+}
+
+/// Whether every host in `--await-hosts` answers with this bridge's run options; an error names
+/// the first host whose options differ. `false` while a host has not answered yet.
+fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args) -> Result<bool> {
+    if args.run_options.is_empty() {
+        return Ok(true);
+    }
+    for h in &args.await_hosts {
+        let replies = session
+            .get(zenoh_keys::bridge(robot, h))
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .map_err(|e| anyhow::anyhow!("zenoh get: {e}"))?;
+        let theirs =
+            replies.recv().ok().and_then(|r| r.into_result().ok()).and_then(|s| {
+                serde_json::from_slice::<BridgeStatus>(&s.payload().to_bytes()).ok().map(|b| b.run_options)
+            });
+        match theirs {
+            None => return Ok(false),
+            Some(t) if t.is_empty() || t == args.run_options => {}
+            Some(t) => bail!(
+                "host {h} was launched with other run options: {t} (host {}: {}); give every host's \
+                 `tct launch` the same run options",
+                args.host,
+                args.run_options
+            ),
+        }
+    }
+    Ok(true)
 }
 
 /// The inbound thread: decodes what the zenoh subscribers received and publishes it into
