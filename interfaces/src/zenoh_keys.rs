@@ -47,6 +47,12 @@ pub fn valid_host(host: &str) -> bool {
     valid_robot(host)
 }
 
+/// `tct/<robot>/refused/<host>`: the gateway's host puts here why it will not run with `host`
+/// (for example other run options), so that host's bridge stops with the reason too.
+pub fn refused(robot: &str, host: &str) -> String {
+    format!("tct/{robot}/refused/{host}")
+}
+
 /// `tct/<robot>/ping/<host>`: the bridge of `host` echoes every payload put here on
 /// [`pong`] at once: the raw zenoh round trip between hosts, measured beside the pipeline.
 pub fn ping(robot: &str, host: &str) -> String {

@@ -339,7 +339,9 @@ fn halves_launched_with_different_run_options_refuse_to_run() {
         assert_eq!(code(robot_out.status), 1, "{both}");
         assert!(re.contains("host pc was launched with other run options") && re.contains(differs), "{both}");
         assert!(re.contains("host robot: seed=6 train-s=40 "), "{both}");
-        assert_ne!(code(pc_out.status), 0, "{both}");
+        assert_eq!(code(pc_out.status), 1, "{both}");
+        // The PC's half says why too.
+        assert!(pe.contains("host robot refused this host's run options") && pe.contains(differs), "{both}");
         // Nothing ran: the gateway never started its cycles.
         assert!(
             !pair.reports.0.exists() || read_json(&pair.reports.0)["pipeline"]["cycles"].as_u64() == Some(0),

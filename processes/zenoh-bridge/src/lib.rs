@@ -438,6 +438,8 @@ pub fn run(args: &Args) -> Result<()> {
             .wait()
             .map_err(err("liveliness subscriber"))?;
         let mut lost: BTreeMap<String, Instant> = BTreeMap::new();
+        let refused =
+            session.declare_subscriber(zenoh_keys::refused(&robot, &args.host)).wait().map_err(err("subscriber"))?;
         let mut last_ping = Instant::now();
         let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
         let mut statuses = Vec::new();
@@ -492,6 +494,9 @@ pub fn run(args: &Args) -> Result<()> {
                     zenoh::sample::SampleKind::Put => lost.remove(&host),
                 };
             }
+            if let Ok(Some(why)) = refused.try_recv() {
+                bail!("{}", String::from_utf8_lossy(&why.payload().to_bytes()));
+            }
             if let Some((host, _)) = lost.iter().find(|(_, t)| t.elapsed() > Duration::from_secs(2)) {
                 bail!("host {host} left the graph before the run's end (its bridge is gone)");
             }
@@ -545,12 +550,16 @@ fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args) -> Resul
         match theirs {
             None => return Ok(false),
             Some(t) if t.is_empty() || t == args.run_options => {}
-            Some(t) => bail!(
-                "host {h} was launched with other run options: {t} (host {}: {}); give every host's \
-                 `tct launch` the same run options",
-                args.host,
-                args.run_options
-            ),
+            Some(t) => {
+                let (me, ours) = (&args.host, &args.run_options);
+                let why = format!("{t} (host {me}: {ours}); give every host's `tct launch` the same run options");
+                // That host stops with the reason too; the put needs a moment to leave.
+                let _ = session
+                    .put(zenoh_keys::refused(robot, h), format!("host {me} refused this host's run options: {why}"))
+                    .wait();
+                std::thread::sleep(Duration::from_millis(300));
+                bail!("host {h} was launched with other run options: {why}");
+            }
         }
     }
     Ok(true)
