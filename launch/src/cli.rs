@@ -54,6 +54,9 @@ enum Command {
     Neuron(NeuronArgs),
     /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
     Summary(SummaryArgs),
+    /// One experiment table from the `tct launch --host ... --report` files of every host of a
+    /// graph across hosts (the gateway's host has the world, the brain's host the weights).
+    MergeHosts(MergeHostsArgs),
 }
 
 #[derive(Debug, Args)]
@@ -432,6 +435,19 @@ struct LatencyArgs {
 }
 
 #[derive(Debug, Args)]
+struct MergeHostsArgs {
+    /// The `--report` file of every host of one run.
+    #[arg(required = true)]
+    reports: Vec<PathBuf>,
+    /// The brain the brain's host saved (`--save-brain`) [default: the path its report names].
+    #[arg(long, value_name = "PATH")]
+    brain: Option<PathBuf>,
+    /// Write the merged report here (the fields of `tct experiment --json`).
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
 struct SummaryArgs {
     /// The JSON reports.
     #[arg(required = true)]
@@ -534,7 +550,35 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             print!("{}", crate::summary::table(&a.files)?);
             Ok(ExitCode::SUCCESS)
         }
+        Command::MergeHosts(a) => merge_hosts_cmd(a),
     }
+}
+
+fn merge_hosts_cmd(a: MergeHostsArgs) -> anyhow::Result<ExitCode> {
+    if let Some(p) = &a.json {
+        check_writable(p, "--json")?;
+    }
+    let mut reports = Vec::new();
+    for p in &a.reports {
+        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", p.display()))?;
+        reports.push((p.clone(), v));
+    }
+    let run = launch::merge_hosts(&reports, a.brain.as_deref())?;
+    if let Some(path) = &a.json {
+        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, &run)?;
+        writeln!(f)?;
+    }
+    match &run {
+        RunPart::Experiment(e) => print!("{}", report::table(e)),
+        RunPart::Run(f) => println!(
+            "TCT pipeline across hosts  seed {}  trained {:.0} s ({} catches)  weights {}  (no complete evaluation: no table)",
+            f.seed, f.train_sim_s, f.catches_during_training, f.weights_sha256
+        ),
+        RunPart::Host(_) => bail!("merging made the report of one host"),
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {

@@ -42,7 +42,8 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     let g = graph();
     let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &connect];
     pc_args.extend(run);
-    pc_args.extend(["--report", rb.as_str()]);
+    let brain = path("pc.tctbrain");
+    pc_args.extend(["--report", rb.as_str(), "--save-brain", brain.as_str()]);
     let pc = hosts.spawn_tct(&hosts.b, &pc_args);
     std::thread::sleep(Duration::from_millis(1500));
     let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &listen];
@@ -53,7 +54,8 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
     assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
     assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
-    let (ra, rb) = (read_json(std::path::Path::new(&ra)), read_json(std::path::Path::new(&rb)));
+    let (ra_path, rb_path) = (ra, rb);
+    let (ra, rb) = (read_json(std::path::Path::new(&ra_path)), read_json(std::path::Path::new(&rb_path)));
     // The brain's host has the weights: the same as on one host.
     assert!(one["weights_sha256"].as_str().is_some_and(|s| s.len() == 64), "{one}");
     assert_eq!(rb["weights_sha256"], one["weights_sha256"], "pc report: {rb}");
@@ -73,6 +75,32 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     assert!(hops["motor-command->robot-gateway"]["count"].as_u64() >= Some(cycles), "{hops}");
     assert_eq!(ra["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
     assert_eq!(rb["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
+    // `tct merge-hosts` makes the one-host experiment report out of the two.
+    let merged = path("merged.json");
+    let out = tct_timeout(&["merge-hosts", ra_path.as_str(), rb_path.as_str(), "--json", merged.as_str()], LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert!(stdout(&out).contains("reduction vs untrained"), "{}", stdout(&out));
+    let merged = read_json(std::path::Path::new(&merged));
+    for field in [
+        "weights_sha256",
+        "catches_during_training",
+        "before",
+        "after",
+        "control",
+        "reduction",
+        "p_value",
+        "reduction_vs_control",
+        "weights_before_mv",
+        "weights_mv",
+        "weight_histogram",
+        "final_rates_hz",
+    ] {
+        assert_eq!(merged[field], one[field], "{field}");
+    }
+    // Either half alone is not a whole run.
+    let out = tct_timeout(&["merge-hosts", ra_path.as_str()], LIMIT);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("none of the reports has a brain_result"), "{}", stderr(&out));
     for p in [&pa, &pb] {
         assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
         assert!(shm_files(p).is_empty(), "{:?}", shm_files(p));

@@ -202,6 +202,18 @@ pub struct HostFields {
     pub weights_sha256: Option<String>,
     /// Whole wall time, s.
     pub wall_s: f64,
+    /// Evaluation trials per condition the run was launched with.
+    pub eval_trials: usize,
+    /// The run options every host shares (what the bridges compare).
+    pub run_options: String,
+    /// The experiment configuration.
+    pub config: ExperimentConfig,
+    /// Where the brain's host saved the trained brain (`--save-brain`).
+    pub brain_file: Option<PathBuf>,
+    /// The gateway's own end-of-run result (the gateway's host): what `tct merge-hosts` needs.
+    pub gateway_result: Option<serde_json::Value>,
+    /// The brain's own end-of-run result (the brain's host).
+    pub brain_result: Option<serde_json::Value>,
 }
 
 /// The experiment part of the report.
@@ -625,6 +637,7 @@ fn assemble(
             Err(_) => None,
         };
         let brain = summary_of(summaries, ProcessKind::TctBrain).ok().map(|s| &s.result);
+        let gateway_result = summary_of(summaries, ProcessKind::RobotGateway).ok().map(|s| s.result.clone());
         RunPart::Host(Box::new(HostFields {
             host: plan.host.name.clone(),
             processes: plan.local.iter().map(|k| k.name().to_string()).collect(),
@@ -645,6 +658,12 @@ fn assemble(
             weights_mv: brain.map(|b| b["weights_mv"].clone()),
             weights_sha256: brain.and_then(|b| b["weights_sha256"].as_str().map(str::to_string)),
             wall_s: start.elapsed().as_secs_f64(),
+            eval_trials: o.eval_trials,
+            run_options: run_options(o, &config_toml(cfg)?),
+            config: cfg.clone(),
+            brain_file: o.save_brain.clone().filter(|_| brain.is_some()),
+            gateway_result,
+            brain_result: brain.cloned(),
         }))
     };
     Ok(LaunchReport {
@@ -675,24 +694,37 @@ fn whole_run(
         serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?
     };
     let brain_summary = &summary_of(summaries, ProcessKind::TctBrain)?.result;
+    experiment_part(cfg, o.seed, o.eval_trials, gw, brain_summary, brain_path, start.elapsed().as_secs_f64())
+}
+
+/// The experiment's report from the gateway's and the brain's results (the experiment table's
+/// fields when every evaluation is complete, else the run's fields).
+fn experiment_part(
+    cfg: &ExperimentConfig,
+    seed: u64,
+    eval_trials: usize,
+    gw: GatewayResult,
+    brain_summary: &serde_json::Value,
+    brain_path: &std::path::Path,
+    wall_s: f64,
+) -> Result<RunPart> {
     let sha = brain_summary["weights_sha256"].as_str().unwrap_or_default().to_string();
     let mut samples: Vec<Sample> = serde_json::from_value(brain_summary["samples"].clone()).unwrap_or_default();
     for s in &mut samples {
         s.catches = gw.train_catches.iter().filter(|c| c.t_s <= s.t_s).count() as u64;
     }
-    let wall_s = start.elapsed().as_secs_f64();
     let evals = |p: Phase| {
         gw.evaluations.get(p.name()).map(|t| {
             let trials: Vec<(f64, bool)> = t.times_s.iter().copied().zip(t.timed_out.iter().copied()).collect();
             Evaluation::from_trials(&trials)
         })
     };
-    let complete = |e: &Option<Evaluation>| e.as_ref().is_some_and(|e| e.trials == o.eval_trials && o.eval_trials > 0);
+    let complete = |e: &Option<Evaluation>| e.as_ref().is_some_and(|e| e.trials == eval_trials && eval_trials > 0);
     let (before, after, control) = (evals(Phase::EvalBefore), evals(Phase::EvalAfter), evals(Phase::EvalControl));
     let run = if complete(&before) && complete(&after) && complete(&control) && gw.complete {
         let file = BrainFile::load(brain_path, cfg.brain.plasticity.w_max_mv)
             .with_context(|| format!("loading the brain the pipeline saved ({})", brain_path.display()))?;
-        let brain = Brain::from_parts(cfg.brain, file.params, file.synapses, o.seed)?;
+        let brain = Brain::from_parts(cfg.brain, file.params, file.synapses, seed)?;
         if brain.weights_sha256() != sha {
             bail!(
                 "the saved brain's weights ({}) differ from what the brain process reported ({sha})",
@@ -703,7 +735,7 @@ fn whole_run(
         let rec =
             TrainRecord { sim_s: gw.train_sim_s, wall_s: gw.train_wall_s, catches: gw.train_catches.clone(), samples };
         RunPart::Experiment(Box::new(ExperimentReport::assemble(Parts {
-            seed: o.seed,
+            seed,
             cfg,
             rec,
             before: before.unwrap_or_else(|| unreachable!()),
@@ -715,7 +747,7 @@ fn whole_run(
         })))
     } else {
         RunPart::Run(Box::new(RunFields {
-            seed: o.seed,
+            seed,
             train_sim_s: gw.train_sim_s,
             catches_during_training: gw.train_catches.len() as u64,
             weights_mv: brain_summary["weights_mv"].clone(),
@@ -733,4 +765,55 @@ fn whole_run(
 
 fn weights_to_static(m: BTreeMap<String, f32>) -> BTreeMap<&'static str, f32> {
     tct_interfaces::Pathway::ALL.iter().filter_map(|p| m.get(p.name()).map(|w| (p.name(), *w))).collect()
+}
+
+/// `tct merge-hosts`: one experiment report from the `--report` files of every host of a graph
+/// across hosts. `brain` is the brain's host's saved brain (default: where its report says it
+/// saved it).
+pub fn merge_hosts(reports: &[(PathBuf, serde_json::Value)], brain: Option<&std::path::Path>) -> Result<RunPart> {
+    let with = |field: &str| -> Result<&(PathBuf, serde_json::Value)> {
+        let found: Vec<_> = reports.iter().filter(|(_, r)| !r[field].is_null()).collect();
+        match found.as_slice() {
+            [one] => Ok(*one),
+            [] => bail!(
+                "none of the reports has a {field} (give the `tct launch --host ... --report` file of every host)"
+            ),
+            _ => bail!("{} reports have a {field}; give one run's reports", found.len()),
+        }
+    };
+    for (path, r) in reports {
+        if r["host"].is_null() {
+            bail!("{}: not the report of one host of a graph across hosts (no \"host\")", path.display());
+        }
+    }
+    let (gw_path, gw_report) = with("gateway_result")?;
+    let (brain_report_path, brain_report) = with("brain_result")?;
+    let options = |r: &serde_json::Value| r["run_options"].as_str().unwrap_or_default().to_string();
+    for (path, r) in reports {
+        if options(r) != options(gw_report) {
+            bail!(
+                "{} is of another run: {} (against {} in {})",
+                path.display(),
+                options(r),
+                options(gw_report),
+                gw_path.display()
+            );
+        }
+    }
+    let cfg: ExperimentConfig = serde_json::from_value(gw_report["config"].clone())
+        .with_context(|| format!("{}: reading the experiment configuration", gw_path.display()))?;
+    let gw: GatewayResult = serde_json::from_value(gw_report["gateway_result"].clone())
+        .with_context(|| format!("{}: reading the gateway's result", gw_path.display()))?;
+    let brain_path = match (brain, brain_report["brain_file"].as_str()) {
+        (Some(p), _) => p.to_path_buf(),
+        (None, Some(p)) => PathBuf::from(p),
+        (None, None) => bail!(
+            "{} saved no brain: give --brain, or launch the brain's host with --save-brain",
+            brain_report_path.display()
+        ),
+    };
+    let seed = gw_report["seed"].as_u64().context("no seed in the gateway's report")?;
+    let eval_trials = gw_report["eval_trials"].as_u64().context("no eval_trials in the gateway's report")? as usize;
+    let wall_s = reports.iter().filter_map(|(_, r)| r["wall_s"].as_f64()).fold(0.0, f64::max);
+    experiment_part(&cfg, seed, eval_trials, gw, &brain_report["brain_result"], &brain_path, wall_s)
 }
