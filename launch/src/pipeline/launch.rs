@@ -587,7 +587,7 @@ fn supervise(
     if summaries.len() < procs.len() {
         return Ok((None, Outcome::Failed));
     }
-    let mut report = assemble(cfg, o, plan, &summaries, brain_path, start, outcome)?;
+    let mut report = assemble(cfg, o, plan, &summaries, files, start, outcome)?;
     if report.pipeline.cycles == 0
         && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
     {
@@ -622,22 +622,22 @@ fn assemble(
     o: &LaunchOptions,
     plan: &HostPlan,
     summaries: &[Summary],
-    brain_path: &std::path::Path,
+    files: &RunFiles<'_>,
     start: Instant,
     outcome: Outcome,
 ) -> Result<LaunchReport> {
     let timing = TimingReport::gather(o.clock.name(), summaries);
     let has = |k: ProcessKind| summaries.iter().any(|s| s.process == k.name());
     let run = if has(ProcessKind::RobotGateway) && has(ProcessKind::TctBrain) {
-        whole_run(cfg, o, summaries, brain_path, start)?
+        whole_run(cfg, o, summaries, files.brain, start)?
     } else {
         // One host of a graph across hosts: what this host's processes know.
-        let gw: Option<GatewayResult> = match summary_of(summaries, ProcessKind::RobotGateway) {
-            Ok(s) => Some(serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?),
-            Err(_) => None,
+        let gateway_result = summary_of(summaries, ProcessKind::RobotGateway).ok().map(|s| s.result.clone());
+        let gw: Option<GatewayResult> = match &gateway_result {
+            Some(r) => Some(serde_json::from_value(r.clone()).context("reading the gateway's summary")?),
+            None => None,
         };
         let brain = summary_of(summaries, ProcessKind::TctBrain).ok().map(|s| &s.result);
-        let gateway_result = summary_of(summaries, ProcessKind::RobotGateway).ok().map(|s| s.result.clone());
         RunPart::Host(Box::new(HostFields {
             host: plan.host.name.clone(),
             processes: plan.local.iter().map(|k| k.name().to_string()).collect(),
@@ -659,7 +659,7 @@ fn assemble(
             weights_sha256: brain.and_then(|b| b["weights_sha256"].as_str().map(str::to_string)),
             wall_s: start.elapsed().as_secs_f64(),
             eval_trials: o.eval_trials,
-            run_options: run_options(o, &config_toml(cfg)?),
+            run_options: files.options.clone(),
             config: cfg.clone(),
             brain_file: o.save_brain.clone().filter(|_| brain.is_some()),
             gateway_result,
