@@ -51,8 +51,8 @@ const STREAM_BABBLING: u64 = 2;
 #[derive(Debug, Clone)]
 pub struct Brain {
     cfg: BrainConfig,
-    /// Runs of consecutive neurons with equal parameters.
-    segments: Vec<(std::ops::Range<usize>, IzhikevichParams)>,
+    /// Parameters of each neuron.
+    params: Vec<IzhikevichParams>,
     v: Vec<f32>,
     u: Vec<f32>,
     syn: Synapses,
@@ -68,6 +68,8 @@ pub struct Brain {
     dopamine: f32,
     dopamine_decay: f32,
     step: u64,
+    /// The neuron parameters, one array per parameter.
+    lanes: Lanes,
     /// 1 where the neuron spiked this step (u32 lanes: the vector compare stores them unpacked).
     fired: Vec<u32>,
     spikes: Vec<u16>,
@@ -97,7 +99,6 @@ impl Brain {
         let plasticity = Plasticity::new(cfg.plasticity, &syn, STEPS_PER_CYCLE);
         let mut brain = Brain {
             cfg,
-            segments: segments(&params),
             v: vec![0.0; N_NEURONS],
             u: vec![0.0; N_NEURONS],
             syn,
@@ -112,6 +113,8 @@ impl Brain {
             dopamine: 0.0,
             dopamine_decay: (-(DT_MS as f64) / cfg.plasticity.tau_d_ms as f64).exp() as f32,
             step: 0,
+            lanes: Lanes::new(&params),
+            params,
             fired: vec![0; N_NEURONS],
             spikes: Vec::with_capacity(N_NEURONS),
         };
@@ -123,8 +126,8 @@ impl Brain {
     /// cleared; weights are kept.
     pub fn reset_state(&mut self) {
         self.v.fill(V_INIT_MV);
-        for (range, p) in &self.segments {
-            self.u[range.clone()].fill(p.b * V_INIT_MV);
+        for (u, p) in self.u.iter_mut().zip(&self.params) {
+            *u = p.b * V_INIT_MV;
         }
         self.ring.fill(0.0);
         self.current.fill(0.0);
@@ -184,24 +187,16 @@ impl Brain {
         let n = N_NEURONS;
         let slot = (self.step as usize % self.delay) * n;
         let arriving = &mut self.ring[slot..slot + n];
-        // One loop per run of neurons with equal parameters (the groups): the parameters stay in
-        // registers and the loop vectorises.
-        for (range, p) in &self.segments {
-            let p = *p;
-            let r = range.clone();
-            let m = r.len();
-            let (v, u, cur, fired, arr) = (
-                &mut self.v[r.clone()],
-                &mut self.u[r.clone()],
-                &self.current[r.clone()],
-                &mut self.fired[r.clone()],
-                &mut arriving[r],
-            );
-            let (v, u, cur, fired, arr) = (&mut v[..m], &mut u[..m], &cur[..m], &mut fired[..m], &mut arr[..m]);
-            for j in 0..m {
-                fired[j] = u32::from(neuron::step(&mut v[j], &mut u[j], &p, arr[j], cur[j], DT_MS));
-                arr[j] = 0.0;
-            }
+        // One loop over every neuron, each parameter from its own array: it vectorises, with no
+        // remainder loop per group (one loop per group of equal parameters was 2 % slower).
+        let l = &self.lanes;
+        let (v, u, cur, fired, arr) =
+            (&mut self.v[..n], &mut self.u[..n], &self.current[..n], &mut self.fired[..n], &mut arriving[..n]);
+        let (da, b, c, d) = (&l.da[..n], &l.b[..n], &l.c[..n], &l.d[..n]);
+        for j in 0..n {
+            fired[j] =
+                u32::from(neuron::step_lane(&mut v[j], &mut u[j], da[j], b[j], c[j], d[j], arr[j], cur[j], DT_MS));
+            arr[j] = 0.0;
         }
         self.spikes.clear();
         // Spikes are rare: skip eight silent neurons at a time.
@@ -259,7 +254,7 @@ impl Brain {
 
     /// Neuron parameters, by index.
     pub fn neuron_params(&self) -> Vec<IzhikevichParams> {
-        self.segments.iter().flat_map(|(r, p)| std::iter::repeat_n(*p, r.len())).collect()
+        self.params.clone()
     }
 
     /// Mean weight of the four TCR→PY pathways in [`Pathway::ALL`] order, mV.
@@ -301,15 +296,24 @@ impl Brain {
     }
 }
 
-fn segments(params: &[IzhikevichParams]) -> Vec<(std::ops::Range<usize>, IzhikevichParams)> {
-    let mut out: Vec<(std::ops::Range<usize>, IzhikevichParams)> = Vec::new();
-    for (j, p) in params.iter().enumerate() {
-        match out.last_mut() {
-            Some((r, q)) if q == p => r.end = j + 1,
-            _ => out.push((j..j + 1, *p)),
+/// Neuron parameters as one array per parameter, `a` premultiplied by the step.
+#[derive(Debug, Clone)]
+struct Lanes {
+    da: Vec<f32>,
+    b: Vec<f32>,
+    c: Vec<f32>,
+    d: Vec<f32>,
+}
+
+impl Lanes {
+    fn new(params: &[IzhikevichParams]) -> Lanes {
+        Lanes {
+            da: params.iter().map(|p| DT_MS * p.a).collect(),
+            b: params.iter().map(|p| p.b).collect(),
+            c: params.iter().map(|p| p.c).collect(),
+            d: params.iter().map(|p| p.d).collect(),
         }
     }
-    out
 }
 
 #[inline(always)]

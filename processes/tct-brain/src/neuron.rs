@@ -103,13 +103,32 @@ impl NeuronType {
 /// vectorises.
 #[inline(always)]
 pub fn step(v: &mut f32, u: &mut f32, p: &IzhikevichParams, syn_mv: f32, current: f32, dt_ms: f32) -> bool {
+    step_lane(v, u, dt_ms * p.a, p.b, p.c, p.d, syn_mv, current, dt_ms)
+}
+
+/// [`step`] with the parameters passed one by one and `a` premultiplied by the step, `da =
+/// dt_ms · a` (the same product `step` forms first), for loops that take each parameter from its
+/// own array.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn step_lane(
+    v: &mut f32,
+    u: &mut f32,
+    da: f32,
+    b: f32,
+    c: f32,
+    d: f32,
+    syn_mv: f32,
+    current: f32,
+    dt_ms: f32,
+) -> bool {
     let v0 = *v + syn_mv;
     let u0 = *u;
     let v1 = v0 + dt_ms * (0.04 * v0 * v0 + 5.0 * v0 + 140.0 - u0 + current);
-    let u1 = u0 + dt_ms * p.a * (p.b * v0 - u0);
+    let u1 = u0 + da * (b * v0 - u0);
     let fired = v1 >= V_PEAK_MV;
-    *v = if fired { p.c } else { v1 };
-    *u = if fired { u1 + p.d } else { u1 };
+    *v = if fired { c } else { v1 };
+    *u = if fired { u1 + d } else { u1 };
     fired
 }
 
