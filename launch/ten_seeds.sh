@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the README's ten-seed table: `tct experiment` with the defaults for seeds 1..10
 # (two at a time, one evaluation thread each), then `tct summary` over the JSON reports.
-#   bash launch/ten_seeds.sh [tuned|paper] [OUT_DIR]
+#   bash launch/ten_seeds.sh [tuned|tuned-fast|paper] [OUT_DIR]
 set -euo pipefail
 regime=${1:-tuned}
 out=${2:-ten-seeds-$regime}

@@ -5,6 +5,8 @@
 //!
 //! `cargo bench -p tct-benches --bench brain_cycle`. 160 µs per cycle is 100× real time. The
 //! measured cycle includes the other four stages, which together cost well under a microsecond.
+//! Three cases: the `tuned` regime plastic (as in training) and frozen (as in evaluation), and
+//! the `tuned-fast` regime plastic (its weight pass runs once per four cycles).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -13,8 +15,13 @@ use tct::config::Regime;
 use tct_brain::{Brain, NetworkSpec};
 
 fn bench(c: &mut Criterion) {
-    let cfg = Regime::Tuned.config();
-    for (name, plastic) in [("brain_cycle_plastic", true), ("brain_cycle_frozen", false)] {
+    let cases = [
+        ("brain_cycle_plastic", Regime::Tuned, true),
+        ("brain_cycle_frozen", Regime::Tuned, false),
+        ("brain_cycle_plastic_tuned_fast", Regime::TunedFast, true),
+    ];
+    for (name, regime, plastic) in cases {
+        let cfg = regime.config();
         let mut brain = Brain::new(cfg.brain, &NetworkSpec::default_spec(), 1).expect("brain");
         brain.set_plastic(plastic);
         let mut world = ClosedLoop::new(&cfg, 1);

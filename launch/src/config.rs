@@ -56,7 +56,14 @@ pub enum Regime {
     /// dopamine, dopamine relative to a 100 s running mean of the reward, synaptic
     /// normalisation of each TCR neuron's weights onto PY, learning rate 1/32.
     Tuned,
+    /// `tuned` with a plasticity period of four cycles (64 ms): the weight pass over every
+    /// synapse runs a quarter as often and dopamine takes effect at the next period start (up
+    /// to 48 ms late). About 11 % faster; its own ten-seed table is in the README.
+    TunedFast,
 }
+
+/// Plasticity period of the `tuned-fast` regime, cycles.
+pub const FAST_PERIOD_CYCLES: u32 = 4;
 
 impl Regime {
     /// The configuration of the regime.
@@ -72,14 +79,20 @@ impl Regime {
             diff_drive: DiffDriveConfig::TABRIZBOT,
             eval: EvalConfig { timeout_s: 120.0 },
         };
+        let tuned = ExperimentConfig {
+            regime: "tuned".into(),
+            brain: BrainConfig::TUNED,
+            dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
+            ..paper.clone()
+        };
         match self {
             Regime::Paper => paper,
-            Regime::Tuned => ExperimentConfig {
-                regime: "tuned".into(),
-                brain: BrainConfig::TUNED,
-                dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
-                ..paper
-            },
+            Regime::Tuned => tuned,
+            Regime::TunedFast => {
+                let mut fast = ExperimentConfig { regime: "tuned-fast".into(), ..tuned };
+                fast.brain.plasticity.period_cycles = FAST_PERIOD_CYCLES;
+                fast
+            }
         }
     }
 }
@@ -93,10 +106,10 @@ pub const DIFF_DRIVE_LEARNING_RATE: f32 = 0.25;
 
 impl ExperimentConfig {
     /// The configuration for `kind`: the world switched, and for the differential drive the
-    /// tuned regime's learning rate raised to [`DIFF_DRIVE_LEARNING_RATE`].
+    /// tuned regimes' learning rate raised to [`DIFF_DRIVE_LEARNING_RATE`].
     pub fn for_world(mut self, kind: WorldKind) -> ExperimentConfig {
         self.world_kind = kind;
-        if kind == WorldKind::DiffDrive && self.regime == "tuned" {
+        if kind == WorldKind::DiffDrive && (self.regime == "tuned" || self.regime == "tuned-fast") {
             self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
         }
         self

@@ -66,6 +66,10 @@ pub struct Brain {
     plasticity: Plasticity,
     plastic: bool,
     dopamine: f32,
+    /// Released within the current plasticity period, not yet added to `dopamine`.
+    held_release: f32,
+    /// Cycle within the plasticity period.
+    period_cycle: u32,
     dopamine_decay: f32,
     step: u64,
     /// The neuron parameters, one array per parameter.
@@ -96,7 +100,8 @@ impl Brain {
             return Err(BrainError::Config(format!("{} neuron parameter sets, expected {N_NEURONS}", params.len())));
         }
         let delay = cfg.delay_steps();
-        let plasticity = Plasticity::new(cfg.plasticity, &syn, STEPS_PER_CYCLE);
+        let period_steps = STEPS_PER_CYCLE * cfg.plasticity.period_cycles as usize;
+        let plasticity = Plasticity::new(cfg.plasticity, &syn, period_steps);
         let mut brain = Brain {
             cfg,
             v: vec![0.0; N_NEURONS],
@@ -111,6 +116,8 @@ impl Brain {
             plasticity,
             plastic: true,
             dopamine: 0.0,
+            held_release: 0.0,
+            period_cycle: 0,
             dopamine_decay: (-(DT_MS as f64) / cfg.plasticity.tau_d_ms as f64).exp() as f32,
             step: 0,
             lanes: Lanes::new(&params),
@@ -133,6 +140,8 @@ impl Brain {
         self.current.fill(0.0);
         self.plasticity.clear(&mut self.syn);
         self.dopamine = 0.0;
+        self.held_release = 0.0;
+        self.period_cycle = 0;
     }
 
     /// Reseeds the babbling generator and restarts its biased side (evaluation replays the same
@@ -144,6 +153,10 @@ impl Brain {
 
     /// Turns plasticity on or off (off: weights and eligibility are frozen).
     pub fn set_plastic(&mut self, on: bool) {
+        if on && !self.plastic {
+            // The next cycle starts a plasticity period.
+            self.period_cycle = 0;
+        }
         self.plastic = on;
     }
 
@@ -153,12 +166,22 @@ impl Brain {
     }
 
     /// Runs one 16 ms cycle: the TCR currents are held for the cycle, `release` is added to the
-    /// phasic dopamine at its start. Returns the spikes counted per group.
+    /// phasic dopamine at its start (with a plasticity period of `n > 1` cycles, at the start of
+    /// the next period). Returns the spikes counted per group.
     pub fn run_cycle(&mut self, tcr: &TcrCurrents, release: DopamineRelease) -> CycleSpikes {
         self.current[..tcr.0.len()].copy_from_slice(&tcr.0);
-        self.dopamine += release.amount;
+        let period_start = self.period_cycle == 0;
+        if self.cfg.plasticity.period_cycles == 1 {
+            self.dopamine += release.amount;
+        } else {
+            self.held_release += release.amount;
+            if period_start {
+                self.dopamine += std::mem::take(&mut self.held_release);
+            }
+            self.period_cycle = (self.period_cycle + 1) % self.cfg.plasticity.period_cycles;
+        }
         self.babbling.start_cycle(&mut self.rng);
-        if self.plastic {
+        if self.plastic && period_start {
             self.plasticity.begin_cycle(self.dopamine, &mut self.syn);
         }
         let mut counts = [0u32; GROUPS.len()];

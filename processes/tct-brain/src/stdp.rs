@@ -17,6 +17,13 @@
 //! synapses. At every cycle end the weights equal the per-step reference ([`reference`]) up to
 //! float rounding and clamping at the bounds; within a cycle a weight already holds its
 //! end-of-cycle value. A test checks this against the reference.
+//!
+//! # Longer periods (an option)
+//! The same holds for any period in which dopamine only decays. With
+//! [`PlasticityConfig::period_cycles`] `= n` the brain calls [`Plasticity::begin_cycle`] once
+//! every `n` cycles (this module's "cycle" is then the period of `n·64` steps) and holds back the
+//! dopamine released in between until the next period start. The weight pass, the one cost that
+//! grows with the number of synapses rather than with spikes, then runs `n` times less often.
 
 use crate::connectivity::Synapses;
 use serde::{Deserialize, Serialize};
@@ -49,6 +56,17 @@ pub struct PlasticityConfig {
     pub w_max_mv: f32,
     /// Optional synaptic normalisation of the sensory pathways.
     pub normalization: Normalization,
+    /// Length of a plasticity period in 16 ms cycles (1: every cycle, the exact form). With
+    /// `n > 1` the weight pass over every synapse runs once per `n` cycles, and dopamine released
+    /// within a period takes effect at the next period start (up to `n − 1` cycles late), so that
+    /// the closed form over the period stays exact for that dopamine. An option for speed, with
+    /// its own ten-seed table in the README.
+    #[serde(default = "one_cycle")]
+    pub period_cycles: u32,
+}
+
+fn one_cycle() -> u32 {
+    1
 }
 
 /// Synaptic normalisation (an addition to the paper, off in the paper-literal regime).
@@ -78,6 +96,7 @@ impl PlasticityConfig {
         learning_rate: 1.0,
         w_max_mv: DEFAULT_W_MAX_MV,
         normalization: Normalization::None,
+        period_cycles: 1,
     };
 
     /// Checks ranges.
@@ -101,6 +120,9 @@ impl PlasticityConfig {
         }
         if !self.tonic_dopamine.is_finite() {
             return Err("tonic_dopamine must be finite".into());
+        }
+        if !(1..=16).contains(&self.period_cycles) {
+            return Err(format!("period_cycles must be in [1, 16], got {}", self.period_cycles));
         }
         Ok(())
     }
@@ -189,7 +211,8 @@ pub struct Plasticity {
 }
 
 impl Plasticity {
-    /// Plasticity for `syn` with cycles of `cycle_steps` steps.
+    /// Plasticity for `syn` with cycles (periods of [`Plasticity::begin_cycle`]) of `cycle_steps`
+    /// steps.
     pub fn new(cfg: PlasticityConfig, syn: &Synapses, cycle_steps: usize) -> Plasticity {
         let dt = DT_MS as f64;
         let c_step_decay = (-dt / cfg.tau_c_ms as f64).exp();

@@ -94,3 +94,36 @@ fn shuffle_control_keeps_each_tcr_neurons_weights_and_mixes_sides() {
     let mean_r = to_r.iter().sum::<f32>() / to_r.len() as f32;
     assert!((0.8..2.2).contains(&mean_r), "mean to PY_R after shuffle {mean_r}");
 }
+
+#[test]
+fn with_a_longer_plasticity_period_dopamine_waits_for_the_next_period_start() {
+    let mut cfg = BrainConfig::TUNED;
+    cfg.plasticity.period_cycles = 4;
+    let mut b = Brain::new(cfg, &NetworkSpec::default_spec(), 5).expect("brain");
+    let none = DopamineRelease::default();
+    let sense = sensing(Side::Right, 20.0);
+    b.run_cycle(&sense, none); // cycle 0 starts a period
+    b.run_cycle(&sense, DopamineRelease { amount: 1.0 }); // cycle 1: held
+    assert_eq!(b.dopamine(), 0.0);
+    b.run_cycle(&sense, DopamineRelease { amount: 0.5 }); // cycle 2: held
+    b.run_cycle(&sense, none);
+    assert_eq!(b.dopamine(), 0.0);
+    b.run_cycle(&sense, none); // cycle 4: the next period takes both
+    let decay = (-(STEPS_PER_CYCLE as f64) * DT_MS as f64 / cfg.plasticity.tau_d_ms as f64).exp();
+    assert!((b.dopamine() as f64 - 1.5 * decay).abs() < 1e-4, "dopamine {}", b.dopamine());
+    // With the default period every release acts at once.
+    let mut b = Brain::new(BrainConfig::TUNED, &NetworkSpec::default_spec(), 5).expect("brain");
+    b.run_cycle(&sense, none);
+    b.run_cycle(&sense, DopamineRelease { amount: 1.0 });
+    assert!((b.dopamine() as f64 - decay).abs() < 1e-4, "dopamine {}", b.dopamine());
+}
+
+#[test]
+fn a_plasticity_period_outside_1_to_16_cycles_is_refused() {
+    for bad in [0, 17] {
+        let mut cfg = BrainConfig::TUNED;
+        cfg.plasticity.period_cycles = bad;
+        let err = Brain::new(cfg, &NetworkSpec::default_spec(), 1).expect_err("refused");
+        assert!(err.to_string().contains("period_cycles"), "{err}");
+    }
+}

@@ -128,6 +128,18 @@ fn eligibility_decays_with_tau_c_and_moves_weights_only_with_dopamine() {
 /// change (f32 rounding; no bound is reached).
 #[test]
 fn exact_update_matches_the_per_step_reference() {
+    matches_the_per_step_reference(1);
+}
+
+#[test]
+fn a_four_cycle_period_matches_the_per_step_reference_with_dopamine_held_to_period_starts() {
+    matches_the_per_step_reference(4);
+}
+
+/// Random spikes and dopamine for 20 s against the per-step reference, the update run in
+/// periods of `period` cycles: dopamine released every cycle is held to the next period start
+/// (for both), and the weights are compared at every period end.
+fn matches_the_per_step_reference(period: usize) {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
     let pres: Vec<usize> = (0..10).collect();
     let posts: Vec<usize> = (60..70).collect();
@@ -135,7 +147,7 @@ fn exact_update_matches_the_per_step_reference() {
     let cfg = PlasticityConfig { tonic_dopamine: 0.01, a_minus: 1.2, ..cfg() };
     let w0 = 50.0; // far from both bounds (w_max 100)
     let mut syn = synapses(&pairs, w0);
-    let mut p = Plasticity::new(cfg, &syn, CYCLE);
+    let mut p = Plasticity::new(cfg, &syn, CYCLE * period);
     let mut reference: Vec<reference::Synapse> =
         (0..syn.len()).map(|_| reference::Synapse { c: 0.0, s: w0 as f64 }).collect();
     let index: Vec<(usize, usize)> = (0..N_NEURONS)
@@ -154,15 +166,20 @@ fn exact_update_matches_the_per_step_reference() {
     };
     let d_decay = (-(dt / cfg.tau_d_ms as f64)).exp();
     let mut d = 0.0f64;
-    let cycles = (20_000.0 / (CYCLE as f32 * DT_MS)) as u64;
+    let mut held = 0.0f64;
+    let cycles = (20_000.0 / (CYCLE as f32 * DT_MS)) as usize;
     let mut now = 0u64;
     let mut worst = 0.0f64;
-    for _cycle in 0..cycles {
+    let mut compared = 0;
+    for cycle in 0..cycles {
         if rng.random::<f32>() < 0.02 {
-            d += 0.5;
+            held += 0.5;
         }
-        d -= 0.002; // a reward baseline makes d negative between bursts
-        p.begin_cycle(d as f32, &mut syn);
+        held -= 0.002; // a reward baseline makes d negative between bursts
+        if cycle % period == 0 {
+            d += std::mem::take(&mut held);
+            p.begin_cycle(d as f32, &mut syn);
+        }
         for _ in 0..CYCLE {
             let spikes: Vec<u16> =
                 pres.iter().chain(&posts).filter(|_| rng.random::<f32>() < 0.02 * DT_MS).map(|&i| i as u16).collect();
@@ -192,10 +209,15 @@ fn exact_update_matches_the_per_step_reference() {
             now += 1;
         }
         p.end_cycle(&mut syn);
-        for (s, r) in reference.iter().enumerate() {
-            worst = worst.max((syn.weight[s] as f64 - r.s).abs());
+        // Within a period a weight already holds its end-of-period value.
+        if cycle % period == period - 1 {
+            for (s, r) in reference.iter().enumerate() {
+                worst = worst.max((syn.weight[s] as f64 - r.s).abs());
+            }
+            compared += 1;
         }
     }
+    assert!(compared >= cycles / period);
     let max_change = reference.iter().map(|r| (r.s - w0 as f64).abs()).fold(0.0, f64::max);
     assert!(max_change > 0.05, "test too weak: reference changed weights by {max_change} mV at most");
     assert!(
