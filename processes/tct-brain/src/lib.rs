@@ -9,8 +9,8 @@
 //! - [`neuron`]: the Izhikevich model and its one integration step (order documented there).
 //! - [`connectivity`]: the network data file (decoded Table III) and the synapse lists.
 //! - [`weights`]: weights with each excitatory synapse's eligibility beside its weight.
-//! - [`stdp`]: DA-modulated STDP with eligibility traces, updated exactly once per cycle, and
-//!   its per-step reference.
+//! - [`stdp`]: DA-modulated STDP with eligibility traces, updated exactly once per cycle (or per
+//!   period of n cycles, an option), and its per-step reference.
 //! - [`babbling`]: the random motor current into PY.
 //! - [`brain`]: [`Brain`], one 16 ms cycle at a time.
 //! - [`brain_file`]: saving and loading a trained brain (versioned, checksummed).

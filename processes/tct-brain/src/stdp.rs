@@ -1,4 +1,5 @@
-//! Dopamine-modulated STDP (paper Eqs. 5-7, Izhikevich 2007), updated exactly once per cycle.
+//! Dopamine-modulated STDP (paper Eqs. 5-7, Izhikevich 2007), updated exactly once per cycle (or
+//! once per period of several cycles, an option: see "Longer periods").
 //!
 //! # Units
 //! Time constants are in ms, as in the SPEC. The weight equation `s' = c·d` is taken **per
