@@ -66,10 +66,19 @@ pub enum Regime {
 pub const FAST_PERIOD_CYCLES: u32 = 4;
 
 impl Regime {
+    /// The name `--regime` takes, which the configuration's `regime` field also carries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Regime::Paper => "paper",
+            Regime::Tuned => "tuned",
+            Regime::TunedFast => "tuned-fast",
+        }
+    }
+
     /// The configuration of the regime.
     pub fn config(self) -> ExperimentConfig {
         let paper = ExperimentConfig {
-            regime: "paper".into(),
+            regime: Regime::Paper.name().into(),
             brain: BrainConfig::PAPER,
             sensor: SensorConfig::SIMULATION,
             dopamine: DopamineConfig::PAPER,
@@ -80,7 +89,7 @@ impl Regime {
             eval: EvalConfig { timeout_s: 120.0 },
         };
         let tuned = ExperimentConfig {
-            regime: "tuned".into(),
+            regime: Regime::Tuned.name().into(),
             brain: BrainConfig::TUNED,
             dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
             ..paper.clone()
@@ -89,7 +98,7 @@ impl Regime {
             Regime::Paper => paper,
             Regime::Tuned => tuned,
             Regime::TunedFast => {
-                let mut fast = ExperimentConfig { regime: "tuned-fast".into(), ..tuned };
+                let mut fast = ExperimentConfig { regime: Regime::TunedFast.name().into(), ..tuned };
                 fast.brain.plasticity.period_cycles = FAST_PERIOD_CYCLES;
                 fast
             }
@@ -109,7 +118,8 @@ impl ExperimentConfig {
     /// tuned regimes' learning rate raised to [`DIFF_DRIVE_LEARNING_RATE`].
     pub fn for_world(mut self, kind: WorldKind) -> ExperimentConfig {
         self.world_kind = kind;
-        if kind == WorldKind::DiffDrive && (self.regime == "tuned" || self.regime == "tuned-fast") {
+        let tuned = [Regime::Tuned, Regime::TunedFast].iter().any(|r| r.name() == self.regime);
+        if kind == WorldKind::DiffDrive && tuned {
             self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
         }
         self
@@ -127,5 +137,20 @@ impl ExperimentConfig {
             anyhow::bail!("eval.timeout_s must be > 0");
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    #[test]
+    fn each_regime_carries_the_name_it_is_chosen_by() {
+        for r in Regime::value_variants() {
+            let value = r.to_possible_value().expect("named");
+            assert_eq!(r.name(), value.get_name());
+            assert_eq!(r.config().regime, r.name());
+        }
     }
 }

@@ -170,16 +170,13 @@ impl Brain {
     /// the next period). Returns the spikes counted per group.
     pub fn run_cycle(&mut self, tcr: &TcrCurrents, release: DopamineRelease) -> CycleSpikes {
         self.current[..tcr.0.len()].copy_from_slice(&tcr.0);
+        // With the default period of one cycle every cycle starts a period and nothing is held.
         let period_start = self.period_cycle == 0;
-        if self.cfg.plasticity.period_cycles == 1 {
-            self.dopamine += release.amount;
-        } else {
-            self.held_release += release.amount;
-            if period_start {
-                self.dopamine += std::mem::take(&mut self.held_release);
-            }
-            self.period_cycle = (self.period_cycle + 1) % self.cfg.plasticity.period_cycles;
+        self.held_release += release.amount;
+        if period_start {
+            self.dopamine += std::mem::take(&mut self.held_release);
         }
+        self.period_cycle = (self.period_cycle + 1) % self.cfg.plasticity.period_cycles;
         self.babbling.start_cycle(&mut self.rng);
         if self.plastic && period_start {
             self.plasticity.begin_cycle(self.dopamine, &mut self.syn);
