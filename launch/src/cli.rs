@@ -93,10 +93,15 @@ struct LaunchArgs {
     /// Start from a saved brain.
     #[arg(long, value_name = "PATH")]
     load_brain: Option<PathBuf>,
-    /// Save the brain at the end.
+    /// Save the brain here when the run finishes (a failed or interrupted run leaves the file
+    /// as it was, unless --save-partial-brain).
     #[arg(long, value_name = "PATH")]
     save_brain: Option<PathBuf>,
-    /// Write the report (experiment fields and latency percentiles) as JSON here.
+    /// With --save-brain: save the brain also when the run fails or is interrupted.
+    #[arg(long, requires = "save_brain")]
+    save_partial_brain: bool,
+    /// Write the report (experiment fields and latency percentiles) as JSON here; a failed run
+    /// writes one too, with its outcome and what is known.
     #[arg(long, value_name = "PATH")]
     report: Option<PathBuf>,
     /// Parameter regime to start from.
@@ -143,6 +148,10 @@ struct LaunchArgs {
     /// A process that receives nothing for this long gives up, s.
     #[arg(long, default_value_t = 60.0)]
     idle_timeout_s: f64,
+    /// A running process that publishes no statistics for this long (they come every second)
+    /// is stalled: the run stops and names it, s (0: never).
+    #[arg(long, default_value_t = launch::DEFAULT_STALL_TIMEOUT_S)]
+    stall_timeout_s: f64,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -566,9 +575,7 @@ fn merge_hosts_cmd(a: MergeHostsArgs) -> anyhow::Result<ExitCode> {
     }
     let run = launch::merge_hosts(&reports, a.brain.as_deref())?;
     if let Some(path) = &a.json {
-        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, &run)?;
-        writeln!(f)?;
+        write_json(path, &run)?;
     }
     match &run {
         RunPart::Experiment(e) => print!("{}", report::table(e)),
@@ -576,7 +583,7 @@ fn merge_hosts_cmd(a: MergeHostsArgs) -> anyhow::Result<ExitCode> {
             "TCT pipeline across hosts  seed {}  trained {:.0} s ({} catches)  weights {}  (no complete evaluation: no table)",
             f.seed, f.train_sim_s, f.catches_during_training, f.weights_sha256
         ),
-        RunPart::Host(_) => bail!("merging made the report of one host"),
+        RunPart::Host(_) | RunPart::Failed(_) => bail!("merging made the report of one host"),
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -596,8 +603,8 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     if !(a.sample_every_s > 0.0) {
         bail!("--sample-every-s must be > 0");
     }
-    if !(a.ready_timeout_s > 0.0 && a.idle_timeout_s >= 0.0) {
-        bail!("--ready-timeout-s must be > 0 and --idle-timeout-s >= 0");
+    if !(a.ready_timeout_s > 0.0 && a.idle_timeout_s >= 0.0 && a.stall_timeout_s >= 0.0) {
+        bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
     }
     let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
@@ -621,17 +628,28 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         quiet: a.quiet,
         ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
         idle_timeout_s: a.idle_timeout_s,
+        stall_timeout_s: a.stall_timeout_s,
+        save_partial_brain: a.save_partial_brain,
         // The bridge options come from `a.bridge`; seed, length and prefix from here.
         ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
     });
     let (report, outcome) = launch::run(&cfg, &opts)?;
     if let Some(r) = &report {
         if let Some(path) = &a.report {
-            let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-            serde_json::to_writer_pretty(&mut f, r)?;
-            writeln!(f)?;
+            write_json(path, r)?;
         }
-        if let RunPart::Experiment(e) = &r.run {
+        if let RunPart::Failed(f) = &r.run {
+            println!(
+                "TCT pipeline  seed {}  FAILED{}  (no summary from {})",
+                f.seed,
+                match (&f.last_phase, f.train_sim_s, f.catches) {
+                    (Some(p), Some(t), Some(c)) => format!(" in {p} after {t:.0} s trained, {c} catches"),
+                    (Some(p), None, Some(c)) => format!(" in {p}, {c} catches"),
+                    _ => String::new(),
+                },
+                f.missing_summaries.join(", ")
+            );
+        } else if let RunPart::Experiment(e) = &r.run {
             print!("{}", report::table(e));
         } else if let RunPart::Run(f) = &r.run {
             println!(
@@ -645,12 +663,14 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
             );
             if let Some(l) = &f.link {
                 println!(
-                    "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {} safety stops, {} bad frames ({} bytes skipped)",
+                    "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {:.1} s without a connection, {} stale cycles, {} safety stops, {} bad frames ({} bytes skipped)",
                     l.sent,
                     l.answered,
                     l.deadline_misses,
                     l.connects,
                     l.disconnects,
+                    l.outage_ms as f64 / 1000.0,
+                    l.stale_cycles,
                     l.safety_stops,
                     l.decode.rejected(),
                     l.decode.skipped_bytes
@@ -676,6 +696,10 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     }
     Ok(match outcome {
         Outcome::Finished => ExitCode::SUCCESS,
+        Outcome::Degraded => {
+            eprintln!("degraded: every process finished, but the robot link was lost during the run (exit code 2)");
+            ExitCode::from(2)
+        }
         Outcome::Interrupted => {
             eprintln!("interrupted: every process stopped cleanly");
             ExitCode::from(130)
@@ -708,9 +732,7 @@ fn cross_host_cmd(a: CrossHostArgs) -> anyhow::Result<()> {
     });
     let b = crate::bench_cross::cross_host(&Regime::Tuned.config(), &opts)?;
     if let Some(path) = &a.json {
-        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, &b)?;
-        writeln!(f)?;
+        write_json(path, &b)?;
     }
     print!("{}", crate::bench_cross::table(&b));
     Ok(())
@@ -736,9 +758,7 @@ fn latency_cmd(a: LatencyArgs) -> anyhow::Result<()> {
         },
     )?;
     if let Some(path) = &a.json {
-        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, &b)?;
-        writeln!(f)?;
+        write_json(path, &b)?;
     }
     print!("{}", bench::table(&b));
     Ok(())
@@ -838,9 +858,7 @@ fn table5_cmd(a: Table5Args) -> anyhow::Result<()> {
         },
     )?;
     if let Some(path) = &a.json {
-        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, &t)?;
-        writeln!(f)?;
+        write_json(path, &t)?;
     }
     print!("{}", crate::table5::table(&t));
     Ok(())
@@ -879,6 +897,9 @@ pub fn config_toml(cfg: &ExperimentConfig) -> anyhow::Result<String> {
 }
 
 /// Fails early, before hours of training, if an output cannot be written.
+/// Checks before any work that `path` can be written: its directory exists and takes a new file
+/// (a probe file, created and removed: this is what refuses /proc and read-only mounts), the
+/// path is not a directory, and an existing file opens for writing. Nothing at `path` changes.
 fn check_writable(path: &Path, what: &str) -> anyhow::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     if !dir.is_dir() {
@@ -887,7 +908,49 @@ fn check_writable(path: &Path, what: &str) -> anyhow::Result<()> {
     if path.is_dir() {
         bail!("{what} {} is a directory", path.display());
     }
+    let probe = dir.join(format!(".tct-write-probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+        }
+        Err(e) => bail!("{what} {}: cannot write in {}: {e}", path.display(), dir.display()),
+    }
+    if path.exists() {
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .with_context(|| format!("{what} {}: cannot be written", path.display()))?;
+    }
     Ok(())
+}
+
+/// Writes `value` as pretty JSON to `path` through a temporary file and a rename, so a reader
+/// never sees half a report; errors name the path.
+fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        // A device or a pipe (/dev/stdout, /dev/null): written as it is, never replaced.
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, value)?;
+        writeln!(f)?;
+        return Ok(());
+    }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tct-tmp-{}", std::process::id()));
+    let write = || -> anyhow::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        serde_json::to_writer_pretty(&mut f, value)?;
+        writeln!(f)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        e.context(format!("writing {}", path.display()))
+    })
 }
 
 fn experiment_cmd(a: ExperimentArgs) -> anyhow::Result<()> {
@@ -952,9 +1015,7 @@ fn experiment_cmd(a: ExperimentArgs) -> anyhow::Result<()> {
     )?;
     bar.finish_and_clear();
     if let Some(path) = &a.json {
-        let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, &report)?;
-        writeln!(f)?;
+        write_json(path, &report)?;
     }
     print!("{}", report::table(&report));
     Ok(())

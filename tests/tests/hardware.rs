@@ -196,13 +196,38 @@ fn the_gateway_reconnects_after_the_emulator_restarts() {
     let emu = Emu::start(&addr, &[]);
     emu.wait_for("host connected", Duration::from_secs(10));
     let out = wait_with_timeout(launcher, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    // Every process finished, but the run lost its robot for a while: it says so.
+    assert_eq!(code(out.status), 2, "{}", stderr(&out));
+    assert!(stderr(&out).contains("degraded run: the robot link was lost"), "{}", stderr(&out));
     let r = read_json(&report);
+    assert_eq!(r["outcome"], "degraded", "{r}");
     let l = link(&r);
     assert!(l["connects"].as_u64().expect("connects") >= 2, "{l}");
     assert!(l["disconnects"].as_u64().expect("disconnects") >= 1, "{l}");
-    assert!(l["answered"].as_u64().expect("answered") > 0);
+    let answered = l["answered"].as_u64().expect("answered");
+    assert!(answered > 0);
+    // The outage is counted: 500 ms without the emulator at least, and its cycles were not
+    // published with the last reading as if it were fresh.
+    assert!(l["outage_ms"].as_u64().expect("outage_ms") >= 400, "{l}");
+    assert!(l["stale_cycles"].as_u64().expect("stale_cycles") >= 10, "{l}");
+    // The decoder's counts cover both connections: every answered report was a decoded frame.
+    assert!(l["decode"]["frames"].as_u64().expect("frames") >= answered, "{l}");
     emu.stop();
+}
+
+#[test]
+fn a_robot_that_cannot_be_reached_fails_the_run_before_it_starts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("norobot");
+    // A port nothing listens on: bound, then released.
+    let addr = std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").to_string();
+    let report = dir.path().join("r.json");
+    let out = wait_with_timeout(hardware_run(&p, &addr, "5", &report), LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains(&format!("could not reach the robot at {addr}")), "{err}");
+    assert!(err.contains("refused"), "the reason is given: {err}");
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
 }
 
 #[test]

@@ -16,7 +16,8 @@ pub struct RobotState {
     pub right_cm: f32,
     /// Left distance, cm (valid when bit 1 of `in_range` is set).
     pub left_cm: f32,
-    /// Which readings are in range.
+    /// Which readings are in range (bits 0 and 1), and bit 2 ([`RobotState::STALE`]): the
+    /// robot has not answered for a while, so this state carries no reading at all.
     pub in_range: u32,
     /// `> 0`: the previous cycle's move caught the target, which had been there this many
     /// cycles (the reward for it is released this cycle).
@@ -30,6 +31,20 @@ pub struct RobotState {
 }
 
 impl RobotState {
+    /// Bit of `in_range`: no fresh report from the robot (hardware link down or silent).
+    pub const STALE: u32 = 1 << 2;
+
+    /// Marks the state as having no fresh reading: nothing in range, flagged stale.
+    pub fn mark_stale(&mut self) {
+        self.set_reading(SensorReading { right_cm: None, left_cm: None });
+        self.in_range |= Self::STALE;
+    }
+
+    /// Whether the state carries no fresh reading.
+    pub fn is_stale(&self) -> bool {
+        self.in_range & Self::STALE != 0
+    }
+
     /// The sensor reading.
     pub fn reading(&self) -> SensorReading {
         SensorReading {
@@ -67,6 +82,11 @@ mod tests {
         ] {
             s.set_reading(r);
             assert_eq!(s.reading(), r);
+            assert!(!s.is_stale());
         }
+        s.set_reading(SensorReading { right_cm: Some(3.5), left_cm: Some(1.0) });
+        s.mark_stale();
+        assert!(s.is_stale());
+        assert_eq!(s.reading(), SensorReading { right_cm: None, left_cm: None });
     }
 }

@@ -153,6 +153,18 @@ pub struct DecodeStats {
 }
 
 impl DecodeStats {
+    /// The sum of two counts: the decoder of each connection starts from zero, and the link
+    /// reports the whole run.
+    pub fn plus(&self, o: &DecodeStats) -> DecodeStats {
+        DecodeStats {
+            frames: self.frames + o.frames,
+            skipped_bytes: self.skipped_bytes + o.skipped_bytes,
+            bad_version: self.bad_version + o.bad_version,
+            bad_header: self.bad_header + o.bad_header,
+            bad_checksum: self.bad_checksum + o.bad_checksum,
+        }
+    }
+
     /// Frames refused for any reason.
     pub fn rejected(&self) -> u64 {
         self.bad_version + self.bad_header + self.bad_checksum

@@ -282,6 +282,13 @@ impl Graph {
             if nodes.iter().any(|n| n.kind == kind) {
                 bail!("process {} listed twice", p.name);
             }
+            if let Some(flag) = p.args.iter().find_map(|a| launcher_owned(a)) {
+                bail!(
+                    "process {}: args sets {flag}, which tct launch sets itself (use the tct launch option, or \
+                     `core = N` for the core)",
+                    p.name
+                );
+            }
             if let Some(core) = p.core
                 && core >= cores
             {
@@ -365,6 +372,55 @@ impl Graph {
     }
 }
 
+/// The options `tct launch` gives the processes itself (`launch::common_args`,
+/// `launch::process_args`): a graph's `args` may not set them, since a later copy of a flag
+/// wins and a graph file could otherwise move a process to another prefix, seed or robot.
+pub const LAUNCHER_OWNED: &[&str] = &[
+    // Every process.
+    "--prefix",
+    "--clock",
+    "--config",
+    "--summary",
+    "--prewake-us",
+    "--idle-timeout-s",
+    "--spin",
+    "--core",
+    // The gateway.
+    "--expect-subscribers",
+    "--subscribers-timeout-s",
+    "--seed",
+    "--train-s",
+    "--eval-trials",
+    "--duration-s",
+    "--until-catches",
+    "--backend",
+    "--robot",
+    "--stop-at-target",
+    // The brain.
+    "--save-brain",
+    "--load-brain",
+    "--sample-every-s",
+    "--network",
+    // The bridge.
+    "--host",
+    "--run-options",
+    "--zenoh-listen",
+    "--zenoh-connect",
+    "--zenoh-config",
+    "--tls-dir",
+    "--processes",
+    "--export",
+    "--import",
+    "--await-hosts",
+    "--await-timeout-s",
+];
+
+/// The launcher-owned flag `arg` sets (`--flag` or `--flag=value`), if any.
+pub fn launcher_owned(arg: &str) -> Option<&'static str> {
+    let flag = arg.split_once('=').map_or(arg, |(f, _)| f);
+    LAUNCHER_OWNED.iter().copied().find(|f| *f == flag)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -384,6 +440,19 @@ mod tests {
             Ok(_) => panic!("accepted a graph with {from:?} -> {to:?}"),
             Err(e) => format!("{e:#}"),
         }
+    }
+
+    #[test]
+    fn graph_args_cannot_override_what_the_launcher_sets() {
+        let with = |args: &str| broken("name = \"dopamine\"", &format!("name = \"dopamine\"\nargs = [{args}]"));
+        assert!(with("\"--prefix\", \"tct_bot2_\"").contains("args sets --prefix"), "{}", with("\"--prefix\", \"x\""));
+        assert!(with("\"--seed=7\"").contains("args sets --seed"));
+        let own = DEFAULT_GRAPH.replacen(
+            "name = \"dopamine\"",
+            "name = \"dopamine\"\nargs = [\"--stats-every-ms\", \"500\"]",
+            1,
+        );
+        assert!(Graph::parse(&own).is_ok(), "a process's own option is allowed");
     }
 
     #[test]

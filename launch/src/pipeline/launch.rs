@@ -99,6 +99,11 @@ pub struct LaunchOptions {
     pub ready_timeout: Duration,
     /// A process that receives nothing for this long gives up, s.
     pub idle_timeout_s: f64,
+    /// A running process that has published no statistics for this long is stalled: the run
+    /// stops and names it, s (0: never).
+    pub stall_timeout_s: f64,
+    /// Copy the brain to `save_brain` also when the run did not finish.
+    pub save_partial_brain: bool,
 }
 
 impl LaunchOptions {
@@ -137,15 +142,23 @@ impl LaunchOptions {
             quiet: true,
             ready_timeout: Duration::from_secs(60),
             idle_timeout_s: 60.0,
+            stall_timeout_s: DEFAULT_STALL_TIMEOUT_S,
+            save_partial_brain: false,
         }
     }
 }
+
+/// Default of [`LaunchOptions::stall_timeout_s`]: five of the processes' 1 s statistics
+/// periods.
+pub const DEFAULT_STALL_TIMEOUT_S: f64 = 5.0;
 
 /// What a launch ends with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
     /// Every process finished its work.
     Finished,
+    /// Every process finished, but the robot link was lost during the run (hardware).
+    Degraded,
     /// Stopped by SIGINT/SIGTERM; every process stopped cleanly.
     Interrupted,
     /// A process failed.
@@ -177,6 +190,25 @@ pub struct RunFields {
     pub at_target_s: Option<f64>,
     /// Hardware: the robot link's counters.
     pub link: Option<robot_gateway::hardware::LinkCounters>,
+    /// Hardware: why the run is degraded (the robot link was lost).
+    pub degraded: Option<String>,
+}
+
+/// What a run that failed before every process wrote its summary knows.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedFields {
+    /// Seed.
+    pub seed: u64,
+    /// The processes that wrote no summary (killed, or failed before the end).
+    pub missing_summaries: Vec<String>,
+    /// The phase the gateway last reported.
+    pub last_phase: Option<String>,
+    /// Simulated training time reached, s, as the gateway last reported it.
+    pub train_sim_s: Option<f64>,
+    /// Catches since the gateway started, as it last reported them.
+    pub catches: Option<u64>,
+    /// Whole wall time, s.
+    pub wall_s: f64,
 }
 
 /// What one host of a graph across hosts knows of the run.
@@ -226,6 +258,8 @@ pub enum RunPart {
     Run(Box<RunFields>),
     /// One host of a graph across hosts.
     Host(Box<HostFields>),
+    /// The run failed before every process wrote its summary.
+    Failed(Box<FailedFields>),
 }
 
 /// The `--report` JSON.
@@ -234,8 +268,10 @@ pub struct LaunchReport {
     /// Experiment fields.
     #[serde(flatten)]
     pub run: RunPart,
-    /// How the launch ended.
+    /// How the launch ended: finished, degraded, interrupted or failed.
     pub outcome: String,
+    /// Why it failed or is degraded.
+    pub failure: Option<String>,
     /// Graph name.
     pub graph: String,
     /// Gateway backend.
@@ -452,9 +488,27 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     let config_path = run_dir.join("config.toml");
     let config = config_toml(cfg)?;
     std::fs::write(&config_path, &config).with_context(|| format!("writing {}", config_path.display()))?;
-    let brain_path = o.save_brain.clone().unwrap_or_else(|| run_dir.join("brain.tctbrain"));
+    // The brain process always saves into the run directory; the launcher copies it to
+    // --save-brain only when the run finished, so a failed or interrupted run never replaces a
+    // good brain with a part-trained one unless asked (--save-partial-brain).
+    let brain_path = run_dir.join("brain.tctbrain");
+    let _ = std::fs::remove_file(&brain_path);
     let files = RunFiles { dir: &run_dir, config: &config_path, brain: &brain_path, options: run_options(o, &config) };
-    let result = supervise(cfg, o, &graph, &plan, &files);
+    let mut result = supervise(cfg, o, &graph, &plan, &files);
+    if let (Ok((report, outcome)), Some(dest)) = (&mut result, &o.save_brain)
+        && plan.local.contains(&ProcessKind::TctBrain)
+    {
+        let saved = keep_brain(&brain_path, dest, *outcome, o.save_partial_brain);
+        if let Some(r) = report
+            && let RunPart::Host(h) = &mut r.run
+            && !matches!(saved, Ok(true))
+        {
+            h.brain_file = None;
+        }
+        if let Err(e) = saved {
+            result = Err(e);
+        }
+    }
     let cleaned = clean_prefix(&o.prefix);
     if temp {
         let _ = std::fs::remove_dir_all(&run_dir);
@@ -462,6 +516,41 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     let (report, outcome) = result?;
     cleaned?;
     Ok((report, outcome))
+}
+
+/// Copies the brain the brain process saved to `dest` (via a temporary file and a rename, so
+/// `dest` is either the old file or the whole new one) when the run finished, or when `partial`
+/// asks for it; says what it did. Returns whether it copied.
+fn keep_brain(saved: &std::path::Path, dest: &std::path::Path, outcome: Outcome, partial: bool) -> Result<bool> {
+    let done = matches!(outcome, Outcome::Finished | Outcome::Degraded);
+    if !saved.is_file() {
+        eprintln!("no brain saved to {}: the brain process wrote none", dest.display());
+        return Ok(false);
+    }
+    if !done && !partial {
+        eprintln!(
+            "the brain was not saved to {}: the run did not finish (--save-partial-brain keeps a part-trained brain)",
+            dest.display()
+        );
+        return Ok(false);
+    }
+    if std::fs::metadata(dest).is_ok_and(|m| !m.is_file()) {
+        // A device or a pipe: written as it is, never replaced by a rename.
+        std::fs::write(dest, std::fs::read(saved)?)
+            .with_context(|| format!("saving the brain to {}", dest.display()))?;
+        return Ok(true);
+    }
+    let tmp = dest.with_file_name(format!(
+        ".{}.tct-partial-{}",
+        dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        std::process::id()
+    ));
+    std::fs::copy(saved, &tmp).with_context(|| format!("saving the brain to {}", tmp.display()))?;
+    std::fs::rename(&tmp, dest).with_context(|| format!("saving the brain to {}", dest.display()))?;
+    if !done {
+        eprintln!("saved the part-trained brain to {} (--save-partial-brain)", dest.display());
+    }
+    Ok(true)
 }
 
 /// Where a launch keeps its files, and the run options every host of the graph must share.
@@ -530,6 +619,12 @@ fn supervise(
     let mut last_phase = u8::MAX;
     let mut aux_stopped = false;
     let mut remote: BTreeMap<String, zenoh_bridge::Status> = BTreeMap::new();
+    // When each local pipeline process last showed a sign of life (its statistics, every
+    // second even when idle): a process that stops publishing while it runs is stalled.
+    let mut seen: BTreeMap<ProcessKind, Instant> =
+        procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).map(|p| (p.kind, Instant::now())).collect();
+    let mut last_gateway: Option<ProcessStats> = None;
+    let mut stopping_since: Option<Instant> = None;
     while procs.iter().any(|p| p.status.is_none()) {
         // The bridge serves the pipeline: once the five are gone, it is told to stop too.
         if !aux_stopped && procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).all(|p| p.status.is_some())
@@ -542,7 +637,7 @@ fn supervise(
         if stop.load(Ordering::Relaxed) && outcome == Outcome::Finished {
             outcome = Outcome::Interrupted;
             bar.set_prefix("stopping");
-            supervisor::signal_all(&mut procs, Signal::SIGINT);
+            stop_graph(&mut procs, &mut stopping_since);
         }
         for (kind, status) in supervisor::reap(&mut procs)? {
             // Auxiliary processes (the bridge) are stopped by the launcher itself once the
@@ -552,17 +647,26 @@ fn supervise(
                     || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
                         .is_ok_and(|s| s.ended == "finished"));
             if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {
-                failure = Some(format!("{} stopped unexpectedly ({})", kind.name(), describe(status)));
+                let mut why = format!("{} stopped unexpectedly ({})", kind.name(), describe(status));
+                // A process that gives up waiting for its input is seldom the culprit: name the
+                // one that went quiet first.
+                if let Some(stalled) = stalled(&procs, &seen, STALL_HINT, Some(kind)) {
+                    why = format!("{stalled}; then {why}");
+                }
+                failure = Some(why);
                 outcome = Outcome::Failed;
-                supervisor::signal_all(&mut procs, Signal::SIGINT);
+                stop_graph(&mut procs, &mut stopping_since);
             }
         }
         while let Some(s) = stats_rx.try_recv()? {
-            if ProcessKind::from_u8(s.process).is_some_and(|k| !plan.local.contains(&k)) {
+            let Some(kind) = ProcessKind::from_u8(s.process) else { continue };
+            if !plan.local.contains(&kind) {
                 let st = zenoh_bridge::Status::of(&s);
                 remote.insert(st.process.clone(), st);
+            } else if let Some(t) = seen.get_mut(&kind) {
+                *t = Instant::now();
             }
-            if s.process == ProcessKind::RobotGateway as u8 {
+            if kind == ProcessKind::RobotGateway {
                 if s.phase != last_phase {
                     last_phase = s.phase;
                     bar.set_prefix(Phase::from_u8(s.phase).map_or("running", Phase::name).to_string());
@@ -573,7 +677,22 @@ fn supervise(
                 }
                 let rtf = s.sim_s / start.elapsed().as_secs_f64().max(1e-9);
                 bar.set_message(format!("{} catches  {:.0}x real time  {} misses", s.catches, rtf, s.cycle_misses));
+                last_gateway = Some(s);
             }
+        }
+        if o.stall_timeout_s > 0.0
+            && failure.is_none()
+            && outcome == Outcome::Finished
+            && let Some(why) = stalled(&procs, &seen, Duration::from_secs_f64(o.stall_timeout_s), None)
+        {
+            failure = Some(why);
+            outcome = Outcome::Failed;
+            stop_graph(&mut procs, &mut stopping_since);
+        }
+        // A process that does not stop within the grace period (stopped, hung) is killed, so
+        // the launcher never waits forever on it.
+        if stopping_since.is_some_and(|t| t.elapsed() > STOP_GRACE) {
+            supervisor::signal_all(&mut procs, Signal::SIGKILL);
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -585,9 +704,37 @@ fn supervise(
     }
     let summaries: Vec<Summary> = procs.iter().filter_map(|p| Summary::read(&p.summary).ok()).collect();
     if summaries.len() < procs.len() {
-        return Ok((None, Outcome::Failed));
+        // Somebody was killed or failed before writing its summary: the report says what is
+        // known, marked failed.
+        let missing = procs
+            .iter()
+            .filter(|p| !summaries.iter().any(|s| s.process == p.kind.name()))
+            .map(|p| p.kind.name().to_string())
+            .collect();
+        let gw = last_gateway.as_ref();
+        let run = RunPart::Failed(Box::new(FailedFields {
+            seed: o.seed,
+            missing_summaries: missing,
+            last_phase: gw.and_then(|g| Phase::from_u8(g.phase)).map(|p| p.name().to_string()),
+            train_sim_s: gw.filter(|g| g.phase == Phase::Train as u8).map(|g| g.sim_s - train_base.unwrap_or(0.0)),
+            catches: gw.map(|g| g.catches),
+            wall_s: start.elapsed().as_secs_f64(),
+        }));
+        let failure = failure.or_else(|| Some("a process wrote no summary".into()));
+        let report = LaunchReport {
+            run,
+            outcome: outcome_name(Outcome::Failed).into(),
+            failure,
+            graph: plan.graph.clone(),
+            gateway: o.gateway,
+            prefix: o.prefix.clone(),
+            pipeline: TimingReport::gather(o.clock.name(), &summaries),
+        };
+        return Ok((Some(report), Outcome::Failed));
     }
+    let outcome = if failure.is_some() { Outcome::Failed } else { outcome };
     let mut report = assemble(cfg, o, plan, &summaries, files, start, outcome)?;
+    report.failure = failure;
     if report.pipeline.cycles == 0
         && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
     {
@@ -595,7 +742,67 @@ fn supervise(
         report.pipeline.cycles = gw.cycles;
     }
     report.pipeline.remote = remote;
-    Ok((Some(report), if failure.is_some() { Outcome::Failed } else { outcome }))
+    let degraded = summary_of(&summaries, ProcessKind::RobotGateway)
+        .ok()
+        .and_then(|s| serde_json::from_value::<GatewayResult>(s.result.clone()).ok())
+        .and_then(|g| g.degraded);
+    if let Some(why) = degraded
+        && outcome == Outcome::Finished
+    {
+        eprintln!("warning: degraded run: {why}");
+        report.outcome = outcome_name(Outcome::Degraded).into();
+        report.failure = Some(why);
+        return Ok((Some(report), Outcome::Degraded));
+    }
+    Ok((Some(report), outcome))
+}
+
+/// How long the processes have to stop after SIGINT before they are killed.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// When another process fails, one whose statistics are this much older than a second (their
+/// period) is named as the stalled one.
+const STALL_HINT: Duration = Duration::from_millis(1600);
+
+/// Tells every running process to stop (once); SIGCONT too, so a stopped one can hear it.
+fn stop_graph(procs: &mut [Running], since: &mut Option<Instant>) {
+    if since.is_none() {
+        *since = Some(Instant::now());
+        supervisor::signal_all(procs, Signal::SIGINT);
+        supervisor::signal_all(procs, Signal::SIGCONT);
+    }
+}
+
+/// The running pipeline process that has shown no sign of life for longer than `limit` (the
+/// quietest), other than `except`, described: stopped by a signal, or hung.
+fn stalled(
+    procs: &[Running],
+    seen: &BTreeMap<ProcessKind, Instant>,
+    limit: Duration,
+    except: Option<ProcessKind>,
+) -> Option<String> {
+    let (p, quiet) = procs
+        .iter()
+        .filter(|p| p.status.is_none() && Some(p.kind) != except)
+        .filter_map(|p| seen.get(&p.kind).map(|t| (p, t.elapsed())))
+        .filter(|(_, quiet)| *quiet > limit)
+        .max_by_key(|(_, quiet)| *quiet)?;
+    let state = match supervisor::proc_state(p.child.id()) {
+        Some('T' | 't') => "stopped by a signal (SIGSTOP or a debugger)",
+        Some('D') => "blocked in the kernel (uninterruptible sleep)",
+        Some('Z') => "exited",
+        _ => "hung: running but not making progress",
+    };
+    Some(format!("{} stalled: no statistics for {:.1} s, {state}", p.kind.name(), quiet.as_secs_f64()))
+}
+
+fn outcome_name(o: Outcome) -> &'static str {
+    match o {
+        Outcome::Finished => "finished",
+        Outcome::Degraded => "degraded",
+        Outcome::Interrupted => "interrupted",
+        Outcome::Failed => "failed",
+    }
 }
 
 fn progress_bar(o: &LaunchOptions) -> ProgressBar {
@@ -668,12 +875,8 @@ fn assemble(
     };
     Ok(LaunchReport {
         run,
-        outcome: match outcome {
-            Outcome::Finished => "finished",
-            Outcome::Interrupted => "interrupted",
-            Outcome::Failed => "failed",
-        }
-        .into(),
+        outcome: outcome_name(outcome).into(),
+        failure: None,
         graph: plan.graph.clone(),
         gateway: o.gateway,
         prefix: o.prefix.clone(),
@@ -758,6 +961,7 @@ fn experiment_part(
             realtime_factor: if gw.train_wall_s > 0.0 { gw.train_sim_s / gw.train_wall_s } else { 0.0 },
             at_target_s: gw.at_target_s,
             link: gw.link,
+            degraded: gw.degraded.clone(),
         }))
     };
     Ok(run)
@@ -816,4 +1020,40 @@ pub fn merge_hosts(reports: &[(PathBuf, serde_json::Value)], brain: Option<&std:
     let eval_trials = gw_report["eval_trials"].as_u64().context("no eval_trials in the gateway's report")? as usize;
     let wall_s = reports.iter().filter_map(|(_, r)| r["wall_s"].as_f64()).fold(0.0, f64::max);
     experiment_part(&cfg, seed, eval_trials, gw, &brain_report["brain_result"], &brain_path, wall_s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::graph::launcher_owned;
+
+    /// Every flag the launcher hands a process is one a graph's `args` may not override.
+    #[test]
+    fn every_flag_the_launcher_sets_is_launcher_owned() {
+        let graph = Graph::parse(include_str!("../../two_hosts.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        let mut o = LaunchOptions::wall_run(1, 1.0, "tct_".into());
+        o.spin = true;
+        o.until_catches = Some(3);
+        o.gateway = GatewayBackend::Hardware;
+        o.robot = Some("127.0.0.1:1".into());
+        o.stop_at_target = true;
+        o.load_brain = Some("b".into());
+        o.network = Some("n".into());
+        o.zenoh_listen = vec!["tcp/127.0.0.1:1".into()];
+        o.zenoh_connect = vec!["tcp/127.0.0.1:2".into()];
+        o.zenoh_config = Some("z".into());
+        o.tls_dir = Some("t".into());
+        let mut flags = Vec::new();
+        for host in ["robot", "pc"] {
+            let plan = graph.plan(graph.host(Some(host)).unwrap_or_else(|e| panic!("{e:#}")));
+            flags.extend(common_args(&o, std::path::Path::new("c"), std::path::Path::new("s")));
+            for node in &plan.nodes {
+                flags.extend(process_args(&o, &graph, &plan, node.kind, std::path::Path::new("b"), "x"));
+            }
+        }
+        for f in flags.iter().filter(|f| f.starts_with("--")) {
+            assert!(launcher_owned(f).is_some(), "{f} is set by the launcher but not in LAUNCHER_OWNED");
+        }
+        assert!(flags.iter().any(|f| f == "--await-hosts"), "the plan covered the gateway's host");
+    }
 }

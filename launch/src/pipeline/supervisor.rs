@@ -99,6 +99,13 @@ pub fn describe(status: ExitStatus) -> String {
     }
 }
 
+/// The state letter of process `pid` in `/proc/<pid>/stat` (R, S, D, T, Z, ...), if readable.
+pub fn proc_state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name is in parentheses and may contain spaces: the state follows the last ')'.
+    stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next())
+}
+
 /// Sends `sig` to every process still running.
 pub fn signal_all(procs: &mut [Running], sig: Signal) {
     for p in procs.iter_mut().filter(|p| p.status.is_none()) {

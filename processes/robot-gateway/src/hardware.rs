@@ -35,9 +35,21 @@ pub struct LinkCounters {
     pub disconnects: u64,
     /// Stop commands sent because the pipeline went quiet.
     pub safety_stops: u64,
-    /// What the frame decoder threw away.
+    /// What the frame decoder threw away, over every connection of the run.
     pub decode: DecodeStats,
+    /// Time without a connection after the first one was made, ms (lost until reconnected,
+    /// or until the end).
+    #[serde(default)]
+    pub outage_ms: u64,
+    /// 16 ms cycles the gateway published with no fresh report to read (the latest older than
+    /// [`STALE_AFTER`]): their state says "stale" and carries no reading.
+    #[serde(default)]
+    pub stale_cycles: u64,
 }
+
+/// A report older than this is not published as the robot's current reading: two link periods
+/// without an answer.
+pub const STALE_AFTER: Duration = Duration::from_millis(2 * LINK_PERIOD_MS);
 
 /// What the link and the gateway's cycle share.
 #[derive(Debug, Default)]
@@ -66,6 +78,12 @@ pub struct Shared {
     pub connected: bool,
     /// Whether the last command sent was a Stop.
     pub stopped: bool,
+    /// Why the last connection attempt failed (for the error when the robot is never reached).
+    pub last_error: Option<String>,
+    /// Since when the link is down, once it had been up.
+    pub down_since: Option<Instant>,
+    /// The decoder counts of the connections before the current one.
+    pub decode_before: DecodeStats,
 }
 
 /// A running link.
@@ -109,13 +127,39 @@ impl Link {
         s.last_motor = Some(Instant::now());
     }
 
+    /// Waits until the link is connected; fails after `limit` with the last connection error,
+    /// so a run that cannot reach the robot ends before its first cycle.
+    pub fn wait_connected(&self, robot: &str, limit: Duration) -> Result<()> {
+        let start = Instant::now();
+        loop {
+            {
+                let s = lock(&self.shared);
+                if s.connected {
+                    return Ok(());
+                }
+                if start.elapsed() >= limit {
+                    anyhow::bail!(
+                        "could not reach the robot at {robot} within {:.1} s ({}); is it on and listening?",
+                        limit.as_secs_f64(),
+                        s.last_error.as_deref().unwrap_or("no answer")
+                    );
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
     /// Stops the link (the robot is told to stop first).
     pub fn shutdown(&mut self) -> LinkCounters {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        lock(&self.shared).counters
+        let mut s = lock(&self.shared);
+        if let Some(t) = s.down_since.take() {
+            s.counters.outage_ms += t.elapsed().as_millis() as u64;
+        }
+        s.counters
     }
 }
 
@@ -175,10 +219,14 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
     let mut backoff = Duration::from_millis(100);
     let mut seq = 0u32;
     while !stop.load(Ordering::Relaxed) {
-        let Ok(mut stream) = TcpStream::connect_timeout(&addr, Duration::from_millis(500)) else {
-            std::thread::sleep(backoff);
-            backoff = (backoff * 2).min(Duration::from_secs(2));
-            continue;
+        let mut stream = match TcpStream::connect_timeout(&addr, Duration::from_millis(500)) {
+            Ok(s) => s,
+            Err(e) => {
+                lock(shared).last_error = Some(e.to_string());
+                std::thread::sleep(backoff);
+                backoff = (backoff * 2).min(Duration::from_secs(2));
+                continue;
+            }
         };
         backoff = Duration::from_millis(100);
         let _ = stream.set_nodelay(true);
@@ -186,6 +234,9 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             let mut s = lock(shared);
             s.counters.connects += 1;
             s.connected = true;
+            if let Some(t) = s.down_since.take() {
+                s.counters.outage_ms += t.elapsed().as_millis() as u64;
+            }
         }
         let mut decoder = Decoder::default();
         let mut next = Instant::now();
@@ -245,7 +296,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             }
             {
                 let mut s = lock(shared);
-                s.counters.decode = decoder.stats;
+                s.counters.decode = s.decode_before.plus(&decoder.stats);
                 if !answered {
                     s.counters.deadline_misses += 1;
                 }
@@ -256,8 +307,11 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
         };
         let mut s = lock(shared);
         s.connected = false;
+        s.decode_before = s.decode_before.plus(&decoder.stats);
+        s.counters.decode = s.decode_before;
         if !ok {
             s.counters.disconnects += 1;
+            s.down_since = Some(Instant::now());
         }
     }
 }

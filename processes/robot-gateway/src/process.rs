@@ -63,6 +63,9 @@ pub struct Args {
     /// Hardware: end the run when the robot reports it is at its target (Table V trials).
     #[arg(long)]
     pub stop_at_target: bool,
+    /// Hardware: fail when the robot cannot be reached within this long at the start, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub robot_connect_timeout_s: f64,
 }
 
 /// Where the robot is.
@@ -123,6 +126,9 @@ pub struct GatewayResult {
     /// Hardware: seconds from the start of the run until the robot reported being at its
     /// target.
     pub at_target_s: Option<f64>,
+    /// Hardware: why the run is degraded (the robot link was lost during it); `None`: it was not.
+    #[serde(default)]
+    pub degraded: Option<String>,
 }
 
 struct Gateway {
@@ -386,6 +392,12 @@ pub fn run(args: &Args) -> Result<()> {
         Ok(Flow::Continue { wake_at: Some(wake_at), got_input })
     })?;
     gw.result.complete = finished;
+    if let Some(EpisodeSpec::Train { .. }) = gw.current {
+        // Stopped during training (a signal, a failure elsewhere): what was trained so far, so
+        // the time matches the catches counted.
+        gw.result.train_sim_s = gw.ep_cycle as f64 * CYCLE_S;
+        gw.result.train_wall_s = gw.ep_start.elapsed().as_secs_f64();
+    }
     stats.publish(&gw.c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {
         summary(kind, ended.name(), &gw.c, &metrics, serde_json::to_value(&gw.result)?).write(path)?;

@@ -3,7 +3,7 @@
 //! publishes the robot's latest report as the cycle's state, and it hands each cycle's motor
 //! command to the link, which talks to the robot at 10 Hz.
 
-use crate::hardware::{Link, at_target, reading};
+use crate::hardware::{Link, STALE_AFTER, at_target, reading};
 use crate::process::{Args, GatewayResult};
 use anyhow::Result;
 use std::time::{Duration, Instant};
@@ -36,6 +36,8 @@ pub fn run(args: &Args) -> Result<()> {
     let mut c = Counters::default();
     let world_kind: crate::WorldKind = tct_runtime::config_section(&common.config, "world_kind")?;
     let mut link = Link::start(robot, world_kind == crate::WorldKind::DiffDrive)?;
+    // A run that cannot reach the robot ends here, before the graph starts its clock.
+    link.wait_connected(robot, Duration::from_secs_f64(args.robot_connect_timeout_s))?;
     tct_runtime::announce_ready(kind);
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
     let period = Duration::from_nanos(CYCLE_NS);
@@ -47,6 +49,7 @@ pub fn run(args: &Args) -> Result<()> {
     let mut stopping = false;
     let mut finished = false;
     let mut was_at_target = false;
+    let mut stale_cycles = 0u64;
     let mut result = GatewayResult { clock: common.clock.name().into(), ..GatewayResult::default() };
     let ended = event_loop(common).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;
@@ -95,7 +98,14 @@ pub fn run(args: &Args) -> Result<()> {
             } else {
                 s.episode =
                     Episode { start: u8::from(k == 0), phase: Phase::Run as u8, seed: args.seed, ..Episode::default() };
-                if let Some((r, _)) = latest {
+                // A report older than two link periods (link down or robot silent) is not the
+                // robot's reading now: the state says so and carries none.
+                let fresh = latest.filter(|(_, at)| at.elapsed() <= STALE_AFTER);
+                if latest.is_some() && fresh.is_none() {
+                    s.mark_stale();
+                    stale_cycles += 1;
+                }
+                if let Some((r, _)) = fresh {
                     s.set_reading(reading(&r, args.robot_range_cm));
                     let at = at_target(&r);
                     if at && !was_at_target {
@@ -124,7 +134,16 @@ pub fn run(args: &Args) -> Result<()> {
         let wake_at = if stopping { stats.due() } else { next_tick.min(stats.due()) };
         Ok(Flow::Continue { wake_at: Some(wake_at), got_input })
     })?;
-    let counters = link.shutdown();
+    let mut counters = link.shutdown();
+    counters.stale_cycles = stale_cycles;
+    if counters.disconnects > 0 {
+        result.degraded = Some(format!(
+            "the robot link was lost {} time(s): {:.1} s without a connection, {} cycles without a fresh reading",
+            counters.disconnects,
+            counters.outage_ms as f64 / 1000.0,
+            counters.stale_cycles
+        ));
+    }
     {
         let s = link.shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         metrics.absorb(&s.metrics);

@@ -1,0 +1,205 @@
+//! Honest outcomes of `tct launch`: a stalled process is named as stalled, a failed or killed run
+//! still writes its report (marked failed) and leaves `--save-brain` alone, an interrupted run
+//! reports the training it did, outputs that cannot be written are refused before any work, and
+//! a graph file cannot override what the launcher sets. Real processes, real shared memory; each
+//! test has its own iceoryx2 prefix and a hard timeout.
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::time::{Duration, Instant};
+use tct_tests::{code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+
+const LIMIT: Duration = Duration::from_secs(180);
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
+}
+
+/// A long lockstep training run under prefix `p`, with a report and the extra arguments.
+fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> std::process::Child {
+    let mut args = vec![
+        "launch",
+        "--no-bridge",
+        "--prefix",
+        p,
+        "--train-s",
+        "100000",
+        "--eval-trials",
+        "0",
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ];
+    args.extend(extra);
+    spawn_tct(&args)
+}
+
+/// Waits until the graph under `p` runs (its gateway exists), then a little more.
+fn wait_until_running(p: &str, child: &mut std::process::Child) {
+    let start = Instant::now();
+    while process_pids("robot-gateway", p).is_empty() {
+        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+}
+
+fn one_pid(name: &str, p: &str) -> i32 {
+    let pids = process_pids(name, p);
+    assert_eq!(pids.len(), 1, "{name}: {pids:?}");
+    pids[0]
+}
+
+#[test]
+fn a_stopped_brain_is_named_as_stalled_and_the_run_fails_with_a_report() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("stall");
+    let report = dir.path().join("r.json");
+    // The idle timeout stays at its default (60 s): the stall is found by the launcher.
+    let mut child = long_run(&p, &report, &[]);
+    wait_until_running(&p, &mut child);
+    signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("tct-brain stalled"), "{err}");
+    assert!(err.contains("stopped by a signal"), "{err}");
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "failed", "{r}");
+    assert!(r["failure"].as_str().is_some_and(|f| f.contains("tct-brain stalled")), "{r}");
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+}
+
+#[test]
+fn when_a_stage_gives_up_waiting_the_stalled_brain_is_blamed() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("blame");
+    let report = dir.path().join("r.json");
+    // The stages give up after 2 s without input, before the 5 s stall limit: the launcher
+    // still names the brain, which went quiet first, not the stage that gave up.
+    let mut child = long_run(&p, &report, &["--idle-timeout-s", "2"]);
+    wait_until_running(&p, &mut child);
+    signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let err = stderr(&out);
+    let verdict = err.lines().find(|l| l.starts_with("error: ")).unwrap_or_default().to_string();
+    assert!(verdict.contains("tct-brain stalled"), "{err}");
+    assert!(verdict.contains("stopped unexpectedly"), "the stage that gave up is named too: {err}");
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+}
+
+#[test]
+fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("keep");
+    let report = dir.path().join("r.json");
+    let brain = dir.path().join("good.tctbrain");
+    std::fs::write(&brain, b"the brain of an earlier, finished run").expect("write");
+    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8")]);
+    wait_until_running(&p, &mut child);
+    signal(one_pid("dopamine", &p), Signal::SIGKILL);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("dopamine stopped unexpectedly (killed by SIGKILL)"), "{err}");
+    assert!(err.contains("the brain was not saved"), "{err}");
+    assert_eq!(std::fs::read(&brain).expect("brain"), b"the brain of an earlier, finished run");
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "failed", "{r}");
+    assert_eq!(r["missing_summaries"], serde_json::json!(["dopamine"]), "{r}");
+    assert_eq!(r["last_phase"], "train", "{r}");
+    assert!(r["train_sim_s"].as_f64().is_some_and(|t| t > 0.0), "{r}");
+    assert!(r["failure"].as_str().is_some_and(|f| f.contains("dopamine")), "{r}");
+}
+
+#[test]
+fn a_partial_brain_is_saved_only_when_asked() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("part");
+    let report = dir.path().join("r.json");
+    let brain = dir.path().join("partial.tctbrain");
+    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--save-partial-brain"]);
+    wait_until_running(&p, &mut child);
+    signal(child.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    assert!(stderr(&out).contains("saved the part-trained brain"), "{}", stderr(&out));
+    // A real brain file: `tct experiment` loads it.
+    let check = tct_timeout(
+        &["experiment", "--load-brain", brain.to_str().expect("utf8"), "--train-s", "0", "--eval-trials", "1", "-q"],
+        LIMIT,
+    );
+    assert_eq!(code(check.status), 0, "{}", stderr(&check));
+}
+
+#[test]
+fn an_interrupted_run_reports_the_training_it_did() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("term");
+    let report = dir.path().join("r.json");
+    let mut child = long_run(&p, &report, &[]);
+    wait_until_running(&p, &mut child);
+    std::thread::sleep(Duration::from_secs(2));
+    signal(child.id() as i32, Signal::SIGTERM);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "interrupted", "{r}");
+    let trained = r["train_sim_s"].as_f64().expect("train_sim_s");
+    let catches = r["catches_during_training"].as_u64().expect("catches");
+    // Several seconds at ~100x real time: hundreds of simulated seconds, and the catches were
+    // made within them (at most one per 16 ms cycle).
+    assert!(trained > 10.0, "{r}");
+    assert!(catches as f64 <= trained / 0.016, "{r}");
+    let cycles = r["pipeline"]["cycles"].as_u64().expect("cycles") as f64;
+    assert!((cycles * 0.016 - trained).abs() < 1.0, "train_sim_s {trained} against {cycles} cycles: {r}");
+}
+
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("unwr");
+    for (flag, path) in [
+        ("--report", "/proc/version"),
+        ("--save-brain", "/proc/version"),
+        ("--report", "/proc/self/nonexistent/r.json"),
+    ] {
+        let start = Instant::now();
+        let out = tct_timeout(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "100000", flag, path], LIMIT);
+        assert_eq!(out.status.code(), Some(1), "{flag} {path}: {}", stderr(&out));
+        assert!(stderr(&out).contains(path), "{flag} {path}: {}", stderr(&out));
+        // Refused up front: no process was started, so nothing of the prefix is alive.
+        assert!(process_pids("tct-brain", &p).is_empty());
+        eprintln!("{flag} {path}: refused after {:?}", start.elapsed());
+    }
+    // A writable report next to them still works.
+    let ok = dir.path().join("ok.json");
+    let out = tct_timeout(
+        &["launch", "--no-bridge", "--prefix", &p, "--train-s", "2", "--eval-trials", "0", "-q", "--report"]
+            .iter()
+            .copied()
+            .chain([ok.to_str().expect("utf8")])
+            .collect::<Vec<_>>(),
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert_eq!(read_json(&ok)["outcome"], "finished");
+}
+
+#[test]
+fn graph_args_cannot_override_the_launchers_options() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/graph.toml")).expect("graph");
+    for args in ["\"--prefix\", \"tct_\"", "\"--seed=9\"", "\"--save-brain\", \"/tmp/x\""] {
+        let graph = dir.path().join("g.toml");
+        let changed = text.replacen("name = \"dopamine\"\n", &format!("name = \"dopamine\"\nargs = [{args}]\n"), 1);
+        assert_ne!(changed, text);
+        std::fs::write(&graph, changed).expect("write");
+        let p = prefix("args");
+        let out = tct_timeout(&["launch", graph.to_str().expect("utf8"), "--no-bridge", "--prefix", &p], LIMIT);
+        assert_eq!(out.status.code(), Some(1), "{args}: {}", stderr(&out));
+        assert!(stderr(&out).contains("which tct launch sets itself"), "{args}: {}", stderr(&out));
+    }
+}
