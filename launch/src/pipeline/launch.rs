@@ -620,9 +620,10 @@ fn supervise(
     let mut aux_stopped = false;
     let mut remote: BTreeMap<String, zenoh_bridge::Status> = BTreeMap::new();
     // When each local pipeline process last showed a sign of life (its statistics, every
-    // second even when idle): a process that stops publishing while it runs is stalled.
-    let mut seen: BTreeMap<ProcessKind, Instant> =
-        procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).map(|p| (p.kind, Instant::now())).collect();
+    // second even when idle): a process that stops publishing while it runs is stalled. A
+    // process is watched from its first statistics on: before them it may rightly wait (the
+    // gateway of a graph across hosts waits for the other hosts before its first cycle).
+    let mut seen: BTreeMap<ProcessKind, Instant> = BTreeMap::new();
     let mut last_gateway: Option<ProcessStats> = None;
     let mut stopping_since: Option<Instant> = None;
     while procs.iter().any(|p| p.status.is_none()) {
@@ -663,8 +664,8 @@ fn supervise(
             if !plan.local.contains(&kind) {
                 let st = zenoh_bridge::Status::of(&s);
                 remote.insert(st.process.clone(), st);
-            } else if let Some(t) = seen.get_mut(&kind) {
-                *t = Instant::now();
+            } else if ProcessKind::PIPELINE.contains(&kind) {
+                seen.insert(kind, Instant::now());
             }
             if kind == ProcessKind::RobotGateway {
                 if s.phase != last_phase {
