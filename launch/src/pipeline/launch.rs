@@ -14,7 +14,7 @@ use nix::sys::signal::Signal;
 use robot_gateway::process::GatewayResult;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -24,7 +24,7 @@ use tct_brain::series::Sample;
 use tct_interfaces::msg::{Phase, ProcessKind, ProcessStats};
 use tct_interfaces::services;
 use tct_runtime::summary::Summary;
-use tct_runtime::{Clock, Ipc, ipc};
+use tct_runtime::{Clock, Ipc, ipc, prefix_files};
 
 /// Which robot the gateway talks to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -371,22 +371,83 @@ fn graph_dir(dir: &std::path::Path, p: &std::path::Path) -> PathBuf {
     if p.is_absolute() { p.to_path_buf() } else { dir.join(p) }
 }
 
-/// Removes what iceoryx2 leaves under `prefix` once no node is alive: the resources of dead
-/// nodes and the prefix's persistent node counter in `/dev/shm`.
-pub fn clean_prefix(prefix: &str) -> Result<usize> {
-    let mut n = ipc::clean_dead_nodes(prefix)?;
-    if ipc::alive_nodes(prefix)?.is_empty()
-        && let Ok(dir) = std::fs::read_dir("/dev/shm")
-    {
-        for e in dir.flatten() {
-            let name = e.file_name().to_string_lossy().to_string();
-            if name.starts_with(prefix) && name.ends_with(".global_mgmt") {
-                std::fs::remove_file(e.path()).with_context(|| format!("removing /dev/shm/{name}"))?;
-                n += 1;
-            }
+/// What [`clean_prefix`] removed.
+#[derive(Debug, Clone, Default)]
+pub struct Cleaned {
+    /// Dead nodes iceoryx2 cleaned.
+    pub nodes: usize,
+    /// Files removed by name once no node of the prefix was alive.
+    pub files: usize,
+    /// Dead nodes iceoryx2 could not clean, with its reason (their files were removed by name
+    /// when no node of the prefix was alive).
+    pub uncleanable: Vec<String>,
+}
+
+impl Cleaned {
+    /// Whether anything was there to clean.
+    pub fn any(&self) -> bool {
+        self.nodes > 0 || self.files > 0 || !self.uncleanable.is_empty()
+    }
+}
+
+impl std::fmt::Display for Cleaned {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} dead node(s) cleaned by iceoryx2, {} leftover file(s) removed", self.nodes, self.files)?;
+        if !self.uncleanable.is_empty() {
+            write!(f, " (iceoryx2 could not clean {})", self.uncleanable.join(", "))?;
+        }
+        Ok(())
+    }
+}
+
+/// Removes what iceoryx2 leaves under `prefix`, and only `prefix`'s
+/// ([`tct_runtime::prefix_files`]): the resources of dead nodes, through iceoryx2; then, once no
+/// node of the prefix is alive, every file of the prefix that is still there. Those are the
+/// prefix's node counter in `/dev/shm`, which iceoryx2 keeps for good, and what a process killed
+/// while it created its node or a service leaves half-made: iceoryx2 can neither clean those
+/// (`ResourcesAlreadyCleanedUp`, `InternalError`) nor open the service again
+/// (`HangsInCreation`), so before they made every later launch under the prefix fail.
+pub fn clean_prefix(prefix: &str) -> Result<Cleaned> {
+    prefix_files::check_prefix(prefix)?;
+    let dead = ipc::clean_dead_nodes(prefix)?;
+    let mut cleaned = Cleaned { nodes: dead.cleaned, files: 0, uncleanable: dead.failed };
+    if ipc::alive_nodes(prefix)?.is_empty() {
+        cleaned.files = prefix_files::remove_all(prefix)?;
+    }
+    Ok(cleaned)
+}
+
+/// The temporary run directory of the launcher with process id `pid` under `prefix`.
+fn temp_run_dir(pid: u32, prefix: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("{RUN_DIR_PREFIX}{pid}-{prefix}"))
+}
+
+/// How the temporary run directories start (`tct-run-<pid>-<prefix>`).
+const RUN_DIR_PREFIX: &str = "tct-run-";
+
+/// Removes the temporary run directories of launchers that are gone without removing theirs
+/// (a launcher killed by SIGKILL cannot); returns what it removed. A directory whose launcher's
+/// process id is in use is left alone, even when the id was reused by another process: that
+/// costs a directory, while removing a live launcher's would break its run.
+fn remove_dead_run_dirs() -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else { return removed };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix(RUN_DIR_PREFIX).and_then(|r| r.split('-').next()) else { continue };
+        let Ok(pid) = pid.parse::<u32>() else { continue };
+        if pid == std::process::id()
+            || Path::new(&format!("/proc/{pid}")).exists()
+            || !e.file_type().is_ok_and(|t| t.is_dir())
+        {
+            continue;
+        }
+        match std::fs::remove_dir_all(e.path()) {
+            Ok(()) => removed.push(e.path()),
+            Err(err) => eprintln!("warning: could not remove {} of a launcher that died: {err}", e.path().display()),
         }
     }
-    Ok(n)
+    removed
 }
 
 /// Runs the graph. Returns the report (when the processes got far enough to write one) and
@@ -423,9 +484,10 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     } else if o.robot.is_some() {
         bail!("--robot is for --gateway hardware");
     }
-    if o.prefix.is_empty() || o.prefix.contains('/') || o.prefix.len() > 32 {
-        bail!("--prefix must be 1-32 characters without '/'");
-    }
+    prefix_files::check_prefix(&o.prefix).context("--prefix")?;
+    // SIGINT/SIGTERM are the launcher's from here on, under iceoryx2's own handler rather than
+    // replaced by it later (see `tct_runtime::signals`).
+    tct_runtime::signals::install()?;
     let alive = ipc::alive_nodes(&o.prefix)?;
     if !alive.is_empty() {
         bail!(
@@ -434,9 +496,14 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             alive.join(", ")
         );
     }
+    // What a launch that died or was killed left behind. Said even with -q: it means an earlier
+    // run did not end cleanly.
     let stale = clean_prefix(&o.prefix)?;
-    if stale > 0 && !o.quiet {
-        eprintln!("removed the stale iceoryx2 resources of {stale} dead node(s) under {:?}", o.prefix);
+    if stale.any() {
+        eprintln!("removed stale iceoryx2 resources under {:?}: {stale}", o.prefix);
+    }
+    for dir in remove_dead_run_dirs() {
+        eprintln!("removed the run directory of a launcher that died: {}", dir.display());
     }
     let (run_dir, temp) = match &o.run_dir {
         Some(d) => {
@@ -444,7 +511,8 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             (d.clone(), false)
         }
         None => {
-            let d = std::env::temp_dir().join(format!("tct-run-{}-{}", std::process::id(), o.prefix));
+            // Removed at the end of the run; if the launcher is killed first, by the next launch.
+            let d = temp_run_dir(std::process::id(), &o.prefix);
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
             (d, true)
         }

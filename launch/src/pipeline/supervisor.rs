@@ -31,6 +31,42 @@ pub fn binary_dir() -> Result<PathBuf> {
     Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
+/// Makes the child die with the launcher: the kernel sends it SIGTERM when the launcher dies
+/// (even by SIGKILL), and every process stops on SIGTERM as on Ctrl-C, the gateway telling the
+/// robot to stop. `hold_signals` starts the child with SIGINT and SIGTERM blocked, so that a
+/// signal before its handlers exist waits for them (`tct_runtime::signals`) instead of killing it
+/// halfway through creating its iceoryx2 files.
+///
+/// The death signal is tied to the thread that forks, not to the process: the thread that calls
+/// [`start`] must outlive the children, which [`stop_all`] and the launch loop guarantee by
+/// waiting for every child before they return.
+#[allow(unsafe_code)]
+fn die_with_launcher(cmd: &mut Command, hold_signals: bool) {
+    use std::os::unix::process::CommandExt;
+    let launcher = nix::unistd::getpid();
+    let blocked = tct_runtime::signals::termination_set();
+    let errno = |e: nix::errno::Errno| std::io::Error::from_raw_os_error(e as i32);
+    // SAFETY: the closure runs in the forked child before `exec`, where only async-signal-safe
+    // calls are allowed. It makes three plain system calls (prctl, getppid, sigprocmask) on
+    // values prepared before the fork, and builds its errors from raw errno values, without
+    // allocating or taking a lock.
+    unsafe {
+        cmd.pre_exec(move || {
+            nix::sys::prctl::set_pdeathsig(Signal::SIGTERM).map_err(errno)?;
+            // The launcher may have died between the fork and the prctl: the child has then been
+            // re-parented and the death signal will never come, so it must not run at all.
+            if nix::unistd::getppid() != launcher {
+                return Err(errno(nix::errno::Errno::ESRCH));
+            }
+            if hold_signals {
+                nix::sys::signal::sigprocmask(nix::sys::signal::SigmaskHow::SIG_BLOCK, Some(&blocked), None)
+                    .map_err(errno)?;
+            }
+            Ok(())
+        });
+    }
+}
+
 /// Starts one process and waits until it reports ready.
 pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Duration) -> Result<Running> {
     let bin = match &node.decl.binary {
@@ -44,14 +80,12 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
             bin.display()
         );
     }
-    let mut child = Command::new(&bin)
-        .args(&args)
-        .args(&node.decl.args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .with_context(|| format!("starting {}", bin.display()))?;
+    let mut cmd = Command::new(&bin);
+    cmd.args(&args).args(&node.decl.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit());
+    // Our own binaries unblock the signals once their handlers exist; another executable named
+    // by the graph would keep them blocked for good.
+    die_with_launcher(&mut cmd, node.decl.binary.is_none());
+    let mut child = cmd.spawn().with_context(|| format!("starting {}", bin.display()))?;
     let stdout = child.stdout.take().context("child stdout")?;
     let (tx, rx) = mpsc::channel();
     let name = node.kind.name();

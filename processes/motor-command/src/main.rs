@@ -3,6 +3,7 @@
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    let args = motor_command::process::Args::parse();
-    tct_runtime::stage::main_of(tct_interfaces::msg::ProcessKind::MotorCommand, || motor_command::process::run(&args))
+    tct_runtime::stage::main_of(tct_interfaces::msg::ProcessKind::MotorCommand, || {
+        motor_command::process::run(&motor_command::process::Args::parse())
+    })
 }

@@ -73,6 +73,11 @@ impl EventLoop {
         let mut last_input: Option<Instant> = None;
         let mut spins = 0u32;
         loop {
+            // Our own flag first: iceoryx2's record of the signal may have been cleared while
+            // the process created its ports (see `crate::signals`).
+            if crate::signals::requested() {
+                return Ok(Ended::Interrupted);
+            }
             let (wake_at, got_input) = match step()? {
                 Flow::Stop => return Ok(Ended::Finished),
                 Flow::Continue { wake_at, got_input } => (wake_at, got_input),
@@ -128,6 +133,8 @@ impl EventLoop {
         let r = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
             .map_err(|e| anyhow::anyhow!("polling events: {e:?}"))?;
-        Ok(matches!(r, WaitSetRunResult::TerminationRequest) || ipc.node.wait(Duration::ZERO).is_err())
+        Ok(crate::signals::requested()
+            || matches!(r, WaitSetRunResult::TerminationRequest)
+            || ipc.node.wait(Duration::ZERO).is_err())
     }
 }

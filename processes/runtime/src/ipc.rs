@@ -150,9 +150,12 @@ impl<T: Message> Sender<T> {
     }
 
     /// Waits until at least `n` subscribers are connected, so a first message is not lost.
+    /// Returns early, with `Ok`, on SIGINT/SIGTERM: the caller's event loop then ends at once
+    /// as interrupted, through the same shutdown path as a signal later in the run (for the
+    /// gateway that path tells the robot to stop).
     pub fn wait_for_subscribers(&self, n: usize, limit: std::time::Duration) -> Result<()> {
         let start = std::time::Instant::now();
-        while self.subscribers() < n {
+        while self.subscribers() < n && !crate::signals::requested() {
             anyhow::ensure!(
                 start.elapsed() < limit,
                 "only {} of {n} subscribers on {} after {:.0} s",
@@ -186,8 +189,21 @@ impl<T: Message> Receiver<T> {
     }
 }
 
-/// Removes the resources of dead nodes under `prefix`; returns how many nodes were cleaned.
-pub fn clean_dead_nodes(prefix: &str) -> Result<usize> {
+/// What [`clean_dead_nodes`] did.
+#[derive(Debug, Clone, Default)]
+pub struct DeadNodes {
+    /// Dead nodes whose resources are gone now (iceoryx2 removed them, or found them removed).
+    pub cleaned: usize,
+    /// Dead nodes iceoryx2 could not clean, with its reason: typically a process killed while it
+    /// created its node or a service, whose files are half-made.
+    pub failed: Vec<String>,
+}
+
+/// Removes the resources of dead nodes under `prefix` through iceoryx2. A node another
+/// process cleaned meanwhile (`ResourcesAlreadyCleanedUp`) counts as cleaned; a node iceoryx2
+/// cannot clean is reported, not an error: the caller decides what else to remove.
+pub fn clean_dead_nodes(prefix: &str) -> Result<DeadNodes> {
+    use iceoryx2::node::NodeCleanupFailure;
     let cfg = config(prefix)?;
     let mut dead = Vec::new();
     Node::<ipc::Service>::list(&cfg, |state| {
@@ -197,22 +213,25 @@ pub fn clean_dead_nodes(prefix: &str) -> Result<usize> {
         CallbackProgression::Continue
     })
     .map_err(|e| anyhow::anyhow!("listing iceoryx2 nodes: {e:?}"))?;
-    let n = dead.len();
+    let mut out = DeadNodes::default();
     for view in dead {
-        view.try_remove_stale_resources().map_err(|e| anyhow::anyhow!("cleaning a dead node: {e:?}"))?;
+        let name = view.details().as_ref().map_or("(unnamed)".to_string(), |d| d.name().as_str().to_string());
+        match view.try_remove_stale_resources() {
+            Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => out.cleaned += 1,
+            Err(e) => out.failed.push(format!("{name}: {e:?}")),
+        }
     }
-    Ok(n)
+    Ok(out)
 }
 
-/// Nodes alive under `prefix`, by name.
+/// Nodes alive under `prefix`, by name; a node alive but still being created (its details not
+/// written yet) is listed as `(starting)`, so that "nothing alive" means nothing is.
 pub fn alive_nodes(prefix: &str) -> Result<Vec<String>> {
     let cfg = config(prefix)?;
     let mut names = Vec::new();
     Node::<ipc::Service>::list(&cfg, |state| {
-        if let NodeState::Alive(view) = state
-            && let Some(d) = view.details()
-        {
-            names.push(d.name().as_str().to_string());
+        if let NodeState::Alive(view) = state {
+            names.push(view.details().as_ref().map_or("(starting)".to_string(), |d| d.name().as_str().to_string()));
         }
         CallbackProgression::Continue
     })

@@ -5,11 +5,15 @@
 //! - [`event_loop`]: blocking on a WaitSet (or spinning, opt-in), signals, stats ticks.
 //! - [`metrics`]: HDR latency histograms and their percentiles.
 //! - [`summary`]: the JSON a process writes when it exits.
+//! - [`prefix_files`]: the files iceoryx2 keeps for a prefix, matched exactly.
+//! - [`signals`]: SIGINT/SIGTERM from a process's first instruction, alongside iceoryx2's handler.
 
 pub mod args;
 pub mod event_loop;
 pub mod ipc;
 pub mod metrics;
+pub mod prefix_files;
+pub mod signals;
 pub mod stage;
 pub mod stats;
 pub mod summary;

@@ -103,9 +103,11 @@ pub fn run_stage<I: Episodic, O: Message>(
     Ok(())
 }
 
-/// `main` of a process: runs `f`, prints an error chain and exits 1 on failure.
+/// `main` of a process: installs the SIGINT/SIGTERM handlers ([`crate::signals`]), then runs `f`
+/// (which parses the arguments too, so that nothing runs before the handlers exist), prints an
+/// error chain and exits 1 on failure.
 pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::process::ExitCode {
-    match f() {
+    match crate::signals::install().and_then(|()| f()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{}: error: {e:#}", kind.name());

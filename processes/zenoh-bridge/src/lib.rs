@@ -305,14 +305,24 @@ pub fn run(args: &Args) -> Result<()> {
                     .map_err(err("subscriber"))?,
             );
         }
+        let (created_tx, created) = mpsc::sync_channel::<()>(1);
         let thread = {
             let (prefix, plan, status, quit) = (common.prefix.clone(), plan.clone(), status.clone(), quit.clone());
             let (session, key) = (session.clone(), zenoh_keys::ready(&robot, &args.host));
             std::thread::Builder::new()
                 .name("inbound".into())
-                .spawn(move || inbound_loop(&prefix, &plan, &status, &quit, &session, &key, &rx))
+                .spawn(move || inbound_loop(&prefix, &plan, &status, &quit, &session, &key, &rx, &created_tx))
                 .context("starting the inbound thread")?
         };
+        // The ready line promises that this bridge's iceoryx2 ports exist: wait for the inbound
+        // thread's. If it ended instead, its error is the bridge's.
+        if created.recv().is_err() {
+            return match thread.join() {
+                Ok(Err(e)) => Err(e),
+                Ok(Ok(())) => bail!("the inbound thread ended before it created its ports"),
+                Err(_) => bail!("the inbound thread panicked"),
+            };
+        }
         Some((subs, thread))
     };
     if plan.import.is_empty()
@@ -363,6 +373,16 @@ pub fn run(args: &Args) -> Result<()> {
             let _ = p.put(b).wait();
         }
     };
+    let outbound = || -> Result<Vec<Box<dyn lanes::Outbound>>> {
+        plan.export.iter().map(|s| lanes::outbound(&ipc, &session, &robot, s)).collect()
+    };
+    // The outbound lanes subscribe to local services. On the gateway's host those subscriptions
+    // are what the gateway waits for before its first cycle (they stand for the other hosts), so
+    // they are made only once every other host is ready, which comes after this bridge's ready
+    // line: the launcher starts the gateway after the bridge, and the other hosts may take
+    // longer (`--host-wait-s`) than the launcher waits for a ready line. Everything else exists
+    // by now. Every other bridge makes its lanes before it says it is ready.
+    let mut early_outs = if args.await_hosts.is_empty() { Some(outbound()?) } else { None };
     tct_runtime::announce_ready(ProcessKind::ZenohBridge);
     let cx = lanes::Context { local: &plan.local, status: &status };
     let mut latest: BTreeMap<String, Status> = BTreeMap::new();
@@ -410,13 +430,15 @@ pub fn run(args: &Args) -> Result<()> {
                     bail!("host(s) {missing:?} not ready after {:.0} s", args.await_timeout_s);
                 }
                 answer(&latest)?;
-                if ipc.node.wait(Duration::from_millis(50)).is_err() {
+                if ipc.node.wait(Duration::from_millis(50)).is_err() || tct_runtime::signals::requested() {
                     break 'run tct_runtime::event_loop::Ended::Interrupted;
                 }
             }
         }
-        let outs: Vec<Box<dyn lanes::Outbound>> =
-            plan.export.iter().map(|s| lanes::outbound(&ipc, &session, &robot, s)).collect::<Result<_>>()?;
+        let outs = match early_outs.take() {
+            Some(outs) => outs,
+            None => outbound()?,
+        };
         let listeners: Vec<_> = outs.iter().map(|o| o.listener()).collect();
         // The services whose stop message ends the bridge: the chain services it carries.
         let chain: Vec<&str> = plan
@@ -566,7 +588,9 @@ fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args) -> Resul
 }
 
 /// The inbound thread: decodes what the zenoh subscribers received and publishes it into
-/// iceoryx2; declares this host ready once every imported service has its subscribers.
+/// iceoryx2; declares this host ready once every imported service has its subscribers. Sends on
+/// `created` once its iceoryx2 ports exist.
+#[allow(clippy::too_many_arguments)] // one thread's whole context; a struct would only rename it
 fn inbound_loop(
     prefix: &str,
     plan: &Plan,
@@ -575,10 +599,12 @@ fn inbound_loop(
     session: &zenoh::Session,
     ready_key: &str,
     rx: &mpsc::Receiver<(usize, Vec<u8>)>,
+    created: &mpsc::SyncSender<()>,
 ) -> Result<()> {
     let ipc = Ipc::new(prefix, "zenoh-bridge-in")?;
     let mut lanes: Vec<Box<dyn lanes::Inbound>> =
         plan.import.iter().map(|(s, _)| lanes::inbound(&ipc, s)).collect::<Result<_>>()?;
+    let _ = created.send(());
     let cx = lanes::Context { local: &plan.local, status };
     let mut token = None;
     loop {
