@@ -225,3 +225,77 @@ pub fn alive(snapshot: &serde_json::Value) -> Vec<String> {
     let names = snapshot["alive"].as_array().expect("alive");
     names.iter().map(|x| x.as_str().expect("name").to_string()).collect()
 }
+
+/// A free TCP port on the loopback interface (for a zenoh listener of this test alone).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+/// Whether process `pid` is still running (a zombie waiting to be reaped is not).
+pub fn is_running(pid: i32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| s.rsplit_once(')').map(|(_, rest)| rest.trim_start().starts_with('Z')))
+        .is_some_and(|zombie| !zombie)
+}
+
+/// A running `tct robot-emulator`: its address and the lines it printed. Killed on drop.
+#[derive(Debug)]
+pub struct Emulator {
+    child: Child,
+    /// Where it listens.
+    pub addr: String,
+    lines: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+}
+
+impl Emulator {
+    /// Starts one on `listen` (`127.0.0.1:0`: a free port) with `extra` options.
+    pub fn start(listen: &str, extra: &[&str]) -> Emulator {
+        use std::io::BufRead;
+        let mut child = Command::new(bin("tct"))
+            .args(["robot-emulator", "--listen", listen, "--target-cm", "25"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn emulator");
+        let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let first = out.next().expect("a line").expect("utf8");
+        assert!(first.starts_with("robot emulator listening on"), "{first}");
+        let addr = first.rsplit(' ').next().expect("address").to_string();
+        let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let l = std::sync::Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for line in out.map_while(Result::ok) {
+                l.lock().expect("lock").push(line);
+            }
+        });
+        Emulator { child, addr, lines }
+    }
+
+    /// How many of its lines contain `what`.
+    pub fn count(&self, what: &str) -> usize {
+        self.lines.lock().expect("lock").iter().filter(|l| l.contains(what)).count()
+    }
+
+    /// Waits until it printed `what`, at most `limit`; panics with what it printed otherwise.
+    pub fn wait_for(&self, what: &str, limit: Duration) {
+        let start = Instant::now();
+        while self.count(what) == 0 {
+            assert!(start.elapsed() < limit, "emulator never printed {what:?}: {:?}", self.lines.lock().expect("lock"));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Everything it printed so far.
+    pub fn lines(&self) -> Vec<String> {
+        self.lines.lock().expect("lock").clone()
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
