@@ -128,10 +128,16 @@ impl Link {
     }
 
     /// Waits until the link is connected; fails after `limit` with the last connection error,
-    /// so a run that cannot reach the robot ends before its first cycle.
+    /// so a run that cannot reach the robot ends before its first cycle. Returns early, with
+    /// `Ok`, on SIGINT/SIGTERM.
     pub fn wait_connected(&self, robot: &str, limit: Duration) -> Result<()> {
         let start = Instant::now();
         loop {
+            // SIGINT/SIGTERM (the launcher died, Ctrl-C): no robot to stop yet, and the event
+            // loop that follows ends the run as interrupted at once.
+            if tct_runtime::signals::requested() {
+                return Ok(());
+            }
             {
                 let s = lock(&self.shared);
                 if s.connected {
@@ -214,6 +220,19 @@ fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     Command { seq, mode, velocity_mm_s: mm(v), left_mm_s: mm(wl), right_mm_s: mm(wr) }
 }
 
+/// Sleeps `d`, in short steps, waking once `stop` is set: a link that cannot reach the robot
+/// still shuts down at once (the launcher died, Ctrl-C), not after its back-off of up to 2 s.
+fn sleep_unless(stop: &AtomicBool, d: Duration) {
+    let until = Instant::now() + d;
+    while !stop.load(Ordering::Relaxed) {
+        let now = Instant::now();
+        if now >= until {
+            break;
+        }
+        std::thread::sleep((until - now).min(Duration::from_millis(20)));
+    }
+}
+
 fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
     let period = Duration::from_millis(LINK_PERIOD_MS);
     let mut backoff = Duration::from_millis(100);
@@ -223,7 +242,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             Ok(s) => s,
             Err(e) => {
                 lock(shared).last_error = Some(e.to_string());
-                std::thread::sleep(backoff);
+                sleep_unless(stop, backoff);
                 backoff = (backoff * 2).min(Duration::from_secs(2));
                 continue;
             }
