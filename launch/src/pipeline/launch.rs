@@ -671,12 +671,21 @@ fn supervise(
             args.extend(["--core".into(), core.to_string()]);
         }
         args.extend(process_args(o, graph, plan, node.kind, brain_path, &files.options));
+        // Ctrl-C during the start: start nothing more, stop what runs.
+        if stop.load(Ordering::Relaxed) {
+            supervisor::stop_all(&mut procs, STOP_GRACE)?;
+            bar.finish_and_clear();
+            return Ok((None, Outcome::Interrupted));
+        }
         bar.set_prefix(format!("starting {}", node.kind.name()));
         match supervisor::start(node, args, summary, o.ready_timeout) {
             Ok(r) => procs.push(r),
             Err(e) => {
-                supervisor::stop_all(&mut procs, Duration::from_secs(10))?;
+                supervisor::stop_all(&mut procs, STOP_GRACE)?;
                 bar.finish_and_clear();
+                if stop.load(Ordering::Relaxed) {
+                    return Ok((None, Outcome::Interrupted));
+                }
                 return Err(e.context("starting the graph"));
             }
         }
