@@ -278,13 +278,29 @@ impl Emulator {
         self.lines.lock().expect("lock").iter().filter(|l| l.contains(what)).count()
     }
 
+    /// Whether one of its lines contains `what`.
+    pub fn saw(&self, what: &str) -> bool {
+        self.count(what) > 0
+    }
+
     /// Waits until it printed `what`, at most `limit`; panics with what it printed otherwise.
     pub fn wait_for(&self, what: &str, limit: Duration) {
+        self.wait_for_nth(what, 1, limit);
+    }
+
+    /// Waits until `n` of its lines contain `what`, at most `limit`.
+    pub fn wait_for_nth(&self, what: &str, n: usize, limit: Duration) {
         let start = Instant::now();
-        while self.count(what) == 0 {
+        while self.count(what) < n {
             assert!(start.elapsed() < limit, "emulator never printed {what:?}: {:?}", self.lines.lock().expect("lock"));
             std::thread::sleep(Duration::from_millis(10));
         }
+    }
+
+    /// Stops it with SIGINT, as a user would, and waits for it.
+    pub fn stop(mut self) {
+        signal(self.child.id() as i32, nix::sys::signal::Signal::SIGINT);
+        let _ = self.child.wait();
     }
 
     /// Everything it printed so far.
@@ -298,4 +314,21 @@ impl Drop for Emulator {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// A JSON file a run wrote.
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
+}
+
+/// Waits until the graph under `prefix` runs (its gateway exists), then `settle` more; panics if
+/// the launcher exits first or nothing starts within 60 s.
+pub fn wait_until_running(prefix: &str, child: &mut Child, settle: Duration) {
+    let start = Instant::now();
+    while process_pids("robot-gateway", prefix).is_empty() {
+        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(settle);
 }

@@ -4,80 +4,13 @@
 
 use nix::sys::signal::Signal;
 use serde_json::Value;
-use std::io::BufRead;
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::process::Child;
 use std::time::{Duration, Instant};
-use tct_tests::{bin, code, prefix, process_pids, shm_files, signal, spawn_tct, stderr, wait_with_timeout};
+use tct_tests::{
+    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, wait_with_timeout,
+};
 
 const LIMIT: Duration = Duration::from_secs(120);
-
-/// A running emulator: its address and the lines it printed.
-struct Emu {
-    child: Child,
-    addr: String,
-    lines: Arc<Mutex<Vec<String>>>,
-}
-
-impl Emu {
-    fn start(listen: &str, extra: &[&str]) -> Emu {
-        let mut child = Command::new(bin("tct"))
-            .args(["robot-emulator", "--listen", listen, "--target-cm", "25"])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("spawn emulator");
-        let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout")).lines();
-        let first = out.next().expect("a line").expect("utf8");
-        let addr = first.rsplit(' ').next().expect("address").to_string();
-        assert!(first.starts_with("robot emulator listening on"), "{first}");
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let l = Arc::clone(&lines);
-        std::thread::spawn(move || {
-            for line in out.map_while(Result::ok) {
-                l.lock().expect("lock").push(line);
-            }
-        });
-        Emu { child, addr, lines }
-    }
-
-    fn saw(&self, what: &str) -> bool {
-        self.count(what) > 0
-    }
-
-    fn count(&self, what: &str) -> usize {
-        self.lines.lock().expect("lock").iter().filter(|l| l.contains(what)).count()
-    }
-
-    fn wait_for(&self, what: &str, limit: Duration) {
-        self.wait_for_nth(what, 1, limit);
-    }
-
-    fn wait_for_nth(&self, what: &str, n: usize, limit: Duration) {
-        let start = Instant::now();
-        while self.count(what) < n {
-            assert!(start.elapsed() < limit, "emulator never printed {what:?}: {:?}", self.lines.lock().expect("lock"));
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-
-    fn stop(mut self) {
-        signal(self.child.id() as i32, Signal::SIGINT);
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for Emu {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn read_json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
-}
 
 fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) -> Child {
     spawn_tct(&[

@@ -5,15 +5,15 @@
 //! test has its own iceoryx2 prefix and a hard timeout.
 
 use nix::sys::signal::Signal;
-use serde_json::Value;
 use std::time::{Duration, Instant};
-use tct_tests::{code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+use tct_tests::{
+    code, pids_with, prefix, process_pids, read_json, signal, spawn_tct, stderr, tct_timeout, wait_until_running,
+    wait_with_timeout,
+};
 
 const LIMIT: Duration = Duration::from_secs(180);
-
-fn read_json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
-}
+/// How long a graph runs before a test disturbs it.
+const SETTLE: Duration = Duration::from_millis(1500);
 
 /// A long lockstep training run under prefix `p`, with a report and the extra arguments.
 fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> std::process::Child {
@@ -34,17 +34,6 @@ fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> std::process::
     spawn_tct(&args)
 }
 
-/// Waits until the graph under `p` runs (its gateway exists), then a little more.
-fn wait_until_running(p: &str, child: &mut std::process::Child) {
-    let start = Instant::now();
-    while process_pids("robot-gateway", p).is_empty() {
-        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
-        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    std::thread::sleep(Duration::from_millis(1500));
-}
-
 fn one_pid(name: &str, p: &str) -> i32 {
     let pids = process_pids(name, p);
     assert_eq!(pids.len(), 1, "{name}: {pids:?}");
@@ -58,7 +47,7 @@ fn a_stopped_brain_is_named_as_stalled_and_the_run_fails_with_a_report() {
     let report = dir.path().join("r.json");
     // The idle timeout stays at its default (60 s): the stall is found by the launcher.
     let mut child = long_run(&p, &report, &[]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -79,7 +68,7 @@ fn when_a_stage_gives_up_waiting_the_stalled_brain_is_blamed() {
     // The stages give up after 2 s without input, before the 5 s stall limit: the launcher
     // still names the brain, which went quiet first, not the stage that gave up.
     let mut child = long_run(&p, &report, &["--idle-timeout-s", "2"]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -98,7 +87,7 @@ fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
     let brain = dir.path().join("good.tctbrain");
     std::fs::write(&brain, b"the brain of an earlier, finished run").expect("write");
     let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8")]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, SETTLE);
     signal(one_pid("dopamine", &p), Signal::SIGKILL);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -121,7 +110,7 @@ fn a_partial_brain_is_saved_only_when_asked() {
     let report = dir.path().join("r.json");
     let brain = dir.path().join("partial.tctbrain");
     let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--save-partial-brain"]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, SETTLE);
     signal(child.id() as i32, Signal::SIGINT);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
@@ -140,7 +129,7 @@ fn an_interrupted_run_reports_the_training_it_did() {
     let p = prefix("term");
     let report = dir.path().join("r.json");
     let mut child = long_run(&p, &report, &[]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, SETTLE);
     std::thread::sleep(Duration::from_secs(2));
     signal(child.id() as i32, Signal::SIGTERM);
     let out = wait_with_timeout(child, LIMIT);

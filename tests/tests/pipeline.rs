@@ -2,15 +2,11 @@
 //! iceoryx2 prefix and a hard timeout.
 
 use nix::sys::signal::Signal;
-use serde_json::Value;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tct_tests::{
-    code, pids_with, prefix, process_pids, shm_files, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
+    code, pids_with, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, tct_timeout,
+    wait_until_running, wait_with_timeout,
 };
-
-fn read_json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
-}
 
 const LIMIT: Duration = Duration::from_secs(240);
 
@@ -101,16 +97,6 @@ fn the_diff_drive_world_also_gives_the_one_process_answer() {
     assert_ne!(read_json(&linear)["weights_sha256"], e["weights_sha256"]);
 }
 
-fn wait_until_running(p: &str, child: &mut std::process::Child) {
-    let start = Instant::now();
-    while process_pids("robot-gateway", p).is_empty() {
-        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
-        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    std::thread::sleep(Duration::from_millis(500));
-}
-
 #[test]
 fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -136,7 +122,7 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
         "--report",
         report.to_str().expect("utf8"),
     ]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, Duration::from_millis(500));
     assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
@@ -161,7 +147,7 @@ fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let p = prefix("kill");
     let mut child =
         spawn_tct(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
-    wait_until_running(&p, &mut child);
+    wait_until_running(&p, &mut child, Duration::from_millis(500));
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1, "{brain:?}");
     signal(brain[0], Signal::SIGKILL);
