@@ -147,7 +147,8 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     }
     let stop = Arc::new(AtomicBool::new(false));
     let sent = Arc::new(AtomicU64::new(0));
-    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &RUN, &[], |endpoint| {
+    // Plain TCP on loopback: without the graph's TLS and policy (`--insecure`).
+    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &RUN, &["--insecure"], |endpoint| {
         let cfg = zenoh_bridge::zenoh_config(None, "peer", &[], &[endpoint.to_string()]).expect("config");
         let _ = injector(cfg, "inj", payloads, stop.clone(), sent.clone());
     });
@@ -328,20 +329,25 @@ fn halves_launched_with_different_run_options_refuse_to_run() {
     for (tag, option, value, differs) in
         [("optseed", "--seed", "7", "seed=7 "), ("opttrain", "--train-s", "41", "train-s=41 ")]
     {
+        let name = &option[2..];
         let mut pc_run = RUN.to_vec();
         let at = pc_run.iter().position(|a| *a == option).expect("option") + 1;
         pc_run[at] = value;
-        let pair = start_two_hosts(dir.path(), tag, "tcp", &RUN, &pc_run, &[]);
+        let pair = start_two_hosts(dir.path(), tag, "tcp", &RUN, &pc_run, &["--insecure"]);
         let robot_out = wait_with_timeout(pair.robot, LIMIT);
         let pc_out = wait_with_timeout(pair.pc, LIMIT);
         let (re, pe) = (stderr(&robot_out), stderr(&pc_out));
         let both = format!("robot: {re}\npc: {pe}");
         assert_eq!(code(robot_out.status), 1, "{both}");
-        assert!(re.contains("host pc was launched with other run options") && re.contains(differs), "{both}");
+        // The robot's half names what differs with its own values; what the PC's bridge sent is
+        // never shown (the PC's half names its own options).
+        assert!(re.contains("host pc was launched with other run options"), "{both}");
+        assert!(re.contains(&format!("they differ in {name}")) && !re.contains(differs), "{both}");
         assert!(re.contains("host robot: seed=6 train-s=40 "), "{both}");
         assert_eq!(code(pc_out.status), 1, "{both}");
         // The PC's half says why too.
         assert!(pe.contains("host robot refused this host's run options") && pe.contains(differs), "{both}");
+        assert!(pe.contains("see host robot's output"), "{both}");
         // Nothing ran: the gateway never started its cycles.
         assert!(
             !pair.reports.0.exists() || read_json(&pair.reports.0)["pipeline"]["cycles"].as_u64() == Some(0),

@@ -80,6 +80,23 @@ pub struct Args {
     /// refuses to start with a host whose options differ; empty: no check.
     #[arg(long, default_value = "")]
     pub run_options: String,
+    /// Every host of the graph. Control messages (ready tokens, refusals, run options) are
+    /// taken only from these hosts' bridges; [default: this host alone, so a one-host graph takes
+    /// none from the network].
+    #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
+    pub graph_hosts: Vec<String>,
+    /// Open the zenoh session even when an endpoint reaches beyond loopback without mutual TLS
+    /// and the access-control policy (a warning says so on every start).
+    #[arg(long)]
+    pub insecure: bool,
+}
+
+impl Args {
+    /// The hosts whose bridges may send this bridge control messages: `--graph-hosts` but this
+    /// host.
+    pub fn other_hosts(&self) -> Vec<String> {
+        self.graph_hosts.iter().filter(|h| **h != self.host).cloned().collect()
+    }
 }
 
 /// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
@@ -102,8 +119,16 @@ pub fn zenoh_config(
         set(&mut cfg, "mode", format!("{mode:?}"))?;
     }
     set(&mut cfg, "scouting/multicast/enabled", "false".into())?;
+    // zenoh's admin space (`@/**`: the session's links, peers and configuration) stays off,
+    // whatever a file says: nothing in the pipeline reads it.
+    set(&mut cfg, "adminspace/enabled", "false".into())?;
+    let default_listen = zenoh::Config::default().get_json("listen/endpoints").ok();
     if !listen.is_empty() {
         set(&mut cfg, "listen/endpoints", serde_json::to_string(listen)?)?;
+    } else if cfg.get_json("listen/endpoints").ok() == default_listen {
+        // zenoh's peer default, tcp/[::]:0, would open a plain-TCP port on every interface:
+        // listen only where told.
+        set(&mut cfg, "listen/endpoints", "[]".into())?;
     }
     if !connect.is_empty() {
         set(&mut cfg, "connect/endpoints", serde_json::to_string(connect)?)?;
@@ -204,6 +229,30 @@ pub struct BridgeStatus {
     /// The run options this half was launched with (`--run-options`).
     #[serde(default)]
     pub run_options: String,
+    /// Messages refused by kind: `ready` (a token of a host not in the graph), `refused` (a
+    /// refusal from no host of the graph, or after the run started), `run_options` (a reply
+    /// that is not a bridge status of the host asked), `ping` (not a ping of `PING_BYTES`),
+    /// `pong` (not an echo of one of this bridge's pings).
+    #[serde(default)]
+    pub refused: BTreeMap<String, u64>,
+    /// The key of the last refused message (never its payload).
+    #[serde(default)]
+    pub last_refused: Option<String>,
+}
+
+impl BridgeStatus {
+    /// Counts a refused message of `kind` on `key`.
+    pub fn refuse(&mut self, kind: &str, key: &str) {
+        *self.refused.entry(kind.into()).or_default() += 1;
+        self.last_refused = Some(key.into());
+    }
+}
+
+/// Counts a refused message in the shared status.
+fn refuse(status: &Mutex<BridgeStatus>, kind: &str, key: &str) {
+    if let Ok(mut s) = status.lock() {
+        s.refuse(kind, key);
+    }
 }
 
 /// What the bridge of one host does, from its arguments.
@@ -269,11 +318,16 @@ pub fn run(args: &Args) -> Result<()> {
     let plan = Plan::of(args)?;
     let common = &args.common;
     common.pin()?;
-    let ipc = Ipc::new(&common.prefix, ProcessKind::ZenohBridge.name())?;
+    // Checked before anything else exists: a bridge reachable from other machines needs mutual
+    // TLS and the access-control policy, or --insecure.
     let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
     if let Some(dir) = &args.tls_dir {
         security::apply_tls(&mut cfg, dir, security::Role::Bridge)?;
     }
+    if let security::Exposure::Insecure { exposed, missing } = security::check_exposure(&cfg, args.insecure)? {
+        eprintln!("zenoh-bridge: {}", security::insecure_warning(&exposed, &missing));
+    }
+    let ipc = Ipc::new(&common.prefix, ProcessKind::ZenohBridge.name())?;
     let session = zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
     let robot = args.robot.clone();
     let status = Arc::new(Mutex::new(BridgeStatus {
@@ -328,10 +382,16 @@ pub fn run(args: &Args) -> Result<()> {
             .express(true)
             .wait()
             .map_err(err("publisher"))?;
+        let status = status.clone();
         session
             .declare_subscriber(zenoh_keys::ping(&robot, &args.host))
             .callback(move |s| {
-                let _ = publisher.put(s.payload().clone()).wait();
+                // Only a ping is echoed: anything else would make this bridge a reflector.
+                if s.kind() == zenoh::sample::SampleKind::Put && s.payload().len() == zenoh_keys::PING_BYTES {
+                    let _ = publisher.put(s.payload().clone()).wait();
+                } else {
+                    refuse(&status, "ping", s.key_expr().as_str());
+                }
             })
             .wait()
             .map_err(err("subscriber"))?
@@ -339,15 +399,24 @@ pub fn run(args: &Args) -> Result<()> {
     let round_trips = Arc::new(Mutex::new(tct_runtime::Metrics::default()));
     let mut pingers = Vec::new();
     for h in &args.await_hosts {
-        let rt = round_trips.clone();
+        let (rt, status) = (round_trips.clone(), status.clone());
         let pong = session
             .declare_subscriber(zenoh_keys::pong(&robot, h))
             .callback(move |s| {
                 let b = s.payload().to_bytes();
-                if let Some(t) = b.get(..8).and_then(|t| <[u8; 8]>::try_from(t).ok())
-                    && let Ok(mut m) = rt.lock()
-                {
-                    m.record_span(Metric::ZenohRoundTrip, u64::from_le_bytes(t), tct_interfaces::msg::now_ns());
+                let now = tct_interfaces::msg::now_ns();
+                // An echo of one of this bridge's pings: a ping's size, sent at most 10 s ago.
+                let sent = (b.len() == zenoh_keys::PING_BYTES)
+                    .then(|| b.get(..8).and_then(|t| <[u8; 8]>::try_from(t).ok()).map(u64::from_le_bytes))
+                    .flatten()
+                    .filter(|t| *t <= now && now - t < 10_000_000_000);
+                match sent {
+                    Some(t) => {
+                        if let Ok(mut m) = rt.lock() {
+                            m.record_span(Metric::ZenohRoundTrip, t, now);
+                        }
+                    }
+                    None => refuse(&status, "pong", s.key_expr().as_str()),
                 }
             })
             .wait()
@@ -399,7 +468,7 @@ pub fn run(args: &Args) -> Result<()> {
                     }
                 }
                 let missing: Vec<&String> = args.await_hosts.iter().filter(|h| !ready.contains(*h)).collect();
-                if missing.is_empty() && same_run_options(&session, &robot, args)? {
+                if missing.is_empty() && same_run_options(&session, &robot, args, &status)? {
                     break;
                 }
                 if !said && start.elapsed() > Duration::from_secs(2) {
@@ -438,6 +507,7 @@ pub fn run(args: &Args) -> Result<()> {
             .wait()
             .map_err(err("liveliness subscriber"))?;
         let mut lost: BTreeMap<String, Instant> = BTreeMap::new();
+        let others = args.other_hosts();
         let refused =
             session.declare_subscriber(zenoh_keys::refused(&robot, &args.host)).wait().map_err(err("subscriber"))?;
         let mut last_ping = Instant::now();
@@ -489,13 +559,33 @@ pub fn run(args: &Args) -> Result<()> {
                 if host == args.host {
                     continue;
                 }
+                // Only the graph's own hosts can leave it.
+                if !others.contains(&host) {
+                    refuse(&status, "ready", t.key_expr().as_str());
+                    continue;
+                }
                 match t.kind() {
                     zenoh::sample::SampleKind::Delete => lost.insert(host, Instant::now()),
                     zenoh::sample::SampleKind::Put => lost.remove(&host),
                 };
             }
-            if let Ok(Some(why)) = refused.try_recv() {
-                bail!("{}", String::from_utf8_lossy(&why.payload().to_bytes()));
+            while let Ok(Some(why)) = refused.try_recv() {
+                // A refusal names the refusing host and nothing else; it is taken only from a
+                // host of the graph, and only before the run started (the gateway's host refuses
+                // while it holds the clock). The reason shown is this host's own.
+                let from = String::from_utf8_lossy(&why.payload().to_bytes()).into_owned();
+                let started = status
+                    .lock()
+                    .map(|s| s.imported.keys().any(|k| lanes::CHAIN.contains(&k.as_str())))
+                    .unwrap_or(true);
+                match others.iter().find(|h| **h == from) {
+                    Some(host) if why.kind() == zenoh::sample::SampleKind::Put && !started => bail!(
+                        "host {host} refused this host's run options ({}): give every host's `tct launch` the same \
+                         run options; see host {host}'s output",
+                        args.run_options
+                    ),
+                    _ => refuse(&status, "refused", why.key_expr().as_str()),
+                }
             }
             if let Some((host, _)) = lost.iter().find(|(_, t)| t.elapsed() > Duration::from_secs(2)) {
                 bail!("host {host} left the graph before the run's end (its bridge is gone)");
@@ -533,36 +623,66 @@ pub fn run(args: &Args) -> Result<()> {
 
 /// Whether every host in `--await-hosts` answers with this bridge's run options; an error names
 /// the first host whose options differ. `false` while a host has not answered yet.
-fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args) -> Result<bool> {
+///
+/// Only a reply on that host's own key that is a bridge status of that host counts (others are
+/// refused and counted). The error names the options that differ, with this host's values: what
+/// the other host sent is never shown (its own output names its options).
+fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args, status: &Mutex<BridgeStatus>) -> Result<bool> {
     if args.run_options.is_empty() {
         return Ok(true);
     }
     for h in &args.await_hosts {
+        let key = zenoh_keys::bridge(robot, h);
         let replies = session
-            .get(zenoh_keys::bridge(robot, h))
+            .get(&key)
             .timeout(Duration::from_millis(500))
             .wait()
             .map_err(|e| anyhow::anyhow!("zenoh get: {e}"))?;
-        let theirs =
-            replies.recv().ok().and_then(|r| r.into_result().ok()).and_then(|s| {
-                serde_json::from_slice::<BridgeStatus>(&s.payload().to_bytes()).ok().map(|b| b.run_options)
-            });
-        match theirs {
-            None => return Ok(false),
-            Some(t) if t.is_empty() || t == args.run_options => {}
-            Some(t) => {
-                let (me, ours) = (&args.host, &args.run_options);
-                let why = format!("{t} (host {me}: {ours}); give every host's `tct launch` the same run options");
-                // That host stops with the reason too; the put needs a moment to leave.
-                let _ = session
-                    .put(zenoh_keys::refused(robot, h), format!("host {me} refused this host's run options: {why}"))
-                    .wait();
-                std::thread::sleep(Duration::from_millis(300));
-                bail!("host {h} was launched with other run options: {why}");
+        let mut answers = Vec::new();
+        while let Ok(reply) = replies.recv() {
+            let Ok(sample) = reply.into_result() else { continue };
+            let theirs = (sample.key_expr().as_str() == key)
+                .then(|| serde_json::from_slice::<BridgeStatus>(&sample.payload().to_bytes()).ok())
+                .flatten()
+                .filter(|b| b.host == *h);
+            match theirs {
+                Some(b) => answers.push(b.run_options),
+                None => refuse(status, "run_options", sample.key_expr().as_str()),
             }
+        }
+        if answers.is_empty() {
+            return Ok(false);
+        }
+        if let Some(t) = answers.iter().find(|t| !t.is_empty() && **t != args.run_options) {
+            let differ = differing_options(&args.run_options, t);
+            let (me, ours) = (&args.host, &args.run_options);
+            // That host stops too (it shows its own options); the put needs a moment to leave.
+            let _ = session.put(zenoh_keys::refused(robot, h), me.as_bytes()).wait();
+            std::thread::sleep(Duration::from_millis(300));
+            bail!(
+                "host {h} was launched with other run options: they differ in {} (host {me}: {ours}); give every \
+                 host's `tct launch` the same run options (host {h}'s output names its own)",
+                differ.join(", ")
+            );
         }
     }
     Ok(true)
+}
+
+/// The names of the options of `ours` (`name=value ...`) whose value `theirs` does not share,
+/// as this host spells them; `["options"]` if none of them differs by name (the text does).
+fn differing_options<'a>(ours: &'a str, theirs: &str) -> Vec<&'a str> {
+    let pairs = |s: &str| -> Vec<(String, String)> {
+        s.split_whitespace().filter_map(|p| p.split_once('=').map(|(k, v)| (k.to_string(), v.to_string()))).collect()
+    };
+    let theirs = pairs(theirs);
+    let differ: Vec<&str> = ours
+        .split_whitespace()
+        .filter_map(|p| p.split_once('='))
+        .filter(|(k, v)| !theirs.iter().any(|(tk, tv)| tk == k && tv == v))
+        .map(|(k, _)| k)
+        .collect();
+    if differ.is_empty() { vec!["options"] } else { differ }
 }
 
 /// The inbound thread: decodes what the zenoh subscribers received and publishes it into
@@ -657,5 +777,14 @@ mod tests {
         // A valid payload of another type is not this type.
         let spikes = encode(&SpikeCounts::default()).unwrap_or_else(|e| panic!("{e}"));
         assert!(decode::<BrainStats>(&spikes).is_err());
+    }
+
+    #[test]
+    fn differing_options_are_named_as_this_host_spells_them() {
+        let ours = "seed=6 train-s=40 clock=lockstep";
+        assert_eq!(differing_options(ours, "seed=7 train-s=40 clock=lockstep"), ["seed"]);
+        assert_eq!(differing_options(ours, "train-s=41 clock=lockstep"), ["seed", "train-s"]);
+        assert_eq!(differing_options(ours, "bye bye"), ["seed", "train-s", "clock"]);
+        assert_eq!(differing_options(ours, "seed=6 train-s=40 clock=lockstep x=1"), ["options"]);
     }
 }

@@ -9,6 +9,8 @@
 //! # Layout
 //! - [`generate`] writes the CA and one certificate per role into a directory (rcgen).
 //! - [`apply_tls`] points a zenoh configuration at a role's files in such a directory.
+//! - [`check_exposure`] refuses a session that reaches beyond loopback without mutual TLS and
+//!   the access-control policy, unless the caller accepts the exposure (`--insecure`).
 
 use anyhow::{Context, Result};
 use rcgen::{
@@ -216,6 +218,118 @@ pub fn apply_tls(cfg: &mut zenoh::Config, dir: &Path, role: Role) -> Result<()> 
     Ok(())
 }
 
+/// Whether a zenoh endpoint (`PROTO/ADDRESS[?metadata][#config]`) stays on this machine: its
+/// address is in 127.0.0.0/8, `::1` or `localhost`. Anything else, the unspecified addresses
+/// `0.0.0.0` and `[::]` (every interface) and any other name included, is not.
+pub fn is_loopback_endpoint(endpoint: &str) -> bool {
+    let Some((_, address)) = endpoint.split_once('/') else { return false };
+    let address = address.split(['?', '#']).next().unwrap_or_default();
+    let host = match address.strip_prefix('[') {
+        Some(v6) => v6.split_once(']').map_or("", |(h, _)| h),
+        None => address.rsplit_once(':').map_or(address, |(h, _)| h),
+    };
+    host.eq_ignore_ascii_case("localhost") || host.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The endpoints `cfg` listens on and connects to, for its mode.
+pub fn endpoints(cfg: &zenoh::Config) -> Vec<String> {
+    let mode = cfg.get_json("mode").ok().and_then(|m| serde_json::from_str::<String>(&m).ok());
+    let mode = mode.unwrap_or_else(|| "peer".into());
+    let mut out = Vec::new();
+    for key in ["listen/endpoints", "connect/endpoints"] {
+        let Some(v) = cfg.get_json(key).ok().and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok()) else {
+            continue;
+        };
+        // A list, or one list per mode.
+        let list = match &v {
+            serde_json::Value::Object(by_mode) => by_mode.get(&mode).cloned().unwrap_or_default(),
+            other => other.clone(),
+        };
+        out.extend(list.as_array().into_iter().flatten().filter_map(|e| e.as_str().map(str::to_string)));
+    }
+    out
+}
+
+/// How a zenoh session is exposed, once [`check_exposure`] let it open.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Exposure {
+    /// Every endpoint is on loopback: only this machine reaches the session.
+    Loopback,
+    /// Endpoints beyond loopback, all `tls/`, with mutual TLS and the access-control policy.
+    Protected,
+    /// Endpoints beyond loopback without that protection, accepted by `--insecure`: what the
+    /// session lacks, for the warning.
+    Insecure {
+        /// The endpoints beyond loopback.
+        exposed: Vec<String>,
+        /// What is missing, in words.
+        missing: Vec<String>,
+    },
+}
+
+/// What `cfg` lacks to be reachable from other machines: every endpoint beyond loopback is
+/// `tls/`, mutual TLS has a CA and a certificate (`apply_tls`), and access control is on with
+/// `default_permission: "deny"` (`launch/zenoh/bridge.json5`).
+fn missing_protection(cfg: &zenoh::Config, exposed: &[String]) -> Vec<String> {
+    let json = |k: &str| cfg.get_json(k).unwrap_or_default();
+    let set = |k: &str| !matches!(json(k).as_str(), "" | "null");
+    let mut missing = Vec::new();
+    let plain: Vec<&str> = exposed.iter().filter(|e| !e.starts_with("tls/")).map(String::as_str).collect();
+    if !plain.is_empty() {
+        missing.push(format!("tls/ endpoints (not {})", plain.join(", ")));
+    }
+    let tls = ["root_ca_certificate", "listen_certificate", "connect_certificate"]
+        .iter()
+        .all(|k| set(&format!("transport/link/tls/{k}")));
+    if !(tls && json("transport/link/tls/enable_mtls") == "true") {
+        missing.push("mutual TLS (--tls-dir)".into());
+    }
+    if !(json("access_control/enabled") == "true" && json("access_control/default_permission") == "\"deny\"") {
+        missing.push("the access-control policy (--zenoh-config launch/zenoh/bridge.json5)".into());
+    }
+    missing
+}
+
+/// Checks that a session reaching beyond loopback has mutual TLS and the access-control policy.
+///
+/// A session whose endpoints are all on loopback ([`is_loopback_endpoint`]) is [`Exposure::Loopback`].
+/// One with an endpoint beyond loopback needs `tls/` on each such endpoint, mutual TLS and
+/// access control with default deny ([`Exposure::Protected`]); without them it is an error that
+/// says what to do, unless `insecure`, which returns [`Exposure::Insecure`] for the caller to warn.
+pub fn check_exposure(cfg: &zenoh::Config, insecure: bool) -> Result<Exposure> {
+    let exposed: Vec<String> = endpoints(cfg).into_iter().filter(|e| !is_loopback_endpoint(e)).collect();
+    if exposed.is_empty() {
+        return Ok(Exposure::Loopback);
+    }
+    let missing = missing_protection(cfg, &exposed);
+    if missing.is_empty() {
+        return Ok(Exposure::Protected);
+    }
+    if insecure {
+        return Ok(Exposure::Insecure { exposed, missing });
+    }
+    anyhow::bail!(
+        "zenoh endpoint(s) {} reach beyond this machine, but the session lacks {}: anyone who reaches them \
+         could read and steer the graph. Make certificates with `tct tls-certs --out DIR --san ADDRESS` \
+         (every address the bridges are reached at), then give --tls-dir DIR, --zenoh-config \
+         launch/zenoh/bridge.json5 and tls/ endpoints (docs/zenoh-security.md); or listen on 127.0.0.1 only; \
+         or, on a network you trust, pass --insecure",
+        exposed.join(", "),
+        missing.join(", ")
+    )
+}
+
+/// The warning of an [`Exposure::Insecure`] session (printed on every start).
+pub fn insecure_warning(exposed: &[String], missing: &[String]) -> String {
+    format!(
+        "WARNING: --insecure: zenoh endpoint(s) {} reach beyond this machine without {}; anyone who reaches \
+         them can read every topic of the graph and, in a graph across hosts, inject its inputs (motor \
+         commands included). See docs/zenoh-security.md.",
+        exposed.join(", "),
+        missing.join(", ")
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,5 +401,60 @@ mod tests {
         assert!(get("connect_private_key").ends_with("bridge-key.pem\""), "{}", get("connect_private_key"));
         assert!(get("root_ca_certificate").ends_with("ca.pem\""), "{}", get("root_ca_certificate"));
         assert_eq!(get("enable_mtls"), "true");
+    }
+
+    #[test]
+    fn loopback_endpoints_are_told_from_the_rest() {
+        for e in ["tcp/127.0.0.1:7447", "tls/127.9.0.1:1", "tcp/[::1]:7447", "tls/localhost:7447", "tcp/LOCALHOST:1"] {
+            assert!(is_loopback_endpoint(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7447",
+            "tcp/[::]:0",
+            "tls/10.0.0.2:7447",
+            "tcp/robot.local:7447",
+            "tcp/localhost.evil.com:1",
+            "127.0.0.1:7447",
+            "tcp/[::ffff:10.0.0.1]:1",
+        ] {
+            assert!(!is_loopback_endpoint(e), "{e}");
+        }
+        assert!(is_loopback_endpoint("tcp/127.0.0.1:7447?iface=lo#so_rcvbuf=1"));
+    }
+
+    fn cfg(json5: &str) -> zenoh::Config {
+        zenoh::Config::from_json5(json5).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn a_session_beyond_loopback_needs_tls_and_the_policy_or_insecure() {
+        let local = cfg(r#"{ mode: "peer", listen: { endpoints: ["tcp/127.0.0.1:7447"] } }"#);
+        assert_eq!(check_exposure(&local, false).ok(), Some(Exposure::Loopback));
+        // zenoh's own peer default listens on every interface.
+        let default = zenoh::Config::default();
+        let err = check_exposure(&default, false).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("tcp/[::]:0") && err.contains("--insecure") && err.contains("tct tls-certs"), "{err}");
+        let open = cfg(r#"{ mode: "peer", connect: { endpoints: ["tcp/10.0.0.1:7447"] } }"#);
+        let err = check_exposure(&open, false).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("tls/ endpoints") && err.contains("mutual TLS") && err.contains("bridge.json5"), "{err}");
+        assert!(matches!(check_exposure(&open, true), Ok(Exposure::Insecure { .. })));
+
+        let tmp = tempdir();
+        generate(tmp.path(), &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        let policy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/zenoh/bridge.json5");
+        let mut secure = zenoh::Config::from_file(&policy).unwrap_or_else(|e| panic!("{e}"));
+        secure.insert_json5("listen/endpoints", r#"["tls/0.0.0.0:7447"]"#).unwrap_or_else(|e| panic!("{e}"));
+        // The policy alone is not enough, nor TLS alone.
+        assert!(check_exposure(&secure, false).is_err());
+        apply_tls(&mut secure, tmp.path(), Role::Bridge).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(check_exposure(&secure, false).ok(), Some(Exposure::Protected));
+        let mut plain = secure.clone();
+        plain.insert_json5("connect/endpoints", r#"["tcp/10.0.0.1:7447"]"#).unwrap_or_else(|e| panic!("{e}"));
+        assert!(check_exposure(&plain, false).is_err());
+        let mut tls_only = zenoh::Config::default();
+        tls_only.insert_json5("listen/endpoints", r#"["tls/0.0.0.0:7447"]"#).unwrap_or_else(|e| panic!("{e}"));
+        apply_tls(&mut tls_only, tmp.path(), Role::Bridge).unwrap_or_else(|e| panic!("{e:#}"));
+        let err = check_exposure(&tls_only, false).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("access-control policy") && !err.contains("mutual TLS"), "{err}");
     }
 }
