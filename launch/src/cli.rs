@@ -271,7 +271,7 @@ struct BridgeArgs {
     #[arg(long, default_value = "tct")]
     robot_id: String,
     /// Where the zenoh bridge listens (repeatable) [default: the graph's host entry; on one
-    /// host tcp/0.0.0.0:7447].
+    /// host tcp/127.0.0.1:7447, this machine only].
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_listen: Vec<String>,
     /// Whom the zenoh bridge connects to (repeatable) [default: the graph's host entry].
@@ -288,6 +288,12 @@ struct BridgeArgs {
     /// Across hosts: how long the gateway's host waits for the other hosts to start, s.
     #[arg(long, default_value_t = 120.0)]
     host_wait_s: f64,
+    /// Let the bridge listen on or connect to addresses beyond loopback without mutual TLS and
+    /// the access-control policy (it warns on every start): anyone who reaches it can then read
+    /// the graph and, across hosts, inject its inputs. The graph file's `zenoh_config` and
+    /// `tls_dir` are not used (--zenoh-config and --tls-dir still are).
+    #[arg(long)]
+    insecure: bool,
 }
 
 impl BridgeArgs {
@@ -300,6 +306,7 @@ impl BridgeArgs {
             zenoh_config: self.zenoh_config,
             tls_dir: self.tls_dir,
             host_wait_s: self.host_wait_s,
+            insecure: self.insecure,
             ..opts
         }
     }

@@ -1,7 +1,8 @@
 //! The graph across two real hosts, made of network namespaces joined by a veth pair: the
 //! robot gateway on one, the rest of the pipeline on the other, the shipped
 //! `launch/two_hosts.toml`, real zenoh sessions between the two bridges. Each host has its own
-//! iceoryx2 prefix, so nothing passes between them but the zenoh link.
+//! iceoryx2 prefix, so nothing passes between them but the zenoh link. These runs use plain TCP
+//! between the namespaces (`--insecure`); `zenoh_intruder.rs` runs the graph over mutual TLS.
 
 use nix::sys::signal::Signal;
 use serde_json::Value;
@@ -40,13 +41,15 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     let (ra, rb) = (path("robot.json"), path("pc.json"));
     let (listen, connect) = (format!("tcp/{HOST_A}:7447"), format!("tcp/{HOST_A}:7447"));
     let g = graph();
-    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &connect];
+    let mut pc_args =
+        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &connect, "--insecure"];
     pc_args.extend(run);
     let brain = path("pc.tctbrain");
     pc_args.extend(["--report", rb.as_str(), "--save-brain", brain.as_str()]);
     let pc = hosts.spawn_tct(&hosts.b, &pc_args);
     std::thread::sleep(Duration::from_millis(1500));
-    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &listen];
+    let mut robot_args =
+        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &listen, "--insecure"];
     robot_args.extend(run);
     robot_args.extend(["--report", ra.as_str()]);
     let robot = hosts.spawn_tct(&hosts.a, &robot_args);
@@ -123,9 +126,11 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
     let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
     let long = ["--robot-id", "bot2", "--train-s", "100000", "--eval-trials", "0", "-q"];
-    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint];
+    let mut robot_args =
+        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint, "--insecure"];
     robot_args.extend(long);
-    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint];
+    let mut pc_args =
+        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--insecure"];
     pc_args.extend(long);
     let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
     let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
@@ -199,6 +204,7 @@ fn the_cross_host_bench_measures_the_crossing_hops_beside_a_raw_zenoh_ping_pong(
             &pb,
             "--zenoh-connect",
             &endpoint,
+            "--insecure",
             "-q",
         ],
     );
@@ -216,6 +222,7 @@ fn the_cross_host_bench_measures_the_crossing_hops_beside_a_raw_zenoh_ping_pong(
             &pa,
             "--zenoh-listen",
             &endpoint,
+            "--insecure",
             "--json",
             &json,
             "-q",

@@ -267,7 +267,9 @@ impl Graph {
         if hosts.is_empty() {
             hosts.push(HostDecl {
                 name: LOCAL_HOST.into(),
-                zenoh_listen: vec!["tcp/0.0.0.0:7447".into()],
+                // This machine only: `tct monitor` runs here, and a bridge reached from other
+                // machines needs mutual TLS and the access-control policy (--zenoh-listen).
+                zenoh_listen: vec!["tcp/127.0.0.1:7447".into()],
                 zenoh_connect: Vec::new(),
                 zenoh_config: None,
                 tls_dir: None,
@@ -423,7 +425,7 @@ mod tests {
         assert_eq!(local.export.to_vec(), tct_interfaces::zenoh_keys::MONITORED.to_vec());
         assert!(local.import.is_empty() && local.await_hosts.is_empty());
         assert_eq!(local.gateway_subscribers, 2);
-        assert_eq!(local.host.zenoh_listen, ["tcp/0.0.0.0:7447"]);
+        assert_eq!(local.host.zenoh_listen, ["tcp/127.0.0.1:7447"]);
     }
 
     #[test]

@@ -63,6 +63,9 @@ pub struct LaunchOptions {
     pub tls_dir: Option<PathBuf>,
     /// Across hosts: how long the gateway's host waits for the others, s.
     pub host_wait_s: f64,
+    /// Let the bridge reach beyond loopback without mutual TLS and the access-control policy;
+    /// the graph's `zenoh_config` and `tls_dir` are then not used.
+    pub insecure: bool,
     /// Clock.
     pub clock: Clock,
     /// Seed.
@@ -119,6 +122,7 @@ impl LaunchOptions {
             zenoh_config: None,
             tls_dir: None,
             host_wait_s: 120.0,
+            insecure: false,
             clock: Clock::Wall,
             seed,
             train_s: 0.0,
@@ -324,23 +328,25 @@ fn process_args(
         }
         ProcessKind::ZenohBridge => {
             let h = &plan.host;
+            let b = bridge_session(o, plan);
             a.extend(["--robot".into(), o.robot_id.clone(), "--host".into(), h.name.clone()]);
             a.extend(["--run-options".into(), run_options.to_string()]);
-            let or = |cli: &Vec<String>, graph: &Vec<String>| if cli.is_empty() { graph.clone() } else { cli.clone() };
-            for e in or(&o.zenoh_listen, &h.zenoh_listen) {
+            let hosts: Vec<String> = graph.hosts.iter().map(|h| h.name.clone()).collect();
+            a.extend(["--graph-hosts".into(), list(hosts)]);
+            for e in b.listen {
                 a.extend(["--zenoh-listen".into(), e]);
             }
-            for e in or(&o.zenoh_connect, &h.zenoh_connect) {
+            for e in b.connect {
                 a.extend(["--zenoh-connect".into(), e]);
             }
-            let file = |cli: &Option<PathBuf>, graph: &Option<PathBuf>| {
-                cli.clone().or_else(|| graph.as_ref().map(|p| graph_dir(graph_dir_of(o), p)))
-            };
-            if let Some(p) = file(&o.zenoh_config, &h.zenoh_config) {
+            if let Some(p) = b.config {
                 a.extend(["--zenoh-config".into(), p.display().to_string()]);
             }
-            if let Some(p) = file(&o.tls_dir, &h.tls_dir) {
+            if let Some(p) = b.tls_dir {
                 a.extend(["--tls-dir".into(), p.display().to_string()]);
+            }
+            if o.insecure {
+                a.push("--insecure".into());
             }
             a.extend(["--processes".into(), list(plan.local.iter().map(|k| k.name().to_string()).collect())]);
             a.extend(["--export".into(), list(plan.export.iter().map(|k| k.to_string()).collect())]);
@@ -359,6 +365,53 @@ fn process_args(
         _ => {}
     }
     a
+}
+
+/// What the bridge of a host opens its zenoh session with: the command line's endpoints and
+/// files, else the graph's (its files but with `--insecure`, which runs without them).
+struct BridgeSession {
+    listen: Vec<String>,
+    connect: Vec<String>,
+    config: Option<PathBuf>,
+    tls_dir: Option<PathBuf>,
+}
+
+fn bridge_session(o: &LaunchOptions, plan: &HostPlan) -> BridgeSession {
+    let h = &plan.host;
+    let or = |cli: &Vec<String>, graph: &Vec<String>| if cli.is_empty() { graph.clone() } else { cli.clone() };
+    let file = |cli: &Option<PathBuf>, graph: &Option<PathBuf>| {
+        cli.clone().or_else(|| graph.as_ref().filter(|_| !o.insecure).map(|p| graph_dir(graph_dir_of(o), p)))
+    };
+    BridgeSession {
+        listen: or(&o.zenoh_listen, &h.zenoh_listen),
+        connect: or(&o.zenoh_connect, &h.zenoh_connect),
+        config: file(&o.zenoh_config, &h.zenoh_config),
+        tls_dir: file(&o.tls_dir, &h.tls_dir),
+    }
+}
+
+/// Checks, before anything starts, that the bridge will open its session: a bridge that reaches
+/// beyond loopback needs mutual TLS and the access-control policy, or `--insecure` (the bridge
+/// checks it again, whoever starts it).
+fn check_bridge_session(o: &LaunchOptions, plan: &HostPlan) -> Result<()> {
+    let b = bridge_session(o, plan);
+    let host = &plan.host.name;
+    let mut cfg = zenoh_bridge::zenoh_config(b.config.as_deref(), "peer", &b.listen, &b.connect)
+        .with_context(|| format!("the zenoh bridge of host {host}"))?;
+    if let Some(dir) = &b.tls_dir {
+        zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Bridge).with_context(|| {
+            format!(
+                "the zenoh bridge of host {host}: no certificates in {} (make them with `tct tls-certs --out {} \
+                 --san ADDRESS` for every address the bridges are reached at, and copy them to every host; see \
+                 docs/zenoh-security.md), or give --tls-dir DIR",
+                dir.display(),
+                dir.display()
+            )
+        })?;
+    }
+    zenoh_bridge::security::check_exposure(&cfg, o.insecure)
+        .with_context(|| format!("the zenoh bridge of host {host}"))?;
+    Ok(())
 }
 
 /// The directory relative paths of the graph file are relative to.
@@ -400,6 +453,9 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             "graph {} spans hosts: its bridges carry the edges between them, so --no-bridge cannot be used",
             graph.name
         );
+    }
+    if o.bridge {
+        check_bridge_session(o, &plan)?;
     }
     if !(o.host_wait_s > 0.0 && o.host_wait_s.is_finite()) {
         bail!("--host-wait-s must be > 0");

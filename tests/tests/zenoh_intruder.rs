@@ -1,0 +1,293 @@
+//! An intruder on the graph's zenoh port: a third-party zenoh session (the `zenoh-intruder`
+//! fixture, the zenoh crate configured by hand) sweeps every key the graph uses under
+//! `tct/<robot>/**` for the whole run, with puts, deletes, liveliness tokens, queryables and
+//! queries. It must not stop, pause or steer the run: the run ends "finished" with the weights of
+//! the same run undisturbed, and the bridge counts what it refused. With the default
+//! configuration, another host cannot even connect.
+//!
+//! Every test has its own iceoryx2 prefix, zenoh port (or network namespaces) and a hard timeout;
+//! nothing asserts timing.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tct_tests::{HOST_A, TwoHosts, bin, code, pids_with, prefix, stderr, stdout, tct_timeout, wait_with_timeout};
+
+const LIMIT: Duration = Duration::from_secs(300);
+/// A lockstep training long enough for the intruder to sweep many times.
+const RUN: [&str; 9] = ["--seed", "4", "--train-s", "300", "--eval-trials", "0", "--duration-s", "0", "-q"];
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
+}
+
+/// The weights of `RUN` on one host without a bridge: the undisturbed answer.
+fn undisturbed(dir: &Path) -> String {
+    let p = prefix("iref");
+    let report = dir.join("undisturbed.json").display().to_string();
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", &report];
+    args.extend(RUN);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let sha = read_json(Path::new(&report))["weights_sha256"].as_str().expect("weights").to_string();
+    assert_eq!(sha.len(), 64);
+    sha
+}
+
+/// Starts the intruder (in network namespace `ns`, if given) with `args`; it sweeps until its
+/// standard input closes.
+fn spawn_intruder(ns: Option<&str>, args: &[&str]) -> Child {
+    let mut cmd = match ns {
+        Some(ns) => {
+            let mut c = Command::new("ip");
+            c.args(["netns", "exec", ns]).arg(bin("zenoh-intruder"));
+            c
+        }
+        None => Command::new(bin("zenoh-intruder")),
+    };
+    cmd.args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn intruder")
+}
+
+/// Stops the intruder (closes its standard input) and returns what it did.
+fn stop_intruder(mut child: Child) -> Value {
+    drop(child.stdin.take());
+    let out = wait_with_timeout(child, Duration::from_secs(60));
+    assert_eq!(code(out.status), 0, "intruder: {}", stderr(&out));
+    serde_json::from_str(stdout(&out).trim()).unwrap_or_else(|e| panic!("intruder output {e}: {}", stdout(&out)))
+}
+
+fn bridge(report: &Value) -> &Value {
+    &report["pipeline"]["processes"]["zenoh-bridge"]["result"]
+}
+
+fn refused_total(bridge: &Value) -> u64 {
+    bridge["refused"].as_object().map_or(0, |m| m.values().filter_map(Value::as_u64).sum())
+}
+
+/// Waits until `child` has started the graph's gateway (so the bridge is up), or panics.
+fn wait_for_gateway(child: &mut Child, prefix: &str) {
+    let start = Instant::now();
+    while tct_tests::process_pids("robot-gateway", prefix).is_empty() {
+        assert!(child.try_wait().expect("try_wait").is_none(), "the launcher exited early");
+        assert!(start.elapsed() < Duration::from_secs(120), "the gateway never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn an_intruder_on_a_one_host_graph_cannot_stop_or_steer_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let want = undisturbed(dir.path());
+    let p = prefix("i1h");
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let report = dir.path().join("disturbed.json").display().to_string();
+    let robot = "intr1";
+    let mut args =
+        vec!["launch", "--prefix", &p, "--zenoh-listen", &endpoint, "--robot-id", robot, "--report", &report];
+    args.extend(RUN);
+    let mut launcher = tct_tests::spawn_tct(&args);
+    wait_for_gateway(&mut launcher, &p);
+    let intruder = spawn_intruder(None, &["--robot", robot, "--connect", &endpoint, "--host", "local"]);
+    let out = wait_with_timeout(launcher, LIMIT);
+    let did = stop_intruder(intruder);
+    eprintln!("intruder: {did}");
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(Path::new(&report));
+    assert_eq!(r["outcome"], "finished", "{r}");
+    assert_eq!(r["weights_sha256"], want.as_str(), "the intruder changed the run");
+    // It was in: linked, its puts, tokens and queries went out, the graph answered its queries.
+    assert!(did["linked_rounds"].as_u64() > Some(0), "{did}");
+    assert!(did["puts"].as_u64() > Some(0) && did["tokens"].as_u64() > Some(0), "{did}");
+    assert!(did["replies"].as_u64() > Some(0), "{did}");
+    // zenoh's admin space is off.
+    assert_eq!(did["admin_replies"].as_u64(), Some(0), "{did}");
+    // The bridge refused and counted its control messages and pings, and shows no payload text.
+    let b = bridge(&r);
+    assert!(refused_total(b) > 0, "{b}");
+    for kind in ["ready", "refused", "ping"] {
+        assert!(b["refused"][kind].as_u64() > Some(0), "{kind}: {b}");
+    }
+    assert!(b["last_refused"].as_str().is_some_and(|k| k.starts_with(&format!("tct/{robot}/"))), "{b}");
+    assert!(!b.to_string().contains("bye"), "{b}");
+    assert!(!stderr(&out).contains("bye"), "{}", stderr(&out));
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+}
+
+/// Certificates for the two-host graph in a fresh directory, for the address the PC connects to.
+fn certificates(dir: &Path) -> std::path::PathBuf {
+    let certs = dir.join("certs");
+    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], false).expect("certificates");
+    certs
+}
+
+#[test]
+fn intruders_on_a_two_host_graph_over_tls_cannot_stop_or_steer_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let want = undisturbed(dir.path());
+    let certs = certificates(dir.path());
+    let certs_s = certs.display().to_string();
+    let hosts = TwoHosts::new("i");
+    let (pa, pb) = (prefix("i2a"), prefix("i2b"));
+    let endpoint = format!("tls/{HOST_A}:7447");
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let robot = "intr2";
+    let (ra, rb) =
+        (dir.path().join("robot.json").display().to_string(), dir.path().join("pc.json").display().to_string());
+    // The shipped graph's zenoh_config (launch/zenoh/bridge.json5); the certificates given here.
+    let mut robot_args = vec![
+        "launch",
+        &g,
+        "--host",
+        "robot",
+        "--prefix",
+        &pa,
+        "--zenoh-listen",
+        &endpoint,
+        "--tls-dir",
+        &certs_s,
+        "--robot-id",
+        robot,
+        "--report",
+        &ra,
+    ];
+    robot_args.extend(RUN);
+    let mut pc_args = vec![
+        "launch",
+        &g,
+        "--host",
+        "pc",
+        "--prefix",
+        &pb,
+        "--zenoh-connect",
+        &endpoint,
+        "--tls-dir",
+        &certs_s,
+        "--robot-id",
+        robot,
+        "--report",
+        &rb,
+    ];
+    pc_args.extend(RUN);
+    let mut robot_half = hosts.spawn_tct(&hosts.a, &robot_args);
+    let pc_half = hosts.spawn_tct(&hosts.b, &pc_args);
+    wait_for_gateway(&mut robot_half, &pa);
+    // On the PC's network: one intruder with the monitor's certificate (a client, routed by the
+    // robot's bridge), one with no certificate at all (a peer: it trusts the CA, has none).
+    let file = |n: &str| certs.join(n).display().to_string();
+    let (ca, cert, key) = (file("ca.pem"), file("monitor.pem"), file("monitor-key.pem"));
+    let sweep = ["--robot", robot, "--connect", &endpoint, "--host", "robot", "--host", "pc"];
+    let mut monitor_args = sweep.to_vec();
+    monitor_args.extend(["--mode", "client", "--ca", &ca, "--cert", &cert, "--key", &key]);
+    let monitor = spawn_intruder(Some(&hosts.b), &monitor_args);
+    let mut anonymous_args = sweep.to_vec();
+    anonymous_args.extend(["--mode", "peer", "--ca", &ca]);
+    let anonymous = spawn_intruder(Some(&hosts.b), &anonymous_args);
+    let robot_out = wait_with_timeout(robot_half, LIMIT);
+    let pc_out = wait_with_timeout(pc_half, LIMIT);
+    let (monitor, anonymous) = (stop_intruder(monitor), stop_intruder(anonymous));
+    eprintln!("monitor intruder: {monitor}\nanonymous intruder: {anonymous}");
+    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "{both}");
+    assert_eq!(code(pc_out.status), 0, "{both}");
+    let (ra, rb) = (read_json(Path::new(&ra)), read_json(Path::new(&rb)));
+    assert_eq!(ra["outcome"], "finished");
+    assert_eq!(rb["outcome"], "finished");
+    assert_eq!(rb["weights_sha256"], want.as_str(), "the intruders changed the run");
+    // The monitor was in and could watch (the graph answered its queries), and swept.
+    assert!(monitor["linked_rounds"].as_u64() > Some(0), "{monitor}");
+    assert!(monitor["replies"].as_u64() > Some(0) && monitor["puts"].as_u64() > Some(0), "{monitor}");
+    assert_eq!(monitor["admin_replies"].as_u64(), Some(0), "{monitor}");
+    // The one without a certificate never got a link, nor a reply (or could not even open).
+    assert_eq!(anonymous["linked_rounds"].as_u64().unwrap_or(0), 0, "{anonymous}");
+    assert_eq!(anonymous["replies"].as_u64().unwrap_or(0), 0, "{anonymous}");
+    // Only the graph's own messages crossed: every motor command the robot took was the PC's.
+    let (rbr, pbr) = (bridge(&ra), bridge(&rb));
+    assert_eq!(rbr["imported"]["motor"], pbr["exported"]["motor"], "{rbr}\n{pbr}");
+    assert_eq!(pbr["imported"]["robot_state"], rbr["exported"]["robot_state"], "{rbr}\n{pbr}");
+    assert_eq!(ra["pipeline"]["misses"]["dropped"], 0, "{}", ra["pipeline"]["misses"]);
+    for p in [&pa, &pb] {
+        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+    }
+}
+
+#[test]
+fn by_default_another_host_cannot_connect_to_the_graph() {
+    let hosts = TwoHosts::new("d");
+    let p = prefix("idef");
+    // The default graph with every default: its bridge listens on tcp/127.0.0.1:7447 (the
+    // namespace's own loopback).
+    let mut args = vec!["launch", "--prefix", &p];
+    args.extend(["--seed", "4", "--train-s", "100000", "--eval-trials", "0", "-q"]);
+    let mut launcher = hosts.spawn_tct(&hosts.a, &args);
+    wait_for_gateway(&mut launcher, &p);
+    let probe = |ns: &str, address: &str| {
+        let out = wait_with_timeout(spawn_intruder(Some(ns), &["--probe", address]), Duration::from_secs(30));
+        (code(out.status), stdout(&out))
+    };
+    // The control: on the graph's own host the port is open.
+    let (local, said) = probe(&hosts.a, "127.0.0.1:7447");
+    // From the other host, neither the host's address nor anything else reaches it.
+    let (remote, said_remote) = probe(&hosts.b, &format!("{HOST_A}:7447"));
+    let (remote_a, said_a) = probe(&hosts.a, &format!("{HOST_A}:7447"));
+    // `ip netns exec` runs tct in its own process: SIGINT stops the graph cleanly.
+    tct_tests::signal(launcher.id() as i32, nix::sys::signal::Signal::SIGINT);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running: {}", stderr(&out));
+    assert_eq!(local, 0, "{said}");
+    assert_eq!(remote, 3, "{said_remote}");
+    assert_eq!(remote_a, 3, "not even the host's own non-loopback address: {said_a}");
+}
+
+#[test]
+fn a_bridge_beyond_loopback_runs_only_with_tls_and_the_policy_or_insecure() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("iexp");
+    let port = free_port();
+    let open = format!("tcp/0.0.0.0:{port}");
+    let run = ["--seed", "4", "--train-s", "10", "--eval-trials", "0", "-q"];
+    // `tct launch` refuses before anything starts, and says what to do.
+    let mut args = vec!["launch", "--prefix", &p, "--zenoh-listen", &open];
+    args.extend(run);
+    let out = tct_timeout(&args, LIMIT);
+    let e = stderr(&out);
+    assert_eq!(code(out.status), 1, "{e}");
+    for what in ["tct tls-certs", "--tls-dir", "--zenoh-config launch/zenoh/bridge.json5", "--insecure", &open] {
+        assert!(e.contains(what), "{what}: {e}");
+    }
+    assert!(pids_with(&["--prefix", &p]).is_empty());
+    // So does the bridge itself, however it is started.
+    let config = dir.path().join("config.toml");
+    std::fs::write(&config, "").expect("config");
+    let bridge_alone = Command::new(bin("zenoh-bridge"))
+        .args(["--prefix", &p, "--zenoh-listen", &open, "--processes", "robot-gateway"])
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .expect("zenoh-bridge");
+    assert_ne!(bridge_alone.status.code(), Some(0));
+    assert!(stderr(&bridge_alone).contains("--insecure"), "{}", stderr(&bridge_alone));
+    // The shipped two-host graph uses TLS and the policy; without certificates it says how to
+    // make them.
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let mut args = vec!["launch", &g, "--host", "robot", "--prefix", &p];
+    args.extend(run);
+    let out = tct_timeout(&args, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("tct tls-certs --out"), "{}", stderr(&out));
+    // With --insecure it runs, and the bridge warns.
+    let report = dir.path().join("r.json").display().to_string();
+    let mut args = vec!["launch", "--prefix", &p, "--zenoh-listen", &open, "--insecure", "--report", &report];
+    args.extend(run);
+    let mut child = tct_tests::spawn_tct(&args);
+    drop(child.stdin.take());
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert!(stderr(&out).contains("WARNING: --insecure"), "{}", stderr(&out));
+    assert_eq!(read_json(Path::new(&report))["outcome"], "finished");
+}
