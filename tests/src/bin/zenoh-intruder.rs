@@ -11,7 +11,8 @@
 //! Each round it puts (`bye`, a host name, an empty, a ping-sized and a 1 MB payload) and deletes
 //! on every service topic and every `alive/*`, `status/*`, `ready/*`, `refused/*`, `bridge/*`,
 //! `ping/*` and `pong/*` key of the hosts named (`--host`, default `local`, `robot`, `pc`); it
-//! declares and undeclares liveliness tokens on the `ready/*` and `alive/*` keys; it answers
+//! declares and undeclares liveliness tokens on the `ready/*` and `alive/*` keys (and on a
+//! `ready/intruderN` of a new name each round, which so stays gone); it answers
 //! every `status/*` and `bridge/*` query with a forged bridge status (other run options); and it
 //! queries `tct/<robot>/**` and zenoh's admin space `@/**`, counting the replies.
 
@@ -181,8 +182,14 @@ fn main() -> std::process::ExitCode {
                 }
             }
         }
-        let declared: Vec<_> =
-            tokens_keys.iter().filter_map(|k| session.liveliness().declare_token(k).wait().ok()).collect();
+        // Also a host of a new name each round, gone for good once undeclared: a host that
+        // "left the graph".
+        let fresh = format!("tct/{r}/ready/intruder{rounds}");
+        let declared: Vec<_> = tokens_keys
+            .iter()
+            .chain(std::iter::once(&fresh))
+            .filter_map(|k| session.liveliness().declare_token(k).wait().ok())
+            .collect();
         tokens += declared.len() as u64;
         for (k, admin) in [(format!("tct/{r}/**"), false), ("@/**".to_string(), true)] {
             // Only other sessions' queryables: ours would answer too.
