@@ -73,7 +73,11 @@ fn refused_total(bridge: &Value) -> u64 {
 fn wait_for_gateway(child: &mut Child, prefix: &str) {
     let start = Instant::now();
     while tct_tests::process_pids("robot-gateway", prefix).is_empty() {
-        assert!(child.try_wait().expect("try_wait").is_none(), "the launcher exited early");
+        if child.try_wait().expect("try_wait").is_some() {
+            let mut e = String::new();
+            let _ = child.stderr.take().map(|mut s| std::io::Read::read_to_string(&mut s, &mut e));
+            panic!("the launcher exited early: {e}");
+        }
         assert!(start.elapsed() < Duration::from_secs(120), "the gateway never started");
         std::thread::sleep(Duration::from_millis(20));
     }

@@ -571,19 +571,24 @@ pub fn run(args: &Args) -> Result<()> {
             }
             while let Ok(Some(why)) = refused.try_recv() {
                 // A refusal names the refusing host and nothing else; it is taken only from a
-                // host of the graph, and only before the run started (the gateway's host refuses
-                // while it holds the clock). The reason shown is this host's own.
+                // host of the graph, only by a host that does not hold the clock itself, and only
+                // before the run started (the gateway's host refuses while it holds the clock).
+                // The reason shown is this host's own.
                 let from = String::from_utf8_lossy(&why.payload().to_bytes()).into_owned();
                 let started = status
                     .lock()
                     .map(|s| s.imported.keys().any(|k| lanes::CHAIN.contains(&k.as_str())))
                     .unwrap_or(true);
                 match others.iter().find(|h| **h == from) {
-                    Some(host) if why.kind() == zenoh::sample::SampleKind::Put && !started => bail!(
-                        "host {host} refused this host's run options ({}): give every host's `tct launch` the same \
+                    Some(host)
+                        if why.kind() == zenoh::sample::SampleKind::Put && !started && args.await_hosts.is_empty() =>
+                    {
+                        bail!(
+                            "host {host} refused this host's run options ({}): give every host's `tct launch` the same \
                          run options; see host {host}'s output",
-                        args.run_options
-                    ),
+                            args.run_options
+                        )
+                    }
                     _ => refuse(&status, "refused", why.key_expr().as_str()),
                 }
             }
