@@ -147,11 +147,22 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     }
     let stop = Arc::new(AtomicBool::new(false));
     let sent = Arc::new(AtomicU64::new(0));
-    // Plain TCP on loopback: without the graph's TLS and policy (`--insecure`).
-    let (robot, pc) = two_hosts(dir.path(), "inj", "tcp", &RUN, &["--insecure"], |endpoint| {
-        let cfg = zenoh_bridge::zenoh_config(None, "peer", &[], &[endpoint.to_string()]).expect("config");
-        let _ = injector(cfg, "inj", payloads, stop.clone(), sent.clone());
-    });
+    // Plain TCP on loopback: without the graph's TLS and policy (`--insecure`). The PC's bridge
+    // listens too (a bridge listens only where told), so the injector, a peer, reaches both
+    // bridges: zenoh peers do not relay one peer's puts to another.
+    let pc_endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut pc_run = RUN.to_vec();
+    pc_run.extend(["--zenoh-listen", &pc_endpoint]);
+    let pair = start_two_hosts(dir.path(), "inj", "tcp", &RUN, &pc_run, &["--insecure"]);
+    let cfg =
+        zenoh_bridge::zenoh_config(None, "peer", &[], &[pair.endpoint.clone(), pc_endpoint.clone()]).expect("config");
+    let _ = injector(cfg, "inj", payloads, stop.clone(), sent.clone());
+    let robot_out = wait_with_timeout(pair.robot, LIMIT);
+    let pc_out = wait_with_timeout(pair.pc, LIMIT);
+    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "{both}");
+    assert_eq!(code(pc_out.status), 0, "{both}");
+    let (robot, pc) = (read_json(&pair.reports.0), read_json(&pair.reports.1));
     stop.store(true, Ordering::Relaxed);
     assert!(sent.load(Ordering::Relaxed) > 100, "the injector sent {}", sent.load(Ordering::Relaxed));
     // Nothing reached a process: the run is the one-host run, nothing was dropped.
