@@ -47,14 +47,17 @@ pub fn valid_host(host: &str) -> bool {
     valid_robot(host)
 }
 
-/// `tct/<robot>/refused/<host>`: the gateway's host puts here why it will not run with `host`
-/// (for example other run options), so that host's bridge stops with the reason too.
+/// `tct/<robot>/refused/<host>`: the gateway's host puts its own host name here when it will not
+/// run with `host` (other run options), so that host's bridge stops too. The payload is only
+/// that name: the bridge of `host` takes it from a host of its graph before the run starts, and
+/// words the reason itself.
 pub fn refused(robot: &str, host: &str) -> String {
     format!("tct/{robot}/refused/{host}")
 }
 
-/// `tct/<robot>/ping/<host>`: the bridge of `host` echoes every payload put here on
-/// [`pong`] at once: the raw zenoh round trip between hosts, measured beside the pipeline.
+/// `tct/<robot>/ping/<host>`: the bridge of `host` echoes every payload of exactly
+/// [`PING_BYTES`] put here on [`pong`] at once (and counts the rest): the raw zenoh round trip
+/// between hosts, measured beside the pipeline.
 pub fn ping(robot: &str, host: &str) -> String {
     format!("tct/{robot}/ping/{host}")
 }
