@@ -247,3 +247,26 @@ fn the_cross_host_bench_measures_the_crossing_hops_beside_a_raw_zenoh_ping_pong(
     assert!(b["end_to_end"]["count"].as_u64().is_some_and(|n| n > 100));
     assert!(stdout(&out).contains("raw zenoh ping-pong"), "{}", stdout(&out));
 }
+
+#[test]
+fn the_gateways_host_may_wait_for_the_other_longer_than_the_stall_limit() {
+    // The robot half starts first and waits for the PC longer than `--stall-timeout-s`: its
+    // gateway publishes nothing before its first cycle, which is waiting, not a stall.
+    let hosts = TwoHosts::new("w");
+    let (pa, pb) = (prefix("twa"), prefix("twb"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let g = graph();
+    let run = ["--seed", "2", "--train-s", "20", "--eval-trials", "0", "-q", "--insecure", "--stall-timeout-s", "2"];
+    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint];
+    robot_args.extend(run);
+    let robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    std::thread::sleep(Duration::from_secs(5));
+    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint];
+    pc_args.extend(run);
+    let pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
+    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    assert!(!stderr(&robot_out).contains("stalled"), "{}", stderr(&robot_out));
+}

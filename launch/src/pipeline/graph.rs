@@ -415,6 +415,8 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--import",
     "--await-hosts",
     "--await-timeout-s",
+    "--graph-hosts",
+    "--insecure",
 ];
 
 /// The launcher-owned flag `arg` sets (`--flag` or `--flag=value`), if any.

@@ -1177,6 +1177,7 @@ mod tests {
         o.zenoh_connect = vec!["tcp/127.0.0.1:2".into()];
         o.zenoh_config = Some("z".into());
         o.tls_dir = Some("t".into());
+        o.insecure = true;
         let mut flags = Vec::new();
         for host in ["robot", "pc"] {
             let plan = graph.plan(graph.host(Some(host)).unwrap_or_else(|e| panic!("{e:#}")));
