@@ -1,11 +1,7 @@
 //! `tct experiment` and `tct neuron`, run as the real binary.
 
 use serde_json::Value;
-use tct_tests::{stderr, stdout, tct};
-
-fn read_json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
-}
+use tct_tests::{read_json, stderr, stdout, tct};
 
 /// Runs `tct experiment -q --json DIR/NAME ARGS…`, which must succeed, and returns the report.
 fn experiment(dir: &std::path::Path, name: &str, args: &[&str]) -> (Value, std::process::Output) {

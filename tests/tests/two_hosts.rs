@@ -8,14 +8,11 @@ use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    HOST_A, TwoHosts, alive, code, pids_with, prefix, process_pids, shm_files, signal, stderr, stdout, tct_timeout,
+    HOST_A, TwoHosts, alive, code, pids_with, prefix, process_pids, read_json, shm_files, signal, stderr, stdout,
+    tct_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
-
-fn read_json(path: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
-}
 
 fn graph() -> String {
     tct_tests::two_hosts_graph().display().to_string()
