@@ -363,6 +363,11 @@ struct TlsCertsArgs {
     /// 127.0.0.1 are always included.
     #[arg(long = "san", value_name = "NAME|IP")]
     sans: Vec<String>,
+    /// Also a bridge certificate of this graph host's own (repeatable): `bridge-NAME.pem`, CN
+    /// `tct-bridge-NAME`. A bridge started with `--host NAME` uses it, and its links then take
+    /// each input only from the certificate of the host that produces it.
+    #[arg(long = "host", value_name = "NAME")]
+    hosts: Vec<String>,
     /// Replace certificates that are already there.
     #[arg(long)]
     force: bool,
@@ -551,7 +556,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Launch(a) => launch_cmd(*a),
         Command::Monitor(a) => monitor_cmd(a).map(|()| ExitCode::SUCCESS),
         Command::TlsCerts(a) => {
-            for p in zenoh_bridge::security::generate(&a.out, &a.sans, a.force)? {
+            for p in zenoh_bridge::security::generate(&a.out, &a.sans, &a.hosts, a.force)? {
                 println!("{}", p.display());
             }
             Ok(ExitCode::SUCCESS)

@@ -90,7 +90,7 @@ fn open(cfg: zenoh::Config) -> zenoh::Session {
 /// A new certificate directory.
 fn certs() -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("tempdir");
-    generate(dir.path(), &[], false).expect("generate certificates");
+    generate(dir.path(), &[], &[], false).expect("generate certificates");
     dir
 }
 

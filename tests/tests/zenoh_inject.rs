@@ -195,7 +195,7 @@ impl Tls {
     fn new() -> Tls {
         let dir = tempfile::tempdir().expect("tempdir");
         let certs = dir.path().join("certs");
-        zenoh_bridge::security::generate(&certs, &[], false).expect("certificates");
+        zenoh_bridge::security::generate(&certs, &[], &[], false).expect("certificates");
         let zenoh_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/zenoh");
         Tls { dir, certs, bridge_cfg: zenoh_dir.join("bridge.json5"), monitor_cfg: zenoh_dir.join("monitor.json5") }
     }

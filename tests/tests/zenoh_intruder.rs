@@ -22,6 +22,10 @@ fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
 }
 
+fn as_strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
 }
@@ -126,7 +130,7 @@ fn an_intruder_on_a_one_host_graph_cannot_stop_or_steer_it() {
 /// Certificates for the two-host graph in a fresh directory, for the address the PC connects to.
 fn certificates(dir: &Path) -> std::path::PathBuf {
     let certs = dir.join("certs");
-    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], false).expect("certificates");
+    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], &[], false).expect("certificates");
     certs
 }
 
@@ -294,4 +298,86 @@ fn a_bridge_beyond_loopback_runs_only_with_tls_and_the_policy_or_insecure() {
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     assert!(stderr(&out).contains("WARNING: --insecure"), "{}", stderr(&out));
     assert_eq!(read_json(Path::new(&report))["outcome"], "finished");
+}
+
+/// Issue 11: across hosts, a motor command is taken only from the graph's own motor-command (the
+/// bridge of its host, by that host's own certificate), never first-come. With per-host
+/// certificates (`tct tls-certs --host robot --host pc`), an intruder holding the *robot's* own
+/// bridge certificate and key connects to the robot's bridge and answers every robot state with a
+/// motor command for that cycle, for the whole lockstep run. It is linked and watches the run
+/// (the certificate is a graph host's), but none of its commands gets in: the PC's weights and the
+/// robot's catches are the undisturbed run's, and the robot took exactly the PC's commands. The
+/// PC's bridge, with its own certificate, still delivers every one (the run is that control).
+#[test]
+fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let want = undisturbed(dir.path());
+    let one = read_json(&dir.path().join("undisturbed.json"));
+    let certs = dir.path().join("certs");
+    let hosts_named = ["robot".to_string(), "pc".to_string()];
+    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], &hosts_named, false).expect("certificates");
+    let certs_s = certs.display().to_string();
+    let hosts = TwoHosts::new("h");
+    let (pa, pb) = (prefix("i3a"), prefix("i3b"));
+    let endpoint = format!("tls/{HOST_A}:7447");
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let robot = "intr3";
+    let (ra, rb) =
+        (dir.path().join("robot.json").display().to_string(), dir.path().join("pc.json").display().to_string());
+    let half = |host: &'static str, prefix: &str, side: &'static str, report: &str| -> Vec<String> {
+        let mut a: Vec<String> = ["launch", &g, "--host", host, "--prefix", prefix, side, &endpoint, "--tls-dir"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.extend([certs_s.clone(), "--robot-id".into(), robot.into(), "--report".into(), report.into()]);
+        a.extend(RUN.iter().map(|s| s.to_string()));
+        a
+    };
+    let robot_args = half("robot", &pa, "--zenoh-listen", &ra);
+    let pc_args = half("pc", &pb, "--zenoh-connect", &rb);
+    let mut robot_half = hosts.spawn_tct(&hosts.a, &as_strs(&robot_args));
+    let pc_half = hosts.spawn_tct(&hosts.b, &as_strs(&pc_args));
+    wait_for_gateway(&mut robot_half, &pa);
+    // On the PC's network, with the robot host's own bridge certificate and key.
+    let file = |n: &str| certs.join(n).display().to_string();
+    let (ca, cert, key) = (file("ca.pem"), file("bridge-robot.pem"), file("bridge-robot-key.pem"));
+    let steer_args = [
+        "--robot",
+        robot,
+        "--connect",
+        &endpoint,
+        "--mode",
+        "peer",
+        "--ca",
+        &ca,
+        "--cert",
+        &cert,
+        "--key",
+        &key,
+        "--steer",
+    ];
+    let intruder = spawn_intruder(Some(&hosts.b), &steer_args);
+    let robot_out = wait_with_timeout(robot_half, LIMIT);
+    let pc_out = wait_with_timeout(pc_half, LIMIT);
+    let did = stop_intruder(intruder);
+    eprintln!("intruder with the robot's certificate: {did}");
+    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "{both}");
+    assert_eq!(code(pc_out.status), 0, "{both}");
+    let (ra, rb) = (read_json(Path::new(&ra)), read_json(Path::new(&rb)));
+    assert_eq!(ra["outcome"], "finished", "{both}");
+    assert_eq!(rb["outcome"], "finished", "{both}");
+    // It was in, watched the run and answered many cycles.
+    assert!(did["linked_rounds"].as_u64() > Some(0), "{did}");
+    assert!(did["states_seen"].as_u64() > Some(100) && did["motor_sent"].as_u64() > Some(100), "{did}");
+    // Nothing of it reached the robot.
+    assert_eq!(rb["weights_sha256"], want.as_str(), "the intruder changed the run");
+    assert_eq!(ra["catches_during_training"], one["catches_during_training"], "the intruder steered the robot");
+    let (rbr, pbr) = (bridge(&ra), bridge(&rb));
+    assert_eq!(rbr["imported"]["motor"], pbr["exported"]["motor"], "{rbr}\n{pbr}");
+    assert_eq!(pbr["imported"]["robot_state"], rbr["exported"]["robot_state"], "{rbr}\n{pbr}");
+    assert_eq!(ra["pipeline"]["misses"]["dropped"], 0, "{}", ra["pipeline"]["misses"]);
+    for p in [&pa, &pb] {
+        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+    }
 }

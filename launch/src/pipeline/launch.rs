@@ -387,7 +387,17 @@ fn process_args(
             a.extend(["--processes".into(), list(plan.local.iter().map(|k| k.name().to_string()).collect())]);
             a.extend(["--export".into(), list(plan.export.iter().map(|k| k.to_string()).collect())]);
             if !plan.import.is_empty() {
-                a.extend(["--import".into(), list(plan.import.iter().map(|(k, n)| format!("{k}={n}")).collect())]);
+                // Each import with the host of its producer (`SERVICE=N@HOST`): with per-host
+                // certificates, the bridge takes it only from that host's bridge.
+                let producer = |k: &str| {
+                    let p = tct_interfaces::services::by_key(k).and_then(|s| s.publisher)?;
+                    graph.nodes.iter().find(|n| n.kind == p).and_then(|n| n.host.clone())
+                };
+                let imports = plan.import.iter().map(|(k, n)| match producer(k) {
+                    Some(h) => format!("{k}={n}@{h}"),
+                    None => format!("{k}={n}"),
+                });
+                a.extend(["--import".into(), list(imports.collect())]);
             }
             if !plan.await_hosts.is_empty() {
                 a.extend([

@@ -65,9 +65,10 @@ pub struct Args {
     /// Services to forward to zenoh [default: what `tct monitor` shows].
     #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
     pub export: Option<Vec<String>>,
-    /// Services to take from zenoh into iceoryx2, each `SERVICE=N`: N processes of this host
-    /// subscribe to it (the host is ready once they are).
-    #[arg(long = "import", value_delimiter = ',', value_name = "SERVICE=N,...")]
+    /// Services to take from zenoh into iceoryx2, each `SERVICE=N` or `SERVICE=N@HOST`: N
+    /// processes of this host subscribe to it (the host is ready once they are), and HOST
+    /// produces it (with per-host certificates, only HOST's bridge may put it).
+    #[arg(long = "import", value_delimiter = ',', value_name = "SERVICE=N[@HOST],...")]
     pub imports: Vec<String>,
     /// The gateway's host: forward nothing (so the gateway does not start) until these hosts
     /// are ready.
@@ -97,6 +98,17 @@ impl Args {
     pub fn other_hosts(&self) -> Vec<String> {
         self.graph_hosts.iter().filter(|h| **h != self.host).cloned().collect()
     }
+}
+
+/// Every host of the graph: `--graph-hosts`, or this host alone.
+fn graph_hosts(args: &Args) -> Vec<String> {
+    if args.graph_hosts.is_empty() { vec![args.host.clone()] } else { args.graph_hosts.clone() }
+}
+
+/// The host named by a key `tct/<robot>/<kind>/<host>` exactly (no wildcard, no other chunk).
+fn host_of(key: &str, robot: &str, kind: &str) -> Option<String> {
+    let host = key.strip_prefix(&format!("tct/{robot}/{kind}/"))?;
+    zenoh_keys::valid_host(host).then(|| host.to_string())
 }
 
 /// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
@@ -232,7 +244,8 @@ pub struct BridgeStatus {
     /// Messages refused by kind: `ready` (a token of a host not in the graph), `refused` (a
     /// refusal from no host of the graph, or after the run started), `run_options` (a reply
     /// that is not a bridge status of the host asked), `ping` (not a ping of `PING_BYTES`),
-    /// `pong` (not an echo of one of this bridge's pings).
+    /// `pong` (not an echo of one of this bridge's pings), `key` (an input on a key expression
+    /// other than its service's own, such as a wildcard).
     #[serde(default)]
     pub refused: BTreeMap<String, u64>,
     /// The key of the last refused message (never its payload).
@@ -264,9 +277,33 @@ pub struct Plan {
     pub export: Vec<&'static services::ServiceSpec>,
     /// Services from zenoh, with the number of local subscribers to wait for.
     pub import: Vec<(&'static services::ServiceSpec, usize)>,
+    /// The producing host of each import, where `--import` names it (`SERVICE=N@HOST`).
+    pub producers: Vec<Option<String>>,
 }
 
 impl Plan {
+    /// The imports bound to their producing host (service key, host), for
+    /// [`security::bind_hosts`]; a service every host produces (statistics) is left out. An import
+    /// of a service with a producer that does not name its host is an error.
+    pub fn bound_imports(&self) -> Result<Vec<(String, String)>> {
+        let mut out = Vec::new();
+        for ((spec, _), producer) in self.import.iter().zip(&self.producers) {
+            if spec.publisher.is_none() {
+                continue;
+            }
+            match producer {
+                Some(h) => out.push((spec.key.to_string(), h.clone())),
+                None => bail!(
+                    "--import {}: with this host's own certificate, the producing host is needed ({}=N@HOST; tct \
+                     launch passes it)",
+                    spec.key,
+                    spec.key
+                ),
+            }
+        }
+        Ok(out)
+    }
+
     /// Checks the arguments.
     pub fn of(args: &Args) -> Result<Plan> {
         let spec = |k: &str| services::by_key(k).with_context(|| format!("unknown service {k:?}"));
@@ -287,8 +324,16 @@ impl Plan {
             None => zenoh_keys::MONITORED.iter().map(|k| spec(k)).collect::<Result<Vec<_>>>()?,
         };
         let mut import = Vec::new();
+        let mut producers = Vec::new();
         for i in &args.imports {
             let (k, n) = i.split_once('=').unwrap_or((i, "0"));
+            let (n, producer) = match n.split_once('@') {
+                Some((n, h)) => {
+                    anyhow::ensure!(zenoh_keys::valid_host(h), "--import {i}: {h:?} is not a host name");
+                    (n, Some(h.to_string()))
+                }
+                None => (n, None),
+            };
             let n: usize = n.parse().with_context(|| format!("--import {i}: N must be a number"))?;
             let s = spec(k)?;
             // Only the stats service (one publisher per process) can go both ways: each
@@ -301,9 +346,13 @@ impl Plan {
             {
                 bail!("--import {k}: its producer {} runs on this host", p.name());
             }
+            if producer.as_deref() == Some(args.host.as_str()) {
+                bail!("--import {i}: this host cannot be its producer");
+            }
             import.push((s, n));
+            producers.push(producer);
         }
-        Ok(Plan { local, export, import })
+        Ok(Plan { local, export, import, producers })
     }
 }
 
@@ -321,8 +370,11 @@ pub fn run(args: &Args) -> Result<()> {
     // Checked before anything else exists: a bridge reachable from other machines needs mutual
     // TLS and the access-control policy, or --insecure.
     let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
-    if let Some(dir) = &args.tls_dir {
-        security::apply_tls(&mut cfg, dir, security::Role::Bridge)?;
+    if let Some(dir) = &args.tls_dir
+        && security::apply_bridge_tls(&mut cfg, dir, &args.host)?
+    {
+        // This host's own certificate: its links take each input only from its producing host.
+        security::bind_hosts(&mut cfg, &args.robot, &graph_hosts(args), &plan.bound_imports()?)?;
     }
     if let security::Exposure::Insecure { exposed, missing } = security::check_exposure(&cfg, args.insecure)? {
         eprintln!("zenoh-bridge: {}", security::insecure_warning(&exposed, &missing));
@@ -348,12 +400,19 @@ pub fn run(args: &Args) -> Result<()> {
         let (tx, rx) = mpsc::channel::<(usize, Vec<u8>)>();
         let mut subs = Vec::new();
         for (i, (spec, _)) in plan.import.iter().enumerate() {
-            let tx = tx.clone();
+            let (tx, status) = (tx.clone(), status.clone());
+            let key = zenoh_keys::topic(&robot, spec.key);
             subs.push(
                 session
-                    .declare_subscriber(zenoh_keys::topic(&robot, spec.key))
+                    .declare_subscriber(key.clone())
                     .callback(move |s| {
-                        let _ = tx.send((i, s.payload().to_bytes().into_owned()));
+                        // Only a put on the service's own key: one on a wildcard that covers it
+                        // would pass an access-control rule written for the key.
+                        if s.key_expr().as_str() == key {
+                            let _ = tx.send((i, s.payload().to_bytes().into_owned()));
+                        } else {
+                            refuse(&status, "key", s.key_expr().as_str());
+                        }
                     })
                     .wait()
                     .map_err(err("subscriber"))?,
@@ -484,7 +543,7 @@ pub fn run(args: &Args) -> Result<()> {
                     .map_err(err("liveliness get"))?;
                 while let Ok(reply) = replies.recv() {
                     if let Ok(s) = reply.result() {
-                        ready.insert(s.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string());
+                        ready.extend(host_of(s.key_expr().as_str(), &robot, "ready"));
                     }
                 }
                 let missing: Vec<&String> = args.await_hosts.iter().filter(|h| !ready.contains(*h)).collect();
@@ -577,11 +636,12 @@ pub fn run(args: &Args) -> Result<()> {
                 return Ok(Flow::Stop);
             }
             while let Ok(Some(t)) = hosts_sub.try_recv() {
-                let host = t.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_string();
+                // Only a token on a graph host's own key (not a wildcard that covers it); only the
+                // graph's own hosts can leave it.
+                let host = host_of(t.key_expr().as_str(), &robot, "ready").unwrap_or_default();
                 if host == args.host {
                     continue;
                 }
-                // Only the graph's own hosts can leave it.
                 if !others.contains(&host) {
                     refuse(&status, "ready", t.key_expr().as_str());
                     continue;
@@ -603,7 +663,10 @@ pub fn run(args: &Args) -> Result<()> {
                     .unwrap_or(true);
                 match others.iter().find(|h| **h == from) {
                     Some(host)
-                        if why.kind() == zenoh::sample::SampleKind::Put && !started && args.await_hosts.is_empty() =>
+                        if why.kind() == zenoh::sample::SampleKind::Put
+                            && !started
+                            && args.await_hosts.is_empty()
+                            && why.key_expr().as_str() == zenoh_keys::refused(&robot, &args.host) =>
                     {
                         bail!(
                             "host {host} refused this host's run options ({}): give every host's `tct launch` the same \

@@ -73,19 +73,51 @@ impl Role {
     }
 }
 
+/// The common name of host `host`'s own bridge certificate: `tct-bridge-<host>`.
+pub fn host_common_name(host: &str) -> String {
+    format!("{}-{host}", Role::Bridge.common_name())
+}
+
+/// Host `host`'s own bridge certificate in `dir`: `bridge-<host>.pem`.
+pub fn host_certificate(dir: &Path, host: &str) -> PathBuf {
+    dir.join(format!("{}-{host}.pem", Role::Bridge.name()))
+}
+
+/// Host `host`'s own bridge private key in `dir`: `bridge-<host>-key.pem`.
+pub fn host_private_key(dir: &Path, host: &str) -> PathBuf {
+    dir.join(format!("{}-{host}-key.pem", Role::Bridge.name()))
+}
+
 /// Writes a new CA (`ca.pem`, `ca-key.pem`) and, signed by it, a certificate and key per role
-/// (`bridge.pem`, `bridge-key.pem`, `monitor.pem`, `monitor-key.pem`) into `dir`, creating it.
+/// (`bridge.pem`, `bridge-key.pem`, `monitor.pem`, `monitor-key.pem`) into `dir`, creating it,
+/// and one bridge certificate per name in `hosts` (`bridge-<host>.pem`, `bridge-<host>-key.pem`,
+/// CN `tct-bridge-<host>`, the same SANs), which the access-control policy tells apart.
 ///
 /// Each role's certificate is good for both ends of a link (serverAuth and clientAuth) and names
 /// `sans` (IP addresses as IP SANs, anything else as DNS names) plus `localhost` and `127.0.0.1`:
 /// a session connecting to `tls/HOST:PORT` checks that HOST is among them. Private keys are
 /// written with mode 0600. Existing files are an error unless `force`. Returns the paths written.
-pub fn generate(dir: &Path, sans: &[String], force: bool) -> Result<Vec<PathBuf>> {
+pub fn generate(dir: &Path, sans: &[String], hosts: &[String], force: bool) -> Result<Vec<PathBuf>> {
     let sans = subject_alt_names(sans)?;
+    let mut hosts_once: Vec<&String> = Vec::new();
+    for h in hosts {
+        anyhow::ensure!(tct_interfaces::zenoh_keys::valid_host(h), "--host {h:?}: letters, digits, '-' and '_' only");
+        if !hosts_once.contains(&h) {
+            hosts_once.push(h);
+        }
+    }
     let mut files = vec![(dir.join(CA_CERTIFICATE), false), (dir.join(CA_PRIVATE_KEY), true)];
+    // Each certificate to sign: its common name, and the names of its files.
+    let mut subjects: Vec<(String, String)> = Vec::new();
     for role in Role::ALL {
         files.push((role.certificate(dir), false));
         files.push((role.private_key(dir), true));
+        subjects.push((role.common_name().to_string(), role.name().to_string()));
+    }
+    for h in &hosts_once {
+        files.push((host_certificate(dir, h), false));
+        files.push((host_private_key(dir, h), true));
+        subjects.push((host_common_name(h), format!("{} {h}", Role::Bridge.name())));
     }
     // All or nothing: look at every file before writing any.
     let existing: Vec<String> =
@@ -109,7 +141,7 @@ pub fn generate(dir: &Path, sans: &[String], force: bool) -> Result<Vec<PathBuf>
         p.use_authority_key_identifier_extension = true;
         p
     };
-    fn sign_err(what: &'static str) -> impl Fn(rcgen::Error) -> anyhow::Error {
+    fn sign_err(what: &str) -> impl Fn(rcgen::Error) -> anyhow::Error + '_ {
         move |e| anyhow::anyhow!("making the {what} certificate: {e}")
     }
 
@@ -120,13 +152,13 @@ pub fn generate(dir: &Path, sans: &[String], force: bool) -> Result<Vec<PathBuf>
     let ca_cert = ca_params.self_signed(&ca_key).map_err(sign_err("CA"))?;
     let mut contents = vec![ca_cert.pem(), ca_key.serialize_pem()];
     let issuer = Issuer::new(ca_params, ca_key);
-    for role in Role::ALL {
-        let key = KeyPair::generate().map_err(sign_err(role.name()))?;
-        let mut p = params(role.common_name());
+    for (cn, what) in &subjects {
+        let key = KeyPair::generate().map_err(sign_err(what))?;
+        let mut p = params(cn);
         p.subject_alt_names = sans.clone();
         p.key_usages = vec![KeyUsagePurpose::DigitalSignature];
         p.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
-        let cert = p.signed_by(&key, &issuer).map_err(sign_err(role.name()))?;
+        let cert = p.signed_by(&key, &issuer).map_err(sign_err(what))?;
         contents.push(cert.pem());
         contents.push(key.serialize_pem());
     }
@@ -189,6 +221,25 @@ fn write_new(path: &Path, contents: &[u8], secret: bool, force: bool) -> Result<
 ///
 /// `dir` needs `ca.pem` and the role's two files; the CA's key is not read and need not be there.
 pub fn apply_tls(cfg: &mut zenoh::Config, dir: &Path, role: Role) -> Result<()> {
+    apply_tls_files(cfg, dir, &role.certificate(dir), &role.private_key(dir))
+}
+
+/// [`apply_tls`] for the bridge of host `host`: its own certificate (`bridge-<host>.pem`, CN
+/// `tct-bridge-<host>`) when `dir` has one, else the shared `bridge.pem`. Returns whether it is
+/// the host's own.
+pub fn apply_bridge_tls(cfg: &mut zenoh::Config, dir: &Path, host: &str) -> Result<bool> {
+    let (cert, key) = (host_certificate(dir, host), host_private_key(dir, host));
+    if cert.is_file() {
+        apply_tls_files(cfg, dir, &cert, &key)?;
+        Ok(true)
+    } else {
+        apply_tls(cfg, dir, Role::Bridge)?;
+        Ok(false)
+    }
+}
+
+/// Points `cfg`'s TLS links at `cert` and `key`, trusting `dir`'s CA, with mutual TLS on.
+fn apply_tls_files(cfg: &mut zenoh::Config, dir: &Path, cert: &Path, key: &Path) -> Result<()> {
     let file = |path: PathBuf| -> Result<String> {
         anyhow::ensure!(
             path.is_file(),
@@ -202,8 +253,8 @@ pub fn apply_tls(cfg: &mut zenoh::Config, dir: &Path, role: Role) -> Result<()> 
         Ok(serde_json::to_string(path)?)
     };
     let ca = file(dir.join(CA_CERTIFICATE))?;
-    let cert = file(role.certificate(dir))?;
-    let key = file(role.private_key(dir))?;
+    let cert = file(cert.to_path_buf())?;
+    let key = file(key.to_path_buf())?;
     for (k, v) in [
         ("root_ca_certificate", &ca),
         ("listen_certificate", &cert),
@@ -215,6 +266,131 @@ pub fn apply_tls(cfg: &mut zenoh::Config, dir: &Path, role: Role) -> Result<()> 
         let k = format!("transport/link/tls/{k}");
         cfg.insert_json5(&k, v).map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {e}"))?;
     }
+    Ok(())
+}
+
+/// Binds what a bridge takes in to the hosts of the graph, for a bridge whose hosts have their own
+/// certificates ([`host_common_name`]): extends `cfg`'s access-control policy (which must be on,
+/// with default deny, and name a subject for `tct-bridge`) so that on this bridge's links
+///
+/// - every graph host's certificate gets the rules of `tct-bridge`;
+/// - a `put` or `delete` on an imported service's key `tct/<robot>/<service>` comes in only from
+///   the certificate of the host that produces it (`imports`: service key and producing host;
+///   a service without a producing host, such as the statistics every host sends, is left as it is);
+/// - a liveliness token `tct/<robot>/ready/<host>` and a reply on `tct/<robot>/bridge/<host>`
+///   come in only from `tct-bridge-<host>`;
+/// - the shared `tct-bridge` certificate is refused all of these and every refusal
+///   (`tct/<robot>/refused/**`), which only the graph hosts' certificates may send.
+///
+/// A matching deny rule of a subject wins over its allow rules (zenoh's `authorization.rs`).
+pub fn bind_hosts(
+    cfg: &mut zenoh::Config,
+    robot: &str,
+    graph_hosts: &[String],
+    imports: &[(String, String)],
+) -> Result<()> {
+    use serde_json::{Value, json};
+    let acl_json = cfg.get_json("access_control").map_err(|e| anyhow::anyhow!("zenoh config access_control: {e}"))?;
+    let mut acl: Value = serde_json::from_str(&acl_json).context("zenoh config access_control")?;
+    anyhow::ensure!(
+        acl["enabled"] == json!(true) && acl["default_permission"] == json!("deny"),
+        "per-host bridge certificates are in use, but the zenoh configuration has no access control with \
+         default deny: they would bind nothing. Give --zenoh-config launch/zenoh/bridge.json5 (docs/zenoh-security.md)"
+    );
+    let shared_cn = Role::Bridge.common_name();
+    let ids = |v: &Value| -> Vec<String> {
+        v.as_array().into_iter().flatten().filter_map(|x| x.as_str().map(str::to_string)).collect()
+    };
+    // The subjects of the shared bridge certificate, and the rules their policies give them.
+    let shared_subjects: Vec<String> = acl["subjects"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|s| ids(&s["cert_common_names"]).iter().any(|c| c == shared_cn))
+        .filter_map(|s| s["id"].as_str().map(str::to_string))
+        .collect();
+    let mut bridge_rules: Vec<String> = Vec::new();
+    for p in acl["policies"].as_array().into_iter().flatten() {
+        if ids(&p["subjects"]).iter().any(|s| shared_subjects.contains(s)) {
+            for r in ids(&p["rules"]) {
+                if !bridge_rules.contains(&r) {
+                    bridge_rules.push(r);
+                }
+            }
+        }
+    }
+    anyhow::ensure!(
+        !bridge_rules.is_empty(),
+        "the access-control policy gives the bridge certificate ({shared_cn}) no rules: per-host certificates \
+         would get none either"
+    );
+    for (service, producer) in imports {
+        anyhow::ensure!(
+            graph_hosts.contains(producer),
+            "import {service}: its producing host {producer} is not a host of the graph ({})",
+            graph_hosts.join(", ")
+        );
+    }
+    let mut rules = Vec::new();
+    let mut subjects = Vec::new();
+    let mut policies = Vec::new();
+    // The deny rules of one speaker: a graph host, or the shared certificate (`None`).
+    let mut deny = |speaker: Option<&str>| -> Vec<String> {
+        let tag = speaker.map_or_else(|| "shared".to_string(), |h| format!("host-{h}"));
+        let not_from = |h: &str| speaker != Some(h);
+        let mut out = Vec::new();
+        let mut rule = |what: &str, messages: &[&str], keys: Vec<String>| {
+            if keys.is_empty() {
+                return;
+            }
+            let id = format!("deny-{what}-{tag}");
+            rules.push(json!({
+                "id": id, "permission": "deny", "flows": ["ingress"], "messages": messages, "key_exprs": keys,
+            }));
+            out.push(id);
+        };
+        let inputs = imports
+            .iter()
+            .filter(|(_, p)| not_from(p))
+            .map(|(s, _)| tct_interfaces::zenoh_keys::topic(robot, s))
+            .collect();
+        rule("inputs", &["put", "delete"], inputs);
+        let others: Vec<&String> = graph_hosts.iter().filter(|h| not_from(h)).collect();
+        rule(
+            "ready",
+            &["liveliness_token"],
+            others.iter().map(|h| tct_interfaces::zenoh_keys::ready(robot, h)).collect(),
+        );
+        rule("status", &["reply"], others.iter().map(|h| tct_interfaces::zenoh_keys::bridge(robot, h)).collect());
+        if speaker.is_none() {
+            rule("refusals", &["put", "delete"], vec![format!("tct/{robot}/refused/**")]);
+            rule("tokens", &["liveliness_token"], vec![format!("tct/{robot}/ready/**")]);
+        }
+        out
+    };
+    for h in graph_hosts {
+        let subject = format!("host-{h}");
+        let mut own = bridge_rules.clone();
+        own.extend(deny(Some(h)));
+        subjects.push(json!({ "id": subject, "cert_common_names": [host_common_name(h)] }));
+        policies.push(json!({ "id": subject, "rules": own, "subjects": [subject] }));
+    }
+    let shared_deny = deny(None);
+    for p in acl["policies"].as_array_mut().into_iter().flatten() {
+        if ids(&p["subjects"]).iter().any(|s| shared_subjects.contains(s))
+            && let Some(r) = p["rules"].as_array_mut()
+        {
+            r.extend(shared_deny.iter().map(|id| json!(id)));
+        }
+    }
+    for (field, new) in [("rules", rules), ("subjects", subjects), ("policies", policies)] {
+        match acl[field].as_array_mut() {
+            Some(list) => list.extend(new),
+            None => anyhow::bail!("zenoh config access_control/{field}: not a list"),
+        }
+    }
+    let text = serde_json::to_string(&acl)?;
+    cfg.insert_json5("access_control", &text).map_err(|e| anyhow::anyhow!("zenoh config access_control: {e}"))?;
     Ok(())
 }
 
@@ -343,7 +519,7 @@ mod tests {
         let tmp = tempdir();
         let dir = tmp.path().join("certs");
         let sans = vec!["10.0.0.2".to_string(), "brain-pc.local".to_string(), "localhost".to_string()];
-        let written = generate(&dir, &sans, false).unwrap_or_else(|e| panic!("{e:#}"));
+        let written = generate(&dir, &sans, &[], false).unwrap_or_else(|e| panic!("{e:#}"));
         let names: Vec<_> =
             written.iter().map(|p| p.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string()).collect();
         assert_eq!(names, ["ca.pem", "ca-key.pem", "bridge.pem", "bridge-key.pem", "monitor.pem", "monitor-key.pem"]);
@@ -359,15 +535,15 @@ mod tests {
             }
         }
         let before = std::fs::read(dir.join("bridge.pem")).unwrap_or_else(|e| panic!("{e}"));
-        let err = generate(&dir, &sans, false).err().map(|e| format!("{e:#}")).unwrap_or_default();
+        let err = generate(&dir, &sans, &[], false).err().map(|e| format!("{e:#}")).unwrap_or_default();
         assert!(err.contains("refusing to overwrite") && err.contains("ca.pem"), "{err}");
         assert_eq!(std::fs::read(dir.join("bridge.pem")).unwrap_or_else(|e| panic!("{e}")), before);
         // One file left over is enough to refuse.
         for p in &written[1..] {
             std::fs::remove_file(p).unwrap_or_else(|e| panic!("{e}"));
         }
-        assert!(generate(&dir, &[], false).is_err());
-        let again = generate(&dir, &[], true).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(generate(&dir, &[], &[], false).is_err());
+        let again = generate(&dir, &[], &[], true).unwrap_or_else(|e| panic!("{e:#}"));
         assert_eq!(again, written);
         assert_ne!(std::fs::read(dir.join("bridge.pem")).unwrap_or_else(|e| panic!("{e}")), before);
     }
@@ -376,7 +552,7 @@ mod tests {
     fn a_name_that_is_neither_an_address_nor_a_dns_name_is_refused() {
         let tmp = tempdir();
         for bad in ["", "two words", "brain_pc/x"] {
-            assert!(generate(tmp.path(), &[bad.to_string()], false).is_err(), "{bad:?}");
+            assert!(generate(tmp.path(), &[bad.to_string()], &[], false).is_err(), "{bad:?}");
         }
         assert!(std::fs::read_dir(tmp.path()).map(|d| d.count()).unwrap_or(1) == 0, "nothing written");
     }
@@ -388,7 +564,7 @@ mod tests {
         let err = apply_tls(&mut cfg, &tmp.path().join("nowhere"), Role::Bridge).err().map(|e| e.to_string());
         assert!(err.as_deref().is_some_and(|e| e.contains("ca.pem is missing")), "{err:?}");
 
-        generate(tmp.path(), &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        generate(tmp.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
         std::fs::remove_file(tmp.path().join("monitor-key.pem")).unwrap_or_else(|e| panic!("{e}"));
         let err = apply_tls(&mut cfg, tmp.path(), Role::Monitor).err().map(|e| e.to_string());
         assert!(err.as_deref().is_some_and(|e| e.contains("monitor-key.pem is missing")), "{err:?}");
@@ -440,7 +616,7 @@ mod tests {
         assert!(matches!(check_exposure(&open, true), Ok(Exposure::Insecure { .. })));
 
         let tmp = tempdir();
-        generate(tmp.path(), &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        generate(tmp.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
         let policy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/zenoh/bridge.json5");
         let mut secure = zenoh::Config::from_file(&policy).unwrap_or_else(|e| panic!("{e}"));
         secure.insert_json5("listen/endpoints", r#"["tls/0.0.0.0:7447"]"#).unwrap_or_else(|e| panic!("{e}"));
@@ -456,5 +632,76 @@ mod tests {
         apply_tls(&mut tls_only, tmp.path(), Role::Bridge).unwrap_or_else(|e| panic!("{e:#}"));
         let err = check_exposure(&tls_only, false).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(err.contains("access-control policy") && !err.contains("mutual TLS"), "{err}");
+    }
+
+    #[test]
+    fn per_host_certificates_are_written_and_chosen_by_the_host() {
+        let tmp = tempdir();
+        let hosts = vec!["robot".to_string(), "pc".to_string(), "robot".to_string()];
+        let written = generate(tmp.path(), &[], &hosts, false).unwrap_or_else(|e| panic!("{e:#}"));
+        let names: Vec<_> =
+            written.iter().map(|p| p.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string()).collect();
+        assert_eq!(names[6..], ["bridge-robot.pem", "bridge-robot-key.pem", "bridge-pc.pem", "bridge-pc-key.pem"]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            let mode = |p: PathBuf| std::fs::metadata(p).map(|m| m.permissions().mode() & 0o777).unwrap_or(0);
+            assert_eq!(mode(host_private_key(tmp.path(), "pc")), 0o600);
+            assert_eq!(mode(host_certificate(tmp.path(), "pc")), 0o644);
+        }
+        // Refuses to overwrite a host's files too, unless --force.
+        std::fs::remove_file(tmp.path().join("ca.pem")).unwrap_or_else(|e| panic!("{e}"));
+        let err = generate(tmp.path(), &[], &hosts, false).err().map(|e| format!("{e:#}")).unwrap_or_default();
+        assert!(err.contains("bridge-pc-key.pem"), "{err}");
+        assert!(generate(tmp.path(), &[], &hosts, true).is_ok());
+        assert!(generate(&tmp.path().join("x"), &[], &["a/b".to_string()], false).is_err());
+        // The host's own certificate where there is one, the shared one elsewhere.
+        let mut cfg = zenoh::Config::default();
+        assert!(apply_bridge_tls(&mut cfg, tmp.path(), "pc").unwrap_or_else(|e| panic!("{e:#}")));
+        let cert = cfg.get_json("transport/link/tls/connect_certificate").unwrap_or_default();
+        assert!(cert.ends_with("bridge-pc.pem\""), "{cert}");
+        assert!(!apply_bridge_tls(&mut cfg, tmp.path(), "lab").unwrap_or_else(|e| panic!("{e:#}")));
+        let cert = cfg.get_json("transport/link/tls/connect_certificate").unwrap_or_default();
+        assert!(cert.ends_with("/bridge.pem\""), "{cert}");
+    }
+
+    #[test]
+    fn bind_hosts_denies_each_input_but_from_its_producer_and_needs_the_policy() {
+        let hosts = vec!["robot".to_string(), "pc".to_string()];
+        let imports = vec![("motor".to_string(), "pc".to_string())];
+        let mut none = zenoh::Config::default();
+        let err = bind_hosts(&mut none, "r", &hosts, &imports).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("no access control"), "{err}");
+        let policy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/zenoh/bridge.json5");
+        let mut cfg = zenoh::Config::from_file(&policy).unwrap_or_else(|e| panic!("{e}"));
+        assert!(bind_hosts(&mut cfg.clone(), "r", &hosts, &[("motor".into(), "lab".into())]).is_err());
+        bind_hosts(&mut cfg, "r", &hosts, &imports).unwrap_or_else(|e| panic!("{e:#}"));
+        let acl: serde_json::Value =
+            serde_json::from_str(&cfg.get_json("access_control").unwrap_or_default()).unwrap_or_else(|e| panic!("{e}"));
+        let find = |field: &str, id: &str| {
+            acl[field].as_array().into_iter().flatten().find(|x| x["id"] == id).cloned().unwrap_or_default()
+        };
+        assert_eq!(find("subjects", "host-robot")["cert_common_names"], serde_json::json!(["tct-bridge-robot"]));
+        // The robot's certificate may not put motor commands nor hold the PC's ready token.
+        assert_eq!(find("rules", "deny-inputs-host-robot")["key_exprs"], serde_json::json!(["tct/r/motor"]));
+        assert_eq!(find("rules", "deny-ready-host-robot")["key_exprs"], serde_json::json!(["tct/r/ready/pc"]));
+        assert_eq!(find("rules", "deny-status-host-robot")["key_exprs"], serde_json::json!(["tct/r/bridge/pc"]));
+        let robot_rules = find("policies", "host-robot")["rules"].clone();
+        for r in ["bridge-all", "deny-inputs-host-robot", "deny-ready-host-robot"] {
+            assert!(robot_rules.as_array().is_some_and(|a| a.contains(&serde_json::json!(r))), "{r}: {robot_rules}");
+        }
+        // The PC's may: it has no deny rule on its inputs, only on the robot's token and status.
+        assert!(
+            find("rules", "deny-inputs-host-pc").is_null()
+                || find("rules", "deny-inputs-host-pc") == serde_json::Value::default()
+        );
+        assert_eq!(find("rules", "deny-ready-host-pc")["key_exprs"], serde_json::json!(["tct/r/ready/robot"]));
+        // The shared certificate may do none of it, nor refuse anything.
+        let shared = find("policies", "bridges")["rules"].clone();
+        for r in ["deny-inputs-shared", "deny-refusals-shared", "deny-tokens-shared"] {
+            assert!(shared.as_array().is_some_and(|a| a.contains(&serde_json::json!(r))), "{r}: {shared}");
+        }
+        // zenoh takes the result.
+        assert!(zenoh::Config::from_json5(&format!("{{ access_control: {} }}", acl)).is_ok());
     }
 }

@@ -6,7 +6,12 @@
 //! zenoh-intruder --robot R --connect ENDPOINT [--mode peer|client]
 //!                [--ca CA.pem [--cert CERT.pem --key KEY.pem]] [--host NAME]...
 //! zenoh-intruder --probe ADDRESS:PORT     (exit 0 if a TCP connection opens, 3 if not)
+//! zenoh-intruder --robot R --connect ENDPOINT --steer [--ca ... --cert ... --key ...]
 //! ```
+//!
+//! With `--steer` it does not sweep: it watches `tct/<robot>/robot_state` and answers every
+//! robot state with a valid motor command for that cycle (full speed ahead) on
+//! `tct/<robot>/motor`, as the graph's own motor-command would, until its standard input closes.
 //!
 //! Each round it puts (`bye`, a host name, an empty, a ping-sized and a 1 MB payload) and deletes
 //! on every service topic and every `alive/*`, `status/*`, `ready/*`, `refused/*`, `bridge/*`,
@@ -35,6 +40,7 @@ struct Opts {
     key: Option<String>,
     hosts: Vec<String>,
     probe: Option<String>,
+    steer: bool,
 }
 
 fn opts() -> Opts {
@@ -51,6 +57,7 @@ fn opts() -> Opts {
             "--key" => o.key = Some(v()),
             "--host" => o.hosts.push(v()),
             "--probe" => o.probe = Some(v()),
+            "--steer" => o.steer = true,
             other => panic!("unknown argument {other}"),
         }
     }
@@ -96,6 +103,40 @@ fn probe(address: &str) -> std::process::ExitCode {
     }
 }
 
+/// Answers every robot state with a motor command for its cycle until `stop`; prints the counts.
+fn steer(session: &zenoh::Session, robot: &str, stop: &AtomicBool) -> std::process::ExitCode {
+    use tct_interfaces::msg::{MotorFrame, RobotState};
+    let states = session.declare_subscriber(format!("tct/{robot}/robot_state")).wait().expect("robot state subscriber");
+    let motor = session.declare_publisher(format!("tct/{robot}/motor")).wait().expect("motor publisher");
+    let (mut seen, mut sent, mut rounds, mut linked_rounds) = (0u64, 0u64, 0u64, 0u64);
+    while !stop.load(Ordering::Relaxed) {
+        rounds += 1;
+        linked_rounds += u64::from(
+            session.info().peers_zid().wait().next().is_some() || session.info().routers_zid().wait().next().is_some(),
+        );
+        let Ok(Some(sample)) = states.recv_timeout(Duration::from_millis(100)) else { continue };
+        let Ok(state) = zenoh_bridge::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
+        seen += 1;
+        if state.episode.stops() {
+            continue;
+        }
+        let mut m = MotorFrame { header: state.header, episode: state.episode, ..MotorFrame::default() };
+        m.velocity_cm_s = 40.0;
+        m.left_cm_s = 40.0;
+        m.right_cm_s = 40.0;
+        if motor.put(zenoh_bridge::encode(&m).expect("encode")).wait().is_ok() {
+            sent += 1;
+        }
+    }
+    println!(
+        "{}",
+        serde_json::json!({
+            "opened": true, "rounds": rounds, "linked_rounds": linked_rounds, "states_seen": seen, "motor_sent": sent,
+        })
+    );
+    std::process::ExitCode::SUCCESS
+}
+
 fn main() -> std::process::ExitCode {
     let o = opts();
     if let Some(a) = &o.probe {
@@ -117,6 +158,9 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::SUCCESS;
         }
     };
+    if o.steer {
+        return steer(&session, &o.robot, &stop);
+    }
     let r = &o.robot;
     let mut keys: Vec<String> =
         tct_interfaces::services::SERVICES.iter().map(|s| format!("tct/{r}/{}", s.key)).collect();
