@@ -1201,4 +1201,23 @@ mod tests {
         }
         assert!(flags.iter().any(|f| f == "--await-hosts"), "the plan covered the gateway's host");
     }
+
+    /// Each bridge is told the producing host of every import it takes (statistics, which every
+    /// host produces, without one).
+    #[test]
+    fn each_import_names_its_producing_host() {
+        let graph = Graph::parse(include_str!("../../two_hosts.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        let o = LaunchOptions::wall_run(1, 1.0, "tct_".into());
+        let imports = |host: &str| {
+            let plan = graph.plan(graph.host(Some(host)).unwrap_or_else(|e| panic!("{e:#}")));
+            let a = process_args(&o, &graph, &plan, ProcessKind::ZenohBridge, std::path::Path::new("b"), "x");
+            let i = a.iter().position(|f| f == "--import").unwrap_or_else(|| panic!("no --import: {a:?}"));
+            a[i + 1].split(',').map(str::to_string).collect::<Vec<_>>()
+        };
+        let robot = imports("robot");
+        assert!(robot.iter().any(|i| i.starts_with("motor=") && i.ends_with("@pc")), "{robot:?}");
+        assert!(robot.iter().any(|i| i.starts_with("process_stats=") && !i.contains('@')), "{robot:?}");
+        let pc = imports("pc");
+        assert!(pc.iter().any(|i| i.starts_with("robot_state=") && i.ends_with("@robot")), "{pc:?}");
+    }
 }
