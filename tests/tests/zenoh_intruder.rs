@@ -357,10 +357,32 @@ fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
         "--steer",
     ];
     let intruder = spawn_intruder(Some(&hosts.b), &steer_args);
+    // And one that sweeps every key with the same certificate: the PC's ready token, forged
+    // answers to the robot's run-options query on the PC's key, refusals, garbage on every input.
+    let sweep_args = [
+        "--robot",
+        robot,
+        "--connect",
+        &endpoint,
+        "--mode",
+        "peer",
+        "--ca",
+        &ca,
+        "--cert",
+        &cert,
+        "--key",
+        &key,
+        "--host",
+        "robot",
+        "--host",
+        "pc",
+    ];
+    let sweeper = spawn_intruder(Some(&hosts.b), &sweep_args);
     let robot_out = wait_with_timeout(robot_half, LIMIT);
     let pc_out = wait_with_timeout(pc_half, LIMIT);
     let did = stop_intruder(intruder);
-    eprintln!("intruder with the robot's certificate: {did}");
+    let swept = stop_intruder(sweeper);
+    eprintln!("intruder with the robot's certificate: {did}\nsweeper with it: {swept}");
     let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
     assert_eq!(code(robot_out.status), 0, "{both}");
     assert_eq!(code(pc_out.status), 0, "{both}");
@@ -370,6 +392,7 @@ fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
     // It was in, watched the run and answered many cycles.
     assert!(did["linked_rounds"].as_u64() > Some(0), "{did}");
     assert!(did["states_seen"].as_u64() > Some(100) && did["motor_sent"].as_u64() > Some(100), "{did}");
+    assert!(swept["linked_rounds"].as_u64() > Some(0) && swept["puts"].as_u64() > Some(0), "{swept}");
     // Nothing of it reached the robot.
     assert_eq!(rb["weights_sha256"], want.as_str(), "the intruder changed the run");
     assert_eq!(ra["catches_during_training"], one["catches_during_training"], "the intruder steered the robot");
