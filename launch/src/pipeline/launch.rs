@@ -387,7 +387,17 @@ fn process_args(
             a.extend(["--processes".into(), list(plan.local.iter().map(|k| k.name().to_string()).collect())]);
             a.extend(["--export".into(), list(plan.export.iter().map(|k| k.to_string()).collect())]);
             if !plan.import.is_empty() {
-                a.extend(["--import".into(), list(plan.import.iter().map(|(k, n)| format!("{k}={n}")).collect())]);
+                // Each import with the host of its producer (`SERVICE=N@HOST`): with per-host
+                // certificates, the bridge takes it only from that host's bridge.
+                let producer = |k: &str| {
+                    let p = tct_interfaces::services::by_key(k).and_then(|s| s.publisher)?;
+                    graph.nodes.iter().find(|n| n.kind == p).and_then(|n| n.host.clone())
+                };
+                let imports = plan.import.iter().map(|(k, n)| match producer(k) {
+                    Some(h) => format!("{k}={n}@{h}"),
+                    None => format!("{k}={n}"),
+                });
+                a.extend(["--import".into(), list(imports.collect())]);
             }
             if !plan.await_hosts.is_empty() {
                 a.extend([
@@ -1190,5 +1200,24 @@ mod tests {
             assert!(launcher_owned(f).is_some(), "{f} is set by the launcher but not in LAUNCHER_OWNED");
         }
         assert!(flags.iter().any(|f| f == "--await-hosts"), "the plan covered the gateway's host");
+    }
+
+    /// Each bridge is told the producing host of every import it takes (statistics, which every
+    /// host produces, without one).
+    #[test]
+    fn each_import_names_its_producing_host() {
+        let graph = Graph::parse(include_str!("../../two_hosts.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        let o = LaunchOptions::wall_run(1, 1.0, "tct_".into());
+        let imports = |host: &str| {
+            let plan = graph.plan(graph.host(Some(host)).unwrap_or_else(|e| panic!("{e:#}")));
+            let a = process_args(&o, &graph, &plan, ProcessKind::ZenohBridge, std::path::Path::new("b"), "x");
+            let i = a.iter().position(|f| f == "--import").unwrap_or_else(|| panic!("no --import: {a:?}"));
+            a[i + 1].split(',').map(str::to_string).collect::<Vec<_>>()
+        };
+        let robot = imports("robot");
+        assert!(robot.iter().any(|i| i.starts_with("motor=") && i.ends_with("@pc")), "{robot:?}");
+        assert!(robot.iter().any(|i| i.starts_with("process_stats=") && !i.contains('@')), "{robot:?}");
+        let pc = imports("pc");
+        assert!(pc.iter().any(|i| i.starts_with("robot_state=") && i.ends_with("@robot")), "{pc:?}");
     }
 }
