@@ -5,14 +5,10 @@ use nix::sys::signal::Signal;
 use serde_json::Value;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    alive, code, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
+    alive, code, free_port, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
 
 fn monitor(endpoint: &str, robot: &str) -> Value {
     tct_tests::monitor_snapshot(&tct_timeout(&tct_tests::monitor_once(endpoint, robot), LIMIT))

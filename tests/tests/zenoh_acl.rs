@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use tct_tests::free_port;
 use zenoh::Wait;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
@@ -35,10 +36,6 @@ const QUIET: Duration = Duration::from_secs(2);
 const GET: Duration = Duration::from_secs(3);
 
 type Channel<T> = zenoh::handlers::FifoChannelHandler<T>;
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
 
 /// Runs `test` on its own thread and fails if it takes longer than [`LIMIT`].
 fn with_limit(test: impl FnOnce() + Send + 'static) {

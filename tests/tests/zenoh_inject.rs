@@ -11,19 +11,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 use tct_interfaces::msg::{MotorFrame, RobotState};
-use tct_tests::{code, prefix, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+use tct_tests::{code, free_port, prefix, read_json, spawn_tct, stderr, tct_timeout, wait_with_timeout};
 use zenoh::Wait;
 
 const LIMIT: Duration = Duration::from_secs(300);
 const RUN: [&str; 7] = ["--seed", "6", "--train-s", "40", "--eval-trials", "1", "-q"];
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
-}
 
 /// The one-host answer of `RUN`.
 fn one_host(dir: &Path) -> Value {

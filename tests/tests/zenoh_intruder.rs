@@ -12,22 +12,17 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use tct_tests::{HOST_A, TwoHosts, bin, code, pids_with, prefix, stderr, stdout, tct_timeout, wait_with_timeout};
+use tct_tests::{
+    HOST_A, TwoHosts, bin, code, free_port, pids_with, prefix, read_json, stderr, stdout, tct_timeout,
+    wait_with_timeout,
+};
 
 const LIMIT: Duration = Duration::from_secs(300);
 /// A lockstep training long enough for the intruder to sweep many times.
 const RUN: [&str; 9] = ["--seed", "4", "--train-s", "300", "--eval-trials", "0", "--duration-s", "0", "-q"];
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
-}
-
 fn as_strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
 }
 
 /// The weights of `RUN` on one host without a bridge: the undisturbed answer.
@@ -341,42 +336,13 @@ fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
     // On the PC's network, with the robot host's own bridge certificate and key.
     let file = |n: &str| certs.join(n).display().to_string();
     let (ca, cert, key) = (file("ca.pem"), file("bridge-robot.pem"), file("bridge-robot-key.pem"));
-    let steer_args = [
-        "--robot",
-        robot,
-        "--connect",
-        &endpoint,
-        "--mode",
-        "peer",
-        "--ca",
-        &ca,
-        "--cert",
-        &cert,
-        "--key",
-        &key,
-        "--steer",
-    ];
+    let with_robots_key =
+        ["--robot", robot, "--connect", &endpoint, "--mode", "peer", "--ca", &ca, "--cert", &cert, "--key", &key];
+    let steer_args: Vec<&str> = with_robots_key.iter().copied().chain(["--steer"]).collect();
     let intruder = spawn_intruder(Some(&hosts.b), &steer_args);
     // And one that sweeps every key with the same certificate: the PC's ready token, forged
     // answers to the robot's run-options query on the PC's key, refusals, garbage on every input.
-    let sweep_args = [
-        "--robot",
-        robot,
-        "--connect",
-        &endpoint,
-        "--mode",
-        "peer",
-        "--ca",
-        &ca,
-        "--cert",
-        &cert,
-        "--key",
-        &key,
-        "--host",
-        "robot",
-        "--host",
-        "pc",
-    ];
+    let sweep_args: Vec<&str> = with_robots_key.iter().copied().chain(["--host", "robot", "--host", "pc"]).collect();
     let sweeper = spawn_intruder(Some(&hosts.b), &sweep_args);
     let robot_out = wait_with_timeout(robot_half, LIMIT);
     let pc_out = wait_with_timeout(pc_half, LIMIT);
