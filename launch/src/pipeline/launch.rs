@@ -524,16 +524,21 @@ fn temp_run_dir(pid: u32, prefix: &str) -> PathBuf {
 /// How the temporary run directories start (`tct-run-<pid>-<prefix>`).
 const RUN_DIR_PREFIX: &str = "tct-run-";
 
-/// Removes the temporary run directories of launchers that are gone without removing theirs
-/// (a launcher killed by SIGKILL cannot); returns what it removed. A directory whose launcher's
-/// process id is in use is left alone, even when the id was reused by another process: that
-/// costs a directory, while removing a live launcher's would break its run.
-fn remove_dead_run_dirs() -> Vec<PathBuf> {
+/// Removes the temporary run directories that launchers under `prefix` left when they died
+/// without removing theirs (a launcher killed by SIGKILL cannot); returns what it removed. Only
+/// this prefix's: another prefix is another graph, whose own next launch cleans up after it (and
+/// a graph running under it may be between checks). A directory whose launcher's process id is
+/// in use is left alone, even when the id was reused by another process: that costs a
+/// directory, while removing a live launcher's would break its run.
+fn remove_dead_run_dirs(prefix: &str) -> Vec<PathBuf> {
     let mut removed = Vec::new();
     let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else { return removed };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(pid) = name.strip_prefix(RUN_DIR_PREFIX).and_then(|r| r.split('-').next()) else { continue };
+        let Some((pid, rest)) = name.strip_prefix(RUN_DIR_PREFIX).and_then(|r| r.split_once('-')) else { continue };
+        if rest != prefix {
+            continue;
+        }
         let Ok(pid) = pid.parse::<u32>() else { continue };
         if pid == std::process::id()
             || Path::new(&format!("/proc/{pid}")).exists()
@@ -604,7 +609,7 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     if stale.any() {
         eprintln!("removed stale iceoryx2 resources under {:?}: {stale}", o.prefix);
     }
-    for dir in remove_dead_run_dirs() {
+    for dir in remove_dead_run_dirs(&o.prefix) {
         eprintln!("removed the run directory of a launcher that died: {}", dir.display());
     }
     let (run_dir, temp) = match &o.run_dir {
@@ -1170,6 +1175,28 @@ pub fn merge_hosts(reports: &[(PathBuf, serde_json::Value)], brain: Option<&std:
 mod tests {
     use super::*;
     use crate::pipeline::graph::launcher_owned;
+
+    /// A dead launcher's run directory is removed by the next launch under its prefix only;
+    /// a live launcher's never.
+    #[test]
+    fn only_this_prefixs_dead_run_dirs_are_removed() {
+        // Above any pid_max Linux allows (4 194 304), so never a live process.
+        let dead = 4_194_305 + std::process::id();
+        let tag = format!("unit{}_", std::process::id());
+        let mine = temp_run_dir(dead, &tag);
+        let longer = temp_run_dir(dead, &format!("{tag}x_"));
+        let live = temp_run_dir(1, &tag);
+        for d in [&mine, &longer, &live] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        let removed = remove_dead_run_dirs(&tag);
+        let left = [longer.is_dir(), live.is_dir(), mine.exists()];
+        for d in [&mine, &longer, &live] {
+            let _ = std::fs::remove_dir_all(d);
+        }
+        assert_eq!(removed, vec![mine]);
+        assert_eq!(left, [true, true, false]);
+    }
 
     /// Every flag the launcher hands a process is one a graph's `args` may not override.
     #[test]
