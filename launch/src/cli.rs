@@ -700,7 +700,10 @@ fn launch_cmd(a: LaunchArgs) -> anyhow::Result<ExitCode> {
                 );
             }
             if let Some(sha) = &h.weights_sha256 {
-                println!("weights {sha}  {}", h.weights_mv.as_ref().map(|w| w.to_string()).unwrap_or_default());
+                println!(
+                    "weights {sha}  {}",
+                    h.weights_mv.as_ref().map(|w| serde_json::json!(w).to_string()).unwrap_or_default()
+                );
             }
         }
         println!();

@@ -20,21 +20,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tct_brain::Brain;
 use tct_brain::brain_file::BrainFile;
-use tct_brain::series::Sample;
+use tct_brain::process::BrainResult;
 use tct_interfaces::msg::{Phase, ProcessKind, ProcessStats};
 use tct_interfaces::services;
 use tct_runtime::summary::Summary;
 use tct_runtime::{Clock, Ipc, ipc, prefix_files};
 
-/// Which robot the gateway talks to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum GatewayBackend {
-    /// The simulated linear world.
-    Sim,
-    /// A robot (or `tct robot-emulator`) over TCP at `--robot HOST:PORT`; wall clock only.
-    Hardware,
-}
+/// Which robot the gateway talks to: the gateway's own backend enum.
+pub use robot_gateway::process::Backend as GatewayBackend;
 
 /// What to launch.
 #[derive(Debug, Clone)]
@@ -179,7 +172,7 @@ pub struct RunFields {
     /// Catches during training.
     pub catches_during_training: u64,
     /// Mean weight of the four pathways at the end, mV.
-    pub weights_mv: serde_json::Value,
+    pub weights_mv: BTreeMap<String, f32>,
     /// SHA-256 of the final weights.
     pub weights_sha256: String,
     /// Cycles of the frozen run and its catches.
@@ -233,7 +226,7 @@ pub struct HostFields {
     /// Evaluations by phase (the gateway's host).
     pub evaluations: Option<BTreeMap<String, Evaluation>>,
     /// Mean weight of the four pathways at the end, mV (the brain's host).
-    pub weights_mv: Option<serde_json::Value>,
+    pub weights_mv: Option<BTreeMap<String, f32>>,
     /// SHA-256 of the final weights (the brain's host).
     pub weights_sha256: Option<String>,
     /// Whole wall time, s.
@@ -247,9 +240,9 @@ pub struct HostFields {
     /// Where the brain's host saved the trained brain (`--save-brain`).
     pub brain_file: Option<PathBuf>,
     /// The gateway's own end-of-run result (the gateway's host): what `tct merge-hosts` needs.
-    pub gateway_result: Option<serde_json::Value>,
+    pub gateway_result: Option<GatewayResult>,
     /// The brain's own end-of-run result (the brain's host).
-    pub brain_result: Option<serde_json::Value>,
+    pub brain_result: Option<BrainResult>,
 }
 
 /// The experiment part of the report.
@@ -337,7 +330,7 @@ fn process_args(
                 a.extend(["--until-catches".into(), n.to_string()]);
             }
             if o.gateway == GatewayBackend::Hardware {
-                a.extend(["--backend".into(), "hardware".into()]);
+                a.extend(["--backend".into(), GatewayBackend::Hardware.name().into()]);
                 if let Some(r) = &o.robot {
                     a.extend(["--robot".into(), r.clone()]);
                 }
@@ -973,6 +966,15 @@ fn summary_of(summaries: &[Summary], kind: ProcessKind) -> Result<&Summary> {
     summaries.iter().find(|s| s.process == kind.name()).with_context(|| format!("no summary from {}", kind.name()))
 }
 
+/// The typed result of `kind`'s summary, read strictly (a missing or unknown field is an error
+/// naming the process); `None` when `kind` wrote no summary (it ran on another host).
+fn result_of<T: serde::de::DeserializeOwned>(summaries: &[Summary], kind: ProcessKind) -> Result<Option<T>> {
+    let Ok(s) = summary_of(summaries, kind) else { return Ok(None) };
+    serde_json::from_value(s.result.clone())
+        .map(Some)
+        .with_context(|| format!("reading the result in {}'s summary", kind.name()))
+}
+
 fn assemble(
     cfg: &ExperimentConfig,
     o: &LaunchOptions,
@@ -988,12 +990,8 @@ fn assemble(
         whole_run(cfg, o, summaries, files.brain, start)?
     } else {
         // One host of a graph across hosts: what this host's processes know.
-        let gateway_result = summary_of(summaries, ProcessKind::RobotGateway).ok().map(|s| s.result.clone());
-        let gw: Option<GatewayResult> = match &gateway_result {
-            Some(r) => Some(serde_json::from_value(r.clone()).context("reading the gateway's summary")?),
-            None => None,
-        };
-        let brain = summary_of(summaries, ProcessKind::TctBrain).ok().map(|s| &s.result);
+        let gw: Option<GatewayResult> = result_of(summaries, ProcessKind::RobotGateway)?;
+        let brain: Option<BrainResult> = result_of(summaries, ProcessKind::TctBrain)?;
         RunPart::Host(Box::new(HostFields {
             host: plan.host.name.clone(),
             processes: plan.local.iter().map(|k| k.name().to_string()).collect(),
@@ -1011,15 +1009,15 @@ fn assemble(
                     })
                     .collect()
             }),
-            weights_mv: brain.map(|b| b["weights_mv"].clone()),
-            weights_sha256: brain.and_then(|b| b["weights_sha256"].as_str().map(str::to_string)),
+            weights_mv: brain.as_ref().map(|b| b.weights_mv.clone()),
+            weights_sha256: brain.as_ref().map(|b| b.weights_sha256.clone()),
             wall_s: start.elapsed().as_secs_f64(),
             eval_trials: o.eval_trials,
             run_options: files.options.clone(),
             config: cfg.clone(),
             brain_file: o.save_brain.clone().filter(|_| brain.is_some()),
-            gateway_result,
-            brain_result: brain.cloned(),
+            gateway_result: gw,
+            brain_result: brain,
         }))
     };
     Ok(LaunchReport {
@@ -1041,12 +1039,10 @@ fn whole_run(
     brain_path: &std::path::Path,
     start: Instant,
 ) -> Result<RunPart> {
-    let gw: GatewayResult = {
-        let s = summary_of(summaries, ProcessKind::RobotGateway)?;
-        serde_json::from_value(s.result.clone()).context("reading the gateway's summary")?
-    };
-    let brain_summary = &summary_of(summaries, ProcessKind::TctBrain)?.result;
-    experiment_part(cfg, o.seed, o.eval_trials, gw, brain_summary, brain_path, start.elapsed().as_secs_f64())
+    let gw: GatewayResult =
+        result_of(summaries, ProcessKind::RobotGateway)?.context("no summary from robot-gateway")?;
+    let brain: BrainResult = result_of(summaries, ProcessKind::TctBrain)?.context("no summary from tct-brain")?;
+    experiment_part(cfg, o.seed, o.eval_trials, gw, brain, brain_path, start.elapsed().as_secs_f64())
 }
 
 /// The experiment's report from the gateway's and the brain's results (the experiment table's
@@ -1056,12 +1052,11 @@ fn experiment_part(
     seed: u64,
     eval_trials: usize,
     gw: GatewayResult,
-    brain_summary: &serde_json::Value,
+    brain_result: BrainResult,
     brain_path: &std::path::Path,
     wall_s: f64,
 ) -> Result<RunPart> {
-    let sha = brain_summary["weights_sha256"].as_str().unwrap_or_default().to_string();
-    let mut samples: Vec<Sample> = serde_json::from_value(brain_summary["samples"].clone()).unwrap_or_default();
+    let BrainResult { weights_sha256: sha, weights_before_mv, weights_mv, mut samples, .. } = brain_result;
     for s in &mut samples {
         s.catches = gw.train_catches.iter().filter(|c| c.t_s <= s.t_s).count() as u64;
     }
@@ -1083,7 +1078,6 @@ fn experiment_part(
                 brain.weights_sha256()
             );
         }
-        let weights_before = serde_json::from_value(brain_summary["weights_before_mv"].clone()).unwrap_or_default();
         let rec =
             TrainRecord { sim_s: gw.train_sim_s, wall_s: gw.train_wall_s, catches: gw.train_catches.clone(), samples };
         RunPart::Experiment(Box::new(ExperimentReport::assemble(Parts {
@@ -1093,7 +1087,7 @@ fn experiment_part(
             before: before.unwrap_or_else(|| unreachable!()),
             after: after.unwrap_or_else(|| unreachable!()),
             control: control.unwrap_or_else(|| unreachable!()),
-            weights_before: weights_to_static(weights_before),
+            weights_before: weights_to_static(weights_before_mv),
             brain: &brain,
             wall_s,
         })))
@@ -1102,7 +1096,7 @@ fn experiment_part(
             seed,
             train_sim_s: gw.train_sim_s,
             catches_during_training: gw.train_catches.len() as u64,
-            weights_mv: brain_summary["weights_mv"].clone(),
+            weights_mv,
             weights_sha256: sha,
             run_cycles: gw.run_cycles,
             run_catches: gw.run_catches,
@@ -1168,7 +1162,9 @@ pub fn merge_hosts(reports: &[(PathBuf, serde_json::Value)], brain: Option<&std:
     let seed = gw_report["seed"].as_u64().context("no seed in the gateway's report")?;
     let eval_trials = gw_report["eval_trials"].as_u64().context("no eval_trials in the gateway's report")? as usize;
     let wall_s = reports.iter().filter_map(|(_, r)| r["wall_s"].as_f64()).fold(0.0, f64::max);
-    experiment_part(&cfg, seed, eval_trials, gw, &brain_report["brain_result"], &brain_path, wall_s)
+    let brain_result: BrainResult = serde_json::from_value(brain_report["brain_result"].clone())
+        .with_context(|| format!("{}: reading the brain's result", brain_report_path.display()))?;
+    experiment_part(&cfg, seed, eval_trials, gw, brain_result, &brain_path, wall_s)
 }
 
 #[cfg(test)]

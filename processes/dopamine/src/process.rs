@@ -19,6 +19,16 @@ pub struct Args {
     pub common: CommonArgs,
 }
 
+/// What the dopamine process reports at the end (its summary's `result`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DopamineResult {
+    /// Cycles whose catch released dopamine.
+    pub rewards: u64,
+    /// The rewards' sum.
+    pub reward_total: f64,
+}
+
 /// Runs the process. An episode starts with no release and a fresh reward baseline, as the
 /// one-process loop does; afterwards the release of cycle k answers the catch of cycle k − 1.
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -48,6 +58,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             }
             RewardSignal { header: s.header, episode: s.episode, amount, reward }
         },
-        || serde_json::json!({ "rewards": releases.get(), "reward_total": total.get() }),
+        || {
+            let result = DopamineResult { rewards: releases.get(), reward_total: total.get() };
+            serde_json::to_value(result).unwrap_or_default()
+        },
     )
 }

@@ -68,13 +68,24 @@ pub struct Args {
     pub robot_connect_timeout_s: f64,
 }
 
-/// Where the robot is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// Where the robot is: the gateway's backend (`--backend` here, `--gateway` of `tct launch`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// The simulated linear world.
+    /// The simulated world (`--world line` or `diff-drive`), lockstep or on the wall clock.
     Sim,
-    /// A robot (or the emulator) over TCP.
+    /// A robot (or `tct robot-emulator`) over TCP at `--robot HOST:PORT`; wall clock only.
     Hardware,
+}
+
+impl Backend {
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Sim => "sim",
+            Backend::Hardware => "hardware",
+        }
+    }
 }
 
 #[derive(serde::Deserialize)]
@@ -100,8 +111,10 @@ pub struct PhaseTimes {
     pub timed_out: Vec<bool>,
 }
 
-/// What the gateway reports at the end.
+/// What the gateway reports at the end (its summary's `result`), read back strictly by the
+/// launcher and by `tct merge-hosts`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GatewayResult {
     /// Clock of the run.
     pub clock: String,

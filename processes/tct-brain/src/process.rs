@@ -74,8 +74,29 @@ pub fn initial_brain(
 }
 
 /// The four pathway weights by name.
-pub fn pathway_map(w: [f32; 4]) -> BTreeMap<&'static str, f32> {
-    Pathway::ALL.map(|p| p.name()).into_iter().zip(w).collect()
+pub fn pathway_map(w: [f32; 4]) -> BTreeMap<String, f32> {
+    Pathway::ALL.map(|p| p.name().to_string()).into_iter().zip(w).collect()
+}
+
+/// What the brain process reports at the end (its summary's `result`), read back strictly by
+/// the launcher: a renamed or missing field is an error there, never a silent default.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrainResult {
+    /// SHA-256 of the weights at the end, hex.
+    pub weights_sha256: String,
+    /// Mean weight per pathway before the run, mV.
+    pub weights_before_mv: BTreeMap<String, f32>,
+    /// Mean weight per pathway at the end, mV.
+    pub weights_mv: BTreeMap<String, f32>,
+    /// Histogram of the plastic weights at the end.
+    pub weight_histogram: crate::series::Histogram,
+    /// Cycles trained.
+    pub trained_cycles: u64,
+    /// Wall time of the training, s.
+    pub train_wall_s: f64,
+    /// The training's time series (empty unless sampled).
+    pub samples: Vec<crate::series::Sample>,
 }
 
 /// Which brain a cycle runs on.
@@ -298,15 +319,16 @@ pub fn run(args: &Args) -> Result<()> {
     }
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {
-        let result = serde_json::json!({
-            "weights_sha256": main.weights_sha256(),
-            "weights_before_mv": pathway_map(weights_before),
-            "weights_mv": pathway_map(main.pathway_weights()),
-            "weight_histogram": weight_histogram(main),
-            "trained_cycles": brains.trained_cycles,
-            "train_wall_s": brains.train_wall_s,
-            "samples": brains.series.as_ref().map(|s| s.samples.clone()).unwrap_or_default(),
-        });
+        let result = BrainResult {
+            weights_sha256: main.weights_sha256(),
+            weights_before_mv: pathway_map(weights_before),
+            weights_mv: pathway_map(main.pathway_weights()),
+            weight_histogram: weight_histogram(main),
+            trained_cycles: brains.trained_cycles,
+            train_wall_s: brains.train_wall_s,
+            samples: brains.series.as_ref().map(|s| s.samples.clone()).unwrap_or_default(),
+        };
+        let result = serde_json::to_value(result).context("encoding the brain's result")?;
         summary(kind, ended.name(), &c, &metrics, result).write(path)?;
     }
     Ok(())
