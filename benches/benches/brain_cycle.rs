@@ -10,9 +10,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use tct::closed_loop::ClosedLoop;
-use tct::config::Regime;
 use tct_brain::{Brain, NetworkSpec};
+use tct_experiment::closed_loop::ClosedLoop;
+use tct_experiment::config::Regime;
 
 fn bench(c: &mut Criterion) {
     let cases = [

@@ -5,6 +5,7 @@
 //! the 1090 neurons in nine groups, and the values that cross a stage boundary.
 //!
 //! # Layout
+//! - [`defaults`]: defaults several command lines state (prefix, robot id, pre-wake, ...).
 //! - [`timing`]: `DT_MS`, `STEPS_PER_CYCLE`, `CYCLE_MS`.
 //! - [`groups`]: the nine neuron groups, their index ranges and the four TCR→PY pathways.
 //! - [`stage_values`]: what one stage hands the next each cycle (sensor reading, TCR currents,
@@ -17,6 +18,7 @@
 
 #![warn(missing_docs)]
 
+pub mod defaults;
 pub mod groups;
 pub mod msg;
 pub mod robot_link;

@@ -1,9 +1,9 @@
 //! `tct bench latency`: a raw iceoryx2 ping-pong between two processes as the baseline, then the
 //! pipeline's per-hop and end-to-end latency in wall-clock mode, in one run.
 
-use crate::config::ExperimentConfig;
-use crate::pipeline::launch::{self, LaunchOptions};
+use crate::pipeline::cleanup::clean_prefix;
 use crate::pipeline::timing::TimingReport;
+use crate::pipeline::{self, LaunchOptions, Outcome};
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -13,6 +13,7 @@ use std::io::BufRead;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+use tct_experiment::config::ExperimentConfig;
 use tct_interfaces::msg::{BenchPing, Header, now_ns};
 use tct_interfaces::services::{BENCH_PING, BENCH_PONG};
 use tct_runtime::event_loop::{EventLoop, Flow};
@@ -103,7 +104,7 @@ pub fn pong(prefix: &str, spin: bool) -> Result<()> {
 
 fn baseline(o: &BenchOptions) -> Result<Baseline> {
     let prefix = format!("{}ping_", o.prefix);
-    launch::clean_prefix(&prefix)?;
+    clean_prefix(&prefix)?;
     let ipc = Ipc::new(&prefix, "bench-ping")?;
     let mut tx = ipc.sender::<BenchPing>(&BENCH_PING)?;
     let rx = ipc.receiver::<BenchPing>(&BENCH_PONG)?;
@@ -176,7 +177,7 @@ fn baseline(o: &BenchOptions) -> Result<Baseline> {
     drop(tx);
     drop(rx);
     drop(ipc);
-    launch::clean_prefix(&prefix)?;
+    clean_prefix(&prefix)?;
     result?;
     let get = |metric| m.get(metric).map(percentiles).context("no samples");
     Ok(Baseline { samples: o.samples, period_ms: o.period_ms, one_way: get(one_way)?, round_trip: get(round_trip)? })
@@ -201,9 +202,9 @@ pub fn latency(cfg: &ExperimentConfig, o: &BenchOptions) -> Result<LatencyBench>
         quiet: o.quiet,
         ..LaunchOptions::wall_run(o.seed, o.duration_s, format!("{}pipe_", o.prefix))
     };
-    let (report, outcome) = launch::run(cfg, &opts)?;
+    let (report, outcome) = pipeline::run(cfg, &opts)?;
     let report = report.context("the pipeline run produced no report")?;
-    if outcome != launch::Outcome::Finished {
+    if outcome != Outcome::Finished {
         bail!("the pipeline run did not finish ({outcome:?})");
     }
     let timing = report.pipeline;

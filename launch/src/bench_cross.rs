@@ -5,13 +5,13 @@
 //! The other host runs its half with `tct launch GRAPH --host NAME --clock wall` as usual; the
 //! hops into it are measured there and reach this host with its processes' statistics.
 
-use crate::config::ExperimentConfig;
 use crate::pipeline::graph::Graph;
-use crate::pipeline::launch::{self, LaunchOptions, Outcome};
 use crate::pipeline::timing::{Misses, TimingReport};
+use crate::pipeline::{self, LaunchOptions, Outcome};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
+use tct_experiment::config::ExperimentConfig;
 use tct_interfaces::msg::{Metric, ProcessKind};
 use tct_runtime::metrics::Percentiles;
 
@@ -75,7 +75,7 @@ pub fn cross_host(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<CrossHost
     let host_of = |name: &str| {
         graph.nodes.iter().find(|n| n.kind.name() == name).and_then(|n| n.host.clone()).unwrap_or_default()
     };
-    let (report, outcome) = launch::run(cfg, o)?;
+    let (report, outcome) = pipeline::run(cfg, o)?;
     let report = report.context("the run produced no report")?;
     if outcome != Outcome::Finished {
         bail!("the run did not finish ({outcome:?})");

@@ -1,35 +1,30 @@
 //! The `tct` command-line tool.
 //!
+//! The experiment itself is `tct_experiment` (one process, no iceoryx2) and the robot emulator
+//! `robot_emulator` (its own crate and binary); this crate is the command line and what only it
+//! does: the process graph over iceoryx2 and zenoh, the benchmarks, the monitor.
+//!
 //! # Layout
-//! - [`cli`]: argument parsing and the subcommands.
-//! - [`config`]: the experiment's configuration and its named regimes.
-//! - [`closed_loop`]: the five stage libraries wired directly in one process.
-//! - [`training`], [`evaluation`], [`experiment`]: `tct experiment`.
+//! From the bottom up; each module uses only those above it, so none imports one that imports it.
+//! - [`output`]: JSON output files (checked first, written whole) and the progress bar.
 //! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
-//! - [`emulator`]: `tct robot-emulator`, the Tabrizbot's firmware over TCP.
+//! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
+//! - [`bench_cross`]: `tct bench cross-host`, the hops between hosts beside raw zenoh.
 //! - [`table5`]: `tct table5`, the paper's hardware experiment through the emulator.
 //! - [`monitor`]: `tct monitor`, the graph seen over zenoh.
-//! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
-//! - [`report`]: the result table; [`stats`]: the paired t-test; [`summary`]: many runs in one
-//!   table.
+//! - [`commands`]: one module per subcommand: its options, and what it runs and prints.
+//! - [`cli`]: the command line: the subcommands and their dispatch.
 
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod bench_cross;
 pub mod cli;
-pub mod closed_loop;
-pub mod config;
-pub mod emulator;
-pub mod evaluation;
-pub mod experiment;
+pub mod commands;
 pub mod monitor;
+pub mod output;
 pub mod pipeline;
-pub mod report;
-pub mod stats;
-pub mod summary;
 pub mod table5;
-pub mod training;
 
 /// Entry point of the `tct` binary.
 pub fn main_entry() -> std::process::ExitCode {

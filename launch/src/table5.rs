@@ -2,14 +2,14 @@
 //! the robot emulator: targets 20/30/40 cm away on the right and on the left, several trials
 //! each, the trained brain frozen, everything on the wall clock.
 
-use crate::config::ExperimentConfig;
-use crate::emulator::{Emulator, EmulatorConfig};
-use crate::pipeline::launch::{self, GatewayBackend, LaunchOptions, RunPart};
-use crate::stats;
+use crate::pipeline::{self, GatewayBackend, LaunchOptions, Outcome, RunPart};
 use anyhow::{Context, Result, bail};
+use robot_emulator::{Emulator, EmulatorConfig};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use tct_experiment::config::ExperimentConfig;
+use tct_experiment::stats;
 
 /// The paper's Table V: (side, distance cm, mean s, sd s).
 pub const PAPER: [(&str, f32, f64, f64); 6] = [
@@ -105,9 +105,9 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
                     load_brain: Some(o.brain.clone()),
                     ..LaunchOptions::wall_run(o.seed + trial as u64, o.timeout_s, o.prefix.clone())
                 };
-                let (report, outcome) = launch::run(cfg, &opts)?;
+                let (report, outcome) = pipeline::run(cfg, &opts)?;
                 let report = report.context("the pipeline run produced no report")?;
-                if outcome != launch::Outcome::Finished {
+                if outcome != Outcome::Finished {
                     bail!("trial {side} {d} cm #{trial} did not finish ({outcome:?})");
                 }
                 let RunPart::Run(f) = &report.run else { bail!("unexpected report") };

@@ -44,6 +44,10 @@ pub struct HostDecl {
 /// The name of the one host of a graph without `[[host]]`.
 pub const LOCAL_HOST: &str = "local";
 
+/// Where the bridge of a graph without `[[host]]` listens: this machine only (`tct monitor`
+/// connects here unless told otherwise).
+pub const LOCAL_ZENOH_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
 /// A process in the graph.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -269,7 +273,7 @@ impl Graph {
                 name: LOCAL_HOST.into(),
                 // This machine only: `tct monitor` runs here, and a bridge reached from other
                 // machines needs mutual TLS and the access-control policy (--zenoh-listen).
-                zenoh_listen: vec!["tcp/127.0.0.1:7447".into()],
+                zenoh_listen: vec![LOCAL_ZENOH_ENDPOINT.into()],
                 zenoh_connect: Vec::new(),
                 zenoh_config: None,
                 tls_dir: None,
@@ -374,9 +378,9 @@ impl Graph {
     }
 }
 
-/// The options `tct launch` gives the processes itself (`launch::common_args`,
-/// `launch::process_args`): a graph's `args` may not set them, since a later copy of a flag
-/// wins and a graph file could otherwise move a process to another prefix, seed or robot.
+/// The options `tct launch` gives the processes itself (`process_settings::ProcessSettings::argv`):
+/// a graph's `args` may not set them, since a later copy of a flag wins and a graph file could
+/// otherwise move a process to another prefix, seed or robot.
 pub const LAUNCHER_OWNED: &[&str] = &[
     // Every process.
     "--prefix",

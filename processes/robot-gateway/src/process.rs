@@ -31,7 +31,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Experiment seed (world placements and evaluation trials).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = tct_interfaces::defaults::SEED)]
     pub seed: u64,
     /// Evaluation trials per condition before and after training (0: none).
     #[arg(long, default_value_t = 0)]
@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     pub expect_subscribers: usize,
     /// How long to wait for them, s (across hosts: until every host is up).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = tct_interfaces::defaults::SUBSCRIBERS_TIMEOUT_S)]
     pub subscribers_timeout_s: f64,
     /// sim: the simulated linear world; hardware: a robot over TCP (`--robot`), wall clock only.
     #[arg(long, value_enum, default_value_t = Backend::Sim)]
@@ -58,7 +58,7 @@ pub struct Args {
     #[arg(long, value_name = "HOST:PORT")]
     pub robot: Option<String>,
     /// Range of the robot's ultrasonic sensors, cm: a reading at the range is nothing in range.
-    #[arg(long, default_value_t = 80.0)]
+    #[arg(long, default_value_t = tct_interfaces::defaults::ROBOT_RANGE_CM)]
     pub robot_range_cm: f32,
     /// Hardware: end the run when the robot reports it is at its target (Table V trials).
     #[arg(long)]

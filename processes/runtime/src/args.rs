@@ -27,7 +27,7 @@ impl Clock {
 #[derive(Debug, Clone, clap::Args)]
 pub struct CommonArgs {
     /// iceoryx2 resource prefix: processes see each other only under the same prefix.
-    #[arg(long, default_value = "tct_")]
+    #[arg(long, default_value = tct_interfaces::defaults::PREFIX)]
     pub prefix: String,
     /// Clock of the run.
     #[arg(long, value_enum, default_value_t = Clock::Lockstep)]

@@ -35,7 +35,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Experiment seed (wiring, babbling, the direction control's shuffle).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = tct_interfaces::defaults::SEED)]
     pub seed: u64,
     /// Start from a saved brain instead of a freshly wired one.
     #[arg(long)]
@@ -47,7 +47,7 @@ pub struct Args {
     #[arg(long)]
     pub network: Option<PathBuf>,
     /// Sampling period of the training time series, simulated s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = tct_interfaces::defaults::SAMPLE_EVERY_S)]
     pub sample_every_s: f64,
 }
 

@@ -9,14 +9,15 @@ use crate::closed_loop::ClosedLoop;
 use crate::config::ExperimentConfig;
 use crate::stats;
 use robot_gateway::Placement;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tct_brain::Brain;
 use tct_interfaces::CYCLE_S;
 
 pub use robot_gateway::TrialSet;
 
 /// Catch times of one evaluation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Evaluation {
     /// Number of trials.
     pub trials: usize,

@@ -14,6 +14,14 @@ use std::time::Instant;
 use tct_brain::brain_file::BrainFile;
 use tct_brain::{Brain, NetworkSpec, stream_seed};
 
+/// Simulated training time of the experiment unless told otherwise, s (`tct experiment`, and
+/// `tct launch` on the lockstep clock).
+pub const DEFAULT_TRAIN_S: f64 = 12_000.0;
+
+/// Evaluation trials per condition unless told otherwise (`tct experiment`, and `tct launch` on
+/// the lockstep clock).
+pub const DEFAULT_EVAL_TRIALS: usize = 50;
+
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct ExperimentOptions {

@@ -1,4 +1,4 @@
-//! `tct robot-emulator`: a TCP server that behaves like the Tabrizbot's firmware (paper
+//! The emulated robot: a TCP server that behaves like the Tabrizbot's firmware (paper
 //! Algorithm A1), so the hardware path runs without the robot.
 //!
 //! Its tasks, as on the robot: read the two ultrasonic sensors (80 cm range, out of range
@@ -73,21 +73,24 @@ pub struct EmulatorConfig {
     pub seed: u64,
 }
 
+/// The emulator's defaults: the Tabrizbot as the paper describes it, a clean link.
+pub const DEFAULT: EmulatorConfig = EmulatorConfig {
+    drive: Drive::Linear,
+    range_cm: tct_interfaces::defaults::ROBOT_RANGE_CM,
+    noise_cm: 0.3,
+    burst_ms: 60,
+    watchdog_ms: 200,
+    latency_ms: 0.0,
+    jitter_ms: 0.0,
+    loss: 0.0,
+    corrupt: 0.0,
+    target_radius_cm: 2.0,
+    seed: 1,
+};
+
 impl Default for EmulatorConfig {
     fn default() -> Self {
-        EmulatorConfig {
-            drive: Drive::Linear,
-            range_cm: 80.0,
-            noise_cm: 0.3,
-            burst_ms: 60,
-            watchdog_ms: 200,
-            latency_ms: 0.0,
-            jitter_ms: 0.0,
-            loss: 0.0,
-            corrupt: 0.0,
-            target_radius_cm: 2.0,
-            seed: 1,
-        }
+        DEFAULT
     }
 }
 

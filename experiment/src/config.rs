@@ -2,13 +2,16 @@
 //!
 //! `tct experiment --print-config` prints the active configuration as TOML; `--config FILE`
 //! reads one back (every field required, unknown fields refused), so any parameter can be varied
-//! without rebuilding.
+//! without rebuilding. The launcher writes the same TOML for its processes
+//! ([`ExperimentConfig::to_toml`]).
 
+use anyhow::Context;
 use dopamine::DopamineConfig;
 use motor_command::MotorConfig;
 use robot_gateway::{DiffDriveConfig, WorldConfig, WorldKind};
 use sensor_ingest::SensorConfig;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use tct_brain::BrainConfig;
 
 /// Evaluation settings.
@@ -123,6 +126,51 @@ impl ExperimentConfig {
             self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
         }
         self
+    }
+
+    /// The configuration a command line asks for: the file `path` (taken as written, only its
+    /// world switched to `world`) or the named `regime` (adapted to `world`, see
+    /// [`ExperimentConfig::for_world`]); checked.
+    pub fn choose(regime: Regime, path: Option<&Path>, world: Option<WorldKind>) -> anyhow::Result<ExperimentConfig> {
+        let cfg = match path {
+            Some(path) => {
+                let text =
+                    std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
+                let cfg: ExperimentConfig =
+                    toml::from_str(&text).with_context(|| format!("config {}", path.display()))?;
+                match world {
+                    Some(w) => ExperimentConfig { world_kind: w, ..cfg },
+                    None => cfg,
+                }
+            }
+            None => match world {
+                Some(w) => regime.config().for_world(w),
+                None => regime.config(),
+            },
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The configuration as TOML (what `--print-config` prints, `--config` reads and the
+    /// pipeline's processes are given), with `f32` values written in their shortest form (`0.8`,
+    /// not `0.800000011920929`).
+    pub fn to_toml(&self) -> anyhow::Result<String> {
+        fn tidy(v: &mut toml::Value) {
+            match v {
+                toml::Value::Float(f) => {
+                    if let Ok(short) = (*f as f32).to_string().parse::<f64>() {
+                        *f = short;
+                    }
+                }
+                toml::Value::Table(t) => t.iter_mut().for_each(|(_, v)| tidy(v)),
+                toml::Value::Array(a) => a.iter_mut().for_each(tidy),
+                _ => {}
+            }
+        }
+        let mut v = toml::Value::try_from(self)?;
+        tidy(&mut v);
+        Ok(toml::to_string(&v)?)
     }
 
     /// Checks every stage's values.

@@ -1,0 +1,107 @@
+//! `tct experiment`: the whole experiment in one process (`tct_experiment`).
+
+use super::common::ConfigArgs;
+use crate::output::{self, JsonOut};
+use anyhow::bail;
+use clap::Args;
+use std::path::PathBuf;
+use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, ExperimentOptions};
+use tct_experiment::report;
+use tct_experiment::training::TrainOptions;
+use tct_interfaces::defaults;
+
+/// The options of `tct experiment`.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// Seed of every random draw (wiring, babbling, sensors, placements).
+    #[arg(long, default_value_t = defaults::SEED)]
+    seed: u64,
+    /// Simulated training time, s.
+    #[arg(long, default_value_t = DEFAULT_TRAIN_S)]
+    train_s: f64,
+    /// Stop training early after this many catches (the paper's Fig. 2 stops at 100).
+    #[arg(long)]
+    until_catches: Option<u64>,
+    /// Evaluation trials per condition (the same start positions before and after).
+    #[arg(long, default_value_t = DEFAULT_EVAL_TRIALS)]
+    eval_trials: usize,
+    /// Write the full report as JSON here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// Save the trained brain here.
+    #[arg(long, value_name = "PATH")]
+    save_brain: Option<PathBuf>,
+    /// Start from a saved brain instead of a freshly wired one.
+    #[arg(long, value_name = "PATH")]
+    load_brain: Option<PathBuf>,
+    /// The configuration.
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Print the configuration that would be used, as TOML, and exit.
+    #[arg(long)]
+    print_config: bool,
+    /// Network description (groups and projections) instead of the shipped Table III file.
+    #[arg(long, value_name = "PATH")]
+    network: Option<PathBuf>,
+    /// Sampling period of the training time series in the JSON, s.
+    #[arg(long, default_value_t = defaults::SAMPLE_EVERY_S)]
+    sample_every_s: f64,
+    /// Threads for evaluation (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Runs `tct experiment`.
+pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
+    let cfg = a.config.load()?;
+    if a.print_config {
+        print!("{}", cfg.to_toml()?);
+        return Ok(());
+    }
+    if !(a.train_s >= 0.0 && a.train_s.is_finite()) {
+        bail!("--train-s must be >= 0");
+    }
+    if a.eval_trials == 0 {
+        bail!("--eval-trials must be at least 1");
+    }
+    if !(a.sample_every_s > 0.0) {
+        bail!("--sample-every-s must be > 0");
+    }
+    let json = JsonOut::check(a.json, "--json")?;
+    if let Some(p) = &a.save_brain {
+        output::check_writable(p, "--save-brain")?;
+    }
+    let opts = ExperimentOptions {
+        seed: a.seed,
+        train: TrainOptions { train_s: a.train_s, until_catches: a.until_catches, sample_every_s: a.sample_every_s },
+        eval_trials: a.eval_trials,
+        threads: a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        load_brain: a.load_brain,
+        save_brain: a.save_brain,
+        network: a.network,
+    };
+    let bar = output::progress_bar(a.quiet, a.train_s, "sim s");
+    let (report, _) = experiment::run(
+        &cfg,
+        &opts,
+        |p| {
+            bar.set_position(p.sim_s.round() as u64);
+            let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
+            bar.set_message(format!("{} catches  {rtf:.0}x real time", p.catches));
+        },
+        |phase| {
+            bar.set_prefix(phase.to_string());
+            if !a.quiet && bar.is_hidden() {
+                // No terminal to draw the bar on: the phases as lines.
+                eprintln!("{phase}...");
+            }
+        },
+    )?;
+    bar.finish_and_clear();
+    json.write(&report)?;
+    print!("{}", report::table(&report));
+    Ok(())
+}

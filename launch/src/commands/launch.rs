@@ -1,0 +1,247 @@
+//! `tct launch`: the graph of processes over iceoryx2 ([`crate::pipeline`]), its result table
+//! and timing, the exit code of its outcome.
+
+use super::common::{BridgeArgs, ConfigArgs};
+use crate::output::{self, JsonOut};
+use crate::pipeline::options::{IDLE_TIMEOUT_S, READY_TIMEOUT_S, STALL_TIMEOUT_S};
+use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, RunPart};
+use anyhow::bail;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use tct_experiment::experiment::{DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S};
+use tct_experiment::report;
+use tct_interfaces::defaults;
+use tct_runtime::Clock;
+
+/// The options of `tct launch`.
+#[derive(Debug, Args)]
+pub struct LaunchArgs {
+    /// Process graph file (default: the built-in copy of launch/graph.toml); a graph across
+    /// hosts (launch/two_hosts.toml) also needs --host.
+    graph: Option<PathBuf>,
+    /// Robot backend of the gateway: sim, the simulated world (linear, or --world diff-drive);
+    /// hardware, a robot over TCP (--robot).
+    #[arg(long, value_enum, default_value_t = GatewayBackend::Sim)]
+    gateway: GatewayBackend,
+    /// The robot's address for `--gateway hardware` (the Tabrizbot, or `tct robot-emulator`).
+    #[arg(long, value_name = "HOST:PORT")]
+    robot: Option<String>,
+    /// lockstep: the world advances when the cycle's motor command arrives (fast, exactly
+    /// reproducible); wall: a 16 ms cycle in real time, late messages counted.
+    #[arg(long, value_enum, default_value_t = Clock::Lockstep)]
+    clock: Clock,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = defaults::SEED)]
+    seed: u64,
+    #[arg(
+        long,
+        help = format!(
+            "Simulated training time, s [default: {DEFAULT_TRAIN_S} with the lockstep clock, 0 with the wall clock]"
+        )
+    )]
+    train_s: Option<f64>,
+    /// Stop training early after this many catches.
+    #[arg(long)]
+    until_catches: Option<u64>,
+    #[arg(
+        long,
+        help = format!(
+            "Evaluation trials per condition, before and after training and for the direction control \
+             [default: {DEFAULT_EVAL_TRIALS} with the lockstep clock, 0 with the wall clock]"
+        )
+    )]
+    eval_trials: Option<usize>,
+    /// After everything else, drive the robot with the frozen brain this long, s: simulated
+    /// time on the lockstep clock, real time on the wall clock.
+    #[arg(long, default_value_t = 0.0)]
+    duration_s: f64,
+    /// Start from a saved brain.
+    #[arg(long, value_name = "PATH")]
+    load_brain: Option<PathBuf>,
+    /// Save the brain here when the run finishes (a failed or interrupted run leaves the file
+    /// as it was, unless --save-partial-brain).
+    #[arg(long, value_name = "PATH")]
+    save_brain: Option<PathBuf>,
+    /// With --save-brain: save the brain also when the run fails or is interrupted.
+    #[arg(long, requires = "save_brain")]
+    save_partial_brain: bool,
+    /// Write the report (experiment fields and latency percentiles) as JSON here; a failed run
+    /// writes one too, with its outcome and what is known.
+    #[arg(long, value_name = "PATH")]
+    report: Option<PathBuf>,
+    /// The configuration.
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Network description instead of the shipped Table III file.
+    #[arg(long, value_name = "PATH")]
+    network: Option<PathBuf>,
+    /// Start the part of a graph across hosts that runs on this host (its `[[host]]` name).
+    #[arg(long, value_name = "NAME")]
+    host: Option<String>,
+    /// The zenoh bridge.
+    #[command(flatten)]
+    bridge: BridgeArgs,
+    /// Do not start the graph's zenoh bridge.
+    #[arg(long)]
+    no_bridge: bool,
+    /// iceoryx2 prefix of the run: graphs under different prefixes never see each other.
+    #[arg(long, default_value = defaults::PREFIX)]
+    prefix: String,
+    /// Keep the run's files (configuration, summaries) in this directory.
+    #[arg(long, value_name = "DIR")]
+    run_dir: Option<PathBuf>,
+    /// Processes poll their inputs continuously (yielding the core between polls) instead of
+    /// blocking: the lowest latency, at the price of every core the machine has.
+    #[arg(long)]
+    spin: bool,
+    #[arg(
+        long,
+        help = format!(
+            "Wall clock: processes wake this long before their next input is due and poll (yielding) until it \
+             arrives, µs; 0: always block [default: {} with the wall clock, 0 with lockstep]",
+            defaults::WALL_PREWAKE_US
+        )
+    )]
+    prewake_us: Option<u64>,
+    /// Sampling period of the training time series, s.
+    #[arg(long, default_value_t = defaults::SAMPLE_EVERY_S)]
+    sample_every_s: f64,
+    /// A process not ready after this long is a failure, s.
+    #[arg(long, default_value_t = READY_TIMEOUT_S)]
+    ready_timeout_s: f64,
+    /// A process that receives nothing for this long gives up, s.
+    #[arg(long, default_value_t = IDLE_TIMEOUT_S)]
+    idle_timeout_s: f64,
+    /// A running process that publishes no statistics for this long (they come every second)
+    /// is stalled: the run stops and names it, s (0: never).
+    #[arg(long, default_value_t = STALL_TIMEOUT_S)]
+    stall_timeout_s: f64,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Runs `tct launch`; the exit code tells the outcome (0 finished, 2 degraded, 130 interrupted,
+/// 1 failed).
+pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
+    let cfg = a.config.load()?;
+    let wall = a.clock == Clock::Wall;
+    let report_out = JsonOut::check(a.report, "--report")?;
+    if let Some(p) = &a.save_brain {
+        output::check_writable(p, "--save-brain")?;
+    }
+    if !(a.ready_timeout_s > 0.0 && a.ready_timeout_s.is_finite()) {
+        bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
+    }
+    let opts = a.bridge.apply(LaunchOptions {
+        graph: a.graph,
+        gateway: a.gateway,
+        robot: a.robot,
+        stop_at_target: false,
+        bridge: !a.no_bridge,
+        host: a.host,
+        clock: a.clock,
+        train_s: a.train_s.unwrap_or(if wall { 0.0 } else { DEFAULT_TRAIN_S }),
+        until_catches: a.until_catches,
+        eval_trials: a.eval_trials.unwrap_or(if wall { 0 } else { DEFAULT_EVAL_TRIALS }),
+        load_brain: a.load_brain,
+        save_brain: a.save_brain,
+        network: a.network,
+        run_dir: a.run_dir,
+        spin: a.spin,
+        prewake_us: a.prewake_us.unwrap_or(if wall { defaults::WALL_PREWAKE_US } else { 0 }),
+        sample_every_s: a.sample_every_s,
+        quiet: a.quiet,
+        ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
+        idle_timeout_s: a.idle_timeout_s,
+        stall_timeout_s: a.stall_timeout_s,
+        save_partial_brain: a.save_partial_brain,
+        // The bridge options come from `a.bridge`; seed, length and prefix from here.
+        ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
+    });
+    let (report, outcome) = pipeline::run(&cfg, &opts)?;
+    if let Some(r) = &report {
+        report_out.write(r)?;
+        print_report(r);
+    }
+    Ok(match outcome {
+        Outcome::Finished => ExitCode::SUCCESS,
+        Outcome::Degraded => {
+            eprintln!("degraded: every process finished, but the robot link was lost during the run (exit code 2)");
+            ExitCode::from(2)
+        }
+        Outcome::Interrupted => {
+            eprintln!("interrupted: every process stopped cleanly");
+            ExitCode::from(130)
+        }
+        Outcome::Failed => {
+            eprintln!("error: the pipeline failed (see the messages above)");
+            ExitCode::FAILURE
+        }
+    })
+}
+
+/// Prints what the run gave: the experiment table, the run's or the host's figures, or what a
+/// failed run knows; then the timing table.
+fn print_report(r: &LaunchReport) {
+    match &r.run {
+        RunPart::Failed(f) => println!(
+            "TCT pipeline  seed {}  FAILED{}  (no summary from {})",
+            f.seed,
+            match (&f.last_phase, f.train_sim_s, f.catches) {
+                (Some(p), Some(t), Some(c)) => format!(" in {p} after {t:.0} s trained, {c} catches"),
+                (Some(p), None, Some(c)) => format!(" in {p}, {c} catches"),
+                _ => String::new(),
+            },
+            f.missing_summaries.join(", ")
+        ),
+        RunPart::Experiment(e) => print!("{}", report::table(e)),
+        RunPart::Run(f) => {
+            println!(
+                "TCT pipeline  seed {}  trained {:.0} s ({} catches)  frozen run {:.0} s ({} catches)  weights {}",
+                f.seed,
+                f.train_sim_s,
+                f.catches_during_training,
+                f.run_cycles as f64 * tct_interfaces::CYCLE_S,
+                f.run_catches,
+                f.weights_sha256
+            );
+            if let Some(l) = &f.link {
+                println!(
+                    "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {:.1} s without a connection, {} stale cycles, {} safety stops, {} bad frames ({} bytes skipped)",
+                    l.sent,
+                    l.answered,
+                    l.deadline_misses,
+                    l.connects,
+                    l.disconnects,
+                    l.outage_ms as f64 / 1000.0,
+                    l.stale_cycles,
+                    l.safety_stops,
+                    l.decode.rejected(),
+                    l.decode.skipped_bytes
+                );
+            }
+        }
+        RunPart::Host(h) => {
+            println!("TCT pipeline, host {}  ({})  seed {}", h.host, h.processes.join(", "), h.seed);
+            if let (Some(t), Some(c)) = (h.train_sim_s, h.catches_during_training) {
+                println!("trained {t:.0} s, {c} catches, {:.0}x real time", h.realtime_factor.unwrap_or(0.0));
+            }
+            for (phase, e) in h.evaluations.iter().flatten() {
+                println!(
+                    "{phase}: {} trials, mean catch time {:.1} s (sd {:.1}), {} timeouts",
+                    e.trials, e.mean_s, e.sd_s, e.timeouts
+                );
+            }
+            if let Some(sha) = &h.weights_sha256 {
+                println!(
+                    "weights {sha}  {}",
+                    h.weights_mv.as_ref().map(|w| serde_json::json!(w).to_string()).unwrap_or_default()
+                );
+            }
+        }
+    }
+    println!();
+    print!("{}", r.pipeline.table());
+}

@@ -1,0 +1,168 @@
+//! What a launch is asked to do ([`LaunchOptions`]), its defaults, and the checks of the options
+//! that need no graph.
+
+use anyhow::{Result, bail};
+use std::path::PathBuf;
+use std::time::Duration;
+use tct_interfaces::defaults;
+use tct_runtime::Clock;
+
+/// Which robot the gateway talks to: the gateway's own backend enum.
+pub use robot_gateway::process::Backend as GatewayBackend;
+
+/// A process not ready after this long is a failure, s (`--ready-timeout-s`).
+pub const READY_TIMEOUT_S: f64 = 60.0;
+
+/// A process that receives nothing for this long gives up, s (`--idle-timeout-s`).
+pub const IDLE_TIMEOUT_S: f64 = 60.0;
+
+/// A running process that publishes no statistics for this long is stalled, s
+/// (`--stall-timeout-s`): five of the processes' 1 s statistics periods.
+pub const STALL_TIMEOUT_S: f64 = 5.0;
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// Graph file (`None`: the default graph).
+    pub graph: Option<PathBuf>,
+    /// Gateway backend.
+    pub gateway: GatewayBackend,
+    /// The robot's address (hardware backend).
+    pub robot: Option<String>,
+    /// Hardware: end the run when the robot reports it is at its target.
+    pub stop_at_target: bool,
+    /// Run the graph's zenoh bridge (if the graph has one).
+    pub bridge: bool,
+    /// Robot id of the zenoh keys (`tct/<robot>/...`).
+    pub robot_id: String,
+    /// The graph's host this launch starts (`None`: the graph has one host).
+    pub host: Option<String>,
+    /// Where the bridge's zenoh session listens (empty: what the graph says).
+    pub zenoh_listen: Vec<String>,
+    /// Whom it connects to (empty: what the graph says).
+    pub zenoh_connect: Vec<String>,
+    /// The bridge's zenoh configuration file (default: the graph's).
+    pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with the certificates in this directory (default: the graph's).
+    pub tls_dir: Option<PathBuf>,
+    /// Across hosts: how long the gateway's host waits for the others, s.
+    pub host_wait_s: f64,
+    /// Let the bridge reach beyond loopback without mutual TLS and the access-control policy;
+    /// the graph's `zenoh_config` and `tls_dir` are then not used.
+    pub insecure: bool,
+    /// Clock.
+    pub clock: Clock,
+    /// Seed.
+    pub seed: u64,
+    /// Training, simulated s.
+    pub train_s: f64,
+    /// Stop training after this many catches.
+    pub until_catches: Option<u64>,
+    /// Evaluation trials per condition (0: none).
+    pub eval_trials: usize,
+    /// Frozen run at the end, s (simulated with the lockstep clock, real with the wall clock).
+    pub duration_s: f64,
+    /// Start from this brain.
+    pub load_brain: Option<PathBuf>,
+    /// Save the brain here.
+    pub save_brain: Option<PathBuf>,
+    /// Network file.
+    pub network: Option<PathBuf>,
+    /// iceoryx2 prefix.
+    pub prefix: String,
+    /// Directory for the run's files (default: a new temporary directory, removed afterwards).
+    pub run_dir: Option<PathBuf>,
+    /// Spin instead of blocking.
+    pub spin: bool,
+    /// Pre-wake before an expected input, µs (wall clock).
+    pub prewake_us: u64,
+    /// Training time-series sampling, s.
+    pub sample_every_s: f64,
+    /// No progress bar.
+    pub quiet: bool,
+    /// A process that has not announced itself after this long is a failure.
+    pub ready_timeout: Duration,
+    /// A process that receives nothing for this long gives up, s.
+    pub idle_timeout_s: f64,
+    /// A running process that has published no statistics for this long is stalled: the run
+    /// stops and names it, s (0: never).
+    pub stall_timeout_s: f64,
+    /// Copy the brain to `save_brain` also when the run did not finish.
+    pub save_partial_brain: bool,
+}
+
+impl LaunchOptions {
+    /// A wall-clock run of `duration_s` of the default one-host graph with the simulated robot:
+    /// no training, no evaluation, no bridge, no files, quiet, every other option at its
+    /// default. `tct launch`, the benches and `tct table5` start from it and change what they
+    /// need.
+    pub fn wall_run(seed: u64, duration_s: f64, prefix: String) -> LaunchOptions {
+        LaunchOptions {
+            graph: None,
+            gateway: GatewayBackend::Sim,
+            robot: None,
+            stop_at_target: false,
+            bridge: false,
+            robot_id: defaults::ROBOT_ID.into(),
+            host: None,
+            zenoh_listen: Vec::new(),
+            zenoh_connect: Vec::new(),
+            zenoh_config: None,
+            tls_dir: None,
+            host_wait_s: defaults::HOST_WAIT_S,
+            insecure: false,
+            clock: Clock::Wall,
+            seed,
+            train_s: 0.0,
+            until_catches: None,
+            eval_trials: 0,
+            duration_s,
+            load_brain: None,
+            save_brain: None,
+            network: None,
+            prefix,
+            run_dir: None,
+            spin: false,
+            prewake_us: defaults::WALL_PREWAKE_US,
+            sample_every_s: defaults::SAMPLE_EVERY_S,
+            quiet: true,
+            ready_timeout: Duration::from_secs_f64(READY_TIMEOUT_S),
+            idle_timeout_s: IDLE_TIMEOUT_S,
+            stall_timeout_s: STALL_TIMEOUT_S,
+            save_partial_brain: false,
+        }
+    }
+
+    /// Refuses options that cannot make a run, before anything starts.
+    pub fn check(&self) -> Result<()> {
+        if !(self.host_wait_s > 0.0 && self.host_wait_s.is_finite()) {
+            bail!("--host-wait-s must be > 0");
+        }
+        if !(self.train_s >= 0.0 && self.train_s.is_finite() && self.duration_s >= 0.0 && self.duration_s.is_finite()) {
+            bail!("--train-s and --duration-s must be finite and >= 0");
+        }
+        if !(self.sample_every_s > 0.0) {
+            bail!("--sample-every-s must be > 0");
+        }
+        if !(self.ready_timeout > Duration::ZERO && self.idle_timeout_s >= 0.0 && self.stall_timeout_s >= 0.0) {
+            bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
+        }
+        if self.train_s == 0.0 && self.eval_trials == 0 && self.duration_s == 0.0 {
+            bail!("nothing to run: give --train-s, --eval-trials or --duration-s");
+        }
+        if self.gateway == GatewayBackend::Hardware {
+            if self.clock != Clock::Wall {
+                bail!("--gateway hardware runs on the wall clock: add --clock wall");
+            }
+            if self.robot.is_none() {
+                bail!("--gateway hardware needs --robot HOST:PORT");
+            }
+            if self.train_s > 0.0 || self.eval_trials > 0 || self.duration_s == 0.0 {
+                bail!("--gateway hardware drives a trained brain for --duration-s; it does not train or evaluate");
+            }
+        } else if self.robot.is_some() {
+            bail!("--robot is for --gateway hardware");
+        }
+        Ok(())
+    }
+}

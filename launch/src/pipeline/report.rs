@@ -1,0 +1,179 @@
+//! What a launch reports (`--report`): how it ended, the experiment's part (from the processes'
+//! typed results, `tct_experiment::pipeline_result`), and the timing.
+
+use super::graph::HostPlan;
+use super::options::{GatewayBackend, LaunchOptions};
+use super::timing::TimingReport;
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::path::Path;
+use tct_brain::process::BrainResult;
+use tct_experiment::config::ExperimentConfig;
+use tct_experiment::experiment::ExperimentReport;
+use tct_experiment::pipeline_result::{self, HostFields, HostRun, RunFields, RunResult};
+use tct_interfaces::msg::ProcessKind;
+use tct_runtime::summary::Summary;
+
+use robot_gateway::process::GatewayResult;
+
+/// What a launch ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every process finished its work.
+    Finished,
+    /// Every process finished, but the robot link was lost during the run (hardware).
+    Degraded,
+    /// Stopped by SIGINT/SIGTERM; every process stopped cleanly.
+    Interrupted,
+    /// A process failed.
+    Failed,
+}
+
+impl Outcome {
+    /// Its name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Finished => "finished",
+            Outcome::Degraded => "degraded",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Failed => "failed",
+        }
+    }
+}
+
+/// What a run that failed before every process wrote its summary knows.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedFields {
+    /// Seed.
+    pub seed: u64,
+    /// The processes that wrote no summary (killed, or failed before the end).
+    pub missing_summaries: Vec<String>,
+    /// The phase the gateway last reported.
+    pub last_phase: Option<String>,
+    /// Simulated training time reached, s, as the gateway last reported it.
+    pub train_sim_s: Option<f64>,
+    /// Catches since the gateway started, as it last reported them.
+    pub catches: Option<u64>,
+    /// Whole wall time, s.
+    pub wall_s: f64,
+}
+
+/// The experiment part of the report.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum RunPart {
+    /// Evaluations ran: the same fields as `tct experiment --json`.
+    Experiment(Box<ExperimentReport>),
+    /// No evaluation.
+    Run(Box<RunFields>),
+    /// One host of a graph across hosts.
+    Host(Box<HostFields>),
+    /// The run failed before every process wrote its summary.
+    Failed(Box<FailedFields>),
+}
+
+impl From<RunResult> for RunPart {
+    fn from(r: RunResult) -> RunPart {
+        match r {
+            RunResult::Experiment(e) => RunPart::Experiment(e),
+            RunResult::Run(f) => RunPart::Run(f),
+        }
+    }
+}
+
+/// The `--report` JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct LaunchReport {
+    /// Experiment fields.
+    #[serde(flatten)]
+    pub run: RunPart,
+    /// How the launch ended: finished, degraded, interrupted or failed.
+    pub outcome: String,
+    /// Why it failed or is degraded.
+    pub failure: Option<String>,
+    /// Graph name.
+    pub graph: String,
+    /// Gateway backend.
+    pub gateway: GatewayBackend,
+    /// iceoryx2 prefix.
+    pub prefix: String,
+    /// Timing.
+    pub pipeline: TimingReport,
+}
+
+impl LaunchReport {
+    /// A report of `run` under the options `o`, ended with `outcome`.
+    pub fn new(o: &LaunchOptions, plan: &HostPlan, run: RunPart, outcome: Outcome, timing: TimingReport) -> Self {
+        LaunchReport {
+            run,
+            outcome: outcome.name().into(),
+            failure: None,
+            graph: plan.graph.clone(),
+            gateway: o.gateway,
+            prefix: o.prefix.clone(),
+            pipeline: timing,
+        }
+    }
+}
+
+/// The summary `kind` wrote.
+pub fn summary_of(summaries: &[Summary], kind: ProcessKind) -> Result<&Summary> {
+    summaries.iter().find(|s| s.process == kind.name()).with_context(|| format!("no summary from {}", kind.name()))
+}
+
+/// The typed result of `kind`'s summary, read strictly (a missing or unknown field is an error
+/// naming the process); `None` when `kind` wrote no summary (it ran on another host).
+pub fn result_of<T: serde::de::DeserializeOwned>(summaries: &[Summary], kind: ProcessKind) -> Result<Option<T>> {
+    let Ok(s) = summary_of(summaries, kind) else { return Ok(None) };
+    serde_json::from_value(s.result.clone())
+        .map(Some)
+        .with_context(|| format!("reading the result in {}'s summary", kind.name()))
+}
+
+/// What the run of every process that wrote a summary makes: the experiment's fields when the
+/// gateway and the brain ran here, else this host's part of a graph across hosts.
+pub struct Finished<'a> {
+    /// The configuration.
+    pub cfg: &'a ExperimentConfig,
+    /// The options.
+    pub options: &'a LaunchOptions,
+    /// This host's part of the graph.
+    pub plan: &'a HostPlan,
+    /// Every summary.
+    pub summaries: &'a [Summary],
+    /// Where the brain process saved the brain.
+    pub brain: &'a Path,
+    /// The run options every host shares.
+    pub run_options: &'a str,
+    /// Whole wall time, s.
+    pub wall_s: f64,
+}
+
+impl Finished<'_> {
+    /// The report's experiment part.
+    pub fn run_part(&self) -> Result<RunPart> {
+        let o = self.options;
+        let gw: Option<GatewayResult> = result_of(self.summaries, ProcessKind::RobotGateway)?;
+        let brain: Option<BrainResult> = result_of(self.summaries, ProcessKind::TctBrain)?;
+        Ok(match (gw, brain) {
+            (Some(gw), Some(brain)) => {
+                pipeline_result::experiment_part(self.cfg, o.seed, o.eval_trials, gw, brain, self.brain, self.wall_s)?
+                    .into()
+            }
+            (gw, brain) => RunPart::Host(Box::new(HostFields::new(
+                self.cfg,
+                HostRun {
+                    host: &self.plan.host.name,
+                    processes: self.plan.local.iter().map(|k| k.name().to_string()).collect(),
+                    seed: o.seed,
+                    eval_trials: o.eval_trials,
+                    run_options: self.run_options,
+                    brain_file: o.save_brain.clone(),
+                    wall_s: self.wall_s,
+                },
+                gw,
+                brain,
+            ))),
+        })
+    }
+}

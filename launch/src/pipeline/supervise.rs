@@ -1,0 +1,361 @@
+//! One run of the graph: check, start, watch, stop, report.
+
+use super::cleanup::{clean_prefix, remove_dead_run_dirs, temp_run_dir};
+use super::graph::{CheckedGraph, Graph, HostPlan};
+use super::options::LaunchOptions;
+use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_options};
+use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
+use super::supervisor::{self, Running, describe};
+use super::timing::TimingReport;
+use crate::output;
+use anyhow::{Context, Result, bail};
+use nix::sys::signal::Signal;
+use robot_gateway::process::GatewayResult;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use tct_experiment::config::ExperimentConfig;
+use tct_interfaces::msg::{Phase, ProcessKind, ProcessStats};
+use tct_interfaces::services;
+use tct_runtime::summary::Summary;
+use tct_runtime::{Ipc, ipc, prefix_files};
+
+/// Runs the graph. Returns the report (when the processes got far enough to write one) and
+/// how the run ended.
+pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
+    cfg.validate()?;
+    let graph = Graph::load(o.graph.as_deref())?;
+    let plan = graph.plan(graph.host(o.host.as_deref())?);
+    if graph.multi_host() && !o.bridge {
+        bail!(
+            "graph {} spans hosts: its bridges carry the edges between them, so --no-bridge cannot be used",
+            graph.name
+        );
+    }
+    if o.bridge {
+        BridgeSession::of(o, &plan).check(&plan.host.name, o.insecure)?;
+    }
+    o.check()?;
+    prefix_files::check_prefix(&o.prefix).context("--prefix")?;
+    // SIGINT/SIGTERM are the launcher's from here on, under iceoryx2's own handler rather than
+    // replaced by it later (see `tct_runtime::signals`); the run watches
+    // `tct_runtime::signals::requested`.
+    tct_runtime::signals::install()?;
+    let alive = ipc::alive_nodes(&o.prefix)?;
+    if !alive.is_empty() {
+        bail!(
+            "another graph is running under the iceoryx2 prefix {:?} (nodes: {}); stop it or use --prefix",
+            o.prefix,
+            alive.join(", ")
+        );
+    }
+    // What a launch that died or was killed left behind. Said even with -q: it means an earlier
+    // run did not end cleanly.
+    let stale = clean_prefix(&o.prefix)?;
+    if stale.any() {
+        eprintln!("removed stale iceoryx2 resources under {:?}: {stale}", o.prefix);
+    }
+    for dir in remove_dead_run_dirs(&o.prefix) {
+        eprintln!("removed the run directory of a launcher that died: {}", dir.display());
+    }
+    let (run_dir, temp) = match &o.run_dir {
+        Some(d) => {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+            (d.clone(), false)
+        }
+        None => {
+            // Removed at the end of the run; if the launcher is killed first, by the next launch.
+            let d = temp_run_dir(std::process::id(), &o.prefix);
+            std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+            (d, true)
+        }
+    };
+    let config_path = run_dir.join("config.toml");
+    let config = cfg.to_toml()?;
+    std::fs::write(&config_path, &config).with_context(|| format!("writing {}", config_path.display()))?;
+    // The brain process always saves into the run directory; the launcher copies it to
+    // --save-brain only when the run finished, so a failed or interrupted run never replaces a
+    // good brain with a part-trained one unless asked (--save-partial-brain).
+    let brain_path = run_dir.join("brain.tctbrain");
+    let _ = std::fs::remove_file(&brain_path);
+    let files = RunFiles { dir: &run_dir, config: &config_path, brain: &brain_path, options: run_options(o, &config) };
+    let mut result = supervise(cfg, o, &graph, &plan, &files);
+    if let (Ok((report, outcome)), Some(dest)) = (&mut result, &o.save_brain)
+        && plan.local.contains(&ProcessKind::TctBrain)
+    {
+        let saved = keep_brain(&brain_path, dest, *outcome, o.save_partial_brain);
+        if let Some(r) = report
+            && let RunPart::Host(h) = &mut r.run
+            && !matches!(saved, Ok(true))
+        {
+            h.brain_file = None;
+        }
+        if let Err(e) = saved {
+            result = Err(e);
+        }
+    }
+    let cleaned = clean_prefix(&o.prefix);
+    if temp {
+        let _ = std::fs::remove_dir_all(&run_dir);
+    }
+    let (report, outcome) = result?;
+    cleaned?;
+    Ok((report, outcome))
+}
+
+/// Copies the brain the brain process saved to `dest` (via a temporary file and a rename, so
+/// `dest` is either the old file or the whole new one) when the run finished, or when `partial`
+/// asks for it; says what it did. Returns whether it copied.
+fn keep_brain(saved: &Path, dest: &Path, outcome: Outcome, partial: bool) -> Result<bool> {
+    let done = matches!(outcome, Outcome::Finished | Outcome::Degraded);
+    if !saved.is_file() {
+        eprintln!("no brain saved to {}: the brain process wrote none", dest.display());
+        return Ok(false);
+    }
+    if !done && !partial {
+        eprintln!(
+            "the brain was not saved to {}: the run did not finish (--save-partial-brain keeps a part-trained brain)",
+            dest.display()
+        );
+        return Ok(false);
+    }
+    let bytes = std::fs::read(saved).with_context(|| format!("reading {}", saved.display()))?;
+    output::replace_file(dest, |f| Ok(std::io::Write::write_all(f, &bytes)?))
+        .with_context(|| format!("saving the brain to {}", dest.display()))?;
+    if !done {
+        eprintln!("saved the part-trained brain to {} (--save-partial-brain)", dest.display());
+    }
+    Ok(true)
+}
+
+/// Where a launch keeps its files, and the run options every host of the graph must share.
+struct RunFiles<'a> {
+    dir: &'a Path,
+    config: &'a Path,
+    brain: &'a Path,
+    options: String,
+}
+
+fn supervise(
+    cfg: &ExperimentConfig,
+    o: &LaunchOptions,
+    graph: &CheckedGraph,
+    plan: &HostPlan,
+    files: &RunFiles<'_>,
+) -> Result<(Option<LaunchReport>, Outcome)> {
+    let start = Instant::now();
+    // Set by the handlers `run` installed.
+    let stop = tct_runtime::signals::requested;
+    let me = Ipc::new(&o.prefix, "tct-launch")?;
+    let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
+    let bar = output::progress_bar(o.quiet, o.train_s, "train s");
+    let context =
+        RunContext { options: o, graph, plan, config: files.config, brain: files.brain, run_options: &files.options };
+    let mut procs: Vec<Running> = Vec::new();
+    for node in plan.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
+        let summary = files.dir.join(format!("{}.json", node.kind.name()));
+        let _ = std::fs::remove_file(&summary);
+        let args = ProcessSettings::of(node, &context, summary.clone()).argv();
+        // Ctrl-C during the start: start nothing more, stop what runs.
+        if stop() {
+            supervisor::stop_all(&mut procs, STOP_GRACE)?;
+            bar.finish_and_clear();
+            return Ok((None, Outcome::Interrupted));
+        }
+        bar.set_prefix(format!("starting {}", node.kind.name()));
+        match supervisor::start(node, args, summary, o.ready_timeout) {
+            Ok(r) => procs.push(r),
+            Err(e) => {
+                supervisor::stop_all(&mut procs, STOP_GRACE)?;
+                bar.finish_and_clear();
+                if stop() {
+                    return Ok((None, Outcome::Interrupted));
+                }
+                return Err(e.context("starting the graph"));
+            }
+        }
+    }
+    let mut outcome = Outcome::Finished;
+    let mut failure: Option<String> = None;
+    let mut train_base: Option<f64> = None;
+    let mut last_phase = u8::MAX;
+    let mut aux_stopped = false;
+    let mut remote: BTreeMap<String, zenoh_bridge::Status> = BTreeMap::new();
+    // When each local pipeline process last showed a sign of life (its statistics, every
+    // second even when idle): a process that stops publishing while it runs is stalled. A
+    // process is watched from its first statistics on: before them it may rightly wait (the
+    // gateway of a graph across hosts waits for the other hosts before its first cycle).
+    let mut seen: BTreeMap<ProcessKind, Instant> = BTreeMap::new();
+    let mut last_gateway: Option<ProcessStats> = None;
+    let mut stopping_since: Option<Instant> = None;
+    while procs.iter().any(|p| p.status.is_none()) {
+        // The bridge serves the pipeline: once the five are gone, it is told to stop too.
+        if !aux_stopped && procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).all(|p| p.status.is_some())
+        {
+            aux_stopped = true;
+            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+                let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p.child.id() as i32), Signal::SIGINT);
+            }
+        }
+        if stop() && outcome == Outcome::Finished {
+            outcome = Outcome::Interrupted;
+            bar.set_prefix("stopping");
+            stop_graph(&mut procs, &mut stopping_since);
+        }
+        for (kind, status) in supervisor::reap(&mut procs)? {
+            // Auxiliary processes (the bridge) are stopped by the launcher itself once the
+            // pipeline is done, so for them a clean exit is enough.
+            let finished_ok = status.success()
+                && (!ProcessKind::PIPELINE.contains(&kind)
+                    || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
+                        .is_ok_and(|s| s.ended == "finished"));
+            if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {
+                let mut why = format!("{} stopped unexpectedly ({})", kind.name(), describe(status));
+                // A process that gives up waiting for its input is seldom the culprit: name the
+                // one that went quiet first.
+                if let Some(stalled) = stalled(&procs, &seen, STALL_HINT, Some(kind)) {
+                    why = format!("{stalled}; then {why}");
+                }
+                failure = Some(why);
+                outcome = Outcome::Failed;
+                stop_graph(&mut procs, &mut stopping_since);
+            }
+        }
+        while let Some(s) = stats_rx.try_recv()? {
+            let Some(kind) = ProcessKind::from_u8(s.process) else { continue };
+            if !plan.local.contains(&kind) {
+                let st = zenoh_bridge::Status::of(&s);
+                remote.insert(st.process.clone(), st);
+            } else if ProcessKind::PIPELINE.contains(&kind) {
+                seen.insert(kind, Instant::now());
+            }
+            if kind == ProcessKind::RobotGateway {
+                if s.phase != last_phase {
+                    last_phase = s.phase;
+                    bar.set_prefix(Phase::from_u8(s.phase).map_or("running", Phase::name).to_string());
+                }
+                if s.phase == Phase::Train as u8 {
+                    let base = *train_base.get_or_insert(s.sim_s);
+                    bar.set_position((s.sim_s - base).round() as u64);
+                }
+                let rtf = s.sim_s / start.elapsed().as_secs_f64().max(1e-9);
+                bar.set_message(format!("{} catches  {:.0}x real time  {} misses", s.catches, rtf, s.cycle_misses));
+                last_gateway = Some(s);
+            }
+        }
+        if o.stall_timeout_s > 0.0
+            && failure.is_none()
+            && outcome == Outcome::Finished
+            && let Some(why) = stalled(&procs, &seen, Duration::from_secs_f64(o.stall_timeout_s), None)
+        {
+            failure = Some(why);
+            outcome = Outcome::Failed;
+            stop_graph(&mut procs, &mut stopping_since);
+        }
+        // A process that does not stop within the grace period (stopped, hung) is killed, so
+        // the launcher never waits forever on it.
+        if stopping_since.is_some_and(|t| t.elapsed() > STOP_GRACE) {
+            supervisor::signal_all(&mut procs, Signal::SIGKILL);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    bar.finish_and_clear();
+    drop(stats_rx);
+    drop(me);
+    if let Some(f) = &failure {
+        eprintln!("error: {f}");
+    }
+    let summaries: Vec<Summary> = procs.iter().filter_map(|p| Summary::read(&p.summary).ok()).collect();
+    if summaries.len() < procs.len() {
+        // Somebody was killed or failed before writing its summary: the report says what is
+        // known, marked failed.
+        let missing = procs
+            .iter()
+            .filter(|p| !summaries.iter().any(|s| s.process == p.kind.name()))
+            .map(|p| p.kind.name().to_string())
+            .collect();
+        let gw = last_gateway.as_ref();
+        let run = RunPart::Failed(Box::new(FailedFields {
+            seed: o.seed,
+            missing_summaries: missing,
+            last_phase: gw.and_then(|g| Phase::from_u8(g.phase)).map(|p| p.name().to_string()),
+            train_sim_s: gw.filter(|g| g.phase == Phase::Train as u8).map(|g| g.sim_s - train_base.unwrap_or(0.0)),
+            catches: gw.map(|g| g.catches),
+            wall_s: start.elapsed().as_secs_f64(),
+        }));
+        let failure = failure.or_else(|| Some("a process wrote no summary".into()));
+        let timing = TimingReport::gather(o.clock.name(), &summaries);
+        let report = LaunchReport { failure, ..LaunchReport::new(o, plan, run, Outcome::Failed, timing) };
+        return Ok((Some(report), Outcome::Failed));
+    }
+    let outcome = if failure.is_some() { Outcome::Failed } else { outcome };
+    let run = Finished {
+        cfg,
+        options: o,
+        plan,
+        summaries: &summaries,
+        brain: files.brain,
+        run_options: &files.options,
+        wall_s: start.elapsed().as_secs_f64(),
+    }
+    .run_part()?;
+    let timing = TimingReport::gather(o.clock.name(), &summaries);
+    let mut report = LaunchReport { failure, ..LaunchReport::new(o, plan, run, outcome, timing) };
+    if report.pipeline.cycles == 0
+        && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
+    {
+        // The gateway runs on another host: its count, as it last reported it.
+        report.pipeline.cycles = gw.cycles;
+    }
+    report.pipeline.remote = remote;
+    let degraded =
+        result_of::<GatewayResult>(&summaries, ProcessKind::RobotGateway).ok().flatten().and_then(|g| g.degraded);
+    if let Some(why) = degraded
+        && outcome == Outcome::Finished
+    {
+        eprintln!("warning: degraded run: {why}");
+        report.outcome = Outcome::Degraded.name().into();
+        report.failure = Some(why);
+        return Ok((Some(report), Outcome::Degraded));
+    }
+    Ok((Some(report), outcome))
+}
+
+/// How long the processes have to stop after SIGINT before they are killed.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// When another process fails, one whose statistics are this much older than a second (their
+/// period) is named as the stalled one.
+const STALL_HINT: Duration = Duration::from_millis(1600);
+
+/// Tells every running process to stop (once); SIGCONT too, so a stopped one can hear it.
+fn stop_graph(procs: &mut [Running], since: &mut Option<Instant>) {
+    if since.is_none() {
+        *since = Some(Instant::now());
+        supervisor::signal_all(procs, Signal::SIGINT);
+        supervisor::signal_all(procs, Signal::SIGCONT);
+    }
+}
+
+/// The running pipeline process that has shown no sign of life for longer than `limit` (the
+/// quietest), other than `except`, described: stopped by a signal, or hung.
+fn stalled(
+    procs: &[Running],
+    seen: &BTreeMap<ProcessKind, Instant>,
+    limit: Duration,
+    except: Option<ProcessKind>,
+) -> Option<String> {
+    let (p, quiet) = procs
+        .iter()
+        .filter(|p| p.status.is_none() && Some(p.kind) != except)
+        .filter_map(|p| seen.get(&p.kind).map(|t| (p, t.elapsed())))
+        .filter(|(_, quiet)| *quiet > limit)
+        .max_by_key(|(_, quiet)| *quiet)?;
+    let state = match supervisor::proc_state(p.child.id()) {
+        Some('T' | 't') => "stopped by a signal (SIGSTOP or a debugger)",
+        Some('D') => "blocked in the kernel (uninterruptible sleep)",
+        Some('Z') => "exited",
+        _ => "hung: running but not making progress",
+    };
+    Some(format!("{} stalled: no statistics for {:.1} s, {state}", p.kind.name(), quiet.as_secs_f64()))
+}
