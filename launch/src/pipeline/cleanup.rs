@@ -104,7 +104,7 @@ mod tests {
         let longer = temp_run_dir(dead, &format!("{tag}x_"));
         let live = temp_run_dir(1, &tag);
         for d in [&mine, &longer, &live] {
-            std::fs::create_dir_all(d).unwrap();
+            std::fs::create_dir_all(d).expect("creating a run directory");
         }
         let removed = remove_dead_run_dirs(&tag);
         let left = [longer.is_dir(), live.is_dir(), mine.exists()];
