@@ -13,6 +13,8 @@
 //! - [`services`]: every service, its message type, publisher and subscribers.
 //! - [`robot_link`]: the framed TCP protocol between the host and the robot.
 //! - [`zenoh_keys`]: the zenoh key expressions.
+//! - [`wire`]: the zenoh wire format: a bridged payload (version byte + postcard) and the
+//!   status documents the bridge answers with.
 //! - [`seeds`]: `stream_seed` and the named generator streams.
 
 #![warn(missing_docs)]
@@ -24,6 +26,7 @@ pub mod seeds;
 pub mod services;
 pub mod stage_values;
 pub mod timing;
+pub mod wire;
 pub mod zenoh_keys;
 
 pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};

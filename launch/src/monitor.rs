@@ -7,9 +7,10 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 use tct_interfaces::msg::{BrainStats, Phase, RobotState};
+use tct_interfaces::wire::{BridgeStatus, Status, decode};
 use tct_interfaces::{GROUPS, Pathway, zenoh_keys};
 use zenoh::Wait;
-use zenoh_bridge::{BridgeStatus, Status, decode, zenoh_config};
+use zenoh_bridge::zenoh_config;
 
 /// What the brain reported last.
 #[derive(Debug, Clone, Serialize)]

@@ -118,11 +118,11 @@ fn malformed_payloads_on_every_bridged_key_are_counted_and_dropped() {
     let dir = tempfile::tempdir().expect("tempdir");
     let one = one_host(dir.path());
     // The keys the two bridges take in: robot_state (PC), motor (robot), process_stats (both).
-    let mut valid = zenoh_bridge::encode(&RobotState::default()).expect("encode");
+    let mut valid = tct_interfaces::wire::encode(&RobotState::default()).expect("encode");
     let mut payloads: Vec<(&str, Vec<u8>)> = Vec::new();
     for key in ["robot_state", "motor", "process_stats"] {
         if key == "motor" {
-            valid = zenoh_bridge::encode(&MotorFrame::default()).expect("encode");
+            valid = tct_interfaces::wire::encode(&MotorFrame::default()).expect("encode");
         }
         let mut wrong_version = valid.clone();
         wrong_version[0] = 7;
@@ -228,7 +228,7 @@ fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64
         while start.elapsed() < Duration::from_secs(120) {
             match robot_state.recv_timeout(Duration::from_millis(500)) {
                 Ok(Some(sample)) => {
-                    let Ok(state) = zenoh_bridge::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
+                    let Ok(state) = tct_interfaces::wire::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
                     seen2.fetch_add(1, Ordering::Relaxed);
                     if state.episode.stops() {
                         break;
@@ -237,7 +237,7 @@ fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64
                     m.velocity_cm_s = 40.0;
                     m.left_cm_s = 40.0;
                     m.right_cm_s = 40.0;
-                    motor.put(zenoh_bridge::encode(&m).expect("encode")).wait().expect("put");
+                    motor.put(tct_interfaces::wire::encode(&m).expect("encode")).wait().expect("put");
                     sent2.fetch_add(1, Ordering::Relaxed);
                 }
                 Ok(None) => {}

@@ -759,7 +759,7 @@ fn supervise(
     let mut train_base: Option<f64> = None;
     let mut last_phase = u8::MAX;
     let mut aux_stopped = false;
-    let mut remote: BTreeMap<String, zenoh_bridge::Status> = BTreeMap::new();
+    let mut remote: BTreeMap<String, tct_interfaces::wire::Status> = BTreeMap::new();
     // When each local pipeline process last showed a sign of life (its statistics, every
     // second even when idle): a process that stops publishing while it runs is stalled. A
     // process is watched from its first statistics on: before them it may rightly wait (the
@@ -803,7 +803,7 @@ fn supervise(
         while let Some(s) = stats_rx.try_recv()? {
             let Some(kind) = ProcessKind::from_u8(s.process) else { continue };
             if !plan.local.contains(&kind) {
-                let st = zenoh_bridge::Status::of(&s);
+                let st = tct_interfaces::wire::Status::of(&s);
                 remote.insert(st.process.clone(), st);
             } else if ProcessKind::PIPELINE.contains(&kind) {
                 seen.insert(kind, Instant::now());

@@ -43,7 +43,7 @@ pub struct TimingReport {
     /// Across hosts: the latest statistics of the other hosts' processes, as their bridges
     /// forwarded them (hops are measured where they arrive, so the hops into the other host
     /// are here).
-    pub remote: BTreeMap<String, zenoh_bridge::Status>,
+    pub remote: BTreeMap<String, tct_interfaces::wire::Status>,
     /// Deadline misses.
     pub misses: Misses,
     /// Every process's summary.

@@ -5,7 +5,7 @@
 //!   service whose producer runs on another host. A payload that does not decode is counted
 //!   and dropped; it never reaches a process.
 
-use crate::{BridgeStatus, Status, decode, encode};
+use crate::counters::update;
 use anyhow::Result;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
@@ -17,6 +17,7 @@ use tct_interfaces::msg::{
     SpikeCounts,
 };
 use tct_interfaces::services::ServiceSpec;
+use tct_interfaces::wire::{BridgeStatus, Status, decode, encode};
 use tct_runtime::{Ipc, Receiver, Sender};
 use zenoh::Wait;
 
@@ -90,9 +91,7 @@ impl Context<'_> {
     }
 
     fn count(&self, f: impl FnOnce(&mut BridgeStatus)) {
-        if let Ok(mut s) = self.status.lock() {
-            f(&mut s);
-        }
+        update(self.status, f);
     }
 }
 

@@ -115,7 +115,7 @@ fn steer(session: &zenoh::Session, robot: &str, stop: &AtomicBool) -> std::proce
             session.info().peers_zid().wait().next().is_some() || session.info().routers_zid().wait().next().is_some(),
         );
         let Ok(Some(sample)) = states.recv_timeout(Duration::from_millis(100)) else { continue };
-        let Ok(state) = zenoh_bridge::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
+        let Ok(state) = tct_interfaces::wire::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
         seen += 1;
         if state.episode.stops() {
             continue;
@@ -124,7 +124,7 @@ fn steer(session: &zenoh::Session, robot: &str, stop: &AtomicBool) -> std::proce
         m.velocity_cm_s = 40.0;
         m.left_cm_s = 40.0;
         m.right_cm_s = 40.0;
-        if motor.put(zenoh_bridge::encode(&m).expect("encode")).wait().is_ok() {
+        if motor.put(tct_interfaces::wire::encode(&m).expect("encode")).wait().is_ok() {
             sent += 1;
         }
     }

@@ -1,0 +1,79 @@
+//! The bridge's command line.
+
+use tct_runtime::CommonArgs;
+
+/// Command line of the process.
+#[derive(Debug, clap::Parser)]
+#[command(
+    name = "zenoh-bridge",
+    version,
+    args_override_self = true,
+    about = "Pipeline bridge: iceoryx2 services to zenoh, liveliness and status"
+)]
+pub struct Args {
+    /// Options every process takes.
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Robot id: the second chunk of every key (`tct/<robot>/...`).
+    #[arg(long, default_value = "tct")]
+    pub robot: String,
+    /// Where the zenoh session listens (repeatable), e.g. tcp/0.0.0.0:7447.
+    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Whom the zenoh session connects to (repeatable).
+    #[arg(long = "zenoh-connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// A zenoh configuration file (JSON5: access control, TLS) to start from.
+    #[arg(long = "zenoh-config", value_name = "PATH")]
+    pub zenoh_config: Option<std::path::PathBuf>,
+    /// Mutual TLS with the certificates in this directory (`tct tls-certs`), as a bridge.
+    #[arg(long = "tls-dir", value_name = "DIR")]
+    pub tls_dir: Option<std::path::PathBuf>,
+    /// This host's name in the graph.
+    #[arg(long, default_value = "local")]
+    pub host: String,
+    /// The pipeline processes of this host [default: all five].
+    #[arg(long, value_delimiter = ',', value_name = "PROCESS,...")]
+    pub processes: Vec<String>,
+    /// Services to forward to zenoh [default: what `tct monitor` shows].
+    #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
+    pub export: Option<Vec<String>>,
+    /// Services to take from zenoh into iceoryx2, each `SERVICE=N` or `SERVICE=N@HOST`: N
+    /// processes of this host subscribe to it (the host is ready once they are), and HOST
+    /// produces it (with per-host certificates, only HOST's bridge may put it).
+    #[arg(long = "import", value_delimiter = ',', value_name = "SERVICE=N[@HOST],...")]
+    pub imports: Vec<String>,
+    /// The gateway's host: forward nothing (so the gateway does not start) until these hosts
+    /// are ready.
+    #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
+    pub await_hosts: Vec<String>,
+    /// How long to wait for `--await-hosts`, s.
+    #[arg(long, default_value_t = 120.0)]
+    pub await_timeout_s: f64,
+    /// The run options of this half of the graph (`tct launch` passes them). The gateway's host
+    /// refuses to start with a host whose options differ; empty: no check.
+    #[arg(long, default_value = "")]
+    pub run_options: String,
+    /// Every host of the graph. Control messages (ready tokens, refusals, run options) are
+    /// taken only from these hosts' bridges; [default: this host alone, so a one-host graph takes
+    /// none from the network].
+    #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
+    pub graph_hosts: Vec<String>,
+    /// Open the zenoh session even when an endpoint reaches beyond loopback without mutual TLS
+    /// and the access-control policy (a warning says so on every start).
+    #[arg(long)]
+    pub insecure: bool,
+}
+
+impl Args {
+    /// The hosts whose bridges may send this bridge control messages: `--graph-hosts` but this
+    /// host.
+    pub fn other_hosts(&self) -> Vec<String> {
+        self.graph_hosts.iter().filter(|h| **h != self.host).cloned().collect()
+    }
+
+    /// Every host of the graph: `--graph-hosts`, or this host alone.
+    pub fn graph_hosts(&self) -> Vec<String> {
+        if self.graph_hosts.is_empty() { vec![self.host.clone()] } else { self.graph_hosts.clone() }
+    }
+}

@@ -1,0 +1,72 @@
+//! The zenoh session: its configuration (also what `tct monitor` and `tct launch` start from),
+//! and the bridge's own, checked before it opens.
+
+use crate::args::Args;
+use crate::plan::Plan;
+use crate::security;
+use anyhow::Result;
+use zenoh::Wait;
+
+/// An error of zenoh, with what the bridge was doing.
+pub fn zenoh_err(what: &'static str) -> impl Fn(zenoh::Error) -> anyhow::Error {
+    move |e| anyhow::anyhow!("zenoh {what}: {e}")
+}
+
+/// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
+/// multicast scouting, with the given endpoints.
+pub fn zenoh_config(
+    file: Option<&std::path::Path>,
+    mode: &str,
+    listen: &[String],
+    connect: &[String],
+) -> Result<zenoh::Config> {
+    let mut cfg = match file {
+        Some(p) => zenoh::Config::from_file(p).map_err(|e| anyhow::anyhow!("zenoh config {}: {e}", p.display()))?,
+        None => zenoh::Config::default(),
+    };
+    let set = |cfg: &mut zenoh::Config, k: &str, v: String| {
+        cfg.insert_json5(k, &v).map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {e}"))
+    };
+    // A file that names its mode (launch/zenoh/monitor.json5: client) keeps it.
+    if file.is_none() || cfg.get_json("mode").map_or(true, |m| m == "null") {
+        set(&mut cfg, "mode", format!("{mode:?}"))?;
+    }
+    set(&mut cfg, "scouting/multicast/enabled", "false".into())?;
+    // zenoh's admin space (`@/**`: the session's links, peers and configuration) stays off,
+    // whatever a file says: nothing in the pipeline reads it.
+    set(&mut cfg, "adminspace/enabled", "false".into())?;
+    let default_listen = zenoh::Config::default().get_json("listen/endpoints").ok();
+    if !listen.is_empty() {
+        set(&mut cfg, "listen/endpoints", serde_json::to_string(listen)?)?;
+    } else if cfg.get_json("listen/endpoints").ok() == default_listen {
+        // zenoh's peer default, tcp/[::]:0, would open a plain-TCP port on every interface:
+        // listen only where told.
+        set(&mut cfg, "listen/endpoints", "[]".into())?;
+    }
+    if !connect.is_empty() {
+        set(&mut cfg, "connect/endpoints", serde_json::to_string(connect)?)?;
+    }
+    Ok(cfg)
+}
+
+/// The bridge's session configuration, checked before anything else exists: a bridge reachable
+/// from other machines needs mutual TLS and the access-control policy, or `--insecure` (then a
+/// warning says so). With this host's own certificate, its links take each input only from its
+/// producing host.
+pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
+    let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
+    if let Some(dir) = &args.tls_dir
+        && security::apply_bridge_tls(&mut cfg, dir, &args.host)?
+    {
+        security::bind_hosts(&mut cfg, &args.robot, &args.graph_hosts(), &plan.bound_imports()?)?;
+    }
+    if let security::Exposure::Insecure { exposed, missing } = security::check_exposure(&cfg, args.insecure)? {
+        eprintln!("zenoh-bridge: {}", security::insecure_warning(&exposed, &missing));
+    }
+    Ok(cfg)
+}
+
+/// Opens a session.
+pub fn open(cfg: zenoh::Config) -> Result<zenoh::Session> {
+    zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+}
