@@ -58,30 +58,40 @@ pub fn shm_files(prefix: &str) -> Vec<String> {
 
 /// Starts `tct` with `args`, output captured.
 pub fn spawn_tct(args: &[&str]) -> Child {
-    Command::new(bin("tct"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn tct")
+    spawn_captured(Command::new(bin("tct")).args(args))
 }
 
-/// Waits for `child` at most `limit`; kills it and panics when the limit passes (the hard
+/// Starts `cmd` with no standard input and its output captured.
+fn spawn_captured(cmd: &mut Command) -> Child {
+    let child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn();
+    child.unwrap_or_else(|e| panic!("spawn {cmd:?}: {e}"))
+}
+
+/// Waits for `child` at most `limit` (`wait-timeout`), reading its piped output meanwhile so a
+/// chatty child never blocks on a full pipe; kills it and panics when the limit passes (the hard
 /// timeout of every pipeline test).
 pub fn wait_with_timeout(mut child: Child, limit: Duration) -> Output {
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("try_wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if start.elapsed() > limit {
+    use wait_timeout::ChildExt;
+    let stdout = child.stdout.take().map(read_all);
+    let stderr = child.stderr.take().map(read_all);
+    let collect = |r: Option<std::thread::JoinHandle<Vec<u8>>>| r.map_or_else(Vec::new, |t| t.join().expect("reader"));
+    match child.wait_timeout(limit).expect("wait") {
+        Some(status) => Output { status, stdout: collect(stdout), stderr: collect(stderr) },
+        None => {
             let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!("timed out after {limit:?}; stderr:\n{}", String::from_utf8_lossy(&out.stderr));
+            let _ = child.wait();
+            panic!("timed out after {limit:?}; stderr:\n{}", String::from_utf8_lossy(&collect(stderr)));
         }
-        std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Reads `from` to its end on a thread of its own.
+fn read_all(mut from: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<Vec<u8>> {
+    std::thread::spawn(move || {
+        let mut all = Vec::new();
+        let _ = from.read_to_end(&mut all);
+        all
+    })
 }
 
 /// Runs `tct` with a hard timeout.
@@ -162,15 +172,7 @@ impl TwoHosts {
 
     /// Starts `tct args` on host `ns`, output captured.
     pub fn spawn_tct(&self, ns: &str, args: &[&str]) -> Child {
-        Command::new("ip")
-            .args(["netns", "exec", ns])
-            .arg(bin("tct"))
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn ip netns exec tct")
+        spawn_captured(Command::new("ip").args(["netns", "exec", ns]).arg(bin("tct")).args(args))
     }
 
     /// Runs `tct args` on host `ns` with a hard timeout.
@@ -297,10 +299,12 @@ impl Emulator {
         }
     }
 
-    /// Stops it with SIGINT, as a user would, and waits for it.
+    /// Stops it with SIGINT, as a user would, and waits for it (at most 30 s, then it is killed).
     pub fn stop(mut self) {
+        use wait_timeout::ChildExt;
         signal(self.child.id() as i32, nix::sys::signal::Signal::SIGINT);
-        let _ = self.child.wait();
+        let stopped = self.child.wait_timeout(Duration::from_secs(30)).expect("wait");
+        assert!(stopped.is_some(), "the emulator did not stop on SIGINT within 30 s");
     }
 
     /// Everything it printed so far.
@@ -321,14 +325,74 @@ pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("json written")).expect("valid json")
 }
 
-/// Waits until the graph under `prefix` runs (its gateway exists), then `settle` more; panics if
-/// the launcher exits first or nothing starts within 60 s.
-pub fn wait_until_running(prefix: &str, child: &mut Child, settle: Duration) {
+/// Waits until the graph under `prefix` runs (its gateway exists), then `settle` more; panics,
+/// with what the launchers said, if one of `launchers` exits first or nothing starts within 120 s.
+pub fn wait_until_running(prefix: &str, launchers: &mut [&mut Child], settle: Duration) {
     let start = Instant::now();
     while process_pids("robot-gateway", prefix).is_empty() {
-        assert!(child.try_wait().expect("try_wait").is_none(), "launcher exited early");
-        assert!(start.elapsed() < Duration::from_secs(60), "graph did not start");
-        std::thread::sleep(Duration::from_millis(50));
+        for l in launchers.iter_mut() {
+            if l.try_wait().expect("try_wait").is_some() {
+                let mut e = String::new();
+                let _ = l.stderr.take().map(|mut s| std::io::Read::read_to_string(&mut s, &mut e));
+                panic!("a launcher exited before the graph under {prefix} ran: {e}");
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "the graph under {prefix} did not start");
+        std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(settle);
+}
+
+/// The launch arguments of a lockstep training under prefix `p` that runs until it is stopped
+/// (100 000 simulated s, no evaluation), without the bridge.
+pub fn long_training(p: &str) -> Vec<&str> {
+    vec!["launch", "--no-bridge", "--prefix", p, "--train-s", "100000", "--eval-trials", "0", "-q"]
+}
+
+/// Runs `tct launch --no-bridge` under prefix `p` with the run options `run`, reporting to
+/// `report`; it must finish (exit 0). Returns the report.
+pub fn one_host_run(p: &str, run: &[&str], report: &std::path::Path) -> serde_json::Value {
+    let r = report.to_str().expect("utf8");
+    let mut args = vec!["launch", "--no-bridge", "--prefix", p, "--report", r];
+    args.extend(run);
+    let out = tct_timeout(&args, Duration::from_secs(300));
+    assert_eq!(code(out.status), 0, "tct {args:?}: {}", stderr(&out));
+    read_json(report)
+}
+
+/// Runs `tct experiment` with the run options `run`, writing its JSON to `json`; it must exit 0.
+/// Returns the JSON.
+pub fn experiment_run(run: &[&str], json: &std::path::Path) -> serde_json::Value {
+    let mut args = vec!["experiment", "--json", json.to_str().expect("utf8")];
+    args.extend(run);
+    let out = tct_timeout(&args, Duration::from_secs(300));
+    assert_eq!(code(out.status), 0, "tct {args:?}: {}", stderr(&out));
+    read_json(json)
+}
+
+/// Checks a monitor snapshot of a graph that is training: the five pipeline processes are alive
+/// and have handled cycles, the cycle counter moved during the window, the brain trains.
+pub fn assert_the_pipeline_trains(snap: &serde_json::Value) {
+    let names = alive(snap);
+    for p in ["robot-gateway", "sensor-ingest", "dopamine", "tct-brain", "motor-command"] {
+        assert!(names.iter().any(|n| n == p), "{p} not alive: {names:?}");
+        let st = &snap["processes"][p];
+        assert!(st["cycles"].as_u64().is_some_and(|c| c > 0), "{p}: {st}");
+    }
+    assert!(snap["cycle_rate_hz"].as_f64().is_some_and(|r| r > 0.0), "{snap}");
+    assert_eq!(snap["brain"]["phase"], "train");
+}
+
+/// What an intruder steering the robot answers a robot state with: a valid motor command for
+/// that cycle, full speed ahead.
+pub fn full_speed_ahead(state: &tct_interfaces::msg::RobotState) -> tct_interfaces::msg::MotorFrame {
+    let mut m = tct_interfaces::msg::MotorFrame {
+        header: state.header,
+        episode: state.episode,
+        ..tct_interfaces::msg::MotorFrame::default()
+    };
+    m.velocity_cm_s = 40.0;
+    m.left_cm_s = 40.0;
+    m.right_cm_s = 40.0;
+    m
 }

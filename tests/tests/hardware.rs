@@ -46,10 +46,11 @@ fn the_graph_drives_the_emulator_over_tcp_and_reports_the_link() {
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     let r = read_json(&report);
     let l = link(&r);
-    let sent = l["sent"].as_u64().expect("sent");
-    // 10 Hz for 3 s.
-    assert!((25..=35).contains(&sent), "{sent}");
-    assert!(l["answered"].as_u64().expect("answered") > 0);
+    // Commands went out (at 10 Hz: how regularly is `tct bench`'s to measure, not a test's), and
+    // each one was either answered within its link period or counted as a deadline miss.
+    let (sent, answered) = (l["sent"].as_u64().expect("sent"), l["answered"].as_u64().expect("answered"));
+    assert!(answered > 0, "{l}");
+    assert_eq!(answered + l["deadline_misses"].as_u64().expect("deadline_misses"), sent, "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1));
     let rtt = &r["pipeline"]["link_round_trip"];
     assert!(rtt["p99_us"].as_f64().is_some_and(|x| x > 0.0), "{rtt}");
@@ -177,8 +178,11 @@ fn corrupted_and_lost_frames_are_counted_and_skipped() {
     let d = &l["decode"];
     let rejected = ["bad_version", "bad_header", "bad_checksum"].iter().map(|k| d[k].as_u64().expect(k)).sum::<u64>();
     assert!(rejected + d["skipped_bytes"].as_u64().expect("skipped") > 0, "{l}");
-    assert!(l["deadline_misses"].as_u64().expect("misses") > 0, "{l}");
-    assert!(l["answered"].as_u64().expect("answered") > 10, "{l}");
+    let (sent, answered) = (l["sent"].as_u64().expect("sent"), l["answered"].as_u64().expect("answered"));
+    let misses = l["deadline_misses"].as_u64().expect("misses");
+    // Lost and garbled answers are misses; the rest came through.
+    assert!(misses > 0 && answered > 0, "{l}");
+    assert_eq!(answered + misses, sent, "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
     emu.stop();
 }

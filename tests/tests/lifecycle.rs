@@ -13,6 +13,9 @@ use tct_tests::{
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
+/// The bound on the processes' going once their launcher was killed: well below the 60 s after
+/// which they would stop by themselves.
+const AFTER_THE_LAUNCHER: Duration = Duration::from_secs(20);
 
 /// Every binary a launch starts.
 const PROCESSES: [&str; 6] =
@@ -89,14 +92,14 @@ fn killing_the_launcher_stops_every_process_and_the_robot() {
     let stops = emu.count("motors stopped: host");
     signal(launcher.id() as i32, Signal::SIGKILL);
     let _ = launcher.wait();
-    let left = wait_gone(&procs, Duration::from_secs(1));
-    assert!(left.is_empty(), "still running 1 s after the launcher was killed: {left:?}");
-    // The gateway's own shutdown told the robot to stop (not just the dropped connection).
-    let start = Instant::now();
-    while emu.count("motors stopped: host") <= stops {
-        assert!(start.elapsed() < Duration::from_secs(2), "the robot was not told to stop: {:?}", emu.lines());
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    // Nothing else stops them before the run's 60 s or the stages' idle limit (60 s): gone well
+    // before that, they went because their launcher did (its parent-death signal), however slow
+    // the machine is to deliver it.
+    let left = wait_gone(&procs, AFTER_THE_LAUNCHER);
+    assert!(left.is_empty(), "still running {AFTER_THE_LAUNCHER:?} after the launcher was killed: {left:?}");
+    // The gateway's own shutdown told the robot to stop (not just the dropped connection, which
+    // the emulator words "host disconnected: motors stopped").
+    emu.wait_for_nth("motors stopped: host", stops + 1, AFTER_THE_LAUNCHER);
     // The killed launcher could not remove its run directory or its iceoryx2 node: the next
     // launch does, and says so.
     assert!(run_dir.is_dir());

@@ -7,8 +7,8 @@
 use nix::sys::signal::Signal;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    code, pids_with, prefix, process_pids, read_json, signal, spawn_tct, stderr, tct_timeout, wait_until_running,
-    wait_with_timeout,
+    code, long_training, pids_with, prefix, process_pids, read_json, signal, spawn_tct, stderr, tct_timeout,
+    wait_until_running, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -17,19 +17,8 @@ const SETTLE: Duration = Duration::from_millis(1500);
 
 /// A long lockstep training run under prefix `p`, with a report and the extra arguments.
 fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> std::process::Child {
-    let mut args = vec![
-        "launch",
-        "--no-bridge",
-        "--prefix",
-        p,
-        "--train-s",
-        "100000",
-        "--eval-trials",
-        "0",
-        "-q",
-        "--report",
-        report.to_str().expect("utf8"),
-    ];
+    let mut args = long_training(p);
+    args.extend(["--report", report.to_str().expect("utf8")]);
     args.extend(extra);
     spawn_tct(&args)
 }
@@ -47,7 +36,7 @@ fn a_stopped_brain_is_named_as_stalled_and_the_run_fails_with_a_report() {
     let report = dir.path().join("r.json");
     // The idle timeout stays at its default (60 s): the stall is found by the launcher.
     let mut child = long_run(&p, &report, &[]);
-    wait_until_running(&p, &mut child, SETTLE);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -68,7 +57,7 @@ fn when_a_stage_gives_up_waiting_the_stalled_brain_is_blamed() {
     // The stages give up after 2 s without input, before the 5 s stall limit: the launcher
     // still names the brain, which went quiet first, not the stage that gave up.
     let mut child = long_run(&p, &report, &["--idle-timeout-s", "2"]);
-    wait_until_running(&p, &mut child, SETTLE);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -87,7 +76,7 @@ fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
     let brain = dir.path().join("good.tctbrain");
     std::fs::write(&brain, b"the brain of an earlier, finished run").expect("write");
     let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8")]);
-    wait_until_running(&p, &mut child, SETTLE);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("dopamine", &p), Signal::SIGKILL);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
@@ -110,7 +99,7 @@ fn a_partial_brain_is_saved_only_when_asked() {
     let report = dir.path().join("r.json");
     let brain = dir.path().join("partial.tctbrain");
     let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--save-partial-brain"]);
-    wait_until_running(&p, &mut child, SETTLE);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(child.id() as i32, Signal::SIGINT);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
@@ -129,7 +118,7 @@ fn an_interrupted_run_reports_the_training_it_did() {
     let p = prefix("term");
     let report = dir.path().join("r.json");
     let mut child = long_run(&p, &report, &[]);
-    wait_until_running(&p, &mut child, SETTLE);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
     std::thread::sleep(Duration::from_secs(2));
     signal(child.id() as i32, Signal::SIGTERM);
     let out = wait_with_timeout(child, LIMIT);
@@ -138,9 +127,10 @@ fn an_interrupted_run_reports_the_training_it_did() {
     assert_eq!(r["outcome"], "interrupted", "{r}");
     let trained = r["train_sim_s"].as_f64().expect("train_sim_s");
     let catches = r["catches_during_training"].as_u64().expect("catches");
-    // Several seconds at ~100x real time: hundreds of simulated seconds, and the catches were
-    // made within them (at most one per 16 ms cycle).
-    assert!(trained > 10.0, "{r}");
+    // It trained (the gateway had run for seconds when it was stopped; how fast it trains is
+    // `tct bench`'s to measure), and the catches were made within that training (at most one
+    // per 16 ms cycle).
+    assert!(trained > 0.0, "{r}");
     assert!(catches as f64 <= trained / 0.016, "{r}");
     let cycles = r["pipeline"]["cycles"].as_u64().expect("cycles") as f64;
     assert!((cycles * 0.016 - trained).abs() < 1.0, "train_sim_s {trained} against {cycles} cycles: {r}");

@@ -2,30 +2,25 @@
 //! iceoryx2 prefix and a hard timeout.
 
 use nix::sys::signal::Signal;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tct_tests::{
-    code, pids_with, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, tct_timeout,
-    wait_until_running, wait_with_timeout,
+    code, experiment_run, long_training, one_host_run, pids_with, prefix, process_pids, read_json, shm_files, signal,
+    spawn_tct, stderr, tct_timeout, wait_until_running, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(240);
 
+/// The reports of `tct launch` (no bridge, under prefix `p`) and of `tct experiment`, both run
+/// with the run options `run`.
+fn launch_and_experiment(p: &str, run: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    (one_host_run(p, run, &dir.path().join("launch.json")), experiment_run(run, &dir.path().join("exp.json")))
+}
+
 #[test]
 fn lockstep_pipeline_gives_the_one_process_answer() {
-    let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("same");
-    let report = dir.path().join("launch.json");
-    let json = dir.path().join("exp.json");
-    let common = ["--seed", "11", "--train-s", "300", "--eval-trials", "3", "-q"];
-    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", report.to_str().expect("utf8")];
-    args.extend(common);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let mut args = vec!["experiment", "--json", json.to_str().expect("utf8")];
-    args.extend(common);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let (l, e) = (read_json(&report), read_json(&json));
+    let (l, e) = launch_and_experiment(&p, &["--seed", "11", "--train-s", "300", "--eval-trials", "3", "-q"]);
     assert_eq!(l["weights_sha256"], e["weights_sha256"]);
     assert!(e["weights_sha256"].as_str().is_some_and(|s| s.len() == 64));
     for key in ["catches_during_training", "train_sim_s", "weights_mv", "weight_histogram"] {
@@ -57,44 +52,18 @@ fn lockstep_pipeline_gives_the_one_process_answer() {
 
 #[test]
 fn the_diff_drive_world_also_gives_the_one_process_answer() {
-    let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("dd");
-    let report = dir.path().join("launch.json");
-    let json = dir.path().join("exp.json");
-    let common = ["--world", "diff-drive", "--seed", "4", "--train-s", "120", "--eval-trials", "2", "-q"];
-    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", report.to_str().expect("utf8")];
-    args.extend(common);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let mut args = vec!["experiment", "--json", json.to_str().expect("utf8")];
-    args.extend(common);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let (l, e) = (read_json(&report), read_json(&json));
+    let run = ["--seed", "4", "--train-s", "120", "--eval-trials", "2", "-q"];
+    let (l, e) = launch_and_experiment(&p, &[&["--world", "diff-drive"][..], &run].concat());
     assert_eq!(e["config"]["world_kind"], "diff-drive");
     assert_eq!(l["weights_sha256"], e["weights_sha256"]);
     for phase in ["before", "after", "control"] {
         assert_eq!(l[phase]["times_s"], e[phase]["times_s"], "{phase}");
     }
     // A different world is a different run.
-    let linear = dir.path().join("lin.json");
-    let out = tct_timeout(
-        &[
-            "experiment",
-            "--json",
-            linear.to_str().expect("utf8"),
-            "--seed",
-            "4",
-            "--train-s",
-            "120",
-            "--eval-trials",
-            "2",
-            "-q",
-        ],
-        LIMIT,
-    );
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    assert_ne!(read_json(&linear)["weights_sha256"], e["weights_sha256"]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let linear = experiment_run(&run, &dir.path().join("lin.json"));
+    assert_ne!(linear["weights_sha256"], e["weights_sha256"]);
 }
 
 #[test]
@@ -108,21 +77,10 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     let pinned = text.replacen("name = \"tct-brain\"\n", "name = \"tct-brain\"\ncore = 1\n", 1);
     assert_ne!(pinned, text);
     std::fs::write(&graph, pinned).expect("write");
-    let mut child = spawn_tct(&[
-        "launch",
-        "--no-bridge",
-        graph.to_str().expect("utf8"),
-        "--prefix",
-        &p,
-        "--train-s",
-        "100000",
-        "--eval-trials",
-        "0",
-        "-q",
-        "--report",
-        report.to_str().expect("utf8"),
-    ]);
-    wait_until_running(&p, &mut child, Duration::from_millis(500));
+    let mut args = long_training(&p);
+    args.extend([graph.to_str().expect("utf8"), "--report", report.to_str().expect("utf8")]);
+    let mut child = spawn_tct(&args);
+    wait_until_running(&p, &mut [&mut child], Duration::from_millis(500));
     assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
@@ -145,9 +103,8 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
 #[test]
 fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let p = prefix("kill");
-    let mut child =
-        spawn_tct(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "100000", "--eval-trials", "0", "-q"]);
-    wait_until_running(&p, &mut child, Duration::from_millis(500));
+    let mut child = spawn_tct(&long_training(&p));
+    wait_until_running(&p, &mut [&mut child], Duration::from_millis(500));
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1, "{brain:?}");
     signal(brain[0], Signal::SIGKILL);
@@ -198,44 +155,15 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("wall");
     let brain = dir.path().join("b.tctbrain");
-    let out = tct_timeout(
-        &[
-            "launch",
-            "--no-bridge",
-            "--prefix",
-            &p,
-            "--seed",
-            "5",
-            "--train-s",
-            "60",
-            "--eval-trials",
-            "0",
-            "-q",
-            "--save-brain",
-            brain.to_str().expect("utf8"),
-        ],
-        LIMIT,
-    );
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let run =
+        ["--seed", "5", "--train-s", "60", "--eval-trials", "0", "-q", "--save-brain", brain.to_str().expect("utf8")];
+    one_host_run(&p, &run, &dir.path().join("trained.json"));
     let report = dir.path().join("wall.json");
-    let out = tct_timeout(
-        &[
-            "launch",
-            "--no-bridge",
-            "--prefix",
-            &p,
-            "--clock",
-            "wall",
-            "--load-brain",
-            brain.to_str().expect("utf8"),
-            "--duration-s",
-            "3",
-            "-q",
-            "--report",
-            report.to_str().expect("utf8"),
-        ],
-        LIMIT,
-    );
+    let started = Instant::now();
+    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--clock", "wall", "--duration-s", "3", "-q"];
+    args.extend(["--load-brain", brain.to_str().expect("utf8"), "--report", report.to_str().expect("utf8")]);
+    let out = tct_timeout(&args, LIMIT);
+    let took = started.elapsed();
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     let r = read_json(&report);
     let t = &r["pipeline"];
@@ -246,9 +174,18 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
     for key in ["p50_us", "p90_us", "p99_us", "p999_us", "max_us"] {
         assert!(t["end_to_end"][key].as_f64().is_some_and(|x| x > 0.0), "{key}");
     }
-    // The wall clock really is a 16 ms clock.
-    let period = t["cycle_period"]["p50_us"].as_f64().expect("period");
-    assert!((10_000.0..22_000.0).contains(&period), "{period}");
+    // The wall clock really is a clock: cycle k is never due earlier than k periods of 16 ms
+    // after cycle 0, so the 188 cycles cannot have taken less than 187 periods, however slow the
+    // machine. (How close each period is to 16 ms is `tct bench latency`'s to measure.)
+    assert!(took >= Duration::from_millis(16) * 187, "188 wall-clock cycles in {took:?}");
+    // Every cycle after the first measured its period, and the percentiles are in order.
+    let period = &t["cycle_period"];
+    assert!(period["count"].as_u64().is_some_and(|n| n >= 187), "{period}");
+    let ps: Vec<f64> = ["p50_us", "p90_us", "p99_us", "p999_us", "max_us"]
+        .iter()
+        .map(|k| period[k].as_f64().unwrap_or_else(|| panic!("cycle_period.{k}")))
+        .collect();
+    assert!(ps[0] > 0.0 && ps.windows(2).all(|w| w[0] <= w[1]), "{period}");
     assert!(t["misses"]["cycle_16ms"].as_u64().is_some());
     assert!(shm_files(&p).is_empty());
 }

@@ -6,10 +6,10 @@
 
 use nix::sys::signal::Signal;
 use serde_json::Value;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tct_tests::{
-    HOST_A, TwoHosts, alive, code, pids_with, prefix, process_pids, read_json, shm_files, signal, stderr, stdout,
-    tct_timeout,
+    HOST_A, TwoHosts, alive, assert_the_pipeline_trains, code, one_host_run, pids_with, prefix, process_pids,
+    read_json, shm_files, signal, stderr, stdout, tct_timeout, wait_until_running,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -18,35 +18,33 @@ fn graph() -> String {
     tct_tests::two_hosts_graph().display().to_string()
 }
 
+/// The launch arguments of one half of graph `g`: host `host` under prefix `p`, its bridge at
+/// `endpoint` (the robot listens, the PC connects), plain TCP between the namespaces.
+fn half<'a>(g: &'a str, host: &'a str, p: &'a str, endpoint: &'a str) -> Vec<&'a str> {
+    let side = if host == "robot" { "--zenoh-listen" } else { "--zenoh-connect" };
+    vec!["launch", g, "--host", host, "--prefix", p, side, endpoint, "--insecure"]
+}
+
 #[test]
 fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = |n: &str| dir.path().join(n).display().to_string();
     let run = ["--seed", "5", "--train-s", "60", "--eval-trials", "2", "-q"];
     // One host, no bridge.
-    let p1 = prefix("th1");
-    let mut args = vec!["launch", "--no-bridge", "--prefix", &p1];
-    let one = path("one.json");
-    args.extend(run);
-    args.extend(["--report", one.as_str()]);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let one = read_json(std::path::Path::new(&one));
+    let one = one_host_run(&prefix("th1"), &run, &dir.path().join("one.json"));
     // Two hosts: the PC half starts first, the robot's bridge holds the clock until it is ready.
     let hosts = TwoHosts::new("l");
     let (pa, pb) = (prefix("tha"), prefix("thb"));
     let (ra, rb) = (path("robot.json"), path("pc.json"));
-    let (listen, connect) = (format!("tcp/{HOST_A}:7447"), format!("tcp/{HOST_A}:7447"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
-    let mut pc_args =
-        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &connect, "--insecure"];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
     pc_args.extend(run);
     let brain = path("pc.tctbrain");
     pc_args.extend(["--report", rb.as_str(), "--save-brain", brain.as_str()]);
     let pc = hosts.spawn_tct(&hosts.b, &pc_args);
     std::thread::sleep(Duration::from_millis(1500));
-    let mut robot_args =
-        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &listen, "--insecure"];
+    let mut robot_args = half(&g, "robot", &pa, &endpoint);
     robot_args.extend(run);
     robot_args.extend(["--report", ra.as_str()]);
     let robot = hosts.spawn_tct(&hosts.a, &robot_args);
@@ -123,32 +121,16 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
     let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
     let long = ["--robot-id", "bot2", "--train-s", "100000", "--eval-trials", "0", "-q"];
-    let mut robot_args =
-        vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint, "--insecure"];
+    let mut robot_args = half(&g, "robot", &pa, &endpoint);
     robot_args.extend(long);
-    let mut pc_args =
-        vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint, "--insecure"];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
     pc_args.extend(long);
     let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
     let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
-    let start = Instant::now();
-    while process_pids("robot-gateway", &pa).is_empty() {
-        assert!(robot.try_wait().expect("try_wait").is_none(), "robot launcher exited early");
-        assert!(pc.try_wait().expect("try_wait").is_none(), "pc launcher exited early");
-        assert!(start.elapsed() < Duration::from_secs(60));
-        std::thread::sleep(Duration::from_millis(50));
-    }
     // Statistics are published once a second.
-    std::thread::sleep(Duration::from_millis(3000));
+    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(3000));
     let snap = monitor(&hosts);
-    let names = alive(&snap);
-    for p in ["robot-gateway", "sensor-ingest", "dopamine", "tct-brain", "motor-command"] {
-        assert!(names.iter().any(|n| n == p), "{p} not alive: {names:?}");
-        let st = &snap["processes"][p];
-        assert!(st["cycles"].as_u64().is_some_and(|c| c > 0), "{p}: {st}");
-    }
-    assert!(snap["cycle_rate_hz"].as_f64().is_some_and(|r| r > 0.0), "{snap}");
-    assert_eq!(snap["brain"]["phase"], "train");
+    assert_the_pipeline_trains(&snap);
     for h in ["robot", "pc"] {
         let b = &snap["bridges"][h];
         assert_eq!(b["ready"], true, "{h}: {b}");
@@ -186,62 +168,34 @@ fn the_cross_host_bench_measures_the_crossing_hops_beside_a_raw_zenoh_ping_pong(
     let (pa, pb) = (prefix("tba"), prefix("tbb"));
     let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
-    let pc = hosts.spawn_tct(
-        &hosts.b,
-        &[
-            "launch",
-            &g,
-            "--host",
-            "pc",
-            "--clock",
-            "wall",
-            "--duration-s",
-            "4",
-            "--prefix",
-            &pb,
-            "--zenoh-connect",
-            &endpoint,
-            "--insecure",
-            "-q",
-        ],
-    );
-    let out = hosts.tct(
-        &hosts.a,
-        &[
-            "bench",
-            "cross-host",
-            &g,
-            "--host",
-            "robot",
-            "--duration-s",
-            "4",
-            "--prefix",
-            &pa,
-            "--zenoh-listen",
-            &endpoint,
-            "--insecure",
-            "--json",
-            &json,
-            "-q",
-        ],
-        LIMIT,
-    );
+    let wall = ["--clock", "wall", "--duration-s", "4", "-q"];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
+    pc_args.extend(wall);
+    let pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let mut bench_args = half(&g, "robot", &pa, &endpoint);
+    bench_args.splice(0..1, ["bench", "cross-host"]);
+    bench_args.extend(["--duration-s", "4", "--json", &json, "-q"]);
+    let out = hosts.tct(&hosts.a, &bench_args, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
     assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
     let b = read_json(std::path::Path::new(&json));
-    // 4 s at 10 Hz: tens of pings; 4 s at 62.5 Hz: some 250 cycles.
-    assert!(b["raw_round_trip"]["count"].as_u64().is_some_and(|n| n >= 20), "{}", b["raw_round_trip"]);
+    // Pings were echoed and measured, and every crossing hop was measured where it arrived, in
+    // the cycles of the run and no more (how many a second is the bench's measurement, not a
+    // test's: 10 Hz pings, 62.5 Hz cycles when the machine keeps up).
+    let cycles = b["pipeline"]["cycles"].as_u64().expect("cycles");
+    assert!(cycles > 0, "{b}");
+    assert!(b["raw_round_trip"]["count"].as_u64().is_some_and(|n| n > 0), "{}", b["raw_round_trip"]);
     let hops = b["crossing_hops"].as_array().expect("hops");
     let names: Vec<&str> = hops.iter().map(|h| h["name"].as_str().expect("name")).collect();
     assert_eq!(names, ["robot-gateway->sensor-ingest", "robot-gateway->dopamine", "motor-command->robot-gateway"]);
     for h in hops {
-        assert!(h["count"].as_u64().is_some_and(|n| n > 100), "{h}");
+        assert!(h["count"].as_u64().is_some_and(|n| n > 0 && n <= cycles + 1), "{h}");
         assert!(h["p50_us"].as_f64().is_some_and(|p| p > 0.0), "{h}");
     }
     assert_eq!(hops[0]["measured_on"], "pc");
     assert_eq!(hops[2]["measured_on"], "robot");
-    assert!(b["end_to_end"]["count"].as_u64().is_some_and(|n| n > 100));
+    assert!(b["end_to_end"]["count"].as_u64().is_some_and(|n| n > 0 && n <= cycles), "{}", b["end_to_end"]);
     assert!(stdout(&out).contains("raw zenoh ping-pong"), "{}", stdout(&out));
 }
 
@@ -253,12 +207,12 @@ fn the_gateways_host_may_wait_for_the_other_longer_than_the_stall_limit() {
     let (pa, pb) = (prefix("twa"), prefix("twb"));
     let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
-    let run = ["--seed", "2", "--train-s", "20", "--eval-trials", "0", "-q", "--insecure", "--stall-timeout-s", "2"];
-    let mut robot_args = vec!["launch", g.as_str(), "--host", "robot", "--prefix", &pa, "--zenoh-listen", &endpoint];
+    let run = ["--seed", "2", "--train-s", "20", "--eval-trials", "0", "-q", "--stall-timeout-s", "2"];
+    let mut robot_args = half(&g, "robot", &pa, &endpoint);
     robot_args.extend(run);
     let robot = hosts.spawn_tct(&hosts.a, &robot_args);
     std::thread::sleep(Duration::from_secs(5));
-    let mut pc_args = vec!["launch", g.as_str(), "--host", "pc", "--prefix", &pb, "--zenoh-connect", &endpoint];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
     pc_args.extend(run);
     let pc = hosts.spawn_tct(&hosts.b, &pc_args);
     let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);

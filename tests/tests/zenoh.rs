@@ -3,9 +3,10 @@
 
 use nix::sys::signal::Signal;
 use serde_json::Value;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tct_tests::{
-    alive, code, free_port, pids_with, prefix, process_pids, signal, spawn_tct, stderr, tct_timeout, wait_with_timeout,
+    alive, assert_the_pipeline_trains, code, free_port, pids_with, prefix, process_pids, read_json, signal, spawn_tct,
+    stderr, tct_timeout, wait_until_running, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -33,23 +34,10 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
         "0",
         "-q",
     ]);
-    let start = Instant::now();
-    while process_pids("robot-gateway", &p).is_empty() {
-        assert!(launcher.try_wait().expect("try_wait").is_none(), "launcher exited early");
-        assert!(start.elapsed() < Duration::from_secs(60));
-        std::thread::sleep(Duration::from_millis(50));
-    }
     // Statistics are published once a second.
-    std::thread::sleep(Duration::from_millis(2500));
+    wait_until_running(&p, &mut [&mut launcher], Duration::from_millis(2500));
     let snap = monitor(&endpoint, "bot7");
-    let names = alive(&snap);
-    for p in ["robot-gateway", "sensor-ingest", "dopamine", "tct-brain", "motor-command"] {
-        assert!(names.iter().any(|n| n == p), "{p} not alive: {names:?}");
-        let st = &snap["processes"][p];
-        assert!(st["cycles"].as_u64().is_some_and(|c| c > 0), "{p}: {st}");
-    }
-    assert!(snap["cycle_rate_hz"].as_f64().is_some_and(|r| r > 0.0), "{snap}");
-    assert_eq!(snap["brain"]["phase"], "train");
+    assert_the_pipeline_trains(&snap);
     assert_eq!(snap["brain"]["weights_mv"].as_object().map(|o| o.len()), Some(4));
     assert!(snap["robot_state"]["cycle"].as_u64().is_some_and(|c| c > 0));
     assert_eq!(snap["undecodable"].as_u64(), Some(0));
@@ -75,27 +63,12 @@ fn a_run_with_the_bridge_ends_by_itself() {
     let p = prefix("zend");
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let report = dir.path().join("r.json");
-    let out = tct_timeout(
-        &[
-            "launch",
-            "--prefix",
-            &p,
-            "--zenoh-listen",
-            &endpoint,
-            "--seed",
-            "3",
-            "--train-s",
-            "30",
-            "--eval-trials",
-            "1",
-            "-q",
-            "--report",
-            report.to_str().expect("utf8"),
-        ],
-        LIMIT,
-    );
+    let mut args =
+        vec!["launch", "--prefix", &p, "--zenoh-listen", &endpoint, "--report", report.to_str().expect("utf8")];
+    args.extend(["--seed", "3", "--train-s", "30", "--eval-trials", "1", "-q"]);
+    let out = tct_timeout(&args, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    let r = read_json(&report);
     assert_eq!(r["outcome"], "finished");
     assert_eq!(r["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
     assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");

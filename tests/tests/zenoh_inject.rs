@@ -11,7 +11,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 use tct_interfaces::msg::{MotorFrame, RobotState};
-use tct_tests::{code, free_port, prefix, read_json, spawn_tct, stderr, tct_timeout, wait_with_timeout};
+use tct_tests::{
+    code, free_port, full_speed_ahead, one_host_run, prefix, read_json, spawn_tct, stderr, wait_with_timeout,
+};
 use zenoh::Wait;
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -19,15 +21,7 @@ const RUN: [&str; 7] = ["--seed", "6", "--train-s", "40", "--eval-trials", "1", 
 
 /// The one-host answer of `RUN`.
 fn one_host(dir: &Path) -> Value {
-    let p = prefix("ione");
-    let report = dir.join("one.json");
-    let mut args = vec!["launch", "--no-bridge", "--prefix", &p];
-    args.extend(RUN);
-    let r = report.display().to_string();
-    args.extend(["--report", &r]);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    read_json(&report)
+    one_host_run(&prefix("ione"), &RUN, &dir.join("one.json"))
 }
 
 /// Both halves of a graph across two hosts on loopback, started (robot first).
@@ -198,6 +192,13 @@ impl Tls {
         vec!["--zenoh-config".into(), b, "--tls-dir".into(), c]
     }
 
+    /// [`two_hosts`] over mutual TLS with the access-control policy: `run` on both halves.
+    fn two_hosts(&self, tag: &str, run: &[&str], during: impl FnOnce(&str)) -> (Value, Value) {
+        let launch_args = self.launch_args();
+        let extra: Vec<&str> = launch_args.iter().map(String::as_str).collect();
+        two_hosts(self.dir.path(), tag, "tls", run, &extra, during)
+    }
+
     /// A peer session's config from `file`, with `role`'s certificate, connected to `endpoint`.
     fn session_config(&self, file: &Path, role: zenoh_bridge::security::Role, endpoint: &str) -> zenoh::Config {
         let mut cfg = zenoh_bridge::zenoh_config(Some(file), "peer", &[], &[endpoint.to_string()]).expect("config");
@@ -211,12 +212,10 @@ impl Tls {
 /// policy over mutual TLS; returns the two reports and how many it put and received.
 fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64, u64) {
     let tls = Tls::new();
-    let launch_args = tls.launch_args();
     let run = ["--seed", "7", "--train-s", "200", "--eval-trials", "0", "-q"];
-    let extra: Vec<&str> = launch_args.iter().map(String::as_str).collect();
     let (sent, seen) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sent2, seen2) = (sent.clone(), seen.clone());
-    let (robot, pc) = two_hosts(tls.dir.path(), tag, "tls", &run, &extra, |endpoint| {
+    let (robot, pc) = tls.two_hosts(tag, &run, |endpoint| {
         let file = if role == zenoh_bridge::security::Role::Monitor { &tls.monitor_cfg } else { &tls.bridge_cfg };
         let s = zenoh::open(tls.session_config(file, role, endpoint)).wait().expect("session");
         // It watches the robot state (allowed to a monitor) and answers each cycle with a
@@ -228,15 +227,14 @@ fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64
         while start.elapsed() < Duration::from_secs(120) {
             match robot_state.recv_timeout(Duration::from_millis(500)) {
                 Ok(Some(sample)) => {
-                    let Ok(state) = tct_interfaces::wire::decode::<RobotState>(&sample.payload().to_bytes()) else { continue };
+                    let Ok(state) = tct_interfaces::wire::decode::<RobotState>(&sample.payload().to_bytes()) else {
+                        continue;
+                    };
                     seen2.fetch_add(1, Ordering::Relaxed);
                     if state.episode.stops() {
                         break;
                     }
-                    let mut m = MotorFrame { header: state.header, episode: state.episode, ..MotorFrame::default() };
-                    m.velocity_cm_s = 40.0;
-                    m.left_cm_s = 40.0;
-                    m.right_cm_s = 40.0;
+                    let m = full_speed_ahead(&state);
                     motor.put(tct_interfaces::wire::encode(&m).expect("encode")).wait().expect("put");
                     sent2.fetch_add(1, Ordering::Relaxed);
                 }
@@ -276,13 +274,11 @@ fn a_monitoring_sessions_motor_commands_never_enter_the_graph_but_a_bridges_woul
 fn tls_monitors_coming_and_going_never_take_a_bridge_down() {
     use zenoh_bridge::security::Role;
     let tls = Tls::new();
-    let launch_args = tls.launch_args();
     let run = ["--seed", "8", "--train-s", "600", "--eval-trials", "0", "-q"];
-    let extra: Vec<&str> = launch_args.iter().map(String::as_str).collect();
     let (sessions, samples) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sessions2, samples2) = (sessions.clone(), samples.clone());
     let tag = "tlsgo";
-    let (robot, pc) = two_hosts(tls.dir.path(), tag, "tls", &run, &extra, |endpoint| {
+    let (robot, pc) = tls.two_hosts(tag, &run, |endpoint| {
         let start = std::time::Instant::now();
         let mut quiet = 0;
         // Alternately as a peer (it also links to the PC's bridge, learnt by gossip) and as a

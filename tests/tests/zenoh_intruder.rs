@@ -11,10 +11,10 @@
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tct_tests::{
-    HOST_A, TwoHosts, bin, code, free_port, pids_with, prefix, read_json, stderr, stdout, tct_timeout,
-    wait_with_timeout,
+    HOST_A, TwoHosts, bin, code, free_port, one_host_run, pids_with, prefix, read_json, stderr, stdout, tct_timeout,
+    wait_until_running, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -25,15 +25,11 @@ fn as_strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
 
-/// The weights of `RUN` on one host without a bridge: the undisturbed answer.
+/// The weights of `RUN` on one host without a bridge: the undisturbed answer (its report is
+/// `undisturbed.json` in `dir`).
 fn undisturbed(dir: &Path) -> String {
-    let p = prefix("iref");
-    let report = dir.join("undisturbed.json").display().to_string();
-    let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--report", &report];
-    args.extend(RUN);
-    let out = tct_timeout(&args, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let sha = read_json(Path::new(&report))["weights_sha256"].as_str().expect("weights").to_string();
+    let r = one_host_run(&prefix("iref"), &RUN, &dir.join("undisturbed.json"));
+    let sha = r["weights_sha256"].as_str().expect("weights").to_string();
     assert_eq!(sha.len(), 64);
     sha
 }
@@ -70,16 +66,69 @@ fn refused_total(bridge: &Value) -> u64 {
 
 /// Waits until `child` has started the graph's gateway (so the bridge is up), or panics.
 fn wait_for_gateway(child: &mut Child, prefix: &str) {
-    let start = Instant::now();
-    while tct_tests::process_pids("robot-gateway", prefix).is_empty() {
-        if child.try_wait().expect("try_wait").is_some() {
-            let mut e = String::new();
-            let _ = child.stderr.take().map(|mut s| std::io::Read::read_to_string(&mut s, &mut e));
-            panic!("the launcher exited early: {e}");
-        }
-        assert!(start.elapsed() < Duration::from_secs(120), "the gateway never started");
-        std::thread::sleep(Duration::from_millis(20));
+    wait_until_running(prefix, &mut [child], Duration::ZERO);
+}
+
+/// Both halves of the shipped two-host graph over mutual TLS (its zenoh_config,
+/// `launch/zenoh/bridge.json5`; the certificates given here) running `RUN`: the robot's on host
+/// a, listening, the PC's on host b; robot id `intr<n>`, prefixes `i<n>a` and `i<n>b`.
+struct TlsRun {
+    robot: Child,
+    pc: Child,
+    endpoint: String,
+    robot_id: String,
+    prefixes: [String; 2],
+    reports: [std::path::PathBuf; 2],
+}
+
+impl TlsRun {
+    /// Starts both halves with the certificates in `certs`; returns once the robot's gateway runs.
+    fn start(dir: &Path, hosts: &TwoHosts, certs: &Path, n: u8) -> TlsRun {
+        let endpoint = format!("tls/{HOST_A}:7447");
+        let g = tct_tests::two_hosts_graph().display().to_string();
+        let robot_id = format!("intr{n}");
+        let prefixes = [prefix(&format!("i{n}a")), prefix(&format!("i{n}b"))];
+        let reports = [dir.join("robot.json"), dir.join("pc.json")];
+        let certs = certs.display().to_string();
+        let half = |i: usize, host: &str, side: &str| -> Vec<String> {
+            let (p, report) = (prefixes[i].as_str(), reports[i].to_str().expect("utf8"));
+            let args = ["launch", &g, "--host", host, "--prefix", p, side, &endpoint, "--tls-dir", &certs];
+            let args = args.into_iter().chain(["--robot-id", &robot_id, "--report", report]).chain(RUN);
+            args.map(String::from).collect()
+        };
+        let (robot_args, pc_args) = (half(0, "robot", "--zenoh-listen"), half(1, "pc", "--zenoh-connect"));
+        let mut robot = hosts.spawn_tct(&hosts.a, &as_strs(&robot_args));
+        let pc = hosts.spawn_tct(&hosts.b, &as_strs(&pc_args));
+        wait_for_gateway(&mut robot, &prefixes[0]);
+        TlsRun { robot, pc, endpoint, robot_id, prefixes, reports }
     }
+
+    /// Waits for both halves, which must finish and leave no process running; returns the
+    /// robot's and the PC's reports.
+    fn finish(self) -> (Value, Value) {
+        let robot_out = wait_with_timeout(self.robot, LIMIT);
+        let pc_out = wait_with_timeout(self.pc, LIMIT);
+        let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+        assert_eq!(code(robot_out.status), 0, "{both}");
+        assert_eq!(code(pc_out.status), 0, "{both}");
+        let (ra, rb) = (read_json(&self.reports[0]), read_json(&self.reports[1]));
+        assert_eq!(ra["outcome"], "finished", "{both}");
+        assert_eq!(rb["outcome"], "finished", "{both}");
+        for p in &self.prefixes {
+            assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+        }
+        (ra, rb)
+    }
+}
+
+/// Only the graph's own messages crossed between the robot's half (report `ra`) and the PC's
+/// (`rb`): every motor command the robot took was the PC's, every robot state the PC took the
+/// robot's, and the robot dropped none.
+fn assert_only_the_graphs_own_messages_crossed(ra: &Value, rb: &Value) {
+    let (rbr, pbr) = (bridge(ra), bridge(rb));
+    assert_eq!(rbr["imported"]["motor"], pbr["exported"]["motor"], "{rbr}\n{pbr}");
+    assert_eq!(pbr["imported"]["robot_state"], rbr["exported"]["robot_state"], "{rbr}\n{pbr}");
+    assert_eq!(ra["pipeline"]["misses"]["dropped"], 0, "{}", ra["pipeline"]["misses"]);
 }
 
 #[test]
@@ -134,73 +183,23 @@ fn intruders_on_a_two_host_graph_over_tls_cannot_stop_or_steer_it() {
     let dir = tempfile::tempdir().expect("tempdir");
     let want = undisturbed(dir.path());
     let certs = certificates(dir.path());
-    let certs_s = certs.display().to_string();
     let hosts = TwoHosts::new("i");
-    let (pa, pb) = (prefix("i2a"), prefix("i2b"));
-    let endpoint = format!("tls/{HOST_A}:7447");
-    let g = tct_tests::two_hosts_graph().display().to_string();
-    let robot = "intr2";
-    let (ra, rb) =
-        (dir.path().join("robot.json").display().to_string(), dir.path().join("pc.json").display().to_string());
-    // The shipped graph's zenoh_config (launch/zenoh/bridge.json5); the certificates given here.
-    let mut robot_args = vec![
-        "launch",
-        &g,
-        "--host",
-        "robot",
-        "--prefix",
-        &pa,
-        "--zenoh-listen",
-        &endpoint,
-        "--tls-dir",
-        &certs_s,
-        "--robot-id",
-        robot,
-        "--report",
-        &ra,
-    ];
-    robot_args.extend(RUN);
-    let mut pc_args = vec![
-        "launch",
-        &g,
-        "--host",
-        "pc",
-        "--prefix",
-        &pb,
-        "--zenoh-connect",
-        &endpoint,
-        "--tls-dir",
-        &certs_s,
-        "--robot-id",
-        robot,
-        "--report",
-        &rb,
-    ];
-    pc_args.extend(RUN);
-    let mut robot_half = hosts.spawn_tct(&hosts.a, &robot_args);
-    let pc_half = hosts.spawn_tct(&hosts.b, &pc_args);
-    wait_for_gateway(&mut robot_half, &pa);
+    let run = TlsRun::start(dir.path(), &hosts, &certs, 2);
+    let (robot, endpoint) = (run.robot_id.as_str(), run.endpoint.as_str());
     // On the PC's network: one intruder with the monitor's certificate (a client, routed by the
     // robot's bridge), one with no certificate at all (a peer: it trusts the CA, has none).
     let file = |n: &str| certs.join(n).display().to_string();
     let (ca, cert, key) = (file("ca.pem"), file("monitor.pem"), file("monitor-key.pem"));
-    let sweep = ["--robot", robot, "--connect", &endpoint, "--host", "robot", "--host", "pc"];
+    let sweep = ["--robot", robot, "--connect", endpoint, "--host", "robot", "--host", "pc"];
     let mut monitor_args = sweep.to_vec();
     monitor_args.extend(["--mode", "client", "--ca", &ca, "--cert", &cert, "--key", &key]);
     let monitor = spawn_intruder(Some(&hosts.b), &monitor_args);
     let mut anonymous_args = sweep.to_vec();
     anonymous_args.extend(["--mode", "peer", "--ca", &ca]);
     let anonymous = spawn_intruder(Some(&hosts.b), &anonymous_args);
-    let robot_out = wait_with_timeout(robot_half, LIMIT);
-    let pc_out = wait_with_timeout(pc_half, LIMIT);
+    let (ra, rb) = run.finish();
     let (monitor, anonymous) = (stop_intruder(monitor), stop_intruder(anonymous));
     eprintln!("monitor intruder: {monitor}\nanonymous intruder: {anonymous}");
-    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
-    assert_eq!(code(robot_out.status), 0, "{both}");
-    assert_eq!(code(pc_out.status), 0, "{both}");
-    let (ra, rb) = (read_json(Path::new(&ra)), read_json(Path::new(&rb)));
-    assert_eq!(ra["outcome"], "finished");
-    assert_eq!(rb["outcome"], "finished");
     assert_eq!(rb["weights_sha256"], want.as_str(), "the intruders changed the run");
     // The monitor was in and could watch (the graph answered its queries), and swept.
     assert!(monitor["linked_rounds"].as_u64() > Some(0), "{monitor}");
@@ -209,14 +208,7 @@ fn intruders_on_a_two_host_graph_over_tls_cannot_stop_or_steer_it() {
     // The one without a certificate never got a link, nor a reply (or could not even open).
     assert_eq!(anonymous["linked_rounds"].as_u64().unwrap_or(0), 0, "{anonymous}");
     assert_eq!(anonymous["replies"].as_u64().unwrap_or(0), 0, "{anonymous}");
-    // Only the graph's own messages crossed: every motor command the robot took was the PC's.
-    let (rbr, pbr) = (bridge(&ra), bridge(&rb));
-    assert_eq!(rbr["imported"]["motor"], pbr["exported"]["motor"], "{rbr}\n{pbr}");
-    assert_eq!(pbr["imported"]["robot_state"], rbr["exported"]["robot_state"], "{rbr}\n{pbr}");
-    assert_eq!(ra["pipeline"]["misses"]["dropped"], 0, "{}", ra["pipeline"]["misses"]);
-    for p in [&pa, &pb] {
-        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
-    }
+    assert_only_the_graphs_own_messages_crossed(&ra, &rb);
 }
 
 #[test]
@@ -311,50 +303,24 @@ fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
     let certs = dir.path().join("certs");
     let hosts_named = ["robot".to_string(), "pc".to_string()];
     zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], &hosts_named, false).expect("certificates");
-    let certs_s = certs.display().to_string();
     let hosts = TwoHosts::new("h");
-    let (pa, pb) = (prefix("i3a"), prefix("i3b"));
-    let endpoint = format!("tls/{HOST_A}:7447");
-    let g = tct_tests::two_hosts_graph().display().to_string();
-    let robot = "intr3";
-    let (ra, rb) =
-        (dir.path().join("robot.json").display().to_string(), dir.path().join("pc.json").display().to_string());
-    let half = |host: &'static str, prefix: &str, side: &'static str, report: &str| -> Vec<String> {
-        let mut a: Vec<String> = ["launch", &g, "--host", host, "--prefix", prefix, side, &endpoint, "--tls-dir"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        a.extend([certs_s.clone(), "--robot-id".into(), robot.into(), "--report".into(), report.into()]);
-        a.extend(RUN.iter().map(|s| s.to_string()));
-        a
-    };
-    let robot_args = half("robot", &pa, "--zenoh-listen", &ra);
-    let pc_args = half("pc", &pb, "--zenoh-connect", &rb);
-    let mut robot_half = hosts.spawn_tct(&hosts.a, &as_strs(&robot_args));
-    let pc_half = hosts.spawn_tct(&hosts.b, &as_strs(&pc_args));
-    wait_for_gateway(&mut robot_half, &pa);
+    let run = TlsRun::start(dir.path(), &hosts, &certs, 3);
+    let (robot, endpoint) = (run.robot_id.as_str(), run.endpoint.as_str());
     // On the PC's network, with the robot host's own bridge certificate and key.
     let file = |n: &str| certs.join(n).display().to_string();
     let (ca, cert, key) = (file("ca.pem"), file("bridge-robot.pem"), file("bridge-robot-key.pem"));
     let with_robots_key =
-        ["--robot", robot, "--connect", &endpoint, "--mode", "peer", "--ca", &ca, "--cert", &cert, "--key", &key];
+        ["--robot", robot, "--connect", endpoint, "--mode", "peer", "--ca", &ca, "--cert", &cert, "--key", &key];
     let steer_args: Vec<&str> = with_robots_key.iter().copied().chain(["--steer"]).collect();
     let intruder = spawn_intruder(Some(&hosts.b), &steer_args);
     // And one that sweeps every key with the same certificate: the PC's ready token, forged
     // answers to the robot's run-options query on the PC's key, refusals, garbage on every input.
     let sweep_args: Vec<&str> = with_robots_key.iter().copied().chain(["--host", "robot", "--host", "pc"]).collect();
     let sweeper = spawn_intruder(Some(&hosts.b), &sweep_args);
-    let robot_out = wait_with_timeout(robot_half, LIMIT);
-    let pc_out = wait_with_timeout(pc_half, LIMIT);
+    let (ra, rb) = run.finish();
     let did = stop_intruder(intruder);
     let swept = stop_intruder(sweeper);
     eprintln!("intruder with the robot's certificate: {did}\nsweeper with it: {swept}");
-    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
-    assert_eq!(code(robot_out.status), 0, "{both}");
-    assert_eq!(code(pc_out.status), 0, "{both}");
-    let (ra, rb) = (read_json(Path::new(&ra)), read_json(Path::new(&rb)));
-    assert_eq!(ra["outcome"], "finished", "{both}");
-    assert_eq!(rb["outcome"], "finished", "{both}");
     // It was in, watched the run and answered many cycles.
     assert!(did["linked_rounds"].as_u64() > Some(0), "{did}");
     assert!(did["states_seen"].as_u64() > Some(100) && did["motor_sent"].as_u64() > Some(100), "{did}");
@@ -362,11 +328,5 @@ fn an_intruder_with_the_robot_hosts_own_certificate_cannot_steer_it() {
     // Nothing of it reached the robot.
     assert_eq!(rb["weights_sha256"], want.as_str(), "the intruder changed the run");
     assert_eq!(ra["catches_during_training"], one["catches_during_training"], "the intruder steered the robot");
-    let (rbr, pbr) = (bridge(&ra), bridge(&rb));
-    assert_eq!(rbr["imported"]["motor"], pbr["exported"]["motor"], "{rbr}\n{pbr}");
-    assert_eq!(pbr["imported"]["robot_state"], rbr["exported"]["robot_state"], "{rbr}\n{pbr}");
-    assert_eq!(ra["pipeline"]["misses"]["dropped"], 0, "{}", ra["pipeline"]["misses"]);
-    for p in [&pa, &pb] {
-        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
-    }
+    assert_only_the_graphs_own_messages_crossed(&ra, &rb);
 }

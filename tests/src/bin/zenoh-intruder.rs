@@ -105,7 +105,7 @@ fn probe(address: &str) -> std::process::ExitCode {
 
 /// Answers every robot state with a motor command for its cycle until `stop`; prints the counts.
 fn steer(session: &zenoh::Session, robot: &str, stop: &AtomicBool) -> std::process::ExitCode {
-    use tct_interfaces::msg::{MotorFrame, RobotState};
+    use tct_interfaces::msg::RobotState;
     let states = session.declare_subscriber(format!("tct/{robot}/robot_state")).wait().expect("robot state subscriber");
     let motor = session.declare_publisher(format!("tct/{robot}/motor")).wait().expect("motor publisher");
     let (mut seen, mut sent, mut rounds, mut linked_rounds) = (0u64, 0u64, 0u64, 0u64);
@@ -120,10 +120,7 @@ fn steer(session: &zenoh::Session, robot: &str, stop: &AtomicBool) -> std::proce
         if state.episode.stops() {
             continue;
         }
-        let mut m = MotorFrame { header: state.header, episode: state.episode, ..MotorFrame::default() };
-        m.velocity_cm_s = 40.0;
-        m.left_cm_s = 40.0;
-        m.right_cm_s = 40.0;
+        let m = tct_tests::full_speed_ahead(&state);
         if motor.put(tct_interfaces::wire::encode(&m).expect("encode")).wait().is_ok() {
             sent += 1;
         }
