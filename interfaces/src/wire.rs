@@ -50,26 +50,21 @@ pub fn decode<T: Message + DeserializeOwned>(bytes: &[u8]) -> Result<T, WireErro
     Ok(m)
 }
 
-/// A process's statistics as the status queryable answers them.
+/// A process's statistics as the status queryable answers them: the counters of
+/// [`ProcessStats`] under the same names, the process and phase by name (`unknown` for one this
+/// build does not know), and the histograms by metric name as p50, p90, p99, p99.9 and max in µs,
+/// then the count.
+#[allow(missing_docs)] // the counters are ProcessStats's
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Status {
-    /// Process name ([`ProcessKind::name`]), `unknown` for a kind this build does not know.
     pub process: String,
-    /// Cycles handled.
     pub cycles: u64,
-    /// 16 ms deadline misses.
     pub cycle_misses: u64,
-    /// 100 ms link deadline misses.
     pub link_misses: u64,
-    /// Inputs dropped.
     pub dropped: u64,
-    /// Catches so far.
     pub catches: u64,
-    /// Simulated time, s.
     pub sim_s: f64,
-    /// Phase name ([`Phase::name`]), `unknown` for a phase this build does not know.
     pub phase: String,
-    /// Latency percentiles by metric, µs: p50, p90, p99, p99.9, max, count.
     pub metrics: BTreeMap<String, [f64; 6]>,
     /// When the bridge received these statistics, ns since the Unix epoch.
     pub received_ns: u64,
