@@ -11,12 +11,15 @@
 //!   PY spike counts, velocity, dopamine release).
 //! - [`msg`]: the shared-memory messages of the pipeline, one type per file.
 //! - [`services`]: every service, its message type, publisher and subscribers.
+//! - [`catch`]: when the robot has caught the target (the world decides with it, the reward
+//!   follows from it).
 //! - [`robot_link`]: the framed TCP protocol between the host and the robot.
 //! - [`zenoh_keys`]: the zenoh key expressions.
 //! - [`seeds`]: `stream_seed` and the named generator streams.
 
 #![warn(missing_docs)]
 
+pub mod catch;
 pub mod groups;
 pub mod msg;
 pub mod robot_link;
@@ -26,6 +29,7 @@ pub mod stage_values;
 pub mod timing;
 pub mod zenoh_keys;
 
+pub use catch::caught;
 pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};
 pub use seeds::{stream_seed, streams};
 pub use stage_values::{CycleSpikes, DopamineRelease, MotorCommand, SensorReading, TcrCurrents};

@@ -1,4 +1,5 @@
-//! Dopamine: the catch test and the reward of paper Eq. 11, `dop = γ / tms`.
+//! Dopamine: the reward of paper Eq. 11, `dop = γ / tms`, for the catch the world reports
+//! (the catch test itself is [`tct_interfaces::caught`]).
 //!
 //! `tms` is read as the number of 16 ms cycles since the target appeared, so a faster catch
 //! releases more dopamine. `γ = 1` cannot be taken literally in our units (a catch after 20 s
@@ -12,23 +13,13 @@
 //! (a reward baseline, as in REINFORCE, Williams 1992, and Frémaux & Gerstner 2016).
 //!
 //! # Layout
-//! Everything is in this file: [`caught`], [`DopamineConfig`], [`Dopamine`].
+//! - this file: [`DopamineConfig`] and [`Dopamine`], the pure stage.
+//! - [`process`]: the dopamine process (robot state in, release out).
 
 #![warn(missing_docs)]
 
 use serde::{Deserialize, Serialize};
 use tct_interfaces::{CYCLE_S, DopamineRelease};
-
-/// Whether the robot caught the target while moving from `before_cm` to `after_cm`: it ends
-/// within `radius_cm` (paper: δ = 0.007 m), or it passed over the target within the cycle. The
-/// world calls this with its catch radius, so world and reward agree.
-pub fn caught(before_cm: f32, after_cm: f32, target_cm: f32, radius_cm: f32) -> bool {
-    if (after_cm - target_cm).abs() < radius_cm {
-        return true;
-    }
-    let (b, a) = (before_cm - target_cm, after_cm - target_cm);
-    (b < 0.0 && a > 0.0) || (b > 0.0 && a < 0.0)
-}
 
 /// Parameters of the reward.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -99,16 +90,6 @@ impl Dopamine {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn catch_within_radius_or_by_passing_over() {
-        assert!(caught(10.0, 20.3, 20.9, 0.7));
-        assert!(!caught(10.0, 20.1, 20.9, 0.7));
-        assert!(caught(10.0, 25.0, 20.9, 0.7), "passed over moving right");
-        assert!(caught(30.0, 15.0, 20.9, 0.7), "passed over moving left");
-        assert!(!caught(30.0, 25.0, 20.9, 0.7));
-        assert!(caught(20.9, 20.9, 20.9, 0.7), "standing on it");
-    }
 
     #[test]
     fn faster_catches_release_more_up_to_the_cap() {

@@ -4,13 +4,12 @@
 //! (right or left with equal probability, so both sensors are trained equally often), then the
 //! robot's position uniformly among the positions that leave room on that side, then the target
 //! uniformly in that room. The robot moves with the commanded velocity and stops at the ends.
-//! Catches use the dopamine stage's catch test, so world and reward always agree.
+//! A catch is [`tct_interfaces::caught`], the contract's catch test, so world and reward agree.
 
-use dopamine::caught;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
-use tct_interfaces::{CYCLE_S, MotorCommand, SensorReading, Side};
+use tct_interfaces::{CYCLE_S, MotorCommand, SensorReading, Side, caught};
 
 /// Parameters of the linear world.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

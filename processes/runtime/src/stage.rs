@@ -1,5 +1,8 @@
 //! The shape of a one-input, one-output stage (sensor-ingest, dopamine, motor-command): take
 //! each input as it arrives, compute, forward with the same cycle and sample time, measure.
+//! The computation is a [`Stage`], plain code a unit test drives without iceoryx2; [`run_stage`]
+//! puts the ports around it. [`count_processed`] is the bookkeeping of one processed cycle,
+//! shared with the brain, which joins two inputs and has its own loop.
 
 use crate::args::{Clock, CommonArgs};
 use crate::event_loop::{EventLoop, Flow};
@@ -50,20 +53,46 @@ impl IdleGuard {
     }
 }
 
+/// What a one-input, one-output stage computes: one output per input, in order.
+pub trait Stage {
+    /// What it takes each cycle.
+    type Input: Episodic;
+    /// What it forwards each cycle (its header is set to the input's, forwarded).
+    type Output: Message;
+    /// The output for one input; the stop message, last, is computed too and forwarded.
+    fn compute(&mut self, input: &Self::Input) -> Self::Output;
+    /// The summary's `result` at the end.
+    fn result(&self) -> serde_json::Result<serde_json::Value> {
+        Ok(serde_json::json!({}))
+    }
+}
+
+/// Counts one processed cycle of `input`, whose processing ran from `t0_ns` to `t1_ns`: the
+/// processing histogram, a 16 ms deadline miss when it took longer than a cycle, the cycle and
+/// its header and phase.
+pub fn count_processed(c: &mut Counters, metrics: &mut Metrics, input: &impl Episodic, t0_ns: u64, t1_ns: u64) {
+    metrics.record_span(Metric::Processing, t0_ns, t1_ns);
+    if t1_ns.saturating_sub(t0_ns) > CYCLE_NS {
+        c.cycle_misses += 1;
+    }
+    c.cycles += 1;
+    c.last = *input.header();
+    c.phase = input.episode().phase;
+}
+
 /// Runs a stage until the schedule's stop message or a termination signal; writes its summary.
-pub fn run_stage<I: Episodic, O: Message>(
+pub fn run_stage<S: Stage>(
     kind: ProcessKind,
     args: &CommonArgs,
     input: &ServiceSpec,
     output: &ServiceSpec,
     hop: Metric,
-    mut compute: impl FnMut(&I) -> O,
-    result: impl FnOnce() -> serde_json::Value,
+    mut stage: S,
 ) -> Result<()> {
     args.pin()?;
     let ipc = Ipc::new(&args.prefix, kind.name())?;
-    let rx = ipc.receiver::<I>(input)?;
-    let mut tx = ipc.sender::<O>(output)?;
+    let rx = ipc.receiver::<S::Input>(input)?;
+    let mut tx = ipc.sender::<S::Output>(output)?;
     let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
@@ -76,17 +105,10 @@ pub fn run_stage<I: Episodic, O: Message>(
             got_input = true;
             let t0 = now_ns();
             metrics.record_span(hop, msg.header().sent_ns, t0);
-            let mut out = compute(&msg);
+            let mut out = stage.compute(&msg);
             *out.header_mut() = msg.header().forward();
             tx.send(out)?;
-            let t1 = now_ns();
-            metrics.record_span(Metric::Processing, t0, t1);
-            if t1.saturating_sub(t0) > CYCLE_NS {
-                c.cycle_misses += 1;
-            }
-            c.cycles += 1;
-            c.last = *msg.header();
-            c.phase = msg.episode().phase;
+            count_processed(&mut c, &mut metrics, &msg, t0, now_ns());
             if msg.episode().stops() {
                 stop = true;
                 break;
@@ -98,7 +120,7 @@ pub fn run_stage<I: Episodic, O: Message>(
     })?;
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &args.summary {
-        summary(kind, ended.name(), &c, &metrics, result()).write(path)?;
+        summary(kind, ended.name(), &c, &metrics, stage.result()?).write(path)?;
     }
     Ok(())
 }

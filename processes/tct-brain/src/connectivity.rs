@@ -3,7 +3,7 @@
 
 use crate::error::BrainError;
 use crate::neuron::IzhikevichParams;
-use crate::weights::Weights;
+use crate::weights::{DEFAULT_W_MAX_MV, Weights};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use tct_interfaces::{GROUPS, Group, N_NEURONS};
@@ -87,7 +87,7 @@ impl NetworkSpec {
     /// Parses and validates a description.
     pub fn parse(text: &str) -> Result<NetworkSpec, BrainError> {
         let spec: NetworkSpec = toml::from_str(text).map_err(|e| BrainError::Network(e.to_string()))?;
-        spec.validate(crate::stdp::DEFAULT_W_MAX_MV)?;
+        spec.validate(DEFAULT_W_MAX_MV)?;
         Ok(spec)
     }
 

@@ -27,11 +27,9 @@
 //! grows with the number of synapses rather than with spikes, then runs `n` times less often.
 
 use crate::connectivity::Synapses;
+use crate::weights::DEFAULT_W_MAX_MV;
 use serde::{Deserialize, Serialize};
 use tct_interfaces::DT_MS;
-
-/// Upper weight bound of plastic synapses, mV (paper: "maximum strength … 3 mV").
-pub const DEFAULT_W_MAX_MV: f32 = 3.0;
 
 /// Parameters of DA-modulated STDP.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -7,6 +7,11 @@
 
 use std::ops::{Index, IndexMut};
 
+/// Upper weight bound of plastic synapses, mV (paper: "maximum strength … 3 mV"): the default
+/// of the plasticity's bound, and the bound a network file's excitatory weights are checked
+/// against.
+pub const DEFAULT_W_MAX_MV: f32 = 3.0;
+
 /// Weights of all synapses, in synapse order, mV.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Weights {
