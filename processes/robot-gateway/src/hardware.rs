@@ -162,10 +162,36 @@ impl Link {
             let _ = t.join();
         }
         let mut s = lock(&self.shared);
-        if let Some(t) = s.down_since.take() {
-            s.counters.outage_ms += t.elapsed().as_millis() as u64;
-        }
+        s.end_outage();
         s.counters
+    }
+
+    /// The robot's latest report and when it came, and the link's 100 ms deadline misses so
+    /// far.
+    pub fn latest(&self) -> (Option<(Report, Instant)>, u64) {
+        let s = lock(&self.shared);
+        (s.latest, s.counters.deadline_misses)
+    }
+
+    /// Adds the link's round-trip histogram to `metrics`.
+    pub fn record_into(&self, metrics: &mut Metrics) {
+        metrics.absorb(&lock(&self.shared).metrics);
+    }
+
+    /// A link with no connection thread, whose shared state a test sets by hand.
+    #[cfg(test)]
+    pub(crate) fn detached(wheels: bool) -> Link {
+        let shared = Arc::new(Mutex::new(Shared { wheels, ..Shared::default() }));
+        Link { shared, stop: Arc::new(AtomicBool::new(false)), thread: None }
+    }
+}
+
+impl Shared {
+    /// Closes the outage under way, if any, into the outage time.
+    fn end_outage(&mut self) {
+        if let Some(t) = self.down_since.take() {
+            self.counters.outage_ms += t.elapsed().as_millis() as u64;
+        }
     }
 }
 
@@ -189,7 +215,7 @@ pub fn at_target(r: &Report) -> bool {
     r.status & status::AT_TARGET != 0
 }
 
-fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
+pub(crate) fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     let period = Duration::from_millis(LINK_PERIOD_MS);
     // More than one link period without a command (six 16 ms cycles): the next send, at most
     // one more period away, is a Stop, so the robot hears it within two link periods.
@@ -253,9 +279,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             let mut s = lock(shared);
             s.counters.connects += 1;
             s.connected = true;
-            if let Some(t) = s.down_since.take() {
-                s.counters.outage_ms += t.elapsed().as_millis() as u64;
-            }
+            s.end_outage();
         }
         let mut decoder = Decoder::default();
         let mut next = Instant::now();

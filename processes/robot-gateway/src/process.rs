@@ -1,22 +1,29 @@
-//! The robot-gateway process, sim backend: it owns the world and the pipeline's clock.
+//! The robot-gateway process: it owns the robot and the pipeline's cycle clock.
 //!
-//! Each cycle it samples the sensors and publishes the robot state; the motor command that comes
-//! back through sensor-ingest, the brain and motor-command moves the robot. With the lockstep
-//! clock the next cycle starts when that command arrives; with the wall clock a cycle starts
-//! every 16 ms and a command that has not arrived by then is a deadline miss (the robot keeps
-//! the last velocity).
+//! Each cycle it publishes the robot state; the motor command that comes back through
+//! sensor-ingest, the brain and motor-command moves the robot. The robot is the simulated world
+//! ([`SimRobot`], lockstep or wall clock) or a robot over TCP ([`HardwareRobot`], wall clock
+//! only); one [`CycleClock`] drives either. This file holds the command line and the ports
+//! around them.
 
-use crate::schedule::{EpisodeSpec, ScheduleOptions, schedule};
-use crate::{DiffDriveConfig, World, WorldConfig, WorldKind};
+use crate::cycle_clock::CycleClock;
+use crate::hardware::Link;
+use crate::hardware_robot::{HardwareRobot, HardwareRun};
+use crate::robot::Robot;
+use crate::schedule::{ScheduleOptions, schedule};
+use crate::sim_robot::{SimRobot, Worlds};
+use crate::{DiffDriveConfig, WorldConfig, WorldKind};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{Episode, Header, Metric, MotorFrame, Phase, ProcessKind, RobotState, RunState, now_ns};
-use tct_interfaces::{CYCLE_S, MotorCommand, services, stream_seed, streams};
+use tct_interfaces::msg::{MotorFrame, ProcessKind, RobotState, RunState, now_ns};
+use tct_interfaces::{CYCLE_S, services};
 use tct_runtime::event_loop::Flow;
-use tct_runtime::stage::{CYCLE_NS, IdleGuard, event_loop};
+use tct_runtime::stage::{IdleGuard, event_loop};
 use tct_runtime::stats::summary;
-use tct_runtime::{Clock, CommonArgs, Counters, Ipc, Metrics, StatsPublisher, config_section};
+use tct_runtime::{Clock, CommonArgs, Ipc, StatsPublisher, config_section};
+
+pub use crate::result::{CatchEvent, GatewayResult, PhaseTimes};
 
 /// Command line of the process (the launcher starts it).
 #[derive(Debug, clap::Parser)]
@@ -93,210 +100,38 @@ struct EvalSection {
     timeout_s: f64,
 }
 
-/// One catch during training.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct CatchEvent {
-    /// Simulated time into training, s.
-    pub t_s: f64,
-    /// How long the target had been there, s.
-    pub catch_s: f64,
-}
-
-/// Catch times of one evaluation, in trial order.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct PhaseTimes {
-    /// Catch time per trial, s (a timeout counts as the timeout).
-    pub times_s: Vec<f64>,
-    /// Whether each trial timed out.
-    pub timed_out: Vec<bool>,
-}
-
-/// What the gateway reports at the end (its summary's `result`), read back strictly by the
-/// launcher and by `tct merge-hosts`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GatewayResult {
-    /// Clock of the run.
-    pub clock: String,
-    /// Evaluations by phase name.
-    pub evaluations: std::collections::BTreeMap<String, PhaseTimes>,
-    /// Training catches.
-    pub train_catches: Vec<CatchEvent>,
-    /// Simulated training time, s.
-    pub train_sim_s: f64,
-    /// Wall time of the training, s.
-    pub train_wall_s: f64,
-    /// Cycles of the frozen run.
-    pub run_cycles: u64,
-    /// Catches in the frozen run.
-    pub run_catches: u64,
-    /// Wall time of the frozen run, s.
-    pub run_wall_s: f64,
-    /// Whether the schedule ran to its end.
-    pub complete: bool,
-    /// Hardware: the robot link's counters.
-    pub link: Option<crate::hardware::LinkCounters>,
-    /// Hardware: seconds from the start of the run until the robot reported being at its
-    /// target.
-    pub at_target_s: Option<f64>,
-    /// Hardware: why the run is degraded (the robot link was lost during it); `None`: it was not.
-    #[serde(default)]
-    pub degraded: Option<String>,
-}
-
-struct Gateway {
-    cfg: WorldConfig,
-    kind: WorldKind,
-    diff: DiffDriveConfig,
-    seed: u64,
-    episodes: Vec<EpisodeSpec>,
-    next_episode: usize,
-    current: Option<EpisodeSpec>,
-    world: World,
-    ep_cycle: u64,
-    ep_start: Instant,
-    start_flag: bool,
-    cycle: u64,
-    awaiting: Option<Header>,
-    caught_prev: Option<u32>,
-    last_cmd: MotorCommand,
-    stopping: bool,
-    result: GatewayResult,
-    c: Counters,
-}
-
-impl Gateway {
-    fn begin_next_episode(&mut self) {
-        self.current = self.episodes.get(self.next_episode).copied();
-        self.next_episode += 1;
-        self.ep_cycle = 0;
-        self.ep_start = Instant::now();
-        self.start_flag = true;
-        self.caught_prev = None;
-        self.last_cmd = MotorCommand::default();
-        match self.current {
-            Some(EpisodeSpec::Trial { placement, seed, .. }) => {
-                self.world = World::new(self.kind, self.cfg, self.diff, stream_seed(seed, streams::WORLD), true);
-                self.world.place(placement);
-            }
-            Some(EpisodeSpec::Train { .. } | EpisodeSpec::Run { .. }) => {
-                self.world = World::new(self.kind, self.cfg, self.diff, stream_seed(self.seed, streams::WORLD), true);
-            }
-            None => {}
-        }
-    }
-
-    fn episode(&self) -> Episode {
-        let (seed, trial, phase) = match self.current {
-            Some(EpisodeSpec::Trial { phase, index, seed, .. }) => (seed, index, phase),
-            Some(EpisodeSpec::Train { .. }) | None => (self.seed, 0, Phase::Train),
-            Some(EpisodeSpec::Run { .. }) => (self.seed, 0, Phase::Run),
-        };
-        Episode {
-            seed,
-            trial,
-            phase: phase as u8,
-            start: u8::from(self.start_flag),
-            stop: u8::from(self.current.is_none()),
-            reserved: 0,
-        }
-    }
-
-    /// Samples the sensors and builds the next cycle's state (or the stop message).
-    fn next_state(&mut self) -> RobotState {
-        self.cycle += 1;
-        let now = now_ns();
-        let header = Header { cycle: self.cycle, sample_ns: now, sent_ns: now };
-        let mut s = RobotState { header, episode: self.episode(), ..RobotState::default() };
-        if self.current.is_none() {
-            self.stopping = true;
-            return s;
-        }
-        s.set_reading(self.world.sense());
-        s.caught_after_cycles = self.caught_prev.unwrap_or(0);
-        let p = self.world.placement();
-        s.robot_cm = p.robot_cm;
-        s.target_cm = p.target_cm;
-        s.catches = self.c.catches;
-        self.start_flag = false;
-        self.awaiting = Some(header);
-        s
-    }
-
-    /// Moves the world with `cmd` for the cycle in flight and does the episode's bookkeeping.
-    fn apply(&mut self, cmd: MotorCommand) {
-        self.awaiting = None;
-        self.last_cmd = cmd;
-        let outcome = self.world.advance(cmd);
-        self.ep_cycle += 1;
-        self.c.sim_s += CYCLE_S;
-        self.caught_prev = outcome.caught_after_cycles;
-        let k = self.ep_cycle;
-        if outcome.caught_after_cycles.is_some() {
-            self.c.catches += 1;
-        }
-        let done = match self.current {
-            Some(EpisodeSpec::Train { cycles, until_catches }) => {
-                if let Some(age) = outcome.caught_after_cycles {
-                    self.result
-                        .train_catches
-                        .push(CatchEvent { t_s: k as f64 * CYCLE_S, catch_s: age as f64 * CYCLE_S });
-                }
-                let enough = until_catches.is_some_and(|n| self.result.train_catches.len() as u64 >= n);
-                if k >= cycles || enough {
-                    self.result.train_sim_s = k as f64 * CYCLE_S;
-                    self.result.train_wall_s = self.ep_start.elapsed().as_secs_f64();
-                    true
-                } else {
-                    false
-                }
-            }
-            Some(EpisodeSpec::Trial { phase, max_cycles, .. }) => {
-                let caught = outcome.caught_after_cycles.is_some();
-                if caught || k >= max_cycles {
-                    let e = self.result.evaluations.entry(phase.name().to_string()).or_default();
-                    e.times_s.push(k as f64 * CYCLE_S);
-                    e.timed_out.push(!caught);
-                    true
-                } else {
-                    false
-                }
-            }
-            Some(EpisodeSpec::Run { cycles }) => {
-                if outcome.caught_after_cycles.is_some() {
-                    self.result.run_catches += 1;
-                }
-                self.result.run_cycles = k;
-                if k >= cycles {
-                    self.result.run_wall_s = self.ep_start.elapsed().as_secs_f64();
-                    true
-                } else {
-                    false
-                }
-            }
-            None => false,
-        };
-        if done {
-            self.begin_next_episode();
-        }
-    }
-}
-
 /// Runs the process.
 pub fn run(args: &Args) -> Result<()> {
-    if args.backend == Backend::Hardware {
-        return crate::process_hardware::run(args);
+    match args.backend {
+        Backend::Sim => {
+            let robot = sim_robot(args)?;
+            drive(args, || Ok(robot))
+        }
+        Backend::Hardware => {
+            let (robot, run) = hardware_run(args)?;
+            let world_kind: WorldKind = config_section(&args.common.config, "world_kind")?;
+            drive(args, || {
+                let link = Link::start(robot, world_kind == WorldKind::DiffDrive)?;
+                // A run that cannot reach the robot ends here, before the graph starts its clock.
+                link.wait_connected(robot, Duration::from_secs_f64(args.robot_connect_timeout_s))?;
+                Ok(HardwareRobot::new(link, run, args.common.clock.name()))
+            })
+        }
     }
+}
+
+/// The simulated robot with the run's schedule, from the configuration and the command line.
+fn sim_robot(args: &Args) -> Result<SimRobot> {
     let common = &args.common;
-    let cfg: WorldConfig = config_section(&common.config, "world")?;
-    cfg.validate().map_err(anyhow::Error::msg)?;
-    let world_kind: WorldKind = config_section(&common.config, "world_kind")?;
+    let linear: WorldConfig = config_section(&common.config, "world")?;
+    linear.validate().map_err(anyhow::Error::msg)?;
+    let kind: WorldKind = config_section(&common.config, "world_kind")?;
     let diff: DiffDriveConfig = config_section(&common.config, "diff_drive")?;
     diff.validate().map_err(anyhow::Error::msg)?;
     let eval: EvalSection = config_section(&common.config, "eval")?;
     anyhow::ensure!(args.train_s >= 0.0 && args.duration_s >= 0.0, "--train-s and --duration-s must be >= 0");
     let episodes = schedule(
-        &cfg,
+        &linear,
         &ScheduleOptions {
             seed: args.seed,
             eval_trials: args.eval_trials,
@@ -307,113 +142,69 @@ pub fn run(args: &Args) -> Result<()> {
         },
     );
     anyhow::ensure!(!episodes.is_empty(), "nothing to run: give --train-s, --eval-trials or --duration-s");
+    Ok(SimRobot::new(Worlds { kind, linear, diff }, args.seed, episodes, common.clock.name()))
+}
+
+/// The robot's address and what the hardware run does, checked against the command line.
+fn hardware_run(args: &Args) -> Result<(&str, HardwareRun)> {
+    anyhow::ensure!(
+        args.common.clock == Clock::Wall,
+        "the hardware backend runs on the wall clock only (--clock wall)"
+    );
+    let robot = args.robot.as_deref().ok_or_else(|| anyhow::anyhow!("the hardware backend needs --robot HOST:PORT"))?;
+    anyhow::ensure!(
+        args.train_s == 0.0 && args.eval_trials == 0,
+        "the hardware backend drives a trained brain: give --duration-s, not --train-s or --eval-trials"
+    );
+    anyhow::ensure!(args.duration_s > 0.0, "the hardware backend needs --duration-s");
+    let run = HardwareRun {
+        cycles: (args.duration_s / CYCLE_S).round() as u64,
+        seed: args.seed,
+        range_cm: args.robot_range_cm,
+        stop_at_target: args.stop_at_target,
+    };
+    Ok((robot, run))
+}
+
+/// Creates the ports, gets the robot from `connect` once they exist, waits for the stages
+/// downstream, then runs the cycle clock over the robot until the stop message is back or a
+/// signal comes, and writes the summary.
+fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<()> {
+    let common = &args.common;
     common.pin()?;
     let kind = ProcessKind::RobotGateway;
     let ipc = Ipc::new(&common.prefix, kind.name())?;
     let mut tx = ipc.sender::<RobotState>(&services::ROBOT_STATE)?;
     let rx = ipc.receiver::<MotorFrame>(&services::MOTOR)?;
     let mut stats = StatsPublisher::new(&ipc, kind, common.stats_every_ms)?;
-    let mut metrics = Metrics::default();
     let mut idle = IdleGuard::new(common);
-    let mut gw = Gateway {
-        cfg,
-        kind: world_kind,
-        diff,
-        seed: args.seed,
-        episodes,
-        next_episode: 0,
-        current: None,
-        world: World::new(world_kind, cfg, diff, stream_seed(args.seed, streams::WORLD), true),
-        ep_cycle: 0,
-        ep_start: Instant::now(),
-        start_flag: true,
-        cycle: 0,
-        awaiting: None,
-        caught_prev: None,
-        last_cmd: MotorCommand::default(),
-        stopping: false,
-        result: GatewayResult { clock: common.clock.name().into(), ..GatewayResult::default() },
-        c: Counters::default(),
-    };
-    gw.begin_next_episode();
+    let robot = connect()?;
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
-    let period = Duration::from_nanos(CYCLE_NS);
-    let wall = common.clock == Clock::Wall;
-    let mut next_tick = Instant::now();
-    let mut last_sample: Option<u64> = None;
-    let mut finished = false;
+    let mut clock = CycleClock::new(robot, common.clock, Instant::now());
     let ended = event_loop(common).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;
         while let Some(m) = rx.try_recv()? {
             got_input = true;
-            let now = now_ns();
-            metrics.record_span(Metric::HopMotorGateway, m.header.sent_ns, now);
-            if m.episode.stops() {
-                finished = gw.stopping;
-                continue;
-            }
-            match gw.awaiting {
-                Some(h) if h.cycle == m.header.cycle => {
-                    metrics.record_span(Metric::EndToEnd, m.header.sample_ns, now);
-                    if now.saturating_sub(m.header.sample_ns) > CYCLE_NS {
-                        gw.c.cycle_misses += 1;
-                    }
-                    gw.apply(m.command());
-                    gw.c.cycles += 1;
-                    gw.c.last = m.header;
-                }
-                _ => gw.c.dropped += 1,
-            }
+            clock.receive(&m, now_ns());
         }
-        if finished {
+        if clock.finished() {
             return Ok(Flow::Stop);
         }
-        let mut send = false;
-        if wall {
-            if Instant::now() >= next_tick && !gw.stopping {
-                if gw.awaiting.is_some() {
-                    // The command for the cycle in flight is late: counted, and the robot keeps
-                    // its last velocity for this cycle.
-                    gw.c.cycle_misses += 1;
-                    let cmd = gw.last_cmd;
-                    gw.apply(cmd);
-                    gw.c.cycles += 1;
-                }
-                send = true;
-                next_tick += period;
-                if next_tick < Instant::now() {
-                    next_tick = Instant::now() + period;
-                }
-            }
-        } else if gw.awaiting.is_none() && !gw.stopping {
-            send = true;
-        }
-        if send {
-            let s = gw.next_state();
-            if let Some(prev) = last_sample {
-                metrics.record_span(Metric::CyclePeriod, prev, s.header.sample_ns);
-            }
-            last_sample = Some(s.header.sample_ns);
-            gw.c.phase = s.episode.phase;
+        let state = clock.tick(Instant::now(), now_ns());
+        let sent = state.is_some();
+        if let Some(s) = state {
             tx.send(s)?;
         }
-        idle.check(got_input || send, services::MOTOR.name)?;
-        stats.tick(&gw.c, &metrics)?;
-        let wake_at = if wall && !gw.stopping { next_tick.min(stats.due()) } else { stats.due() };
-        Ok(Flow::Continue { wake_at: Some(wake_at), got_input })
+        idle.check(got_input || sent, services::MOTOR.name)?;
+        stats.tick(&clock.counters, &clock.metrics)?;
+        Ok(Flow::Continue { wake_at: Some(clock.wake_at(stats.due())), got_input })
     })?;
-    gw.result.complete = finished;
-    if let Some(EpisodeSpec::Train { .. }) = gw.current {
-        // Stopped during training (a signal, a failure elsewhere): what was trained so far, so
-        // the time matches the catches counted.
-        gw.result.train_sim_s = gw.ep_cycle as f64 * CYCLE_S;
-        gw.result.train_wall_s = gw.ep_start.elapsed().as_secs_f64();
-    }
-    stats.publish(&gw.c, &metrics, RunState::Finished)?;
+    let (result, c, metrics) = clock.finish();
+    stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {
-        summary(kind, ended.name(), &gw.c, &metrics, serde_json::to_value(&gw.result)?).write(path)?;
+        summary(kind, ended.name(), &c, &metrics, serde_json::to_value(&result)?).write(path)?;
     }
     Ok(())
 }

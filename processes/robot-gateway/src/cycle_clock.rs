@@ -1,0 +1,142 @@
+//! The pipeline's cycle clock, over any [`Robot`]: when a cycle starts, which motor command
+//! belongs to the cycle in flight, and what counts as a deadline miss. Plain code: the process
+//! ([`crate::process`]) hands it the messages and the time, a unit test does the same with a
+//! fake robot.
+//!
+//! Lockstep: the next cycle starts once the command of the cycle in flight is back, so a run
+//! is exactly reproducible. Wall clock: a cycle starts every 16 ms; a command that is not back
+//! by then is a deadline miss and nothing waits for it.
+
+use crate::result::GatewayResult;
+use crate::robot::Robot;
+use std::time::{Duration, Instant};
+use tct_interfaces::msg::{Header, Metric, MotorFrame, RobotState};
+use tct_runtime::stage::CYCLE_NS;
+use tct_runtime::{Clock, Counters, Metrics};
+
+/// The cycle clock and the robot it drives.
+#[derive(Debug)]
+pub struct CycleClock<R: Robot> {
+    robot: R,
+    wall: bool,
+    next_tick: Instant,
+    cycle: u64,
+    /// The cycle whose command is awaited.
+    awaiting: Option<u64>,
+    last_sample_ns: Option<u64>,
+    /// The stop message went out: no more cycles.
+    stopping: bool,
+    /// The stop message came back through the whole pipeline.
+    finished: bool,
+    /// The gateway's counters.
+    pub counters: Counters,
+    /// Its histograms: the motor hop, end to end, the cycle period.
+    pub metrics: Metrics,
+}
+
+impl<R: Robot> CycleClock<R> {
+    /// A clock whose first cycle starts at the first [`CycleClock::tick`] (at or after `start`).
+    pub fn new(robot: R, clock: Clock, start: Instant) -> CycleClock<R> {
+        CycleClock {
+            robot,
+            wall: clock == Clock::Wall,
+            next_tick: start,
+            cycle: 0,
+            awaiting: None,
+            last_sample_ns: None,
+            stopping: false,
+            finished: false,
+            counters: Counters::default(),
+            metrics: Metrics::default(),
+        }
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &R {
+        &self.robot
+    }
+
+    /// Whether the stop message has come back: the run is over.
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// A motor frame from the pipeline, received at `now_ns`: the command of the cycle in
+    /// flight moves the robot; any other (a late one, after its deadline) is dropped.
+    pub fn receive(&mut self, m: &MotorFrame, now_ns: u64) {
+        let c = &mut self.counters;
+        self.metrics.record_span(Metric::HopMotorGateway, m.header.sent_ns, now_ns);
+        if m.episode.stops() {
+            self.finished = self.stopping;
+            return;
+        }
+        if self.awaiting != Some(m.header.cycle) {
+            c.dropped += 1;
+            return;
+        }
+        self.awaiting = None;
+        self.metrics.record_span(Metric::EndToEnd, m.header.sample_ns, now_ns);
+        if R::SIMULATED && now_ns.saturating_sub(m.header.sample_ns) > CYCLE_NS {
+            c.cycle_misses += 1;
+        }
+        self.robot.command(m.command(), c);
+        c.cycles += 1;
+        c.last = m.header;
+    }
+
+    /// The state that starts a cycle, if one starts at `now` (`now_ns` on the message clock):
+    /// on the wall clock at every 16 ms tick, in lockstep once the cycle in flight is back.
+    pub fn tick(&mut self, now: Instant, now_ns: u64) -> Option<RobotState> {
+        if self.stopping {
+            return None;
+        }
+        if self.wall {
+            if now < self.next_tick {
+                return None;
+            }
+            if self.awaiting.take().is_some() {
+                self.counters.cycle_misses += 1;
+                self.robot.missed(&mut self.counters);
+                if R::SIMULATED {
+                    self.counters.cycles += 1;
+                }
+            }
+            let period = Duration::from_nanos(CYCLE_NS);
+            self.next_tick += period;
+            if self.next_tick < now {
+                self.next_tick = now + period;
+            }
+        } else if self.awaiting.is_some() {
+            return None;
+        }
+        self.cycle += 1;
+        let header = Header { cycle: self.cycle, sample_ns: now_ns, sent_ns: now_ns };
+        let s = self.robot.next_state(header, &mut self.counters);
+        if s.episode.stops() {
+            self.stopping = true;
+        } else {
+            self.awaiting = Some(self.cycle);
+        }
+        if let Some(prev) = self.last_sample_ns {
+            self.metrics.record_span(Metric::CyclePeriod, prev, now_ns);
+        }
+        self.last_sample_ns = Some(now_ns);
+        self.counters.phase = s.episode.phase;
+        Some(s)
+    }
+
+    /// When the clock needs to run again at the latest (on the wall clock, the next tick), or
+    /// `later` if that comes first.
+    pub fn wake_at(&self, later: Instant) -> Instant {
+        if self.wall && !self.stopping { self.next_tick.min(later) } else { later }
+    }
+
+    /// Ends the run: the result, the counters, the histograms (with the robot's own).
+    pub fn finish(mut self) -> (GatewayResult, Counters, Metrics) {
+        let result = self.robot.finish(self.finished, &mut self.counters, &mut self.metrics);
+        (result, self.counters, self.metrics)
+    }
+}
+
+#[cfg(test)]
+mod tests;

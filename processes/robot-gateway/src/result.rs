@@ -1,0 +1,57 @@
+//! What the gateway reports at the end, read back strictly by the launcher and by `tct
+//! merge-hosts`.
+
+use crate::hardware::LinkCounters;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One catch during training.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CatchEvent {
+    /// Simulated time into training, s.
+    pub t_s: f64,
+    /// How long the target had been there, s.
+    pub catch_s: f64,
+}
+
+/// Catch times of one evaluation, in trial order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseTimes {
+    /// Catch time per trial, s (a timeout counts as the timeout).
+    pub times_s: Vec<f64>,
+    /// Whether each trial timed out.
+    pub timed_out: Vec<bool>,
+}
+
+/// What the gateway reports at the end (its summary's `result`), read back strictly by the
+/// launcher and by `tct merge-hosts`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GatewayResult {
+    /// Clock of the run.
+    pub clock: String,
+    /// Evaluations by phase name.
+    pub evaluations: BTreeMap<String, PhaseTimes>,
+    /// Training catches.
+    pub train_catches: Vec<CatchEvent>,
+    /// Simulated training time, s.
+    pub train_sim_s: f64,
+    /// Wall time of the training, s.
+    pub train_wall_s: f64,
+    /// Cycles of the frozen run.
+    pub run_cycles: u64,
+    /// Catches in the frozen run.
+    pub run_catches: u64,
+    /// Wall time of the frozen run, s.
+    pub run_wall_s: f64,
+    /// Whether the schedule ran to its end.
+    pub complete: bool,
+    /// Hardware: the robot link's counters.
+    pub link: Option<LinkCounters>,
+    /// Hardware: seconds from the start of the run until the robot reported being at its
+    /// target.
+    pub at_target_s: Option<f64>,
+    /// Hardware: why the run is degraded (the robot link was lost during it); `None`: it was not.
+    #[serde(default)]
+    pub degraded: Option<String>,
+}
