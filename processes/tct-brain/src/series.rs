@@ -21,14 +21,52 @@ pub struct Sample {
     pub dopamine: f32,
 }
 
+/// Spikes and dopamine summed over a window of cycles: the training's samples and the brain
+/// process's periodic statistics both report a window's rates and mean dopamine.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ActivityWindow {
+    spikes: [u64; 9],
+    dopamine: f64,
+    cycles: u64,
+}
+
+impl ActivityWindow {
+    /// Adds one cycle's spikes and the brain's dopamine level after it.
+    pub fn push(&mut self, spikes: &CycleSpikes, dopamine: f32) {
+        for (w, s) in self.spikes.iter_mut().zip(spikes.0) {
+            *w += u64::from(s);
+        }
+        self.dopamine += f64::from(dopamine);
+        self.cycles += 1;
+    }
+
+    /// Cycles in the window.
+    pub fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// Firing rate of each group over the window, Hz, in group order.
+    pub fn rates_hz(&self) -> [f32; 9] {
+        let secs = self.cycles as f64 * CYCLE_S;
+        let mut rates = [0.0f32; 9];
+        for (g, r) in GROUPS.iter().zip(rates.iter_mut()) {
+            *r = (self.spikes[g.index()] as f64 / secs / g.count() as f64) as f32;
+        }
+        rates
+    }
+
+    /// Mean dopamine level over the window.
+    pub fn mean_dopamine(&self) -> f32 {
+        (self.dopamine / self.cycles as f64) as f32
+    }
+}
+
 /// Samples the brain every `sample_cycles` cycles of a training.
 #[derive(Debug, Clone)]
 pub struct SeriesRecorder {
     sample_cycles: u64,
     k: u64,
-    window: [u64; 9],
-    window_dopamine: f64,
-    window_cycles: u64,
+    window: ActivityWindow,
     /// The samples so far.
     pub samples: Vec<Sample>,
 }
@@ -39,9 +77,7 @@ impl SeriesRecorder {
         SeriesRecorder {
             sample_cycles: ((sample_every_s / CYCLE_S).round() as u64).max(1),
             k: 0,
-            window: [0; 9],
-            window_dopamine: 0.0,
-            window_cycles: 0,
+            window: ActivityWindow::default(),
             samples: Vec::new(),
         }
     }
@@ -54,11 +90,7 @@ impl SeriesRecorder {
     /// Notes one cycle of `brain` (after it ran) and samples at the end of each window.
     pub fn push(&mut self, brain: &Brain, spikes: &CycleSpikes, catches: u64) {
         self.k += 1;
-        for (w, s) in self.window.iter_mut().zip(spikes.0) {
-            *w += s as u64;
-        }
-        self.window_dopamine += brain.dopamine() as f64;
-        self.window_cycles += 1;
+        self.window.push(spikes, brain.dopamine());
         if self.k.is_multiple_of(self.sample_cycles) {
             self.sample(brain, catches);
         }
@@ -66,27 +98,20 @@ impl SeriesRecorder {
 
     /// Samples a partial last window, if any.
     pub fn finish(&mut self, brain: &Brain, catches: u64) {
-        if self.window_cycles > 0 {
+        if self.window.cycles() > 0 {
             self.sample(brain, catches);
         }
     }
 
     fn sample(&mut self, brain: &Brain, catches: u64) {
-        let secs = self.window_cycles as f64 * CYCLE_S;
-        let mut rates = [0.0f32; 9];
-        for (g, r) in GROUPS.iter().zip(rates.iter_mut()) {
-            *r = (self.window[g.index()] as f64 / secs / g.count() as f64) as f32;
-        }
+        let w = std::mem::take(&mut self.window);
         self.samples.push(Sample {
             t_s: self.k as f64 * CYCLE_S,
             catches,
             weights_mv: brain.pathway_weights(),
-            rates_hz: rates,
-            dopamine: (self.window_dopamine / self.window_cycles as f64) as f32,
+            rates_hz: w.rates_hz(),
+            dopamine: w.mean_dopamine(),
         });
-        self.window = [0; 9];
-        self.window_dopamine = 0.0;
-        self.window_cycles = 0;
     }
 }
 
