@@ -18,6 +18,8 @@
 
 #![warn(missing_docs)]
 
+pub mod process;
+
 use serde::{Deserialize, Serialize};
 use tct_interfaces::{CYCLE_S, DopamineRelease};
 
@@ -123,5 +125,3 @@ mod tests {
         assert!(d.release(None).amount < 0.0);
     }
 }
-
-pub mod process;

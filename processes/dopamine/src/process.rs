@@ -4,7 +4,7 @@
 
 use crate::{Dopamine, DopamineConfig};
 use tct_interfaces::msg::{Metric, ProcessKind, RewardSignal, RobotState};
-use tct_interfaces::services;
+use tct_interfaces::services::{self, ServiceSpec};
 use tct_runtime::stage::Stage;
 use tct_runtime::{CommonArgs, config_section, stage};
 
@@ -50,6 +50,10 @@ impl DopamineStage {
 }
 
 impl Stage for DopamineStage {
+    const KIND: ProcessKind = ProcessKind::Dopamine;
+    const INPUT: ServiceSpec = services::ROBOT_STATE;
+    const OUTPUT: ServiceSpec = services::REWARD;
+    const HOP: Metric = Metric::HopGatewayDopamine;
     type Input = RobotState;
     type Output = RewardSignal;
 
@@ -78,19 +82,17 @@ impl Stage for DopamineStage {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let cfg: DopamineConfig = config_section(&args.common.config, "dopamine")?;
     cfg.validate().map_err(anyhow::Error::msg)?;
-    stage::run_stage(
-        ProcessKind::Dopamine,
-        &args.common,
-        &services::ROBOT_STATE,
-        &services::REWARD,
-        Metric::HopGatewayDopamine,
-        DopamineStage::new(cfg),
-    )
+    stage::run_stage(&args.common, DopamineStage::new(cfg))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_stage_sits_where_the_services_table_puts_it() {
+        tct_runtime::stage::check_wiring::<DopamineStage>().expect("wiring");
+    }
     use tct_interfaces::msg::Episode;
 
     fn state(start: bool, caught_after_cycles: u32) -> RobotState {

@@ -2,9 +2,12 @@
 //! one 16 ms cycle, turned into a velocity with a gain and clamped to the robot's top speed.
 //!
 //! # Layout
-//! Everything is in this file: [`MotorConfig`] and [`MotorConfig::command`].
+//! - this file: [`MotorConfig`] and [`MotorConfig::command`], the pure stage.
+//! - [`process`]: the motor-command process (spike counts in, motor frame out).
 
 #![warn(missing_docs)]
+
+pub mod process;
 
 use serde::{Deserialize, Serialize};
 use tct_interfaces::{CycleSpikes, Group, MotorCommand};
@@ -99,5 +102,3 @@ mod tests {
         assert_eq!(m.command(&spikes(0, 100)).velocity_cm_s, -20.0);
     }
 }
-
-pub mod process;

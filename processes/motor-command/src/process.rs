@@ -5,7 +5,7 @@
 use crate::MotorConfig;
 use tct_interfaces::Group;
 use tct_interfaces::msg::{Metric, MotorFrame, ProcessKind, SpikeCounts};
-use tct_interfaces::services;
+use tct_interfaces::services::{self, ServiceSpec};
 use tct_runtime::stage::Stage;
 use tct_runtime::{CommonArgs, config_section, stage};
 
@@ -28,6 +28,10 @@ pub struct Args {
 pub struct MotorStage(pub MotorConfig);
 
 impl Stage for MotorStage {
+    const KIND: ProcessKind = ProcessKind::MotorCommand;
+    const INPUT: ServiceSpec = services::SPIKES;
+    const OUTPUT: ServiceSpec = services::MOTOR;
+    const HOP: Metric = Metric::HopBrainMotor;
     type Input = SpikeCounts;
     type Output = MotorFrame;
 
@@ -49,19 +53,17 @@ impl Stage for MotorStage {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let cfg: MotorConfig = config_section(&args.common.config, "motor")?;
     cfg.validate().map_err(anyhow::Error::msg)?;
-    stage::run_stage(
-        ProcessKind::MotorCommand,
-        &args.common,
-        &services::SPIKES,
-        &services::MOTOR,
-        Metric::HopBrainMotor,
-        MotorStage(cfg),
-    )
+    stage::run_stage(&args.common, MotorStage(cfg))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_stage_sits_where_the_services_table_puts_it() {
+        tct_runtime::stage::check_wiring::<MotorStage>().expect("wiring");
+    }
     use tct_interfaces::msg::{Episode, Header};
 
     #[test]

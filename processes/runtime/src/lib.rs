@@ -1,8 +1,13 @@
-//! What every process of the pipeline shares.
+//! What every process of the pipeline shares: the machinery around a process's computation,
+//! never the computation itself (that is in the process's crate, plain code).
 //!
+//! # Layout
 //! - [`args`]: the command-line options every process takes from the launcher.
 //! - [`ipc`]: iceoryx2 node, typed publish/subscribe ports with an event for wake-ups.
 //! - [`event_loop`]: blocking on a WaitSet (or spinning, opt-in), signals, stats ticks.
+//! - [`stage`]: a one-input, one-output [`stage::Stage`] and the loop around it, the count of a
+//!   processed cycle, the idle guard, a process's `main`.
+//! - [`stats`]: the counters and the periodic statistics every process publishes.
 //! - [`metrics`]: HDR latency histograms and their percentiles.
 //! - [`summary`]: the JSON a process writes when it exits.
 //! - [`prefix_files`]: the files iceoryx2 keeps for a prefix, matched exactly.

@@ -53,8 +53,17 @@ impl IdleGuard {
     }
 }
 
-/// What a one-input, one-output stage computes: one output per input, in order.
+/// What a one-input, one-output stage computes, one output per input, in order, and where it
+/// sits in the graph.
 pub trait Stage {
+    /// The process it is.
+    const KIND: ProcessKind;
+    /// The service it takes its input from.
+    const INPUT: ServiceSpec;
+    /// The service it publishes on.
+    const OUTPUT: ServiceSpec;
+    /// The hop its input arrives by, measured from the input's send time.
+    const HOP: Metric;
     /// What it takes each cycle.
     type Input: Episodic;
     /// What it forwards each cycle (its header is set to the input's, forwarded).
@@ -65,6 +74,26 @@ pub trait Stage {
     fn result(&self) -> serde_json::Result<serde_json::Value> {
         Ok(serde_json::json!({}))
     }
+}
+
+/// Checks a stage's place in the graph against the services table: it subscribes to its input,
+/// publishes its output, and both carry its message types.
+pub fn check_wiring<S: Stage>() -> Result<()> {
+    let kind = S::KIND.name();
+    let (input, output) = (&S::INPUT, &S::OUTPUT);
+    anyhow::ensure!(input.subscribers.contains(&S::KIND), "{kind} does not subscribe to {}", input.key);
+    anyhow::ensure!(output.publisher == Some(S::KIND), "{kind} does not publish {}", output.key);
+    anyhow::ensure!(
+        input.type_name == S::Input::TYPE_NAME && output.type_name == S::Output::TYPE_NAME,
+        "{kind}: {} carries {} and {} carries {}, not {} and {}",
+        input.key,
+        input.type_name,
+        output.key,
+        output.type_name,
+        S::Input::TYPE_NAME,
+        S::Output::TYPE_NAME
+    );
+    Ok(())
 }
 
 /// Counts one processed cycle of `input`, whose processing ran from `t0_ns` to `t1_ns`: the
@@ -81,14 +110,9 @@ pub fn count_processed(c: &mut Counters, metrics: &mut Metrics, input: &impl Epi
 }
 
 /// Runs a stage until the schedule's stop message or a termination signal; writes its summary.
-pub fn run_stage<S: Stage>(
-    kind: ProcessKind,
-    args: &CommonArgs,
-    input: &ServiceSpec,
-    output: &ServiceSpec,
-    hop: Metric,
-    mut stage: S,
-) -> Result<()> {
+pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
+    let (kind, input, output, hop) = (S::KIND, &S::INPUT, &S::OUTPUT, S::HOP);
+    check_wiring::<S>()?;
     args.pin()?;
     let ipc = Ipc::new(&args.prefix, kind.name())?;
     let rx = ipc.receiver::<S::Input>(input)?;

@@ -6,9 +6,12 @@
 //! Out of range: no sensory current on that side.
 //!
 //! # Layout
-//! Everything is in this file: [`SensorConfig`] and [`SensorIngest`].
+//! - this file: [`SensorConfig`] and [`SensorIngest`], the pure stage.
+//! - [`process`]: the sensor-ingest process (robot state in, TCR currents out).
 
 #![warn(missing_docs)]
+
+pub mod process;
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, Poisson};
@@ -119,5 +122,3 @@ mod tests {
         assert!(cur.0.iter().all(|&x| x == 0.0), "out of range on both sides");
     }
 }
-
-pub mod process;

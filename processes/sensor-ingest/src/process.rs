@@ -4,7 +4,8 @@
 
 use crate::{SensorConfig, SensorIngest};
 use tct_interfaces::msg::{Metric, ProcessKind, RobotState, SensorFrame};
-use tct_interfaces::{services, stream_seed, streams};
+use tct_interfaces::services::{self, ServiceSpec};
+use tct_interfaces::{stream_seed, streams};
 use tct_runtime::stage::Stage;
 use tct_runtime::{CommonArgs, config_section, stage};
 
@@ -38,6 +39,10 @@ impl IngestStage {
 }
 
 impl Stage for IngestStage {
+    const KIND: ProcessKind = ProcessKind::SensorIngest;
+    const INPUT: ServiceSpec = services::ROBOT_STATE;
+    const OUTPUT: ServiceSpec = services::SENSOR_FRAME;
+    const HOP: Metric = Metric::HopGatewaySensor;
     type Input = RobotState;
     type Output = SensorFrame;
 
@@ -54,19 +59,17 @@ impl Stage for IngestStage {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let cfg: SensorConfig = config_section(&args.common.config, "sensor")?;
     cfg.validate().map_err(anyhow::Error::msg)?;
-    stage::run_stage(
-        ProcessKind::SensorIngest,
-        &args.common,
-        &services::ROBOT_STATE,
-        &services::SENSOR_FRAME,
-        Metric::HopGatewaySensor,
-        IngestStage::new(cfg),
-    )
+    stage::run_stage(&args.common, IngestStage::new(cfg))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_stage_sits_where_the_services_table_puts_it() {
+        tct_runtime::stage::check_wiring::<IngestStage>().expect("wiring");
+    }
     use tct_interfaces::SensorReading;
     use tct_interfaces::msg::Episode;
 
