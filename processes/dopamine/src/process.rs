@@ -88,11 +88,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_stage_sits_where_the_services_table_puts_it() {
-        tct_runtime::stage::check_wiring::<DopamineStage>().expect("wiring");
-    }
     use tct_interfaces::msg::Episode;
 
     fn state(start: bool, caught_after_cycles: u32) -> RobotState {
@@ -105,6 +100,7 @@ mod tests {
 
     #[test]
     fn a_catch_releases_its_reward_and_an_episode_start_releases_nothing() {
+        tct_runtime::stage::check_wiring::<DopamineStage>().expect("the stage sits where the services table puts it");
         let cfg = DopamineConfig { baseline_tau_s: 100.0, ..DopamineConfig::PAPER };
         let mut stage = DopamineStage::new(cfg);
         // The first cycle of an episode answers no move of this episode, even a caught one.

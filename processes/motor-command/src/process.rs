@@ -59,15 +59,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_stage_sits_where_the_services_table_puts_it() {
-        tct_runtime::stage::check_wiring::<MotorStage>().expect("wiring");
-    }
     use tct_interfaces::msg::{Episode, Header};
 
     #[test]
     fn the_frame_carries_the_command_and_the_spike_difference_of_its_cycle() {
+        tct_runtime::stage::check_wiring::<MotorStage>().expect("the stage sits where the services table puts it");
         let mut groups = [0u32; 9];
         groups[Group::PyR.index()] = 2;
         groups[Group::PyL.index()] = 5;

@@ -161,3 +161,32 @@ pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::proces
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tct_interfaces::msg::{MotorFrame, RobotState};
+    use tct_interfaces::services;
+
+    /// A dopamine stage that claims to publish the motor commands.
+    struct Miswired;
+
+    impl Stage for Miswired {
+        const KIND: ProcessKind = ProcessKind::Dopamine;
+        const INPUT: ServiceSpec = services::ROBOT_STATE;
+        const OUTPUT: ServiceSpec = services::MOTOR;
+        const HOP: Metric = Metric::HopGatewayDopamine;
+        type Input = RobotState;
+        type Output = MotorFrame;
+
+        fn compute(&mut self, _: &RobotState) -> MotorFrame {
+            MotorFrame::default()
+        }
+    }
+
+    #[test]
+    fn a_stage_that_publishes_another_processs_service_is_refused() {
+        let e = check_wiring::<Miswired>().expect_err("motor-command publishes tct/motor");
+        assert!(e.to_string().contains("does not publish motor"), "{e}");
+    }
+}

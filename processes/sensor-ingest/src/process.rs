@@ -65,11 +65,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_stage_sits_where_the_services_table_puts_it() {
-        tct_runtime::stage::check_wiring::<IngestStage>().expect("wiring");
-    }
     use tct_interfaces::SensorReading;
     use tct_interfaces::msg::Episode;
 
@@ -84,6 +79,7 @@ mod tests {
 
     #[test]
     fn an_episode_start_reseeds_the_draws_and_the_stop_carries_no_current() {
+        tct_runtime::stage::check_wiring::<IngestStage>().expect("the stage sits where the services table puts it");
         let mut stage = IngestStage::new(SensorConfig::SIMULATION);
         let episode = |stage: &mut IngestStage, seed| {
             let mut frames = vec![stage.compute(&state(seed, true, false)).currents];
