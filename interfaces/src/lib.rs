@@ -12,6 +12,8 @@
 //!   PY spike counts, velocity, dopamine release).
 //! - [`msg`]: the shared-memory messages of the pipeline, one type per file.
 //! - [`services`]: every service, its message type, publisher and subscribers.
+//! - [`catch`]: when the robot has caught the target (the world decides with it, the reward
+//!   follows from it).
 //! - [`robot_link`]: the framed TCP protocol between the host and the robot.
 //! - [`zenoh_keys`]: the zenoh key expressions.
 //! - [`wire`]: the zenoh wire format: a bridged payload (version byte + postcard) and the
@@ -20,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod catch;
 pub mod defaults;
 pub mod groups;
 pub mod msg;
@@ -31,6 +34,7 @@ pub mod timing;
 pub mod wire;
 pub mod zenoh_keys;
 
+pub use catch::caught;
 pub use groups::{GROUPS, Group, N_NEURONS, N_TCR, Pathway, Side};
 pub use seeds::{stream_seed, streams};
 pub use stage_values::{CycleSpikes, DopamineRelease, MotorCommand, SensorReading, TcrCurrents};

@@ -1,5 +1,8 @@
 //! The shape of a one-input, one-output stage (sensor-ingest, dopamine, motor-command): take
 //! each input as it arrives, compute, forward with the same cycle and sample time, measure.
+//! The computation is a [`Stage`], plain code a unit test drives without iceoryx2; [`run_stage`]
+//! puts the ports around it. [`count_processed`] is the bookkeeping of one processed cycle,
+//! shared with the brain, which joins two inputs and has its own loop.
 
 use crate::args::{Clock, CommonArgs};
 use crate::event_loop::{EventLoop, Flow};
@@ -50,20 +53,70 @@ impl IdleGuard {
     }
 }
 
+/// What a one-input, one-output stage computes, one output per input, in order, and where it
+/// sits in the graph.
+pub trait Stage {
+    /// The process it is.
+    const KIND: ProcessKind;
+    /// The service it takes its input from.
+    const INPUT: ServiceSpec;
+    /// The service it publishes on.
+    const OUTPUT: ServiceSpec;
+    /// The hop its input arrives by, measured from the input's send time.
+    const HOP: Metric;
+    /// What it takes each cycle.
+    type Input: Episodic;
+    /// What it forwards each cycle (its header is set to the input's, forwarded).
+    type Output: Message;
+    /// The output for one input; the stop message, last, is computed too and forwarded.
+    fn compute(&mut self, input: &Self::Input) -> Self::Output;
+    /// The summary's `result` at the end.
+    fn result(&self) -> serde_json::Result<serde_json::Value> {
+        Ok(serde_json::json!({}))
+    }
+}
+
+/// Checks a stage's place in the graph against the services table: it subscribes to its input,
+/// publishes its output, and both carry its message types.
+pub fn check_wiring<S: Stage>() -> Result<()> {
+    let kind = S::KIND.name();
+    let (input, output) = (&S::INPUT, &S::OUTPUT);
+    anyhow::ensure!(input.subscribers.contains(&S::KIND), "{kind} does not subscribe to {}", input.key);
+    anyhow::ensure!(output.publisher == Some(S::KIND), "{kind} does not publish {}", output.key);
+    anyhow::ensure!(
+        input.type_name == S::Input::TYPE_NAME && output.type_name == S::Output::TYPE_NAME,
+        "{kind}: {} carries {} and {} carries {}, not {} and {}",
+        input.key,
+        input.type_name,
+        output.key,
+        output.type_name,
+        S::Input::TYPE_NAME,
+        S::Output::TYPE_NAME
+    );
+    Ok(())
+}
+
+/// Counts one processed cycle of `input`, whose processing ran from `t0_ns` to `t1_ns`: the
+/// processing histogram, a 16 ms deadline miss when it took longer than a cycle, the cycle and
+/// its header and phase.
+pub fn count_processed(c: &mut Counters, metrics: &mut Metrics, input: &impl Episodic, t0_ns: u64, t1_ns: u64) {
+    metrics.record_span(Metric::Processing, t0_ns, t1_ns);
+    if t1_ns.saturating_sub(t0_ns) > CYCLE_NS {
+        c.cycle_misses += 1;
+    }
+    c.cycles += 1;
+    c.last = *input.header();
+    c.phase = input.episode().phase;
+}
+
 /// Runs a stage until the schedule's stop message or a termination signal; writes its summary.
-pub fn run_stage<I: Episodic, O: Message>(
-    kind: ProcessKind,
-    args: &CommonArgs,
-    input: &ServiceSpec,
-    output: &ServiceSpec,
-    hop: Metric,
-    mut compute: impl FnMut(&I) -> O,
-    result: impl FnOnce() -> serde_json::Value,
-) -> Result<()> {
+pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
+    let (kind, input, output, hop) = (S::KIND, &S::INPUT, &S::OUTPUT, S::HOP);
+    check_wiring::<S>()?;
     args.pin()?;
     let ipc = Ipc::new(&args.prefix, kind.name())?;
-    let rx = ipc.receiver::<I>(input)?;
-    let mut tx = ipc.sender::<O>(output)?;
+    let rx = ipc.receiver::<S::Input>(input)?;
+    let mut tx = ipc.sender::<S::Output>(output)?;
     let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
@@ -76,17 +129,10 @@ pub fn run_stage<I: Episodic, O: Message>(
             got_input = true;
             let t0 = now_ns();
             metrics.record_span(hop, msg.header().sent_ns, t0);
-            let mut out = compute(&msg);
+            let mut out = stage.compute(&msg);
             *out.header_mut() = msg.header().forward();
             tx.send(out)?;
-            let t1 = now_ns();
-            metrics.record_span(Metric::Processing, t0, t1);
-            if t1.saturating_sub(t0) > CYCLE_NS {
-                c.cycle_misses += 1;
-            }
-            c.cycles += 1;
-            c.last = *msg.header();
-            c.phase = msg.episode().phase;
+            count_processed(&mut c, &mut metrics, &msg, t0, now_ns());
             if msg.episode().stops() {
                 stop = true;
                 break;
@@ -98,7 +144,7 @@ pub fn run_stage<I: Episodic, O: Message>(
     })?;
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &args.summary {
-        summary(kind, ended.name(), &c, &metrics, result()).write(path)?;
+        summary(kind, ended.name(), &c, &metrics, stage.result()?).write(path)?;
     }
     Ok(())
 }
@@ -113,5 +159,34 @@ pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::proces
             eprintln!("{}: error: {e:#}", kind.name());
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tct_interfaces::msg::{MotorFrame, RobotState};
+    use tct_interfaces::services;
+
+    /// A dopamine stage that claims to publish the motor commands.
+    struct Miswired;
+
+    impl Stage for Miswired {
+        const KIND: ProcessKind = ProcessKind::Dopamine;
+        const INPUT: ServiceSpec = services::ROBOT_STATE;
+        const OUTPUT: ServiceSpec = services::MOTOR;
+        const HOP: Metric = Metric::HopGatewayDopamine;
+        type Input = RobotState;
+        type Output = MotorFrame;
+
+        fn compute(&mut self, _: &RobotState) -> MotorFrame {
+            MotorFrame::default()
+        }
+    }
+
+    #[test]
+    fn a_stage_that_publishes_another_processs_service_is_refused() {
+        let e = check_wiring::<Miswired>().expect_err("motor-command publishes tct/motor");
+        assert!(e.to_string().contains("does not publish motor"), "{e}");
     }
 }
