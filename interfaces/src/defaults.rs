@@ -18,6 +18,9 @@ pub const SEED: u64 = 1;
 /// machine's idle cores wake slowly); the processes themselves block unless told (`0`).
 pub const WALL_PREWAKE_US: u64 = 1000;
 
+/// The name of the one host of a graph without `[[host]]` (the bridge's `--host`).
+pub const LOCAL_HOST: &str = "local";
+
 /// Across hosts: how long the gateway's host waits for the other hosts to start, s (`tct launch
 /// --host-wait-s`, the bridge's `--await-timeout-s`).
 pub const HOST_WAIT_S: f64 = 120.0;

@@ -42,7 +42,7 @@ pub struct HostDecl {
 }
 
 /// The name of the one host of a graph without `[[host]]`.
-pub const LOCAL_HOST: &str = "local";
+pub const LOCAL_HOST: &str = tct_interfaces::defaults::LOCAL_HOST;
 
 /// Where the bridge of a graph without `[[host]]` listens: this machine only (`tct monitor`
 /// connects here unless told otherwise).

@@ -31,7 +31,7 @@ pub use crate::result::{CatchEvent, GatewayResult, PhaseTimes};
     name = "robot-gateway",
     version,
     args_override_self = true,
-    about = "Pipeline stage: the robot (sim backend) and the cycle clock"
+    about = "Pipeline stage: the robot (simulated world or TCP robot link) and the cycle clock"
 )]
 pub struct Args {
     /// Options every process takes.
@@ -79,7 +79,7 @@ pub struct Args {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// The simulated world (`--world line` or `diff-drive`), lockstep or on the wall clock.
+    /// The simulated world (`--world linear` or `diff-drive`), lockstep or on the wall clock.
     Sim,
     /// A robot (or `tct robot-emulator`) over TCP at `--robot HOST:PORT`; wall clock only.
     Hardware,

@@ -121,7 +121,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
     let mut idle = IdleGuard::new(args);
-    crate::announce_ready(kind);
+    crate::handshake::announce_ready(kind);
     let ended = event_loop(args).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;
         let mut stop = false;

@@ -1,5 +1,6 @@
 //! The bridge's command line.
 
+use tct_interfaces::defaults;
 use tct_runtime::CommonArgs;
 
 /// Command line of the process.
@@ -15,7 +16,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Robot id: the second chunk of every key (`tct/<robot>/...`).
-    #[arg(long, default_value = "tct")]
+    #[arg(long, default_value = defaults::ROBOT_ID)]
     pub robot: String,
     /// Where the zenoh session listens (repeatable), e.g. tcp/0.0.0.0:7447.
     #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
@@ -30,7 +31,7 @@ pub struct Args {
     #[arg(long = "tls-dir", value_name = "DIR")]
     pub tls_dir: Option<std::path::PathBuf>,
     /// This host's name in the graph.
-    #[arg(long, default_value = "local")]
+    #[arg(long, default_value = defaults::LOCAL_HOST)]
     pub host: String,
     /// The pipeline processes of this host [default: all five].
     #[arg(long, value_delimiter = ',', value_name = "PROCESS,...")]
@@ -48,7 +49,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
     pub await_hosts: Vec<String>,
     /// How long to wait for `--await-hosts`, s.
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = defaults::HOST_WAIT_S)]
     pub await_timeout_s: f64,
     /// The run options of this half of the graph (`tct launch` passes them). The gateway's host
     /// refuses to start with a host whose options differ; empty: no check.
