@@ -177,3 +177,41 @@ impl Finished<'_> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robot_gateway::process::GatewayResult;
+    use tct_brain::process::BrainResult;
+
+    fn summary(kind: ProcessKind, result: serde_json::Value) -> Summary {
+        let mut s = Summary::new(kind.name(), "finished", &tct_runtime::Metrics::default());
+        s.result = result;
+        s
+    }
+
+    /// A process's result round-trips, and a renamed or missing field is an error that names
+    /// the process instead of a silent zero.
+    #[test]
+    fn results_are_read_strictly() {
+        let gw = GatewayResult { clock: "lockstep".into(), train_sim_s: 12.5, complete: true, ..Default::default() };
+        let good = serde_json::to_value(&gw).expect("encodes");
+        let read: Option<GatewayResult> =
+            result_of(&[summary(ProcessKind::RobotGateway, good.clone())], ProcessKind::RobotGateway).expect("reads");
+        assert_eq!(read, Some(gw));
+        let mut renamed = good.clone();
+        let v = renamed.as_object_mut().expect("an object").remove("train_sim_s").expect("has the field");
+        renamed["train_sim_seconds"] = v;
+        let err = result_of::<GatewayResult>(&[summary(ProcessKind::RobotGateway, renamed)], ProcessKind::RobotGateway)
+            .expect_err("a renamed field is refused");
+        assert!(format!("{err:#}").contains("robot-gateway"), "{err:#}");
+        let err = result_of::<BrainResult>(
+            &[summary(ProcessKind::TctBrain, serde_json::json!({ "weights_sha256": "00" }))],
+            ProcessKind::TctBrain,
+        )
+        .expect_err("missing fields are refused");
+        assert!(format!("{err:#}").contains("tct-brain"), "{err:#}");
+        // A process of another host wrote no summary here: nothing, and no error.
+        assert!(result_of::<BrainResult>(&[], ProcessKind::TctBrain).expect("no summary is no error").is_none());
+    }
+}

@@ -113,6 +113,22 @@ pub struct Body {
     pub moving: bool,
 }
 
+impl Body {
+    /// At rest at the origin, facing +y, with the target `target_x_cm` to its right (negative:
+    /// left).
+    fn at_origin(target_x_cm: f32) -> Body {
+        Body {
+            x_cm: 0.0,
+            y_cm: 0.0,
+            heading: std::f32::consts::FRAC_PI_2,
+            target_x_cm,
+            target_y_cm: 0.0,
+            wheels_cm_s: (0.0, 0.0),
+            moving: false,
+        }
+    }
+}
+
 /// Something that happened, for the event log and the tests.
 #[derive(Debug, Clone, Serialize)]
 pub struct Event {
@@ -180,15 +196,7 @@ impl Emulator {
         listener.set_nonblocking(true)?;
         let now = Instant::now();
         let state = Arc::new(Mutex::new(State {
-            body: Body {
-                x_cm: 0.0,
-                y_cm: 0.0,
-                heading: std::f32::consts::FRAC_PI_2,
-                target_x_cm,
-                target_y_cm: 0.0,
-                wheels_cm_s: (0.0, 0.0),
-                moving: false,
-            },
+            body: Body::at_origin(target_x_cm),
             last_command: None,
             burst_until: None,
             watchdog_tripped: false,
@@ -223,15 +231,7 @@ impl Emulator {
     /// Puts the robot at the origin and the target `target_x_cm` to its right (negative: left).
     pub fn place(&self, target_x_cm: f32) {
         let mut s = lock(&self.state);
-        s.body = Body {
-            x_cm: 0.0,
-            y_cm: 0.0,
-            heading: std::f32::consts::FRAC_PI_2,
-            target_x_cm,
-            target_y_cm: 0.0,
-            wheels_cm_s: (0.0, 0.0),
-            moving: false,
-        };
+        s.body = Body::at_origin(target_x_cm);
         s.burst_until = None;
         s.reached = None;
         s.placed = Instant::now();
