@@ -6,7 +6,11 @@
 //! `cargo bench -p tct-benches --bench brain_cycle`. 160 µs per cycle is 100× real time. The
 //! measured cycle includes the other four stages, which together cost well under a microsecond.
 //! Three cases: the `tuned` regime plastic (as in training) and frozen (as in evaluation), and
-//! the `tuned-fast` regime plastic (its weight pass runs once per four cycles).
+//! the `tuned-fast` regime plastic (its weight pass runs once per four cycles). A fourth,
+//! `brain_cycle_frozen_after_16ms_sleep`, times a frozen cycle that follows a 16 ms sleep, as
+//! every cycle of the pipeline on the wall clock does (what the caches and the idle core cost),
+//! plain and `warmed` by `Brain::warm_caches` first, as the brain process does when it wakes
+//! before its input (`--prewake-us`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -29,6 +33,37 @@ fn bench(c: &mut Criterion) {
             world.cycle(&mut brain);
         }
         c.bench_function(name, |b| b.iter(|| black_box(world.cycle(&mut brain).spikes)));
+        if !plastic && regime == Regime::Tuned {
+            let mut g = c.benchmark_group("brain_cycle_frozen_after_16ms_sleep");
+            g.sample_size(20).measurement_time(std::time::Duration::from_secs(8));
+            g.bench_function("cycle", |b| {
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        std::thread::sleep(std::time::Duration::from_millis(16));
+                        let t = std::time::Instant::now();
+                        black_box(world.cycle(&mut brain).spikes);
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+            // As the brain process pre-wakes: `Brain::warm_caches` just before the cycle.
+            g.bench_function("warmed", |b| {
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        std::thread::sleep(std::time::Duration::from_millis(16));
+                        black_box(brain.warm_caches());
+                        let t = std::time::Instant::now();
+                        black_box(world.cycle(&mut brain).spikes);
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+            g.finish();
+        }
     }
 }
 

@@ -19,6 +19,7 @@
 
 pub mod bench;
 pub mod bench_cross;
+pub mod bench_floor;
 pub mod cli;
 pub mod commands;
 pub mod monitor;

@@ -31,7 +31,20 @@ pub enum BenchCommand {
         /// Spin instead of blocking.
         #[arg(long)]
         spin: bool,
+        /// SCHED_FIFO priority (0: normal).
+        #[arg(long, default_value_t = 0)]
+        rt_priority: u8,
     },
+    /// One table of several `bench latency --json` results side by side (what
+    /// launch/realtime_bench.sh prints).
+    Table {
+        /// The JSON files, one row each, in order.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// A CPU hog for `bench latency --load` (spins until killed or its parent dies).
+    #[command(hide = true)]
+    Hog,
 }
 
 /// The options of `tct bench latency`.
@@ -61,6 +74,21 @@ pub struct LatencyArgs {
     /// Pipeline processes wake this long before their next input is due, µs (0: always block).
     #[arg(long, default_value_t = defaults::WALL_PREWAKE_US)]
     prewake_us: u64,
+    /// Every part under SCHED_FIFO as `tct launch --realtime` runs it (the baselines at the
+    /// gateway's priority); refused where the machine does not permit it.
+    #[arg(long, conflicts_with = "spin")]
+    realtime: bool,
+    /// Start a CPU hog at normal priority on every core for the whole benchmark.
+    #[arg(long)]
+    load: bool,
+    /// Keep every core from going idle for the whole benchmark, as `tct launch
+    /// --keep-cores-awake` does.
+    #[arg(long)]
+    keep_cores_awake: bool,
+    /// Run the pipeline with its zenoh bridge listening at this loopback endpoint and a `tct
+    /// monitor` attached to it (e.g. tcp/127.0.0.1:7450).
+    #[arg(long, value_name = "ENDPOINT")]
+    bridge: Option<String>,
     /// Write the result as JSON here.
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
@@ -108,7 +136,13 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
     match c {
         BenchCommand::Latency(a) => latency(a),
         BenchCommand::CrossHost(a) => cross_host(*a),
-        BenchCommand::Pong { prefix, spin } => crate::bench::pong(&prefix, spin),
+        BenchCommand::Pong { prefix, spin, rt_priority } => crate::bench::pong(&prefix, spin, rt_priority),
+        BenchCommand::Hog => crate::bench_floor::hog(),
+        BenchCommand::Table { files } => {
+            let rows = files.iter().map(|f| crate::bench::read_result(f)).collect::<anyhow::Result<Vec<_>>>()?;
+            print!("{}", crate::bench::comparison(&rows));
+            Ok(())
+        }
     }
 }
 
@@ -125,6 +159,10 @@ fn latency(a: LatencyArgs) -> anyhow::Result<()> {
             spin: a.spin,
             prewake_us: a.prewake_us,
             seed: a.seed,
+            realtime: super::launch::realtime_of(a.realtime, false),
+            load: a.load,
+            keep_cores_awake: a.keep_cores_awake,
+            bridge: a.bridge,
             quiet: a.quiet,
         },
     )?;

@@ -4,7 +4,7 @@
 use super::common::{BridgeArgs, ConfigArgs};
 use crate::output::{self, JsonOut};
 use crate::pipeline::options::{IDLE_TIMEOUT_S, READY_TIMEOUT_S, STALL_TIMEOUT_S};
-use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, RunPart};
+use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, Realtime, RunPart};
 use anyhow::bail;
 use clap::Args;
 use std::path::PathBuf;
@@ -95,6 +95,22 @@ pub struct LaunchArgs {
     /// blocking: the lowest latency, at the price of every core the machine has.
     #[arg(long)]
     spin: bool,
+    /// Run the processes under SCHED_FIFO, priorities descending along the chain (the graph's
+    /// `priority = N` per process), memory locked and pre-faulted; threads other than each
+    /// process's loop (zenoh's) stay at normal priority. Refused, with how to permit it, where
+    /// the machine does not allow it. The report and the timing table say what ran.
+    #[arg(long, conflicts_with = "spin")]
+    realtime: bool,
+    /// With --realtime: where the machine refuses real-time scheduling, run at normal priority
+    /// instead (a warning, and the report's `scheduling.fallback`, say so).
+    #[arg(long, requires = "realtime")]
+    allow_normal_priority: bool,
+    /// Keep every core from going idle during the run: a spinning thread per core at the
+    /// lowest priority (SCHED_IDLE), which anything else preempts at once. On a VM it saves
+    /// each wake-up of a halted core an exit to the hypervisor (see the README's latency
+    /// section); it burns the cores' idle time.
+    #[arg(long)]
+    keep_cores_awake: bool,
     #[arg(
         long,
         help = format!(
@@ -150,6 +166,8 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         network: a.network,
         run_dir: a.run_dir,
         spin: a.spin,
+        realtime: realtime_of(a.realtime, a.allow_normal_priority),
+        keep_cores_awake: a.keep_cores_awake,
         prewake_us: a.prewake_us.unwrap_or(if wall { defaults::WALL_PREWAKE_US } else { 0 }),
         sample_every_s: a.sample_every_s,
         quiet: a.quiet,
@@ -180,6 +198,15 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
             ExitCode::FAILURE
         }
     })
+}
+
+/// The scheduling `--realtime` and `--allow-normal-priority` ask for.
+pub fn realtime_of(realtime: bool, allow_normal: bool) -> Realtime {
+    match (realtime, allow_normal) {
+        (false, _) => Realtime::Off,
+        (true, false) => Realtime::On,
+        (true, true) => Realtime::OrNormal,
+    }
 }
 
 /// Prints what the run gave: the experiment table, the run's or the host's figures, or what a

@@ -60,6 +60,9 @@ pub struct ProcessDecl {
     pub binary: Option<PathBuf>,
     /// Pin to this core.
     pub core: Option<usize>,
+    /// Its SCHED_FIFO priority under `tct launch --realtime` (1-49; 0: it stays at normal
+    /// priority); default: `pipeline::realtime::default_priority`.
+    pub priority: Option<u8>,
     /// Extra arguments.
     #[serde(default)]
     pub args: Vec<String>,
@@ -300,6 +303,16 @@ impl Graph {
             {
                 bail!("process {}: core {core} does not exist (this machine has {cores})", p.name);
             }
+            if let Some(prio) = p.priority
+                && prio > tct_runtime::realtime::MAX_PRIORITY
+            {
+                bail!(
+                    "process {}: priority {prio} is above {}, where the kernel's interrupt threads run (0 keeps it \
+                     at normal priority)",
+                    p.name,
+                    tct_runtime::realtime::MAX_PRIORITY
+                );
+            }
             for (list, what, expected) in [
                 (&p.subscribes, "subscribes to", services::subscribed_by(kind)),
                 (&p.publishes, "publishes", services::published_by(kind)),
@@ -391,6 +404,7 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--idle-timeout-s",
     "--spin",
     "--core",
+    "--rt-priority",
     // The gateway.
     "--expect-subscribers",
     "--subscribers-timeout-s",

@@ -5,6 +5,7 @@
 //! - [`options`]: what a launch is asked to do, its defaults and their checks.
 //! - [`process_settings`]: the launcher ↔ process contract: each process's settings, typed, and
 //!   the one place they become its command line.
+//! - [`realtime`]: `--realtime`: each process's priority, and whether the machine permits it.
 //! - [`timing`]: the latency and deadline report from the processes' summaries.
 //! - [`report`]: the `--report` JSON: outcome, the experiment's part, timing.
 //! - [`cleanup`]: what dead processes and launchers left, removed.
@@ -15,11 +16,12 @@ pub mod cleanup;
 pub mod graph;
 pub mod options;
 pub mod process_settings;
+pub mod realtime;
 pub mod report;
 pub mod supervise;
 pub mod supervisor;
 pub mod timing;
 
-pub use options::{GatewayBackend, LaunchOptions};
+pub use options::{GatewayBackend, LaunchOptions, Realtime};
 pub use report::{LaunchReport, Outcome, RunPart};
 pub use supervise::run;

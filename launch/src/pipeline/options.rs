@@ -20,6 +20,17 @@ pub const IDLE_TIMEOUT_S: f64 = 60.0;
 /// (`--stall-timeout-s`): five of the processes' 1 s statistics periods.
 pub const STALL_TIMEOUT_S: f64 = 5.0;
 
+/// Real-time scheduling of the processes (`--realtime`, `pipeline::realtime`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Realtime {
+    /// The normal policy.
+    Off,
+    /// SCHED_FIFO at the graph's priorities, memory locked; refused where not permitted.
+    On,
+    /// As `On`, but where the machine refuses, normal priority (warned, and in the report).
+    OrNormal,
+}
+
 /// What to launch.
 #[derive(Debug, Clone)]
 pub struct LaunchOptions {
@@ -74,6 +85,10 @@ pub struct LaunchOptions {
     pub run_dir: Option<PathBuf>,
     /// Spin instead of blocking.
     pub spin: bool,
+    /// Real-time scheduling.
+    pub realtime: Realtime,
+    /// Keep every core from going idle during the run (`pipeline::realtime::KeepAwake`).
+    pub keep_cores_awake: bool,
     /// Pre-wake before an expected input, µs (wall clock).
     pub prewake_us: u64,
     /// Training time-series sampling, s.
@@ -123,6 +138,8 @@ impl LaunchOptions {
             prefix,
             run_dir: None,
             spin: false,
+            realtime: Realtime::Off,
+            keep_cores_awake: false,
             prewake_us: defaults::WALL_PREWAKE_US,
             sample_every_s: defaults::SAMPLE_EVERY_S,
             quiet: true,

@@ -32,6 +32,8 @@ pub struct Common {
     pub spin: bool,
     /// Pin to this core (the graph's `core = N`).
     pub core: Option<usize>,
+    /// SCHED_FIFO priority (0: normal; `--realtime` and the graph's `priority = N`).
+    pub rt_priority: u8,
 }
 
 /// The robot over TCP (the gateway's hardware backend).
@@ -242,6 +244,7 @@ impl ProcessSettings {
             idle_timeout_s: o.idle_timeout_s,
             spin: o.spin,
             core: node.decl.core,
+            rt_priority: super::realtime::priority_of(o, node.kind, node.decl.priority),
         };
         let role = match node.kind {
             ProcessKind::RobotGateway => Role::Gateway(GatewaySettings {
@@ -281,6 +284,9 @@ impl ProcessSettings {
         a.value("--idle-timeout-s", c.idle_timeout_s);
         a.switch("--spin", c.spin);
         a.maybe("--core", c.core);
+        if c.rt_priority > 0 {
+            a.value("--rt-priority", c.rt_priority);
+        }
         match &self.role {
             Role::Gateway(g) => {
                 a.value("--expect-subscribers", g.expect_subscribers);

@@ -2,7 +2,8 @@
 //! typed results, `tct_experiment::pipeline_result`), and the timing.
 
 use super::graph::HostPlan;
-use super::options::{GatewayBackend, LaunchOptions};
+use super::options::{GatewayBackend, LaunchOptions, Realtime};
+use super::realtime::SchedulingReport;
 use super::timing::TimingReport;
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -97,6 +98,9 @@ pub struct LaunchReport {
     pub gateway: GatewayBackend,
     /// iceoryx2 prefix.
     pub prefix: String,
+    /// The scheduling asked for (each process's own, read back from the kernel, is in its
+    /// summary under `pipeline.processes`).
+    pub scheduling: SchedulingReport,
     /// Timing.
     pub pipeline: TimingReport,
 }
@@ -111,6 +115,11 @@ impl LaunchReport {
             graph: plan.graph.clone(),
             gateway: o.gateway,
             prefix: o.prefix.clone(),
+            scheduling: SchedulingReport {
+                requested: if o.realtime == Realtime::Off { "normal" } else { "realtime" }.into(),
+                fallback: None,
+                keep_cores_awake: o.keep_cores_awake,
+            },
             pipeline: timing,
         }
     }

@@ -37,6 +37,8 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     }
     o.check()?;
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;
+    let (resolved, scheduling) = super::realtime::resolve(o)?;
+    let o = &resolved;
     // SIGINT/SIGTERM are the launcher's from here on, under iceoryx2's own handler rather than
     // replaced by it later (see `tct_runtime::signals`); the run watches
     // `tct_runtime::signals::requested`.
@@ -78,6 +80,7 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     // good brain with a part-trained one unless asked (--save-partial-brain).
     let brain_path = run_dir.join("brain.tctbrain");
     let _ = std::fs::remove_file(&brain_path);
+    let _awake = if o.keep_cores_awake { Some(super::realtime::KeepAwake::start()?) } else { None };
     let files = RunFiles { dir: &run_dir, config: &config_path, brain: &brain_path, options: run_options(o, &config) };
     let mut result = supervise(cfg, o, &graph, &plan, &files);
     if let (Ok((report, outcome)), Some(dest)) = (&mut result, &o.save_brain)
@@ -98,8 +101,11 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     if temp {
         let _ = std::fs::remove_dir_all(&run_dir);
     }
-    let (report, outcome) = result?;
+    let (mut report, outcome) = result?;
     cleaned?;
+    if let Some(r) = &mut report {
+        r.scheduling = scheduling;
+    }
     Ok((report, outcome))
 }
 

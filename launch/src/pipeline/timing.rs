@@ -104,6 +104,24 @@ impl TimingReport {
             .collect()
     }
 
+    /// Each process's scheduling as it reported it: `normal` when none ran under a real-time
+    /// policy, else the policy and priority of each.
+    pub fn scheduling_line(&self) -> String {
+        let procs: Vec<_> = self.processes.values().collect();
+        if procs.iter().all(|p| !p.scheduling.is_realtime()) {
+            return "normal priority".into();
+        }
+        let each: Vec<String> = procs
+            .iter()
+            .map(|p| match p.scheduling.is_realtime() {
+                true => format!("{} {} {}", p.process, p.scheduling.policy, p.scheduling.priority),
+                false => format!("{} normal", p.process),
+            })
+            .collect();
+        let locked = procs.iter().filter(|p| p.scheduling.memory_locked).count();
+        format!("{}; memory locked in {locked} of {}", each.join(", "), procs.len())
+    }
+
     /// Renders the table.
     pub fn table(&self) -> String {
         let mut s = String::new();
@@ -153,6 +171,7 @@ impl TimingReport {
                 );
             }
         }
+        let _ = writeln!(s, "  scheduling: {}", self.scheduling_line());
         let _ = writeln!(
             s,
             "  deadline misses: 16 ms cycle {}, 100 ms robot link {}; inputs dropped {}",

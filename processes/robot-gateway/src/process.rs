@@ -179,6 +179,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     let mut stats = StatsPublisher::new(&ipc, kind, common.stats_every_ms)?;
     let mut idle = IdleGuard::new(common);
     let robot = connect()?;
+    common.enter_realtime()?;
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;

@@ -55,9 +55,31 @@ pub struct CommonArgs {
     /// Give up when no input has arrived for this long, s (0 = wait forever).
     #[arg(long, default_value_t = 0.0)]
     pub idle_timeout_s: f64,
+    /// Run under SCHED_FIFO at this priority, memory locked (0: the normal policy). Refused
+    /// where the machine does not permit it, and together with --spin.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=crate::realtime::MAX_PRIORITY as i64))]
+    pub rt_priority: u8,
 }
 
 impl CommonArgs {
+    /// Enters real time when asked to (`--rt-priority`): called once the process has built its
+    /// state and ports, right before it announces itself ready. A polling loop at a real-time
+    /// priority would starve every process below it, so `--spin` is refused there; the
+    /// pre-wake (`--prewake-us`) is a bounded spin that falls back to blocking.
+    pub fn enter_realtime(&self) -> anyhow::Result<()> {
+        if self.rt_priority == 0 {
+            return Ok(());
+        }
+        anyhow::ensure!(
+            !self.spin,
+            "--spin with --rt-priority {}: a process polling at a real-time priority starves every process \
+             below it; use --prewake-us, a bounded spin that falls back to blocking",
+            self.rt_priority
+        );
+        crate::realtime::enter(self.rt_priority)?;
+        Ok(())
+    }
+
     /// Pins the process when asked to; an unknown core is an error.
     pub fn pin(&self) -> anyhow::Result<()> {
         if let Some(core) = self.core {

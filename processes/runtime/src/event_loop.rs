@@ -52,16 +52,36 @@ pub struct EventLoop {
     pub prewake: Duration,
     /// Expected period of the inputs (wall clock), for the pre-wake.
     pub input_period: Option<Duration>,
+    /// How long past the expected time the pre-wake keeps spinning before it blocks again
+    /// (at a real-time priority, no longer than the pre-wake itself: the spin starves the
+    /// normal-priority processes of that core while it lasts).
+    pub spin_late: Duration,
 }
 
 impl EventLoop {
+    /// Blocks on the inputs, never spins.
+    pub const BLOCKING: EventLoop =
+        EventLoop { spin: false, prewake: Duration::ZERO, input_period: None, spin_late: Duration::ZERO };
+
     /// Runs `step` whenever one of `listeners` fires, at the wake time it asks for, or (spin)
     /// continuously, until it returns [`Flow::Stop`] or a termination signal arrives.
     pub fn run(
         &self,
         ipc: &Ipc,
         listeners: &[&Listener<ipc::Service>],
+        step: impl FnMut() -> Result<Flow>,
+    ) -> Result<Ended> {
+        self.run_with_prewake(ipc, listeners, step, || {})
+    }
+
+    /// As [`EventLoop::run`], calling `on_prewake` each time the loop starts to spin for an
+    /// expected input (the brain warms its caches there).
+    pub fn run_with_prewake(
+        &self,
+        ipc: &Ipc,
+        listeners: &[&Listener<ipc::Service>],
         mut step: impl FnMut() -> Result<Flow>,
+        mut on_prewake: impl FnMut(),
     ) -> Result<Ended> {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
@@ -72,6 +92,7 @@ impl EventLoop {
         }
         let mut last_input: Option<Instant> = None;
         let mut spins = 0u32;
+        let mut spinning = false;
         loop {
             // Our own flag first: iceoryx2's record of the signal may have been cleared while
             // the process created its ports (see `crate::signals`).
@@ -98,13 +119,17 @@ impl EventLoop {
                 };
                 for target in [wake_at, expected].into_iter().flatten() {
                     let from = target.checked_sub(self.prewake).unwrap_or(target);
-                    if now >= from && now < target + self.prewake * 4 {
+                    if now >= from && now < target + self.spin_late {
                         spin_now = true;
                     } else if now < from {
                         timeout = timeout.min(from - now);
                     }
                 }
             }
+            if spin_now && !self.spin && !spinning {
+                on_prewake();
+            }
+            spinning = spin_now;
             if spin_now {
                 spins += 1;
                 if spins.is_multiple_of(256) && self.poll_signals(ipc, &waitset)? {

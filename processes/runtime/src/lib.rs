@@ -13,6 +13,7 @@
 //! - [`metrics`]: HDR latency histograms and their percentiles.
 //! - [`summary`]: the JSON a process writes when it exits.
 //! - [`prefix_files`]: the files iceoryx2 keeps for a prefix, matched exactly.
+//! - [`realtime`]: SCHED_FIFO, locked memory, and the scheduling read back for the summary.
 //! - [`signals`]: SIGINT/SIGTERM from a process's first instruction, alongside iceoryx2's handler.
 
 pub mod args;
@@ -21,6 +22,7 @@ pub mod handshake;
 pub mod ipc;
 pub mod metrics;
 pub mod prefix_files;
+pub mod realtime;
 pub mod signals;
 pub mod stage;
 pub mod stats;

@@ -15,7 +15,7 @@ pub struct Metrics {
 }
 
 /// Percentiles of one histogram in µs, for reports.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Percentiles {
     /// Values recorded.
     pub count: u64,

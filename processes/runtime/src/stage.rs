@@ -23,6 +23,7 @@ pub fn event_loop(args: &CommonArgs) -> EventLoop {
         spin: args.spin,
         prewake: Duration::from_micros(args.prewake_us),
         input_period: (args.clock == Clock::Wall).then_some(Duration::from_nanos(CYCLE_NS)),
+        spin_late: Duration::from_micros(if args.rt_priority > 0 { args.prewake_us } else { 4 * args.prewake_us }),
     }
 }
 
@@ -121,6 +122,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
     let mut idle = IdleGuard::new(args);
+    args.enter_realtime()?;
     crate::handshake::announce_ready(kind);
     let ended = event_loop(args).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;

@@ -23,6 +23,8 @@ pub struct Summary {
     pub dropped: u64,
     /// Latency percentiles per metric.
     pub metrics: BTreeMap<String, Percentiles>,
+    /// The scheduling its main thread ran under at the end, as the kernel reports it.
+    pub scheduling: crate::realtime::Scheduling,
     /// Process-specific results.
     pub result: serde_json::Value,
 }
@@ -38,6 +40,7 @@ impl Summary {
             link_misses: 0,
             dropped: 0,
             metrics: metrics.percentiles().into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
+            scheduling: crate::realtime::Scheduling::of_this_thread(),
             result: serde_json::Value::Null,
         }
     }

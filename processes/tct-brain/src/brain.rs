@@ -277,6 +277,31 @@ impl Brain {
         self.params.clone()
     }
 
+    /// Reads one word of every cache line of the state a cycle uses (neurons, delay ring,
+    /// wiring, weights), changing nothing, and returns a checksum of what it read. A process
+    /// that waits for its next cycle calls it shortly before the cycle is due: after the core
+    /// slept, the cycle then finds its data in the cache and its pages in the TLB (measured by
+    /// the `brain_cycle_frozen_after_16ms_sleep` bench).
+    pub fn warm_caches(&self) -> u64 {
+        fn f32s(s: &[f32]) -> u64 {
+            s.iter().step_by(16).fold(0, |a, x| a ^ u64::from(x.to_bits()))
+        }
+        fn u32s(s: &[u32]) -> u64 {
+            s.iter().step_by(16).fold(0, |a, &x| a ^ u64::from(x))
+        }
+        fn u16s(s: &[u16]) -> u64 {
+            s.iter().step_by(32).fold(0, |a, &x| a ^ u64::from(x))
+        }
+        let l = &self.lanes;
+        let syn = &self.syn;
+        [&self.v, &self.u, &self.ring, &self.current, &l.da, &l.b, &l.c, &l.d, syn.weight.raw()]
+            .into_iter()
+            .map(f32s)
+            .chain([&syn.row_start, &syn.plastic_end, &self.fired].map(|s| u32s(s)))
+            .chain([&syn.post, &self.spikes].map(|s| u16s(s)))
+            .fold(0, |a, x| a ^ x)
+    }
+
     /// Mean weight of the four TCR→PY pathways in [`Pathway::ALL`] order, mV.
     pub fn pathway_weights(&self) -> [f32; 4] {
         Pathway::ALL.map(|p| self.syn.mean_weight(p.from.tcr(), p.to.py()))

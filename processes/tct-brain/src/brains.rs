@@ -68,6 +68,14 @@ impl Brains {
         self.series.as_ref().map_or(&[], |s| &s.samples)
     }
 
+    /// [`Brain::warm_caches`] of the brain the next cycle runs on.
+    pub fn warm_caches(&self) -> u64 {
+        match (self.phase.is_evaluation(), self.eval.as_ref()) {
+            (true, Some(b)) => b.warm_caches(),
+            _ => self.main.warm_caches(),
+        }
+    }
+
     fn active(&mut self) -> &mut Brain {
         match (self.phase.is_evaluation(), self.eval.as_mut()) {
             (true, Some(b)) => b,

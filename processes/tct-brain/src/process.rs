@@ -119,47 +119,58 @@ pub fn run(args: &Args) -> Result<()> {
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
     let mut idle = IdleGuard::new(common);
-    let mut brains = Brains::new(brain, args.seed, args.sample_every_s);
+    let brains = std::cell::RefCell::new(Brains::new(brain, args.seed, args.sample_every_s));
     let mut pairing = Pairing::default();
     let mut stopped = false;
+    common.enter_realtime()?;
     tct_runtime::announce_ready(kind);
-    let ended = event_loop(common).run(&ipc, &[&frames.listener, &rewards.listener], || {
-        let mut got_input = false;
-        loop {
-            while let Some(f) = frames.try_recv()? {
-                let now = now_ns();
-                metrics.record_span(Metric::HopSensorBrain, f.header.sent_ns, now);
-                c.dropped += u64::from(pairing.frame(f, now));
-                got_input = true;
-            }
-            while let Some(r) = rewards.try_recv()? {
-                let now = now_ns();
-                metrics.record_span(Metric::HopDopamineBrain, r.header.sent_ns, now);
-                c.dropped += u64::from(pairing.reward(r, now));
-                got_input = true;
-            }
-            let Some((f, r, t0)) = pairing.take(&mut c.dropped) else { break };
-            let mut out = SpikeCounts { header: f.header().forward(), episode: f.episode, ..SpikeCounts::default() };
-            let Some(spikes) = brains.step(&f, &r) else {
+    let warmth = std::cell::Cell::new(0u64);
+    let ended = event_loop(common).run_with_prewake(
+        &ipc,
+        &[&frames.listener, &rewards.listener],
+        || {
+            let mut brains = brains.borrow_mut();
+            let mut got_input = false;
+            loop {
+                while let Some(f) = frames.try_recv()? {
+                    let now = now_ns();
+                    metrics.record_span(Metric::HopSensorBrain, f.header.sent_ns, now);
+                    c.dropped += u64::from(pairing.frame(f, now));
+                    got_input = true;
+                }
+                while let Some(r) = rewards.try_recv()? {
+                    let now = now_ns();
+                    metrics.record_span(Metric::HopDopamineBrain, r.header.sent_ns, now);
+                    c.dropped += u64::from(pairing.reward(r, now));
+                    got_input = true;
+                }
+                let Some((f, r, t0)) = pairing.take(&mut c.dropped) else { break };
+                let mut out =
+                    SpikeCounts { header: f.header().forward(), episode: f.episode, ..SpikeCounts::default() };
+                let Some(spikes) = brains.step(&f, &r) else {
+                    tx.send(out)?;
+                    stopped = true;
+                    break;
+                };
+                out.groups = spikes.0;
                 tx.send(out)?;
-                stopped = true;
-                break;
-            };
-            out.groups = spikes.0;
-            tx.send(out)?;
-            count_processed(&mut c, &mut metrics, &f, t0, now_ns());
-            c.sim_s += CYCLE_S;
-            brains.record(&spikes);
-        }
-        idle.check(got_input, "sensor frame or reward")?;
-        if Instant::now() >= stats.due()
-            && let Some(s) = brains.take_stats(c.last, c.sim_s, c.phase)
-        {
-            brain_stats.send(s)?;
-        }
-        stats.tick(&c, &metrics)?;
-        Ok(if stopped { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
-    })?;
+                count_processed(&mut c, &mut metrics, &f, t0, now_ns());
+                c.sim_s += CYCLE_S;
+                brains.record(&spikes);
+            }
+            idle.check(got_input, "sensor frame or reward")?;
+            if Instant::now() >= stats.due()
+                && let Some(s) = brains.take_stats(c.last, c.sim_s, c.phase)
+            {
+                brain_stats.send(s)?;
+            }
+            stats.tick(&c, &metrics)?;
+            Ok(if stopped { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
+        },
+        || warmth.set(warmth.get() ^ brains.borrow().warm_caches()),
+    )?;
+    std::hint::black_box(warmth.get());
+    let mut brains = brains.into_inner();
     brains.finish();
     let main = brains.main();
     if let Some(path) = &args.save_brain {

@@ -49,6 +49,11 @@ impl Weights {
         self.len == 0
     }
 
+    /// The stored array (weights interleaved with the eligibilities), for [`crate::Brain::warm_caches`].
+    pub fn raw(&self) -> &[f32] {
+        &self.data
+    }
+
     /// The weights in synapse order.
     pub fn iter(&self) -> impl Iterator<Item = f32> + '_ {
         (0..self.len).map(|s| self[s])

@@ -86,6 +86,9 @@ pub fn run(args: &Args) -> Result<()> {
     // longer (`--host-wait-s`) than the launcher waits for a ready line. Everything else exists
     // by now. Every other bridge makes its lanes before it says it is ready.
     let early_outs = if args.await_hosts.is_empty() { Some(outbound()?) } else { None };
+    // Only this thread, the one that forwards between iceoryx2 and zenoh: zenoh's own threads
+    // exist by now and stay at normal priority, as does any it starts later.
+    common.enter_realtime()?;
     tct_runtime::announce_ready(ProcessKind::ZenohBridge);
     let ended = if !args.await_hosts.is_empty() && !rendezvous::await_hosts(&session, &ipc, args, &status, &queries)? {
         Ended::Interrupted
@@ -134,7 +137,7 @@ fn forward(
     let cx = lanes::Context { local: &plan.local, status };
     let mut tokens = liveliness::Tokens::new(&args.robot);
     let mut statuses = Vec::new();
-    let el = EventLoop { spin: false, prewake: Duration::ZERO, input_period: None };
+    let el = EventLoop::BLOCKING;
     let ended = el.run(ipc, &listeners, &mut || -> Result<Flow> {
         let mut got = false;
         for o in outs {
