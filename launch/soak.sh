@@ -46,7 +46,7 @@ trap stop INT TERM
 # The processes of this run: their binary and --prefix on the command line.
 pids_of() {
     for p in /proc/[0-9]*; do
-        cmd=$(tr '\0' ' ' <"$p/cmdline" 2>/dev/null) || continue
+        cmd=$(tr '\0' ' ' 2>/dev/null <"$p/cmdline") || continue
         case "$cmd" in *"--prefix $prefix "*) echo "${p#/proc/} $(basename "${cmd%% *}")" ;; esac
     done
 }
