@@ -13,4 +13,7 @@ if ! command -v ip >/dev/null 2>&1; then
     fi
 fi
 cargo build --release --workspace --bins
-cargo nextest run --workspace --release --no-fail-fast "$@"
+# tct-benches has no tests, only criterion benches (`cargo bench -p tct-benches`); leaving it out
+# keeps criterion's dev-dependencies from changing the features of zenoh's dependencies, which
+# would compile zenoh a second time for the tests.
+cargo nextest run --workspace --exclude tct-benches --release --no-fail-fast "$@"
