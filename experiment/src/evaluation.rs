@@ -10,6 +10,8 @@ use crate::config::ExperimentConfig;
 use crate::stats;
 use robot_gateway::Placement;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
 use tct_brain::Brain;
 use tct_interfaces::CYCLE_S;
 
@@ -33,23 +35,45 @@ pub struct Evaluation {
 
 /// Runs every trial of `set` with a frozen copy of `brain`.
 pub fn evaluate(brain: &Brain, cfg: &ExperimentConfig, set: &TrialSet, threads: usize) -> Evaluation {
+    evaluate_with_progress(brain, cfg, set, threads, |_, _| {})
+}
+
+/// [`evaluate`], calling `progress(trials done, trials)` from the calling thread about five times
+/// a second while the trials run on `threads` threads. Results do not depend on `threads`.
+pub fn evaluate_with_progress(
+    brain: &Brain,
+    cfg: &ExperimentConfig,
+    set: &TrialSet,
+    threads: usize,
+    mut progress: impl FnMut(usize, usize),
+) -> Evaluation {
     let n = set.placements.len();
     let max_cycles = (cfg.eval.timeout_s / CYCLE_S).round() as u32;
     let mut results = vec![(0.0f64, false); n];
     let threads = threads.clamp(1, n.max(1));
     let chunk = n.div_ceil(threads).max(1);
+    let done = AtomicUsize::new(0);
     std::thread::scope(|s| {
+        let mut workers = Vec::new();
         for (c, out) in results.chunks_mut(chunk).enumerate() {
             let mut b = brain.clone();
-            s.spawn(move || {
+            let done = &done;
+            workers.push(s.spawn(move || {
                 b.set_plastic(false);
                 for (k, slot) in out.iter_mut().enumerate() {
                     let i = c * chunk + k;
                     *slot = trial(&mut b, cfg, set.placements[i], set.seeds[i], max_cycles);
+                    done.fetch_add(1, Ordering::Relaxed);
                 }
-            });
+            }));
+        }
+        // Until every worker has ended (a panicking one too: the scope then re-raises it).
+        while !workers.iter().all(|w| w.is_finished()) {
+            progress(done.load(Ordering::Relaxed), n);
+            std::thread::sleep(Duration::from_millis(200));
         }
     });
+    progress(n, n);
     Evaluation::from_trials(&results)
 }
 

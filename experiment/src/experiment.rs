@@ -3,7 +3,7 @@
 
 use crate::closed_loop::{ClosedLoop, streams};
 use crate::config::ExperimentConfig;
-use crate::evaluation::{Evaluation, TrialSet, evaluate};
+use crate::evaluation::{Evaluation, TrialSet, evaluate_with_progress};
 use crate::stats;
 use crate::training::{CatchEvent, Progress, Sample, TrainOptions, TrainRecord, pathway_names, train};
 use anyhow::Context;
@@ -120,35 +120,56 @@ pub fn initial_brain(cfg: &ExperimentConfig, opts: &ExperimentOptions) -> anyhow
     Ok(Brain::new(cfg.brain, &spec, opts.seed)?)
 }
 
-/// Runs the experiment. `progress` sees the training's progress; `phase` names each phase as it
-/// starts.
+/// What [`run`] tells its caller as it goes.
+#[derive(Debug, Clone, Copy)]
+pub enum Event<'a> {
+    /// A phase starts: what it does, and, for the training, how long it is in simulated s.
+    Phase {
+        /// What the phase does ("training", "evaluating the untrained brain", ...).
+        name: &'a str,
+        /// The training's length, s; `None` for an evaluation.
+        train_s: Option<f64>,
+    },
+    /// The training's progress, about every simulated 10 s.
+    Train(Progress),
+    /// An evaluation's progress: trials done, of how many.
+    Eval {
+        /// Trials done.
+        done: usize,
+        /// Trials in all.
+        trials: usize,
+    },
+}
+
+/// Runs the experiment, telling `on` each phase and its progress.
 pub fn run(
     cfg: &ExperimentConfig,
     opts: &ExperimentOptions,
-    progress: impl FnMut(Progress),
-    mut phase: impl FnMut(&str),
+    mut on: impl FnMut(Event<'_>),
 ) -> anyhow::Result<(ExperimentReport, Brain)> {
     cfg.validate()?;
     let start = Instant::now();
     let mut brain = initial_brain(cfg, opts)?;
     let set = TrialSet::new(&cfg.world, opts.seed, opts.eval_trials);
-    phase("evaluating the untrained brain");
-    let before = evaluate(&brain, cfg, &set, opts.threads);
+    let evaluation = |name: &str, brain: &Brain, on: &mut dyn FnMut(Event<'_>)| {
+        on(Event::Phase { name, train_s: None });
+        evaluate_with_progress(brain, cfg, &set, opts.threads, |done, trials| on(Event::Eval { done, trials }))
+    };
+    let before = evaluation("evaluating the untrained brain", &brain, &mut on);
     let weights_before = pathway_map(&brain);
-    phase("training");
+    on(Event::Phase { name: "training", train_s: Some(opts.train.train_s) });
     let mut world = ClosedLoop::new(cfg, opts.seed);
-    let rec = train(&mut brain, &mut world, opts.train, progress);
+    let rec = train(&mut brain, &mut world, opts.train, |p| on(Event::Train(p)));
     brain.set_plastic(false);
     if let Some(path) = &opts.save_brain {
         let meta = serde_json::json!({ "seed": opts.seed, "train_sim_s": rec.sim_s, "config": cfg });
         BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses().clone() }
             .save(path)?;
     }
-    phase("evaluating the trained brain and its direction control");
-    let after = evaluate(&brain, cfg, &set, opts.threads);
+    let after = evaluation("evaluating the trained brain", &brain, &mut on);
     let mut control_brain = brain.clone();
     control_brain.shuffle_tcr_to_py(stream_seed(opts.seed, streams::CONTROL));
-    let control = evaluate(&control_brain, cfg, &set, opts.threads);
+    let control = evaluation("evaluating the direction control", &control_brain, &mut on);
     let report = ExperimentReport::assemble(Parts {
         seed: opts.seed,
         cfg,

@@ -8,7 +8,19 @@ use tct_interfaces::Pathway;
 const PAPER_BEFORE: (f64, f64) = (22.1, 14.8);
 const PAPER_AFTER: (f64, f64) = (14.3, 13.4);
 
-/// Renders the table.
+/// The result in one line (`tct runs`).
+pub fn headline(r: &ExperimentReport) -> String {
+    format!(
+        "{:.1} % faster (p {:.1e}), {:.1} % vs control; {} catches in {:.0} s",
+        100.0 * r.reduction,
+        r.p_value,
+        100.0 * r.reduction_vs_control,
+        r.catches_during_training,
+        r.train_sim_s
+    )
+}
+
+/// The experiment's result as the table `tct experiment` prints.
 pub fn table(r: &ExperimentReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -39,7 +51,7 @@ pub fn table(r: &ExperimentReport) -> String {
     );
     let _ = writeln!(
         s,
-        "  reduction vs untrained                  {:8.1} %          | {:25.0} %",
+        "  reduction vs untrained                  {:8.1} %          | {:25.1} % (\"about 36 %\")",
         100.0 * r.reduction,
         100.0 * (1.0 - PAPER_AFTER.0 / PAPER_BEFORE.0)
     );
@@ -49,6 +61,14 @@ pub fn table(r: &ExperimentReport) -> String {
         "  reduction vs control                    {:8.1} %  (p {:.2e})",
         100.0 * r.reduction_vs_control,
         r.p_value_vs_control
+    );
+    let _ = writeln!(
+        s,
+        "  (control: the trained brain with each TCR neuron's weights onto PY_R and PY_L shuffled, which keeps"
+    );
+    let _ = writeln!(
+        s,
+        "  how much it learned and destroys which side it learned; trained beating it is direction learned)"
     );
     let _ = writeln!(s);
     // The paper: same-side pathways win for the linear robot (Fig. 6), crossed ones for a

@@ -80,6 +80,13 @@ pub fn train(
             break;
         }
     }
+    // The training's last figures, those of its record.
+    progress(Progress {
+        sim_s: done as f64 * CYCLE_S,
+        train_s: opts.train_s,
+        catches: rec.catches.len() as u64,
+        wall_s: start.elapsed().as_secs_f64(),
+    });
     series.finish(brain, rec.catches.len() as u64);
     rec.samples = series.samples;
     rec.sim_s = done as f64 * CYCLE_S;

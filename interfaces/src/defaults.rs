@@ -33,6 +33,10 @@ pub const SUBSCRIBERS_TIMEOUT_S: f64 = 30.0;
 /// the brain process).
 pub const SAMPLE_EVERY_S: f64 = 10.0;
 
+/// Where stderr is not a terminal, `tct experiment` and `tct launch` write a progress line this
+/// often, wall-clock s.
+pub const PROGRESS_EVERY_S: f64 = 10.0;
+
 /// Range of the robot's ultrasonic sensors (SRF-04), cm: the emulator reports the range when
 /// nothing is in range, and the hardware gateway reads a reading at the range as nothing.
 pub const ROBOT_RANGE_CM: f32 = 80.0;

@@ -82,7 +82,9 @@ impl Status {
             dropped: s.dropped,
             catches: s.catches,
             sim_s: s.sim_s,
-            phase: Phase::from_u8(s.phase).map_or("unknown", |p| p.name()).into(),
+            phase: Phase::from_u8(s.phase)
+                .map_or(if s.phase == Phase::NONE { "starting" } else { "unknown" }, |p| p.name())
+                .into(),
             metrics: s
                 .metrics
                 .iter()

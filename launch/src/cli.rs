@@ -54,6 +54,10 @@ enum Command {
     /// Simulate one Izhikevich neuron at a constant current with the brain's own integration
     /// code; print its spike times in ms, one per line.
     Neuron(NeuronArgs),
+    /// List the runs kept under runs/ (each `tct experiment` and `tct launch` keeps its report,
+    /// trained brain and configuration there unless --no-save): when, which command and seed,
+    /// how it ended, its result.
+    Runs(commands::runs::RunsArgs),
     /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
     Summary(SummaryArgs),
     /// One experiment table from the `tct launch --host ... --report` files of every host of a
@@ -74,6 +78,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Table5(a) => done(commands::table5::run(*a)),
         Command::Neuron(a) => done(commands::neuron::run(a)),
         Command::Summary(a) => done(commands::summary::run(a)),
+        Command::Runs(a) => done(commands::runs::run(a)),
         Command::MergeHosts(a) => done(commands::merge_hosts::run(a)),
     }
 }

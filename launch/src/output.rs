@@ -3,9 +3,10 @@
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Checks before any work that `path` can be written, so that a bad path fails at once, not
 /// after hours of training: its directory exists and takes a new file (a probe file, created and
@@ -92,19 +93,190 @@ impl JsonOut {
     }
 }
 
-/// The progress bar of a training of `len_s` simulated seconds (`unit` names them), on stderr;
-/// hidden when `quiet`.
-pub fn progress_bar(quiet: bool, len_s: f64, unit: &str) -> ProgressBar {
-    let bar = if quiet {
-        ProgressBar::hidden()
+/// How far a phase of a long command goes: its length and what it counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Extent {
+    /// So many simulated seconds.
+    SimS(f64),
+    /// So many evaluation trials.
+    Trials(usize),
+    /// Not known ahead (an evaluation in the graph, a run until stopped).
+    Open,
+}
+
+impl Extent {
+    fn unit(self) -> &'static str {
+        match self {
+            Extent::Trials(_) => "trials",
+            Extent::SimS(_) | Extent::Open => "s simulated",
+        }
+    }
+}
+
+/// Progress of a long command on stderr: a bar on a terminal; anywhere else (a file, a pipe,
+/// `nohup`) a plain line when a phase starts and every `every` while it runs, with the same
+/// figures; nothing with `quiet`.
+#[derive(Debug)]
+pub struct Progress {
+    bar: ProgressBar,
+    /// The plain lines' period (`None`: a terminal, or quiet).
+    plain: Option<Duration>,
+    started: Instant,
+    phase: String,
+    extent: Extent,
+    phase_started: Instant,
+    last_line: Instant,
+    /// The phase's latest figures: said once more when it ends.
+    last: Option<(f64, String)>,
+}
+
+impl Progress {
+    /// Progress on stderr: a bar when stderr is a terminal, otherwise plain lines every `every`.
+    pub fn new(quiet: bool, every: Duration) -> Progress {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if quiet || !terminal {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            b.enable_steady_tick(Duration::from_millis(200));
+            b
+        };
+        let now = Instant::now();
+        Progress {
+            bar,
+            plain: (!quiet && !terminal).then_some(every),
+            started: now,
+            phase: String::new(),
+            extent: Extent::Open,
+            phase_started: now,
+            last_line: now,
+            last: None,
+        }
+    }
+
+    /// A new phase starts: `name` says what it does (the bar's label, the lines' subject).
+    pub fn phase(&mut self, name: &str, extent: Extent) {
+        if name == self.phase && extent == self.extent {
+            return;
+        }
+        self.end_phase();
+        self.phase = name.to_string();
+        self.extent = extent;
+        self.phase_started = Instant::now();
+        let unit = extent.unit();
+        let template = match extent {
+            Extent::SimS(_) | Extent::Trials(_) => {
+                format!("{{spinner}} {{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}  {{msg}}")
+            }
+            Extent::Open => format!("{{spinner}} {{prefix}} {{pos}} {unit}  {{msg}}"),
+        };
+        self.bar.set_style(
+            ProgressStyle::with_template(&template)
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        self.bar.set_length(match extent {
+            Extent::SimS(s) => s.round() as u64,
+            Extent::Trials(n) => n as u64,
+            Extent::Open => 0,
+        });
+        self.bar.set_position(0);
+        self.bar.set_message("");
+        self.bar.set_prefix(name.to_string());
+        if self.plain.is_some() {
+            eprintln!("[{}] {name}", clock(self.started.elapsed()));
+            self.last_line = Instant::now();
+        }
+    }
+
+    /// How far the phase is (`done`, in its unit) and what else to say (`what`: catches, speed).
+    pub fn update(&mut self, done: f64, what: &str) {
+        self.last = Some((done, what.to_string()));
+        self.bar.set_position(done.max(0.0).round() as u64);
+        self.bar.set_message(what.to_string());
+        if let Some(every) = self.plain
+            && self.last_line.elapsed() >= every
+        {
+            self.last_line = Instant::now();
+            eprintln!("[{}] {}", clock(self.started.elapsed()), self.line(done, what));
+        }
+    }
+
+    /// The plain line of `done` and `what`: phase, how far, what else, and the time left.
+    fn line(&self, done: f64, what: &str) -> String {
+        let unit = self.extent.unit();
+        let total = match self.extent {
+            Extent::SimS(s) => Some(s),
+            Extent::Trials(n) => Some(n as f64),
+            Extent::Open => None,
+        };
+        let mut s = match total {
+            Some(t) if t > 0.0 => format!("{}: {done:.0}/{t:.0} {unit} ({:.0} %)", self.phase, 100.0 * done / t),
+            _ => format!("{}: {done:.0} {unit}", self.phase),
+        };
+        if !what.is_empty() {
+            s.push_str(", ");
+            s.push_str(what);
+        }
+        let spent = self.phase_started.elapsed().as_secs_f64();
+        if let Some(t) = total
+            && done > 0.0
+            && t > done
+        {
+            let left = Duration::from_secs_f64((t - done) * spent / done);
+            s.push_str(&format!(", about {} left", clock(left)));
+        }
+        s
+    }
+
+    /// The plain lines: the ending phase's last figures, once more.
+    fn end_phase(&mut self) {
+        if let (Some(_), Some((done, what))) = (self.plain, self.last.take()) {
+            eprintln!("[{}] {}; done", clock(self.started.elapsed()), self.line(done, &what));
+        }
+    }
+
+    /// Ends the progress: clears the bar, or says the last phase's figures.
+    pub fn finish(&mut self) {
+        self.end_phase();
+        self.bar.finish_and_clear();
+    }
+}
+
+/// `d` as `1h02m03s`, `2m03s` or `3s`.
+pub fn clock(d: Duration) -> String {
+    let t = d.as_secs();
+    let (h, m, s) = (t / 3600, t / 60 % 60, t % 60);
+    if h > 0 {
+        format!("{h}h{m:02}m{s:02}s")
+    } else if m > 0 {
+        format!("{m}m{s:02}s")
     } else {
-        ProgressBar::with_draw_target(Some(len_s.round() as u64), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template(&format!("{{spinner}} {{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}  {{msg}}"))
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.enable_steady_tick(Duration::from_millis(200));
-    bar
+        format!("{s}s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clock_reads_as_hours_minutes_seconds() {
+        assert_eq!(clock(Duration::from_secs(7)), "7s");
+        assert_eq!(clock(Duration::from_secs(127)), "2m07s");
+        assert_eq!(clock(Duration::from_secs(3723)), "1h02m03s");
+    }
+
+    #[test]
+    fn a_plain_line_names_the_phase_how_far_and_the_time_left() {
+        let mut p = Progress::new(true, Duration::from_secs(1));
+        p.phase("training", Extent::SimS(1000.0));
+        p.phase_started = Instant::now() - Duration::from_secs(10);
+        let l = p.line(250.0, "12 catches");
+        assert!(l.starts_with("training: 250/1000 s simulated (25 %), 12 catches, about "), "{l}");
+        // 250 s took 10 s: 750 more take about 30 s.
+        assert!(l.ends_with(" left") && (l.contains("30s") || l.contains("29s") || l.contains("31s")), "{l}");
+        p.phase("evaluating the trained brain", Extent::Open);
+        assert_eq!(p.line(40.0, ""), "evaluating the trained brain: 40 s simulated");
+    }
 }

@@ -23,9 +23,17 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
+/// `tct`, keeping no run directory (`TCT_NO_SAVE`): a test that checks the run directories
+/// removes the variable and names its own --runs-dir.
+pub fn tct_command() -> Command {
+    let mut c = Command::new(bin("tct"));
+    c.env("TCT_NO_SAVE", "1");
+    c
+}
+
 /// Runs `tct` with `args`, returning its output.
 pub fn tct(args: &[&str]) -> Output {
-    Command::new(bin("tct")).args(args).output().expect("spawn tct")
+    tct_command().args(args).output().expect("spawn tct")
 }
 
 /// Standard error as text.
@@ -58,7 +66,7 @@ pub fn shm_files(prefix: &str) -> Vec<String> {
 
 /// Starts `tct` with `args`, output captured.
 pub fn spawn_tct(args: &[&str]) -> Child {
-    spawn_captured(Command::new(bin("tct")).args(args))
+    spawn_captured(tct_command().args(args))
 }
 
 /// Starts `cmd` with no standard input and its output captured.
@@ -172,7 +180,9 @@ impl TwoHosts {
 
     /// Starts `tct args` on host `ns`, output captured.
     pub fn spawn_tct(&self, ns: &str, args: &[&str]) -> Child {
-        spawn_captured(Command::new("ip").args(["netns", "exec", ns]).arg(bin("tct")).args(args))
+        spawn_captured(
+            Command::new("ip").args(["netns", "exec", ns]).arg(bin("tct")).args(args).env("TCT_NO_SAVE", "1"),
+        )
     }
 
     /// Runs `tct args` on host `ns` with a hard timeout.

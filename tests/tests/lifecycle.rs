@@ -135,7 +135,7 @@ fn ctrl_c_early_in_a_start_leaves_the_prefix_usable() {
         let ep = endpoint();
         // Its own process group, which Ctrl-C signals as a whole: the children get the SIGINT
         // too, wherever they are in their start-up.
-        let launcher = Command::new(bin("tct"))
+        let launcher = tct_tests::tct_command()
             .args(lockstep(&p, &ep, "100000"))
             .process_group(0)
             .stdin(Stdio::null())

@@ -128,7 +128,7 @@ fn without_realtime_rights(args: &[&str]) -> Option<std::process::Output> {
     }
     let tct = bin("tct");
     let mut cmd = Command::new("setpriv");
-    cmd.args(["--bounding-set", drop, "--inh-caps", drop]).arg(tct).args(args);
+    cmd.args(["--bounding-set", drop, "--inh-caps", drop]).arg(tct).args(args).env("TCT_NO_SAVE", "1");
     let child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("setpriv");
     Some(wait_with_timeout(child, LIMIT))
 }

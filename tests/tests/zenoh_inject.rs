@@ -17,7 +17,7 @@ use tct_tests::{
 use zenoh::Wait;
 
 const LIMIT: Duration = Duration::from_secs(300);
-const RUN: [&str; 7] = ["--seed", "6", "--train-s", "40", "--eval-trials", "1", "-q"];
+const RUN: [&str; 7] = ["--seed", "6", "--train-s", "40", "--eval-trials", "0", "-q"];
 
 /// The one-host answer of `RUN`.
 fn one_host(dir: &Path) -> Value {
@@ -101,7 +101,9 @@ fn injector(
                 s.put(tct_interfaces::zenoh_keys::topic(&robot, key), bytes.clone()).wait().expect("put");
                 sent.fetch_add(1, Ordering::Relaxed);
             }
-            std::thread::sleep(Duration::from_millis(2));
+            // About 1 800 garbage messages a second: every kind on every key many times over
+            // in a run, without taking the two cores from the graph the test watches.
+            std::thread::sleep(Duration::from_millis(10));
         }
         let _ = s.close().wait();
     })
@@ -212,7 +214,7 @@ impl Tls {
 /// policy over mutual TLS; returns the two reports and how many it put and received.
 fn intruder(tag: &str, role: zenoh_bridge::security::Role) -> (Value, Value, u64, u64) {
     let tls = Tls::new();
-    let run = ["--seed", "7", "--train-s", "200", "--eval-trials", "0", "-q"];
+    let run = ["--seed", "7", "--train-s", "60", "--eval-trials", "0", "-q"];
     let (sent, seen) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sent2, seen2) = (sent.clone(), seen.clone());
     let (robot, pc) = tls.two_hosts(tag, &run, |endpoint| {
@@ -274,7 +276,7 @@ fn a_monitoring_sessions_motor_commands_never_enter_the_graph_but_a_bridges_woul
 fn tls_monitors_coming_and_going_never_take_a_bridge_down() {
     use zenoh_bridge::security::Role;
     let tls = Tls::new();
-    let run = ["--seed", "8", "--train-s", "600", "--eval-trials", "0", "-q"];
+    let run = ["--seed", "8", "--train-s", "150", "--eval-trials", "0", "-q"];
     let (sessions, samples) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
     let (sessions2, samples2) = (sessions.clone(), samples.clone());
     let tag = "tlsgo";

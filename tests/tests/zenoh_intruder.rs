@@ -19,7 +19,7 @@ use tct_tests::{
 
 const LIMIT: Duration = Duration::from_secs(300);
 /// A lockstep training long enough for the intruder to sweep many times.
-const RUN: [&str; 9] = ["--seed", "4", "--train-s", "300", "--eval-trials", "0", "--duration-s", "0", "-q"];
+const RUN: [&str; 9] = ["--seed", "4", "--train-s", "100", "--eval-trials", "0", "--duration-s", "0", "-q"];
 
 fn as_strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()

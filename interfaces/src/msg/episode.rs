@@ -19,6 +19,9 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// The wire value of no phase yet: a gateway before its first cycle.
+    pub const NONE: u8 = u8::MAX;
+
     /// From its wire value.
     pub fn from_u8(v: u8) -> Option<Phase> {
         Some(match v {

@@ -197,6 +197,10 @@ pub struct ProcessStats {
     pub phase: u8,
     /// Padding.
     pub reserved: [u8; 5],
+    /// Catches in the current phase (gateway): during training, the training's catches.
+    pub phase_catches: u64,
+    /// Simulated seconds in the current phase (gateway): during training, the time trained.
+    pub phase_sim_s: f64,
 }
 
-message!(ProcessStats, "tct::ProcessStats", 416, 8);
+message!(ProcessStats, "tct::ProcessStats", 432, 8);

@@ -1,11 +1,13 @@
 //! `tct experiment`: the whole experiment in one process (`tct_experiment`).
 
 use super::common::ConfigArgs;
-use crate::output::{self, JsonOut};
-use anyhow::bail;
+use crate::output::{self, Extent, JsonOut, Progress};
+use crate::runs::{RunDir, SaveArgs};
+use anyhow::{Context, bail};
 use clap::Args;
 use std::path::PathBuf;
-use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, ExperimentOptions};
+use std::time::Duration;
+use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, Event, ExperimentOptions};
 use tct_experiment::report;
 use tct_experiment::training::TrainOptions;
 use tct_interfaces::defaults;
@@ -37,6 +39,9 @@ pub struct ExperimentArgs {
     /// The configuration.
     #[command(flatten)]
     config: ConfigArgs,
+    /// Where the run's results are kept.
+    #[command(flatten)]
+    save: SaveArgs,
     /// Print the configuration that would be used, as TOML, and exit.
     #[arg(long)]
     print_config: bool,
@@ -49,9 +54,12 @@ pub struct ExperimentArgs {
     /// Threads for evaluation (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
-    /// No progress bar.
+    /// No progress on stderr (a bar on a terminal, otherwise a line every --progress-every-s).
     #[arg(long, short)]
     quiet: bool,
+    /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
+    #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
+    progress_every_s: f64,
 }
 
 /// Runs `tct experiment`.
@@ -70,9 +78,17 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if !(a.sample_every_s > 0.0) {
         bail!("--sample-every-s must be > 0");
     }
+    if !(a.progress_every_s > 0.0 && a.progress_every_s.is_finite()) {
+        bail!("--progress-every-s must be > 0");
+    }
     let json = JsonOut::check(a.json, "--json")?;
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
+    }
+    let dir = a.save.create("experiment", a.seed)?;
+    if let Some(d) = &dir {
+        let path = d.file(RunDir::CONFIG);
+        std::fs::write(&path, cfg.to_toml()?).with_context(|| format!("writing {}", path.display()))?;
     }
     let opts = ExperimentOptions {
         seed: a.seed,
@@ -80,28 +96,41 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         eval_trials: a.eval_trials,
         threads: a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         load_brain: a.load_brain,
-        save_brain: a.save_brain,
+        // The run directory's brain, copied to --save-brain at the end.
+        save_brain: dir.as_ref().map(|d| d.file(RunDir::BRAIN)).or(a.save_brain.clone()),
         network: a.network,
     };
-    let bar = output::progress_bar(a.quiet, a.train_s, "sim s");
-    let (report, _) = experiment::run(
-        &cfg,
-        &opts,
-        |p| {
-            bar.set_position(p.sim_s.round() as u64);
+    let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
+    let run = experiment::run(&cfg, &opts, |e| match e {
+        Event::Phase { name, train_s } => {
+            progress.phase(name, train_s.map_or(Extent::Trials(opts.eval_trials), Extent::SimS))
+        }
+        Event::Train(p) => {
             let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
-            bar.set_message(format!("{} catches  {rtf:.0}x real time", p.catches));
-        },
-        |phase| {
-            bar.set_prefix(phase.to_string());
-            if !a.quiet && bar.is_hidden() {
-                // No terminal to draw the bar on: the phases as lines.
-                eprintln!("{phase}...");
+            progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
+        }
+        Event::Eval { done, .. } => progress.update(done as f64, ""),
+    });
+    progress.finish();
+    let (report, _) = match run {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(d) = dir {
+                d.abandon(&e);
             }
-        },
-    )?;
-    bar.finish_and_clear();
+            return Err(e);
+        }
+    };
     json.write(&report)?;
     print!("{}", report::table(&report));
+    if let Some(d) = &dir {
+        output::write_json(&d.file(RunDir::REPORT), &report)?;
+        if let Some(dest) = &a.save_brain {
+            let bytes = std::fs::read(d.file(RunDir::BRAIN)).context("reading the run's brain")?;
+            output::replace_file(dest, |f| Ok(std::io::Write::write_all(f, &bytes)?))
+                .with_context(|| format!("saving the brain to {}", dest.display()))?;
+        }
+        d.finish("finished", &report::headline(&report))?;
+    }
     Ok(())
 }

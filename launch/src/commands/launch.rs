@@ -5,6 +5,7 @@ use super::common::{BridgeArgs, ConfigArgs};
 use crate::output::{self, JsonOut};
 use crate::pipeline::options::{IDLE_TIMEOUT_S, READY_TIMEOUT_S, STALL_TIMEOUT_S};
 use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, Realtime, RunPart};
+use crate::runs::{RunDir, SaveArgs};
 use anyhow::bail;
 use clap::Args;
 use std::path::PathBuf;
@@ -88,9 +89,10 @@ pub struct LaunchArgs {
     /// iceoryx2 prefix of the run: graphs under different prefixes never see each other.
     #[arg(long, default_value = defaults::PREFIX)]
     prefix: String,
-    /// Keep the run's files (configuration, summaries) in this directory.
-    #[arg(long, value_name = "DIR")]
-    run_dir: Option<PathBuf>,
+    /// Where the run's files are kept: the report, the trained brain, the configuration, the
+    /// processes' summaries.
+    #[command(flatten)]
+    save: SaveArgs,
     /// Processes poll their inputs continuously (yielding the core between polls) instead of
     /// blocking: the lowest latency, at the price of every core the machine has.
     #[arg(long)]
@@ -133,9 +135,12 @@ pub struct LaunchArgs {
     /// is stalled: the run stops and names it, s (0: never).
     #[arg(long, default_value_t = STALL_TIMEOUT_S)]
     stall_timeout_s: f64,
-    /// No progress bar.
+    /// No progress on stderr (a bar on a terminal, otherwise a line every --progress-every-s).
     #[arg(long, short)]
     quiet: bool,
+    /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
+    #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
+    progress_every_s: f64,
 }
 
 /// Runs `tct launch`; the exit code tells the outcome (0 finished, 2 degraded, 130 interrupted,
@@ -147,9 +152,13 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
     }
+    if !(a.progress_every_s > 0.0 && a.progress_every_s.is_finite()) {
+        bail!("--progress-every-s must be > 0");
+    }
     if !(a.ready_timeout_s > 0.0 && a.ready_timeout_s.is_finite()) {
         bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
     }
+    let dir = a.save.create("launch", a.seed)?;
     let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,
@@ -164,13 +173,14 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         load_brain: a.load_brain,
         save_brain: a.save_brain,
         network: a.network,
-        run_dir: a.run_dir,
+        run_dir: dir.as_ref().map(|d| d.path.clone()),
         spin: a.spin,
         realtime: realtime_of(a.realtime, a.allow_normal_priority),
         keep_cores_awake: a.keep_cores_awake,
         prewake_us: a.prewake_us.unwrap_or(if wall { defaults::WALL_PREWAKE_US } else { 0 }),
         sample_every_s: a.sample_every_s,
         quiet: a.quiet,
+        progress_every: std::time::Duration::from_secs_f64(a.progress_every_s),
         ready_timeout: std::time::Duration::from_secs_f64(a.ready_timeout_s),
         idle_timeout_s: a.idle_timeout_s,
         stall_timeout_s: a.stall_timeout_s,
@@ -178,10 +188,21 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         // The bridge options come from `a.bridge`; seed, length and prefix from here.
         ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
     });
-    let (report, outcome) = pipeline::run(&cfg, &opts)?;
+    let (report, outcome) = match pipeline::run(&cfg, &opts) {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(d) = dir {
+                d.abandon(&e);
+            }
+            return Err(e);
+        }
+    };
     if let Some(r) = &report {
         report_out.write(r)?;
         print_report(r);
+    }
+    if let Some(d) = &dir {
+        keep(d, report.as_ref(), outcome)?;
     }
     Ok(match outcome {
         Outcome::Finished => ExitCode::SUCCESS,
@@ -198,6 +219,31 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
             ExitCode::FAILURE
         }
     })
+}
+
+/// Completes the run directory: the report, the brain marked partial when the run did not
+/// finish, the index's outcome and result.
+fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::Result<()> {
+    if let Some(r) = report {
+        output::write_json(&d.file(RunDir::REPORT), r)?;
+    }
+    let brain = d.file(RunDir::BRAIN);
+    if !matches!(outcome, Outcome::Finished | Outcome::Degraded) && brain.is_file() {
+        std::fs::rename(&brain, d.file(RunDir::PARTIAL_BRAIN))?;
+    }
+    let result = match report.map(|r| &r.run) {
+        Some(RunPart::Experiment(e)) => report::headline(e),
+        Some(RunPart::Run(f)) => format!(
+            "trained {:.0} s ({} catches), frozen run {:.0} s ({} catches)",
+            f.train_sim_s,
+            f.catches_during_training,
+            f.run_cycles as f64 * tct_interfaces::CYCLE_S,
+            f.run_catches
+        ),
+        Some(RunPart::Host(h)) => format!("host {} ({})", h.host, h.processes.join(", ")),
+        Some(RunPart::Failed(_)) | None => report.and_then(|r| r.failure.clone()).unwrap_or_default(),
+    };
+    d.finish(outcome.name(), &result)
 }
 
 /// The scheduling `--realtime` and `--allow-normal-priority` ask for.

@@ -10,6 +10,7 @@ pub mod merge_hosts;
 pub mod monitor;
 pub mod neuron;
 pub mod robot_emulator;
+pub mod runs;
 pub mod summary;
 pub mod table5;
 pub mod tls_certs;

@@ -93,8 +93,10 @@ pub struct LaunchOptions {
     pub prewake_us: u64,
     /// Training time-series sampling, s.
     pub sample_every_s: f64,
-    /// No progress bar.
+    /// No progress on stderr.
     pub quiet: bool,
+    /// Where stderr is not a terminal, a progress line this often.
+    pub progress_every: Duration,
     /// A process that has not announced itself after this long is a failure.
     pub ready_timeout: Duration,
     /// A process that receives nothing for this long gives up, s.
@@ -143,6 +145,7 @@ impl LaunchOptions {
             prewake_us: defaults::WALL_PREWAKE_US,
             sample_every_s: defaults::SAMPLE_EVERY_S,
             quiet: true,
+            progress_every: Duration::from_secs_f64(defaults::PROGRESS_EVERY_S),
             ready_timeout: Duration::from_secs_f64(READY_TIMEOUT_S),
             idle_timeout_s: IDLE_TIMEOUT_S,
             stall_timeout_s: STALL_TIMEOUT_S,

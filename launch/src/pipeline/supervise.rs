@@ -7,7 +7,7 @@ use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_op
 use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
-use crate::output;
+use crate::output::{self, Extent, Progress};
 use anyhow::{Context, Result, bail};
 use nix::sys::signal::Signal;
 use robot_gateway::process::GatewayResult;
@@ -154,7 +154,7 @@ fn supervise(
     let stop = tct_runtime::signals::requested;
     let me = Ipc::new(&o.prefix, "tct-launch")?;
     let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
-    let bar = output::progress_bar(o.quiet, o.train_s, "train s");
+    let mut progress = Progress::new(o.quiet, o.progress_every);
     let context =
         RunContext { options: o, graph, plan, config: files.config, brain: files.brain, run_options: &files.options };
     let mut procs: Vec<Running> = Vec::new();
@@ -165,15 +165,15 @@ fn supervise(
         // Ctrl-C during the start: start nothing more, stop what runs.
         if stop() {
             supervisor::stop_all(&mut procs, STOP_GRACE)?;
-            bar.finish_and_clear();
+            progress.finish();
             return Ok((None, Outcome::Interrupted));
         }
-        bar.set_prefix(format!("starting {}", node.kind.name()));
+        progress.phase(&format!("starting {}", node.kind.name()), Extent::Open);
         match supervisor::start(node, args, summary, o.ready_timeout) {
             Ok(r) => procs.push(r),
             Err(e) => {
                 supervisor::stop_all(&mut procs, STOP_GRACE)?;
-                bar.finish_and_clear();
+                progress.finish();
                 if stop() {
                     return Ok((None, Outcome::Interrupted));
                 }
@@ -183,7 +183,6 @@ fn supervise(
     }
     let mut outcome = Outcome::Finished;
     let mut failure: Option<String> = None;
-    let mut train_base: Option<f64> = None;
     let mut last_phase = u8::MAX;
     let mut aux_stopped = false;
     let mut remote: BTreeMap<String, tct_interfaces::wire::Status> = BTreeMap::new();
@@ -205,7 +204,7 @@ fn supervise(
         }
         if stop() && outcome == Outcome::Finished {
             outcome = Outcome::Interrupted;
-            bar.set_prefix("stopping");
+            progress.phase("stopping", Extent::Open);
             stop_graph(&mut procs, &mut stopping_since);
         }
         for (kind, status) in supervisor::reap(&mut procs)? {
@@ -235,17 +234,21 @@ fn supervise(
             } else if ProcessKind::PIPELINE.contains(&kind) {
                 seen.insert(kind, Instant::now());
             }
-            if kind == ProcessKind::RobotGateway {
+            if kind == ProcessKind::RobotGateway
+                && let Some(phase) = Phase::from_u8(s.phase)
+            {
                 if s.phase != last_phase {
                     last_phase = s.phase;
-                    bar.set_prefix(Phase::from_u8(s.phase).map_or("running", Phase::name).to_string());
-                }
-                if s.phase == Phase::Train as u8 {
-                    let base = *train_base.get_or_insert(s.sim_s);
-                    bar.set_position((s.sim_s - base).round() as u64);
+                    progress.phase(phase_label(phase), phase_extent(phase, o));
                 }
                 let rtf = s.sim_s / start.elapsed().as_secs_f64().max(1e-9);
-                bar.set_message(format!("{} catches  {:.0}x real time  {} misses", s.catches, rtf, s.cycle_misses));
+                let late = match s.cycle_misses {
+                    0 => String::new(),
+                    n => format!(", {n} cycles over 16 ms"),
+                };
+                progress.update(s.phase_sim_s, &format!("{} catches, {rtf:.0}x real time{late}", s.phase_catches));
+            }
+            if kind == ProcessKind::RobotGateway {
                 last_gateway = Some(s);
             }
         }
@@ -265,7 +268,7 @@ fn supervise(
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    bar.finish_and_clear();
+    progress.finish();
     drop(stats_rx);
     drop(me);
     if let Some(f) = &failure {
@@ -285,7 +288,7 @@ fn supervise(
             seed: o.seed,
             missing_summaries: missing,
             last_phase: gw.and_then(|g| Phase::from_u8(g.phase)).map(|p| p.name().to_string()),
-            train_sim_s: gw.filter(|g| g.phase == Phase::Train as u8).map(|g| g.sim_s - train_base.unwrap_or(0.0)),
+            train_sim_s: gw.filter(|g| g.phase == Phase::Train as u8).map(|g| g.phase_sim_s),
             catches: gw.map(|g| g.catches),
             wall_s: start.elapsed().as_secs_f64(),
         }));
@@ -325,6 +328,26 @@ fn supervise(
         return Ok((Some(report), Outcome::Degraded));
     }
     Ok((Some(report), outcome))
+}
+
+/// What the progress says the graph is doing in `phase`.
+fn phase_label(phase: Phase) -> &'static str {
+    match phase {
+        Phase::EvalBefore => "evaluating the untrained brain",
+        Phase::Train => "training",
+        Phase::EvalAfter => "evaluating the trained brain",
+        Phase::EvalControl => "evaluating the direction control",
+        Phase::Run => "running the brain frozen",
+    }
+}
+
+/// How long `phase` is, where the options say it.
+fn phase_extent(phase: Phase, o: &LaunchOptions) -> Extent {
+    match phase {
+        Phase::Train => Extent::SimS(o.train_s),
+        Phase::Run if o.duration_s > 0.0 => Extent::SimS(o.duration_s),
+        _ => Extent::Open,
+    }
 }
 
 /// How long the processes have to stop after SIGINT before they are killed.

@@ -177,6 +177,12 @@ impl TimingReport {
             "  deadline misses: 16 ms cycle {}, 100 ms robot link {}; inputs dropped {}",
             self.misses.cycle_16ms, self.misses.link_100ms, self.misses.dropped
         );
+        if self.clock == tct_runtime::Clock::Lockstep.name() && self.misses.cycle_16ms > 0 {
+            let _ = writeln!(
+                s,
+                "  (lockstep: a 16 ms miss is a cycle whose motor command took longer than 16 ms of wall time to come back;\n   the world waited for it, so the results do not change, but a robot in real time would have had it late)"
+            );
+        }
         s
     }
 }

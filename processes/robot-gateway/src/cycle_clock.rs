@@ -10,7 +10,7 @@
 use crate::result::GatewayResult;
 use crate::robot::Robot;
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{Header, Metric, MotorFrame, RobotState};
+use tct_interfaces::msg::{Header, Metric, MotorFrame, Phase, RobotState};
 use tct_runtime::stage::CYCLE_NS;
 use tct_runtime::{Clock, Counters, Metrics};
 
@@ -30,6 +30,8 @@ pub struct CycleClock<R: Robot> {
     finished: bool,
     /// The gateway's counters.
     pub counters: Counters,
+    /// The counters at the end of the phase that just ended, until taken.
+    phase_ended: Option<Counters>,
     /// Its histograms: the motor hop, end to end, the cycle period.
     pub metrics: Metrics,
 }
@@ -46,7 +48,8 @@ impl<R: Robot> CycleClock<R> {
             last_sample_ns: None,
             stopping: false,
             finished: false,
-            counters: Counters::default(),
+            counters: Counters { phase: Phase::NONE, ..Counters::default() },
+            phase_ended: None,
             metrics: Metrics::default(),
         }
     }
@@ -54,6 +57,11 @@ impl<R: Robot> CycleClock<R> {
     /// The robot.
     pub fn robot(&self) -> &R {
         &self.robot
+    }
+
+    /// The counters at the end of the phase that just ended, once.
+    pub fn take_phase_end(&mut self) -> Option<Counters> {
+        self.phase_ended.take()
     }
 
     /// Whether the stop message has come back: the run is over.
@@ -121,7 +129,16 @@ impl<R: Robot> CycleClock<R> {
             self.metrics.record_span(Metric::CyclePeriod, prev, now_ns);
         }
         self.last_sample_ns = Some(now_ns);
-        self.counters.phase = s.episode.phase;
+        if self.counters.phase != s.episode.phase {
+            // A new phase: its own catches and simulated time count from here; the ended
+            // phase's final counters are published at once (the progress ends on them).
+            if self.counters.phase != Phase::NONE {
+                self.phase_ended = Some(self.counters);
+            }
+            self.counters.phase = s.episode.phase;
+            self.counters.phase_catches = 0;
+            self.counters.phase_sim_s = 0.0;
+        }
         Some(s)
     }
 

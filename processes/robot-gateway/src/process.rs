@@ -198,6 +198,10 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         if let Some(s) = state {
             tx.send(s)?;
         }
+        if let Some(ended) = clock.take_phase_end() {
+            // The ended phase's final counters, at once: the launcher's progress ends on them.
+            stats.publish(&ended, &clock.metrics, RunState::Running)?;
+        }
         idle.check(got_input || sent, services::MOTOR.name)?;
         stats.tick(&clock.counters, &clock.metrics)?;
         Ok(Flow::Continue { wake_at: Some(clock.wake_at(stats.due())), got_input })

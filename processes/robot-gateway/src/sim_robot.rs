@@ -117,10 +117,12 @@ impl SimRobot {
         let outcome = self.world.advance(cmd);
         self.ep_cycle += 1;
         c.sim_s += CYCLE_S;
+        c.phase_sim_s += CYCLE_S;
         self.caught_prev = outcome.caught_after_cycles;
         let k = self.ep_cycle;
         if outcome.caught_after_cycles.is_some() {
             c.catches += 1;
+            c.phase_catches += 1;
         }
         match self.current {
             Some(EpisodeSpec::Train { cycles, until_catches }) => {

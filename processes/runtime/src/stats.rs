@@ -23,8 +23,12 @@ pub struct Counters {
     pub catches: u64,
     /// Simulated time, s.
     pub sim_s: f64,
-    /// Current phase as `u8`.
+    /// Current phase as `u8` ([`tct_interfaces::msg::Phase::NONE`] before the first cycle).
     pub phase: u8,
+    /// Catches in the current phase (gateway).
+    pub phase_catches: u64,
+    /// Simulated time in the current phase, s (gateway).
+    pub phase_sim_s: f64,
     /// Header of the last cycle.
     pub last: Header,
 }
@@ -74,6 +78,8 @@ impl StatsPublisher {
             state: state as u8,
             phase: c.phase,
             reserved: [0; 5],
+            phase_catches: c.phase_catches,
+            phase_sim_s: c.phase_sim_s,
         };
         self.sender.send(msg)?;
         Ok(())

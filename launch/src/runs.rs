@@ -1,0 +1,276 @@
+//! Run directories: every `tct experiment` and `tct launch` keeps what it made in one, by
+//! default a new `runs/<date>-<time>-seed<S>-<id>/` (its report, its trained brain, its
+//! configuration, the processes' summaries), and `tct runs` lists them.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use std::hash::{BuildHasher, Hasher};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// What a run directory says about its run ([`RunDir::INDEX`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunIndex {
+    /// `experiment` or `launch`.
+    pub command: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// When it started, UTC (`2026-12-16 17:05:02`).
+    pub started: String,
+    /// The process that ran it.
+    pub pid: u32,
+    /// The command line.
+    pub args: Vec<String>,
+    /// How it ended (`finished`, `degraded`, `failed`, `interrupted`); `None` while it runs or
+    /// when it was killed.
+    pub outcome: Option<String>,
+    /// Its result in one line.
+    pub result: Option<String>,
+}
+
+/// Where a run keeps its files (`tct experiment`, `tct launch`).
+#[derive(Debug, Clone, Args)]
+pub struct SaveArgs {
+    /// Keep the run's files in this directory (created if missing) instead of a new one under
+    /// --runs-dir (even with --no-save).
+    #[arg(long, value_name = "DIR")]
+    pub run_dir: Option<PathBuf>,
+    /// Where new run directories are made.
+    #[arg(long, value_name = "DIR", env = "TCT_RUNS_DIR", default_value = "runs")]
+    pub runs_dir: PathBuf,
+    /// Keep nothing unless --run-dir: no new run directory (--report, --json and --save-brain
+    /// are still written).
+    #[arg(long, env = "TCT_NO_SAVE")]
+    pub no_save: bool,
+}
+
+impl SaveArgs {
+    /// The run's directory, made now, with its index saying the run started; `None` with
+    /// --no-save.
+    pub fn create(&self, command: &str, seed: u64) -> Result<Option<RunDir>> {
+        if self.no_save && self.run_dir.is_none() {
+            return Ok(None);
+        }
+        let (path, made) = match &self.run_dir {
+            Some(d) => {
+                std::fs::create_dir_all(d).with_context(|| format!("creating the run directory {}", d.display()))?;
+                (d.clone(), false)
+            }
+            None => (new_dir(&self.runs_dir, seed)?, true),
+        };
+        let dir = RunDir { path, made };
+        let index = RunIndex {
+            command: command.into(),
+            seed,
+            started: utc(SystemTime::now()),
+            pid: std::process::id(),
+            args: std::env::args().collect(),
+            outcome: None,
+            result: None,
+        };
+        dir.write_index(&index)?;
+        Ok(Some(dir))
+    }
+}
+
+/// A new directory `<date>-<time>-seed<seed>-<id>` under `base` (made if missing), never one
+/// that exists.
+fn new_dir(base: &Path, seed: u64) -> Result<PathBuf> {
+    std::fs::create_dir_all(base).with_context(|| format!("creating the runs directory {}", base.display()))?;
+    let stamp = utc(SystemTime::now()).replace(['-', ':'], "").replace(' ', "-");
+    for _ in 0..16 {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u32(std::process::id());
+        let id = h.finish() & 0xff_ffff;
+        let path = base.join(format!("{stamp}-seed{seed}-{id:06x}"));
+        match std::fs::create_dir(&path) {
+            Ok(()) => return Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e).with_context(|| format!("creating the run directory {}", path.display())),
+        }
+    }
+    bail!("no new run directory could be made under {}", base.display())
+}
+
+/// A run's directory.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// Where it is.
+    pub path: PathBuf,
+    /// Made for this run (not a --run-dir).
+    made: bool,
+}
+
+impl RunDir {
+    /// The index file of a run directory.
+    pub const INDEX: &'static str = "run.json";
+    /// The report (`tct experiment --json`, `tct launch --report`).
+    pub const REPORT: &'static str = "report.json";
+    /// The trained brain.
+    pub const BRAIN: &'static str = "brain.tctbrain";
+    /// The brain of a run that did not finish.
+    pub const PARTIAL_BRAIN: &'static str = "brain.partial.tctbrain";
+    /// The configuration, as `--config` reads it.
+    pub const CONFIG: &'static str = "config.toml";
+
+    /// `name` in the directory.
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.path.join(name)
+    }
+
+    fn write_index(&self, index: &RunIndex) -> Result<()> {
+        crate::output::write_json(&self.file(Self::INDEX), index)
+    }
+
+    /// Records how the run ended and its result; says where the run is kept (stdout) and what
+    /// is in it.
+    pub fn finish(&self, outcome: &str, result: &str) -> Result<()> {
+        let mut index = read_index(&self.path)?;
+        index.outcome = Some(outcome.into());
+        index.result = Some(result.into());
+        self.write_index(&index)?;
+        let kept: Vec<&str> = [Self::REPORT, Self::BRAIN, Self::PARTIAL_BRAIN, Self::CONFIG]
+            .into_iter()
+            .filter(|f| self.file(f).is_file())
+            .collect();
+        println!("run kept in {}/ ({}); `tct runs` lists the runs", self.path.display(), kept.join(", "));
+        Ok(())
+    }
+}
+
+impl RunDir {
+    /// The run did not start (`why`): a directory made for it goes, so a mistyped option leaves
+    /// nothing behind; a --run-dir keeps its files and says why in its index.
+    pub fn abandon(self, why: &anyhow::Error) {
+        if self.made {
+            let _ = std::fs::remove_dir_all(&self.path);
+        } else if let Ok(mut index) = read_index(&self.path) {
+            index.outcome = Some("failed".into());
+            index.result = Some(format!("{why:#}"));
+            let _ = self.write_index(&index);
+        }
+    }
+}
+
+/// The index of the run directory `dir`.
+pub fn read_index(dir: &Path) -> Result<RunIndex> {
+    let path = dir.join(RunDir::INDEX);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a run index", path.display()))
+}
+
+/// `tct runs`: the run directories under `base`, oldest first, as a table.
+pub fn list(base: &Path) -> Result<String> {
+    use std::fmt::Write;
+    let entries = match std::fs::read_dir(base) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(format!("no runs under {} yet\n", base.display()));
+        }
+        Err(e) => return Err(e).with_context(|| format!("reading {}", base.display())),
+    };
+    let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
+    dirs.sort();
+    let mut s = String::new();
+    let _ = writeln!(s, "{:<40} {:<10} {:>5} {:<12} result", "run", "command", "seed", "outcome");
+    let mut n = 0;
+    for d in &dirs {
+        let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        match read_index(d) {
+            Ok(i) => {
+                let outcome = match &i.outcome {
+                    Some(o) => o.clone(),
+                    None if pid_alive(i.pid) => "running".into(),
+                    None => "did not end".into(),
+                };
+                let _ = writeln!(
+                    s,
+                    "{name:<40} {:<10} {:>5} {outcome:<12} {}",
+                    i.command,
+                    i.seed,
+                    i.result.as_deref().unwrap_or("")
+                );
+                n += 1;
+            }
+            Err(_) => continue,
+        }
+    }
+    if n == 0 {
+        return Ok(format!("no runs under {} yet\n", base.display()));
+    }
+    let _ = writeln!(s, "{n} runs under {}", base.display());
+    Ok(s)
+}
+
+/// Whether a process `pid` runs (a run whose index has no outcome is running or was killed).
+fn pid_alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// `t` as `YYYY-MM-DD HH:MM:SS`, UTC.
+pub fn utc(t: SystemTime) -> String {
+    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, d) = civil_from_days(days as i64);
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}", rem / 3600, rem / 60 % 60, rem % 60)
+}
+
+/// The proleptic Gregorian date of `z` days since 1970-01-01 (H. Hinnant's `civil_from_days`).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn utc_dates_are_the_calendars() {
+        assert_eq!(utc(UNIX_EPOCH), "1970-01-01 00:00:00");
+        // 2000-02-29 (a leap day of a century year) and 2026-12-16 17:05:02.
+        assert_eq!(utc(UNIX_EPOCH + Duration::from_secs(951_782_400)), "2000-02-29 00:00:00");
+        assert_eq!(utc(UNIX_EPOCH + Duration::from_secs(1_797_440_702)), "2026-12-16 17:05:02");
+    }
+
+    #[test]
+    fn a_run_directory_is_new_indexed_and_listed() {
+        let base = tempfile::tempdir().expect("tempdir");
+        let args = SaveArgs { run_dir: None, runs_dir: base.path().join("runs"), no_save: false };
+        let a = args.create("experiment", 7).expect("create").expect("a directory");
+        let b = args.create("launch", 7).expect("create").expect("a directory");
+        assert_ne!(a.path, b.path, "two runs in the same second get two directories");
+        let name = a.path.file_name().expect("name").to_string_lossy().into_owned();
+        assert!(name.contains("-seed7-"), "{name}");
+        a.finish("finished", "83.0 % faster, p 1.6e-4").expect("finish");
+        let i = read_index(&a.path).expect("index");
+        assert_eq!((i.command.as_str(), i.seed, i.outcome.as_deref()), ("experiment", 7, Some("finished")));
+        let table = list(&base.path().join("runs")).expect("list");
+        assert!(table.contains("83.0 % faster"), "{table}");
+        // b's process (this one) is alive and b has no outcome yet.
+        assert!(table.lines().any(|l| l.contains("launch") && l.contains("running")), "{table}");
+        assert!(table.contains("2 runs under"), "{table}");
+        let c = args.create("experiment", 8).expect("create").expect("a directory");
+        let c_path = c.path.clone();
+        c.abandon(&anyhow::anyhow!("bad option"));
+        assert!(!c_path.exists(), "a run that did not start leaves no directory");
+        let none = SaveArgs { no_save: true, ..args };
+        assert!(none.create("experiment", 1).expect("create").is_none());
+    }
+
+    #[test]
+    fn no_runs_yet_is_said() {
+        let base = tempfile::tempdir().expect("tempdir");
+        assert!(list(&base.path().join("absent")).expect("list").starts_with("no runs under"));
+    }
+}

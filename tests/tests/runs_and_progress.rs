@@ -1,0 +1,173 @@
+//! What a user sees of a long run whose output goes to a file: periodic progress lines whose
+//! counters are the final table's, and a run directory that keeps the report, the brain and the
+//! configuration, at the path the run prints; `tct runs` lists it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+use tct_tests::{bin, prefix, read_json, wait_with_timeout};
+
+/// `tct ARGS` with stdout and stderr into files of `dir` (not a terminal, as under `nohup` or
+/// in CI) and run directories under `dir/runs`; returns (stdout, stderr) once it succeeded.
+fn run_to_files(dir: &Path, args: &[&str]) -> (String, String) {
+    let out = dir.join("out.txt");
+    let err = dir.join("err.txt");
+    let child = Command::new(bin("tct"))
+        .args(args)
+        .env_remove("TCT_NO_SAVE")
+        .env("TCT_RUNS_DIR", dir.join("runs"))
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out).expect("stdout file"))
+        .stderr(std::fs::File::create(&err).expect("stderr file"))
+        .spawn()
+        .expect("spawn tct");
+    let status = wait_with_timeout(child, Duration::from_secs(240)).status;
+    let (o, e) = (read(&out), read(&err));
+    assert!(status.success(), "tct {args:?}: {status}\n{o}\n{e}");
+    (o, e)
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The progress lines about training: `[time] training: N/T s simulated (P %), C catches, ...`.
+fn training_lines(err: &str) -> Vec<(f64, u64, &str)> {
+    err.lines()
+        .filter_map(|l| {
+            let rest = l.split_once("] training: ")?.1;
+            let done: f64 = rest.split('/').next()?.parse().ok()?;
+            let catches: u64 = rest.split(", ").nth(1)?.strip_suffix(" catches")?.parse().ok()?;
+            Some((done, catches, l))
+        })
+        .collect()
+}
+
+/// The run directory the run printed on stdout's last line: `run kept in DIR/ (...)`.
+fn kept_dir(out: &str) -> PathBuf {
+    let line = out.lines().rev().find(|l| l.starts_with("run kept in ")).unwrap_or_else(|| panic!("no path in\n{out}"));
+    let path = line.trim_start_matches("run kept in ").split("/ (").next().expect("path");
+    PathBuf::from(path)
+}
+
+/// The training catches of the experiment table's first line (`..., N catches`).
+fn table_catches(out: &str) -> u64 {
+    let first = out.lines().find(|l| l.contains(" catches")).expect("a table");
+    first.rsplit(", ").next().and_then(|t| t.strip_suffix(" catches")).and_then(|n| n.parse().ok()).expect("count")
+}
+
+#[test]
+fn an_experiment_into_a_file_reports_progress_and_keeps_its_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (out, err) = run_to_files(
+        dir.path(),
+        &["experiment", "--seed", "3", "--train-s", "900", "--eval-trials", "4", "--progress-every-s", "0.2"],
+    );
+    for phase in [
+        "evaluating the untrained brain",
+        "training",
+        "evaluating the trained brain",
+        "evaluating the direction control",
+    ] {
+        assert!(err.lines().any(|l| l.ends_with(&format!("] {phase}"))), "no phase line {phase:?} in\n{err}");
+    }
+    let lines = training_lines(&err);
+    assert!(lines.len() >= 3, "periodic training lines expected in\n{err}");
+    assert!(lines.windows(2).all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1), "progress goes forward:\n{err}");
+    let last = lines.last().expect("a line");
+    assert!(last.2.contains("900/900 s simulated (100 %)") && last.2.ends_with("; done"), "{}", last.2);
+    assert_eq!(last.1, table_catches(&out), "the progress's catches are the table's:\n{err}\n{out}");
+    assert!(out.contains("control: the trained brain"), "the table explains the control:\n{out}");
+
+    let run = kept_dir(&out);
+    assert!(run.starts_with(dir.path().join("runs")), "{}", run.display());
+    let report = read_json(&run.join("report.json"));
+    assert_eq!(report["seed"], 3);
+    assert_eq!(report["catches_during_training"].as_u64(), Some(table_catches(&out)));
+    assert!(std::fs::metadata(run.join("brain.tctbrain")).expect("brain").len() > 100_000);
+    // The kept configuration and brain are what `--config` and `--load-brain` take.
+    let again = tempfile::tempdir().expect("tempdir");
+    let (out2, _) = run_to_files(
+        again.path(),
+        &[
+            "experiment",
+            "-q",
+            "--no-save",
+            "--config",
+            run.join("config.toml").to_str().expect("utf8"),
+            "--load-brain",
+            run.join("brain.tctbrain").to_str().expect("utf8"),
+            "--train-s",
+            "0",
+            "--eval-trials",
+            "2",
+        ],
+    );
+    assert!(out2.contains("TCT experiment"), "{out2}");
+    assert!(!again.path().join("runs").exists(), "--no-save keeps nothing");
+
+    let listed = tct_tests::tct(&["runs", "--runs-dir", dir.path().join("runs").to_str().expect("utf8")]);
+    let table = String::from_utf8_lossy(&listed.stdout);
+    let name = run.file_name().expect("name").to_string_lossy().into_owned();
+    assert!(
+        table.lines().any(|l| l.starts_with(&name) && l.contains("experiment") && l.contains("finished")),
+        "{table}"
+    );
+}
+
+#[test]
+fn a_launch_into_a_file_reports_progress_and_keeps_its_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("runsprog");
+    let (out, err) = run_to_files(
+        dir.path(),
+        &[
+            "launch",
+            "--no-bridge",
+            "--prefix",
+            &p,
+            "--seed",
+            "4",
+            "--train-s",
+            "300",
+            "--eval-trials",
+            "2",
+            "--progress-every-s",
+            "0.2",
+        ],
+    );
+    for phase in
+        ["starting robot-gateway", "evaluating the untrained brain", "training", "evaluating the trained brain"]
+    {
+        assert!(err.lines().any(|l| l.ends_with(&format!("] {phase}"))), "no phase line {phase:?} in\n{err}");
+    }
+    let lines = training_lines(&err);
+    let last = lines.last().unwrap_or_else(|| panic!("no training lines in\n{err}"));
+    assert!(last.2.contains("300/300 s simulated (100 %)") && last.2.ends_with("; done"), "{}", last.2);
+    assert_eq!(last.1, table_catches(&out), "the progress's catches are the table's:\n{err}\n{out}");
+    assert!(!err.contains("] train:"), "{err}");
+
+    let run = kept_dir(&out);
+    for f in ["report.json", "brain.tctbrain", "config.toml", "run.json", "tct-brain.json", "robot-gateway.json"] {
+        assert!(run.join(f).is_file(), "{} has no {f}", run.display());
+    }
+    let report = read_json(&run.join("report.json"));
+    assert_eq!(report["outcome"], "finished");
+    assert_eq!(report["run"]["seed"], 4);
+    let index = read_json(&run.join("run.json"));
+    assert_eq!((index["command"].as_str(), index["outcome"].as_str()), (Some("launch"), Some("finished")));
+}
+
+#[test]
+fn a_run_that_cannot_start_leaves_no_run_directory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = Command::new(bin("tct"))
+        .args(["launch", "--no-bridge", "--load-brain", "/nonexistent/brain.tctbrain", "--prefix", &prefix("runsbad")])
+        .env_remove("TCT_NO_SAVE")
+        .env("TCT_RUNS_DIR", dir.path().join("runs"))
+        .output()
+        .expect("spawn tct");
+    assert!(!out.status.success());
+    let left: Vec<_> = std::fs::read_dir(dir.path().join("runs")).map(|d| d.flatten().collect()).unwrap_or_default();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
