@@ -41,7 +41,7 @@ pub struct SaveArgs {
     pub runs_dir: PathBuf,
     /// Keep nothing unless --run-dir: no new run directory (--report, --json and --save-brain
     /// are still written).
-    #[arg(long, env = "TCT_NO_SAVE")]
+    #[arg(long, env = "TCT_NO_SAVE", value_parser = clap::builder::FalseyValueParser::new())]
     pub no_save: bool,
 }
 

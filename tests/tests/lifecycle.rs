@@ -5,11 +5,11 @@
 
 use nix::sys::signal::Signal;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator, bin, code, free_port, is_running, prefix, process_pids, shm_files, signal, spawn_tct, stderr,
-    tct_timeout, wait_with_timeout,
+    Emulator, code, free_port, is_running, prefix, process_pids, shm_files, signal, spawn_tct, stderr, tct_timeout,
+    wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
