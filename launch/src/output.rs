@@ -221,7 +221,7 @@ impl Progress {
         let spent = self.phase_started.elapsed().as_secs_f64();
         if let Some(t) = total
             && done > 0.0
-            && t > done
+            && t - done >= 1.0
         {
             let left = Duration::from_secs_f64((t - done) * spent / done);
             s.push_str(&format!(", about {} left", clock(left)));

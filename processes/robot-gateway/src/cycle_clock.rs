@@ -129,7 +129,8 @@ impl<R: Robot> CycleClock<R> {
             self.metrics.record_span(Metric::CyclePeriod, prev, now_ns);
         }
         self.last_sample_ns = Some(now_ns);
-        if self.counters.phase != s.episode.phase {
+        // (The stop message that ends the run belongs to no phase.)
+        if self.counters.phase != s.episode.phase && !s.episode.stops() {
             // A new phase: its own catches and simulated time count from here; the ended
             // phase's final counters are published at once (the progress ends on them).
             if self.counters.phase != Phase::NONE {
