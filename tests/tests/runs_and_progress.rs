@@ -153,7 +153,8 @@ fn a_launch_into_a_file_reports_progress_and_keeps_its_run() {
     }
     let report = read_json(&run.join("report.json"));
     assert_eq!(report["outcome"], "finished");
-    assert_eq!(report["run"]["seed"], 4);
+    assert_eq!(report["seed"], 4);
+    assert_eq!(report["catches_during_training"].as_u64(), Some(table_catches(&out)));
     let index = read_json(&run.join("run.json"));
     assert_eq!((index["command"].as_str(), index["outcome"].as_str()), (Some("launch"), Some("finished")));
 }
