@@ -33,13 +33,9 @@ pub struct Evaluation {
     pub times_s: Vec<f64>,
 }
 
-/// Runs every trial of `set` with a frozen copy of `brain`.
-pub fn evaluate(brain: &Brain, cfg: &ExperimentConfig, set: &TrialSet, threads: usize) -> Evaluation {
-    evaluate_with_progress(brain, cfg, set, threads, |_, _| {})
-}
-
-/// [`evaluate`], calling `progress(trials done, trials)` from the calling thread about five times
-/// a second while the trials run on `threads` threads. Results do not depend on `threads`.
+/// Runs every trial of `set` with a frozen copy of `brain` on `threads` threads, calling
+/// `progress(trials done, trials)` from the calling thread about five times a second. Results do
+/// not depend on `threads`.
 pub fn evaluate_with_progress(
     brain: &Brain,
     cfg: &ExperimentConfig,

@@ -60,6 +60,13 @@ pub fn replace_file(path: &Path, write: impl Fn(&mut std::fs::File) -> Result<()
     result
 }
 
+/// Copies `from` to `to` ([`replace_file`]: `to` is the old file or the whole copy); errors name
+/// the paths.
+pub fn copy_file(from: &Path, to: &Path) -> Result<()> {
+    let bytes = std::fs::read(from).with_context(|| format!("reading {}", from.display()))?;
+    replace_file(to, |f| Ok(f.write_all(&bytes)?)).with_context(|| format!("writing {}", to.display()))
+}
+
 /// Writes `value` as pretty JSON to `path` ([`replace_file`]); errors name the path.
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     replace_file(path, |f| {

@@ -126,9 +126,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(d) = &dir {
         output::write_json(&d.file(RunDir::REPORT), &report)?;
         if let Some(dest) = &a.save_brain {
-            let bytes = std::fs::read(d.file(RunDir::BRAIN)).context("reading the run's brain")?;
-            output::replace_file(dest, |f| Ok(std::io::Write::write_all(f, &bytes)?))
-                .with_context(|| format!("saving the brain to {}", dest.display()))?;
+            output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")?;
         }
         d.finish("finished", &report::headline(&report))?;
     }

@@ -125,9 +125,7 @@ fn keep_brain(saved: &Path, dest: &Path, outcome: Outcome, partial: bool) -> Res
         );
         return Ok(false);
     }
-    let bytes = std::fs::read(saved).with_context(|| format!("reading {}", saved.display()))?;
-    output::replace_file(dest, |f| Ok(std::io::Write::write_all(f, &bytes)?))
-        .with_context(|| format!("saving the brain to {}", dest.display()))?;
+    output::copy_file(saved, dest).context("saving the brain (--save-brain)")?;
     if !done {
         eprintln!("saved the part-trained brain to {} (--save-partial-brain)", dest.display());
     }
