@@ -160,3 +160,11 @@ mod tests {
         assert!(neuron.contains("mV/ms"), "{neuron}");
     }
 }
+
+/// The `tct launch` options of a command line as a run directory's index keeps it (`--resume`).
+pub fn launch_args_of(argv: &[String]) -> anyhow::Result<LaunchArgs> {
+    match Cli::try_parse_from(argv)?.command {
+        Command::Launch(a) => Ok(*a),
+        _ => anyhow::bail!("not a `tct launch` command line: {}", argv.join(" ")),
+    }
+}

@@ -243,6 +243,13 @@ impl Progress {
         }
     }
 
+    /// Something happened that cut the phase short (a crash): `message` on its own line (also
+    /// when quiet), and the phase ends without its "done".
+    pub fn interrupt(&mut self, message: &str) {
+        self.last = None;
+        self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
+    }
+
     /// Ends the progress: clears the bar, or says the last phase's figures.
     pub fn finish(&mut self) {
         self.end_phase();

@@ -119,6 +119,13 @@ impl RunDir {
         self.path.join(name)
     }
 
+    /// A resumed run keeps the command line it was started with (`tct launch --resume`).
+    pub fn keep_args(&self, args: Vec<String>) -> Result<()> {
+        let mut index = read_index(&self.path)?;
+        index.args = args;
+        self.write_index(&index)
+    }
+
     fn write_index(&self, index: &RunIndex) -> Result<()> {
         crate::output::write_json(&self.file(Self::INDEX), index)
     }

@@ -35,7 +35,7 @@ fn a_stopped_brain_is_named_as_stalled_and_the_run_fails_with_a_report() {
     let p = prefix("stall");
     let report = dir.path().join("r.json");
     // The idle timeout stays at its default (60 s): the stall is found by the launcher.
-    let mut child = long_run(&p, &report, &[]);
+    let mut child = long_run(&p, &report, &["--restart", "never"]);
     wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
@@ -56,7 +56,7 @@ fn when_a_stage_gives_up_waiting_the_stalled_brain_is_blamed() {
     let report = dir.path().join("r.json");
     // The stages give up after 2 s without input, before the 5 s stall limit: the launcher
     // still names the brain, which went quiet first, not the stage that gave up.
-    let mut child = long_run(&p, &report, &["--idle-timeout-s", "2"]);
+    let mut child = long_run(&p, &report, &["--idle-timeout-s", "2", "--restart", "never"]);
     wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
     let out = wait_with_timeout(child, LIMIT);
@@ -75,13 +75,15 @@ fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
     let report = dir.path().join("r.json");
     let brain = dir.path().join("good.tctbrain");
     std::fs::write(&brain, b"the brain of an earlier, finished run").expect("write");
-    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8")]);
+    // No restart allowed: the first death ends the run.
+    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--max-restarts", "0"]);
     wait_until_running(&p, &mut [&mut child], SETTLE);
     signal(one_pid("dopamine", &p), Signal::SIGKILL);
     let out = wait_with_timeout(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("dopamine stopped unexpectedly (killed by SIGKILL)"), "{err}");
+    assert!(err.contains("its restarts are spent (0 of 0)"), "{err}");
     assert!(err.contains("the brain was not saved"), "{err}");
     assert_eq!(std::fs::read(&brain).expect("brain"), b"the brain of an earlier, finished run");
     let r = read_json(&report);

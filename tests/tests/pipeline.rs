@@ -103,7 +103,9 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
 #[test]
 fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let p = prefix("kill");
-    let mut child = spawn_tct(&long_training(&p));
+    let mut args = long_training(&p);
+    args.extend(["--restart", "never"]);
+    let mut child = spawn_tct(&args);
     wait_until_running(&p, &mut [&mut child], Duration::from_millis(500));
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1, "{brain:?}");

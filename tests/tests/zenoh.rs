@@ -32,6 +32,8 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
         "100000",
         "--eval-trials",
         "0",
+        "--restart",
+        "never",
         "-q",
     ]);
     // Statistics are published once a second.

@@ -3,7 +3,10 @@
 
 use super::common::{BridgeArgs, ConfigArgs};
 use crate::output::{self, JsonOut};
-use crate::pipeline::options::{IDLE_TIMEOUT_S, READY_TIMEOUT_S, STALL_TIMEOUT_S};
+use crate::pipeline::options::{
+    CHECKPOINT_EVERY_S, IDLE_TIMEOUT_S, MAX_RESTARTS, READY_TIMEOUT_S, RESTART_DELAY_MS, Recovery, RestartPolicy,
+    STALL_TIMEOUT_S,
+};
 use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, Realtime, RunPart};
 use crate::runs::{RunDir, SaveArgs};
 use anyhow::bail;
@@ -141,11 +144,59 @@ pub struct LaunchArgs {
     /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
     #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
     progress_every_s: f64,
+    /// Lockstep: every process writes a consistent checkpoint of its whole state this often,
+    /// simulated s, into the run directory's checkpoints/ (0: none).
+    #[arg(long, default_value_t = CHECKPOINT_EVERY_S, value_name = "S")]
+    checkpoint_every_s: f64,
+    /// When a pipeline process dies: on-failure restarts the whole graph from its latest complete
+    /// checkpoint (lockstep, simulated robot, one host), which ends with the result of a run
+    /// that never crashed; never ends the run.
+    #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
+    restart: RestartPolicy,
+    /// Restarts allowed per process before its failure ends the run.
+    #[arg(long, default_value_t = MAX_RESTARTS, value_name = "N")]
+    max_restarts: u32,
+    /// Wait before a process's first restart, ms; doubled at each further restart of it, at most
+    /// 5 s.
+    #[arg(long, default_value_t = RESTART_DELAY_MS, value_name = "MS")]
+    restart_delay_ms: u64,
+    /// Continue the run kept in RUN_DIR (its launcher was killed, or the machine rebooted) from
+    /// its latest complete checkpoint, with the command line it was started with (run it from the
+    /// same directory); no other option may be given.
+    #[arg(long, value_name = "RUN_DIR")]
+    resume: Option<PathBuf>,
+    /// Chaos test: kill (SIGKILL) a random pipeline process at a random moment, --chaos-kills
+    /// times, from this seed; the run must still end with the result of an undisturbed one.
+    #[arg(long, value_name = "SEED")]
+    chaos: Option<u64>,
+    /// With --chaos: how many kills.
+    #[arg(long, default_value_t = 5, requires = "chaos", value_name = "N")]
+    chaos_kills: u32,
 }
 
 /// Runs `tct launch`; the exit code tells the outcome (0 finished, 2 degraded, 130 interrupted,
 /// 1 failed).
 pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
+    let Some(dir) = &a.resume else { return launch(a, None) };
+    if std::env::args().skip(2).any(|f| f.starts_with('-') && f != "--resume" && !f.starts_with("--resume=")) {
+        bail!("--resume takes no other option: the run continues with the command line it was started with");
+    }
+    let index = crate::runs::read_index(dir)?;
+    if index.command != "launch" {
+        bail!("--resume {}: a run of `tct {}`, not of `tct launch`", dir.display(), index.command);
+    }
+    if index.outcome.as_deref() == Some("finished") {
+        bail!("--resume {}: the run finished; there is nothing to continue", dir.display());
+    }
+    let mut b = crate::cli::launch_args_of(&index.args)
+        .map_err(|e| anyhow::anyhow!("--resume {}: its command line does not parse again: {e}", dir.display()))?;
+    b.save.run_dir = Some(dir.clone());
+    b.save.no_save = false;
+    launch(b, Some(index.args))
+}
+
+/// Runs `tct launch` with the options `a`; `resumed` is the command line of the run it resumes.
+fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCode> {
     let cfg = a.config.load()?;
     let wall = a.clock == Clock::Wall;
     let report_out = JsonOut::check(a.report, "--report")?;
@@ -159,6 +210,9 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
     }
     let dir = a.save.create("launch", a.seed)?;
+    if let (Some(d), Some(args)) = (&dir, &resumed) {
+        d.keep_args(args.clone())?;
+    }
     let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,
@@ -185,6 +239,14 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
         idle_timeout_s: a.idle_timeout_s,
         stall_timeout_s: a.stall_timeout_s,
         save_partial_brain: a.save_partial_brain,
+        recovery: Recovery {
+            checkpoint_every_s: a.checkpoint_every_s,
+            restart: a.restart,
+            max_restarts: a.max_restarts,
+            restart_delay: std::time::Duration::from_millis(a.restart_delay_ms),
+            resume: resumed.is_some(),
+            chaos: a.chaos.map(|seed| (seed, a.chaos_kills)),
+        },
         // The bridge options come from `a.bridge`; seed, length and prefix from here.
         ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
     });

@@ -405,6 +405,10 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--spin",
     "--core",
     "--rt-priority",
+    "--checkpoint-dir",
+    "--checkpoint-every-cycles",
+    "--checkpoint-key",
+    "--restore-cycle",
     // The gateway.
     "--expect-subscribers",
     "--subscribers-timeout-s",

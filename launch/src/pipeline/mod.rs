@@ -10,6 +10,7 @@
 //! - [`report`]: the `--report` JSON: outcome, the experiment's part, timing.
 //! - [`cleanup`]: what dead processes and launchers left, removed.
 //! - [`supervisor`]: starting, reaping and stopping one process.
+//! - [`recovery`]: checkpoints, restarts from them, the chaos test.
 //! - [`supervise`]: the whole run, from the graph to the report ([`run`]).
 
 pub mod cleanup;
@@ -17,6 +18,7 @@ pub mod graph;
 pub mod options;
 pub mod process_settings;
 pub mod realtime;
+pub mod recovery;
 pub mod report;
 pub mod supervise;
 pub mod supervisor;

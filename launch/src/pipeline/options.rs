@@ -31,6 +31,61 @@ pub enum Realtime {
     OrNormal,
 }
 
+/// A checkpoint every this long of simulated time, s (`--checkpoint-every-s`).
+pub const CHECKPOINT_EVERY_S: f64 = 60.0;
+
+/// Restarts of one process before its failure ends the run (`--max-restarts`).
+pub const MAX_RESTARTS: u32 = 3;
+
+/// The wait before the first restart, ms (`--restart-delay-ms`); it doubles with each restart of
+/// the same process, up to [`RESTART_DELAY_CAP`].
+pub const RESTART_DELAY_MS: u64 = 200;
+
+/// The longest wait before a restart.
+pub const RESTART_DELAY_CAP: Duration = Duration::from_secs(5);
+
+/// What the launcher does when a process of the pipeline dies (`--restart`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// The run ends, the process named (as before checkpoints existed).
+    Never,
+    /// Lockstep: the graph restarts from its latest complete checkpoint, up to --max-restarts
+    /// times per process.
+    OnFailure,
+}
+
+/// How a lockstep run survives a crash: checkpoints, restarts, and a chaos test that kills.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recovery {
+    /// A checkpoint every this long, simulated s (0: none; lockstep only).
+    pub checkpoint_every_s: f64,
+    /// What a dead process causes.
+    pub restart: RestartPolicy,
+    /// Restarts per process before its failure ends the run.
+    pub max_restarts: u32,
+    /// The wait before a process's first restart (doubling, capped).
+    pub restart_delay: Duration,
+    /// Start from the latest complete checkpoint in the run directory (`--resume`).
+    pub resume: bool,
+    /// Kill a random pipeline process this many times at random moments, from this seed
+    /// (`--chaos SEED --chaos-kills N`).
+    pub chaos: Option<(u64, u32)>,
+}
+
+impl Default for Recovery {
+    fn default() -> Recovery {
+        Recovery {
+            checkpoint_every_s: CHECKPOINT_EVERY_S,
+            restart: RestartPolicy::OnFailure,
+            max_restarts: MAX_RESTARTS,
+            restart_delay: Duration::from_millis(RESTART_DELAY_MS),
+            resume: false,
+            chaos: None,
+        }
+    }
+}
+
 /// What to launch.
 #[derive(Debug, Clone)]
 pub struct LaunchOptions {
@@ -106,6 +161,8 @@ pub struct LaunchOptions {
     pub stall_timeout_s: f64,
     /// Copy the brain to `save_brain` also when the run did not finish.
     pub save_partial_brain: bool,
+    /// Checkpoints and restarts.
+    pub recovery: Recovery,
 }
 
 impl LaunchOptions {
@@ -150,6 +207,7 @@ impl LaunchOptions {
             idle_timeout_s: IDLE_TIMEOUT_S,
             stall_timeout_s: STALL_TIMEOUT_S,
             save_partial_brain: false,
+            recovery: Recovery::default(),
         }
     }
 
@@ -166,6 +224,18 @@ impl LaunchOptions {
         }
         if !(self.ready_timeout > Duration::ZERO && self.idle_timeout_s >= 0.0 && self.stall_timeout_s >= 0.0) {
             bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
+        }
+        let r = &self.recovery;
+        if !(r.checkpoint_every_s >= 0.0 && r.checkpoint_every_s.is_finite()) {
+            bail!("--checkpoint-every-s must be finite and >= 0");
+        }
+        if r.chaos.is_some() && (self.clock != Clock::Lockstep || r.restart == RestartPolicy::Never) {
+            bail!(
+                "--chaos kills processes of a lockstep run that restarts them: it needs the lockstep clock and --restart on-failure"
+            );
+        }
+        if r.resume && self.clock != Clock::Lockstep {
+            bail!("only a lockstep run can be resumed from a checkpoint");
         }
         if self.train_s == 0.0 && self.eval_trials == 0 && self.duration_s == 0.0 {
             bail!("nothing to run: give --train-s, --eval-trials or --duration-s");

@@ -34,6 +34,22 @@ pub struct Common {
     pub core: Option<usize>,
     /// SCHED_FIFO priority (0: normal; `--realtime` and the graph's `priority = N`).
     pub rt_priority: u8,
+    /// Checkpoints (pipeline processes of a lockstep run).
+    pub checkpoint: Option<CheckpointSettings>,
+}
+
+/// Where and how often the pipeline's processes write checkpoints, and which one they start
+/// from (`tct_runtime::checkpoint`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointSettings {
+    /// The run's checkpoint directory.
+    pub dir: PathBuf,
+    /// A checkpoint every this many cycles.
+    pub every_cycles: u64,
+    /// The run's key.
+    pub key: String,
+    /// Start from this checkpoint.
+    pub restore: Option<u64>,
 }
 
 /// The robot over TCP (the gateway's hardware backend).
@@ -229,6 +245,8 @@ pub struct RunContext<'a> {
     pub brain: &'a Path,
     /// The run options every host must share ([`run_options`]).
     pub run_options: &'a str,
+    /// Checkpoints of the pipeline's processes.
+    pub checkpoint: Option<&'a CheckpointSettings>,
 }
 
 impl ProcessSettings {
@@ -245,6 +263,7 @@ impl ProcessSettings {
             spin: o.spin,
             core: node.decl.core,
             rt_priority: super::realtime::priority_of(o, node.kind, node.decl.priority),
+            checkpoint: r.checkpoint.filter(|_| ProcessKind::PIPELINE.contains(&node.kind)).cloned(),
         };
         let role = match node.kind {
             ProcessKind::RobotGateway => Role::Gateway(GatewaySettings {
@@ -286,6 +305,12 @@ impl ProcessSettings {
         a.maybe("--core", c.core);
         if c.rt_priority > 0 {
             a.value("--rt-priority", c.rt_priority);
+        }
+        if let Some(k) = &c.checkpoint {
+            a.value("--checkpoint-dir", k.dir.display());
+            a.value("--checkpoint-every-cycles", k.every_cycles);
+            a.value("--checkpoint-key", &k.key);
+            a.maybe("--restore-cycle", k.restore);
         }
         match &self.role {
             Role::Gateway(g) => {
@@ -438,6 +463,8 @@ mod tests {
         let mut out = Vec::new();
         for host in &graph.hosts {
             let plan = graph.plan(host);
+            let checkpoint =
+                CheckpointSettings { dir: "k".into(), every_cycles: 3750, key: "x".into(), restore: Some(7501) };
             let r = RunContext {
                 options: o,
                 graph,
@@ -445,6 +472,7 @@ mod tests {
                 config: Path::new("c"),
                 brain: Path::new("b"),
                 run_options: "x",
+                checkpoint: Some(&checkpoint),
             };
             for node in &plan.nodes {
                 out.push(ProcessSettings::of(node, &r, PathBuf::from("s")));
@@ -525,6 +553,11 @@ mod tests {
                     (&s.common.prefix, s.common.clock, s.common.spin)
                 );
                 assert_eq!((common.prewake_us, &common.config), (s.common.prewake_us, &s.common.config));
+                let ck = &common.checkpoint;
+                let told = s.common.checkpoint.as_ref();
+                assert_eq!(ck.checkpoint_dir.as_ref(), told.map(|k| &k.dir), "{name}");
+                assert_eq!(ck.restore_cycle, told.and_then(|k| k.restore), "{name}");
+                assert_eq!(told.is_some(), ProcessKind::PIPELINE.contains(&s.kind), "{name}");
             }
         }
         assert_eq!(kinds.len(), ProcessKind::ALL.len(), "{kinds:?}");

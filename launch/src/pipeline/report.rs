@@ -103,6 +103,8 @@ pub struct LaunchReport {
     pub scheduling: SchedulingReport,
     /// Timing.
     pub pipeline: TimingReport,
+    /// Checkpoints and restarts.
+    pub recovery: super::recovery::RecoveryReport,
 }
 
 impl LaunchReport {
@@ -121,6 +123,7 @@ impl LaunchReport {
                 keep_cores_awake: o.keep_cores_awake,
             },
             pipeline: timing,
+            recovery: super::recovery::RecoveryReport::default(),
         }
     }
 }

@@ -4,6 +4,7 @@ use super::cleanup::{clean_prefix, remove_dead_run_dirs, temp_run_dir};
 use super::graph::{CheckedGraph, Graph, HostPlan};
 use super::options::LaunchOptions;
 use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_options};
+use super::recovery::Recoverer;
 use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
@@ -133,11 +134,15 @@ fn keep_brain(saved: &Path, dest: &Path, outcome: Outcome, partial: bool) -> Res
 }
 
 /// Where a launch keeps its files, and the run options every host of the graph must share.
-struct RunFiles<'a> {
-    dir: &'a Path,
-    config: &'a Path,
-    brain: &'a Path,
-    options: String,
+pub(super) struct RunFiles<'a> {
+    /// The run directory.
+    pub dir: &'a Path,
+    /// The configuration the processes read.
+    pub config: &'a Path,
+    /// Where the brain process saves the brain.
+    pub brain: &'a Path,
+    /// The run options ([`run_options`]).
+    pub options: String,
 }
 
 fn supervise(
@@ -150,35 +155,31 @@ fn supervise(
     let start = Instant::now();
     // Set by the handlers `run` installed.
     let stop = tct_runtime::signals::requested;
-    let me = Ipc::new(&o.prefix, "tct-launch")?;
-    let stats_rx = me.receiver::<ProcessStats>(&services::PROCESS_STATS)?;
+    let mut listener = Listener::new(&o.prefix)?;
     let mut progress = Progress::new(o.quiet, o.progress_every);
-    let context =
-        RunContext { options: o, graph, plan, config: files.config, brain: files.brain, run_options: &files.options };
-    let mut procs: Vec<Running> = Vec::new();
-    for node in plan.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
-        let summary = files.dir.join(format!("{}.json", node.kind.name()));
-        let _ = std::fs::remove_file(&summary);
-        let args = ProcessSettings::of(node, &context, summary.clone()).argv();
-        // Ctrl-C during the start: start nothing more, stop what runs.
-        if stop() {
-            supervisor::stop_all(&mut procs, STOP_GRACE)?;
+    let mut rec = Recoverer::new(o, graph, plan, files)?;
+    let context = |ck| RunContext {
+        options: o,
+        graph,
+        plan,
+        config: files.config,
+        brain: files.brain,
+        run_options: &files.options,
+        checkpoint: ck,
+    };
+    let ck = rec.checkpoint.clone();
+    let mut procs = match start_graph(o, plan, &context(ck.as_ref()), files.dir, &mut progress) {
+        Ok(Some(p)) => p,
+        Ok(None) => {
             progress.finish();
             return Ok((None, Outcome::Interrupted));
         }
-        progress.phase(&format!("starting {}", node.kind.name()), Extent::Open);
-        match supervisor::start(node, args, summary, o.ready_timeout) {
-            Ok(r) => procs.push(r),
-            Err(e) => {
-                supervisor::stop_all(&mut procs, STOP_GRACE)?;
-                progress.finish();
-                if stop() {
-                    return Ok((None, Outcome::Interrupted));
-                }
-                return Err(e.context("starting the graph"));
-            }
+        Err(e) => {
+            progress.finish();
+            return Err(e);
         }
-    }
+    };
+    rec.started(&mut progress);
     let mut outcome = Outcome::Finished;
     let mut failure: Option<String> = None;
     let mut last_phase = u8::MAX;
@@ -205,6 +206,7 @@ fn supervise(
             progress.phase("stopping", Extent::Open);
             stop_graph(&mut procs, &mut stopping_since);
         }
+        let mut crashed = None;
         for (kind, status) in supervisor::reap(&mut procs)? {
             // Auxiliary processes (the bridge) are stopped by the launcher itself once the
             // pipeline is done, so for them a clean exit is enough.
@@ -212,8 +214,19 @@ fn supervise(
                 && (!ProcessKind::PIPELINE.contains(&kind)
                     || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
                         .is_ok_and(|s| s.ended == "finished"));
-            if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() {
+            if !finished_ok
+                && outcome == Outcome::Finished
+                && failure.is_none()
+                && stopping_since.is_none()
+                && crashed.is_none()
+                && rec.may_restart(kind)
+            {
+                crashed = Some((kind, status));
+            } else if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() && crashed.is_none() {
                 let mut why = format!("{} stopped unexpectedly ({})", kind.name(), describe(status));
+                if let Some(spent) = rec.spent(kind) {
+                    why = format!("{why}; {spent}");
+                }
                 // A process that gives up waiting for its input is seldom the culprit: name the
                 // one that went quiet first.
                 if let Some(stalled) = stalled(&procs, &seen, STALL_HINT, Some(kind)) {
@@ -224,7 +237,34 @@ fn supervise(
                 stop_graph(&mut procs, &mut stopping_since);
             }
         }
-        while let Some(s) = stats_rx.try_recv()? {
+        if let Some((kind, status)) = crashed {
+            // Back to the latest complete checkpoint: everything stops, the prefix is cleaned as
+            // for a new launch, and every process starts again from that checkpoint.
+            let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
+            drop(listener);
+            supervisor::signal_all(&mut procs, Signal::SIGKILL);
+            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+                p.status = Some(p.child.wait()?);
+            }
+            clean_prefix(&o.prefix)?;
+            rec.prepare(kind, status, gateway_cycle, &mut progress);
+            listener = Listener::new(&o.prefix)?;
+            let ck = rec.checkpoint.clone();
+            let context = RunContext { checkpoint: ck.as_ref(), ..context(None) };
+            procs = match start_graph(o, plan, &context, files.dir, &mut progress)? {
+                Some(p) => p,
+                None => {
+                    progress.finish();
+                    return Ok((None, Outcome::Interrupted));
+                }
+            };
+            rec.started(&mut progress);
+            seen.clear();
+            last_phase = u8::MAX;
+            continue;
+        }
+        rec.tick(&mut procs, outcome == Outcome::Finished && failure.is_none() && stopping_since.is_none());
+        while let Some(s) = listener.stats.try_recv()? {
             let Some(kind) = ProcessKind::from_u8(s.process) else { continue };
             if !plan.local.contains(&kind) {
                 let st = tct_interfaces::wire::Status::of(&s);
@@ -267,8 +307,8 @@ fn supervise(
         std::thread::sleep(Duration::from_millis(20));
     }
     progress.finish();
-    drop(stats_rx);
-    drop(me);
+    drop(listener);
+    let recovery = rec.finish(outcome == Outcome::Finished && failure.is_none());
     if let Some(f) = &failure {
         eprintln!("error: {f}");
     }
@@ -292,7 +332,7 @@ fn supervise(
         }));
         let failure = failure.or_else(|| Some("a process wrote no summary".into()));
         let timing = TimingReport::gather(o.clock.name(), &summaries);
-        let report = LaunchReport { failure, ..LaunchReport::new(o, plan, run, Outcome::Failed, timing) };
+        let report = LaunchReport { failure, recovery, ..LaunchReport::new(o, plan, run, Outcome::Failed, timing) };
         return Ok((Some(report), Outcome::Failed));
     }
     let outcome = if failure.is_some() { Outcome::Failed } else { outcome };
@@ -307,7 +347,7 @@ fn supervise(
     }
     .run_part()?;
     let timing = TimingReport::gather(o.clock.name(), &summaries);
-    let mut report = LaunchReport { failure, ..LaunchReport::new(o, plan, run, outcome, timing) };
+    let mut report = LaunchReport { failure, recovery, ..LaunchReport::new(o, plan, run, outcome, timing) };
     if report.pipeline.cycles == 0
         && let Some(gw) = remote.get(ProcessKind::RobotGateway.name())
     {
@@ -326,6 +366,56 @@ fn supervise(
         return Ok((Some(report), Outcome::Degraded));
     }
     Ok((Some(report), outcome))
+}
+
+/// The launcher's own iceoryx2 node and its subscriber to the processes' statistics (dropped
+/// and made again around a recovery, so that the prefix can be cleaned as for a new launch).
+struct Listener {
+    /// The statistics (dropped before the node).
+    stats: tct_runtime::Receiver<ProcessStats>,
+    _node: Ipc,
+}
+
+impl Listener {
+    fn new(prefix: &str) -> Result<Listener> {
+        let node = Ipc::new(prefix, "tct-launch")?;
+        Ok(Listener { stats: node.receiver::<ProcessStats>(&services::PROCESS_STATS)?, _node: node })
+    }
+}
+
+/// Starts the processes of `plan` in order, each once the one before is ready; `None` when
+/// Ctrl-C came during the start (what was started is stopped).
+fn start_graph(
+    o: &LaunchOptions,
+    plan: &HostPlan,
+    context: &RunContext<'_>,
+    dir: &Path,
+    progress: &mut Progress,
+) -> Result<Option<Vec<Running>>> {
+    let stop = tct_runtime::signals::requested;
+    let mut procs: Vec<Running> = Vec::new();
+    for node in plan.nodes.iter().filter(|n| o.bridge || n.kind != ProcessKind::ZenohBridge) {
+        let summary = dir.join(format!("{}.json", node.kind.name()));
+        let _ = std::fs::remove_file(&summary);
+        let args = ProcessSettings::of(node, context, summary.clone()).argv();
+        // Ctrl-C during the start: start nothing more, stop what runs.
+        if stop() {
+            supervisor::stop_all(&mut procs, STOP_GRACE)?;
+            return Ok(None);
+        }
+        progress.phase(&format!("starting {}", node.kind.name()), Extent::Open);
+        match supervisor::start(node, args, summary, o.ready_timeout) {
+            Ok(r) => procs.push(r),
+            Err(e) => {
+                supervisor::stop_all(&mut procs, STOP_GRACE)?;
+                if stop() {
+                    return Ok(None);
+                }
+                return Err(e.context("starting the graph"));
+            }
+        }
+    }
+    Ok(Some(procs))
 }
 
 /// What the progress says the graph is doing in `phase`.

@@ -54,7 +54,7 @@ impl DopamineConfig {
 }
 
 /// The dopamine stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Dopamine {
     cfg: DopamineConfig,
     baseline: f64,

@@ -35,7 +35,7 @@ pub struct DopamineResult {
 /// The process's computation: an episode starts with no release and a fresh reward baseline,
 /// as the one-process loop does; afterwards the release of cycle k answers the catch of cycle
 /// k − 1.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DopamineStage {
     cfg: DopamineConfig,
     dopamine: Dopamine,

@@ -24,7 +24,7 @@ pub struct Args {
 
 /// The process's computation: one motor frame per cycle's spike counts, with the spike
 /// difference it came from.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct MotorStage(pub MotorConfig);
 
 impl Stage for MotorStage {

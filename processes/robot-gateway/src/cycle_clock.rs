@@ -143,6 +143,27 @@ impl<R: Robot> CycleClock<R> {
         Some(s)
     }
 
+    /// The cycle a lockstep checkpoint of the gateway would be taken before: the next one, once
+    /// the cycle in flight is back and before the next starts (`None` on the wall clock, while
+    /// a cycle is in flight, and once stopping).
+    pub fn boundary(&self) -> Option<u64> {
+        (!self.wall && self.awaiting.is_none() && !self.stopping).then_some(self.cycle + 1)
+    }
+
+    /// What a checkpoint of the clock holds, beside the robot's state: the cycle last done and
+    /// the counters.
+    pub fn checkpoint(&self) -> anyhow::Result<(u64, Counters, Vec<u8>)> {
+        Ok((self.cycle, self.counters, self.robot.state()?))
+    }
+
+    /// Back to a [`CycleClock::checkpoint`]: the next cycle is the checkpoint's.
+    pub fn restore(&mut self, (cycle, counters, robot): (u64, Counters, Vec<u8>)) -> anyhow::Result<()> {
+        self.robot.restore(&robot)?;
+        self.cycle = cycle;
+        self.counters = counters;
+        Ok(())
+    }
+
     /// When the clock needs to run again at the latest (on the wall clock, the next tick), or
     /// `later` if that comes first.
     pub fn wake_at(&self, later: Instant) -> Instant {

@@ -74,7 +74,7 @@ impl Default for DiffDriveConfig {
 }
 
 /// The differential-drive world.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DiffWorld {
     cfg: DiffDriveConfig,
     x: f32,

@@ -99,7 +99,7 @@ pub struct Outcome {
 }
 
 /// The linear world.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct LinearWorld {
     cfg: WorldConfig,
     robot_cm: f32,

@@ -21,7 +21,7 @@ use tct_interfaces::{CYCLE_S, services};
 use tct_runtime::event_loop::Flow;
 use tct_runtime::stage::{IdleGuard, event_loop};
 use tct_runtime::stats::summary;
-use tct_runtime::{Clock, CommonArgs, Ipc, StatsPublisher, config_section};
+use tct_runtime::{Clock, CommonArgs, Counters, Ipc, StatsPublisher, config_section};
 
 pub use crate::result::{CatchEvent, GatewayResult, PhaseTimes};
 
@@ -184,6 +184,11 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     // Start only when the downstream stages are listening, so the first cycle is not lost.
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
     let mut clock = CycleClock::new(robot, common.clock, Instant::now());
+    let mut ck = common.checkpoint.writer(kind);
+    if let Some((cycle, state)) = common.checkpoint.restore::<(u64, Counters, Vec<u8>)>(kind)? {
+        anyhow::ensure!(state.0 + 1 == cycle, "checkpoint of cycle {cycle} holds the gateway after cycle {}", state.0);
+        clock.restore(state)?;
+    }
     let ended = event_loop(common).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;
         while let Some(m) = rx.try_recv()? {
@@ -192,6 +197,12 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         }
         if clock.finished() {
             return Ok(Flow::Stop);
+        }
+        if let Some(next) = clock.boundary()
+            && ck.due(next)
+        {
+            let (cycle, counters, robot) = clock.checkpoint()?;
+            ck.write(next, &(cycle, counters, robot))?;
         }
         let state = clock.tick(Instant::now(), now_ns());
         let sent = state.is_some();
@@ -206,6 +217,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         stats.tick(&clock.counters, &clock.metrics)?;
         Ok(Flow::Continue { wake_at: Some(clock.wake_at(stats.due())), got_input })
     })?;
+    ck.finish()?;
     let (result, c, metrics) = clock.finish();
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {

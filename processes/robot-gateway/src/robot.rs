@@ -34,4 +34,14 @@ pub trait Robot {
     /// Ends the run (`complete`: the schedule ran to its end and every stage saw the stop) and
     /// gives the gateway's result; a robot with histograms of its own adds them to `metrics`.
     fn finish(self, complete: bool, c: &mut Counters, metrics: &mut Metrics) -> GatewayResult;
+
+    /// Its whole state, for a checkpoint of a lockstep run (`tct_runtime::checkpoint`).
+    fn state(&self) -> anyhow::Result<Vec<u8>> {
+        anyhow::bail!("this robot cannot be checkpointed: only the simulated world can")
+    }
+
+    /// Back to a state [`Robot::state`] gave.
+    fn restore(&mut self, _state: &[u8]) -> anyhow::Result<()> {
+        anyhow::bail!("this robot cannot be restored from a checkpoint: only the simulated world can")
+    }
 }

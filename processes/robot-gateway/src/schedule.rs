@@ -29,7 +29,7 @@ impl TrialSet {
 }
 
 /// One episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum EpisodeSpec {
     /// Training for `cycles` cycles (or until `until_catches` catches).
     Train {

@@ -16,7 +16,7 @@ use tct_interfaces::{CYCLE_S, MotorCommand, stream_seed, streams};
 use tct_runtime::{Counters, Metrics};
 
 /// The worlds a simulated run can use.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Worlds {
     /// Which world.
     pub kind: WorldKind,
@@ -27,7 +27,8 @@ pub struct Worlds {
 }
 
 /// The simulated robot and its schedule.
-#[derive(Debug)]
+/// The whole of it is the gateway's checkpoint (beside the clock's cycle and counters).
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct SimRobot {
     worlds: Worlds,
     seed: u64,
@@ -36,6 +37,8 @@ pub struct SimRobot {
     current: Option<EpisodeSpec>,
     world: World,
     ep_cycle: u64,
+    /// Not in a checkpoint: a restored episode times its wall clock from the restart.
+    #[serde(skip, default = "Instant::now")]
     ep_start: Instant,
     start_flag: bool,
     caught_prev: Option<u32>,
@@ -167,6 +170,15 @@ impl SimRobot {
 
 impl Robot for SimRobot {
     const SIMULATED: bool = true;
+
+    fn state(&self) -> anyhow::Result<Vec<u8>> {
+        Ok(postcard::to_allocvec(self)?)
+    }
+
+    fn restore(&mut self, state: &[u8]) -> anyhow::Result<()> {
+        *self = postcard::from_bytes(state)?;
+        Ok(())
+    }
 
     fn next_state(&mut self, header: Header, c: &mut Counters) -> RobotState {
         let mut s = RobotState { header, episode: self.episode(), ..RobotState::default() };

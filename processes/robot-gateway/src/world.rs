@@ -28,7 +28,7 @@ impl WorldKind {
 }
 
 /// One of the worlds.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum World {
     /// Linear.
     Linear(LinearWorld),

@@ -59,6 +59,9 @@ pub struct CommonArgs {
     /// where the machine does not permit it, and together with --spin.
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=crate::realtime::MAX_PRIORITY as i64))]
     pub rt_priority: u8,
+    /// Checkpoints of a lockstep run (written, and restored at the start).
+    #[command(flatten)]
+    pub checkpoint: crate::checkpoint::CheckpointArgs,
 }
 
 impl CommonArgs {

@@ -3,6 +3,7 @@
 //!
 //! # Layout
 //! - [`args`]: the command-line options every process takes from the launcher.
+//! - [`checkpoint`]: consistent checkpoints of a lockstep run, written and verified.
 //! - [`handshake`]: what else a process and its launcher agree on: the ready line, the
 //!   configuration file.
 //! - [`ipc`]: iceoryx2 node, typed publish/subscribe ports with an event for wake-ups.
@@ -17,6 +18,7 @@
 //! - [`signals`]: SIGINT/SIGTERM from a process's first instruction, alongside iceoryx2's handler.
 
 pub mod args;
+pub mod checkpoint;
 pub mod event_loop;
 pub mod handshake;
 pub mod ipc;

@@ -55,8 +55,9 @@ impl IdleGuard {
 }
 
 /// What a one-input, one-output stage computes, one output per input, in order, and where it
-/// sits in the graph.
-pub trait Stage {
+/// sits in the graph. The stage itself is its state: it is what the stage's checkpoint holds
+/// (beside the counters), restored whole.
+pub trait Stage: serde::Serialize + serde::de::DeserializeOwned {
     /// The process it is.
     const KIND: ProcessKind;
     /// The service it takes its input from.
@@ -121,6 +122,10 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
+    let mut ck = args.checkpoint.writer(kind);
+    if let Some((_, (counters, restored))) = args.checkpoint.restore::<(Counters, S)>(kind)? {
+        (c, stage) = (counters, restored);
+    }
     let mut idle = IdleGuard::new(args);
     args.enter_realtime()?;
     crate::handshake::announce_ready(kind);
@@ -131,6 +136,13 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
             got_input = true;
             let t0 = now_ns();
             metrics.record_span(hop, msg.header().sent_ns, t0);
+            // (A checkpoint's write is not the cycle's processing time.)
+            let t0 = if ck.due(msg.header().cycle) {
+                ck.write(msg.header().cycle, &(&c, &stage))?;
+                now_ns()
+            } else {
+                t0
+            };
             let mut out = stage.compute(&msg);
             *out.header_mut() = msg.header().forward();
             tx.send(out)?;
@@ -144,6 +156,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
         stats.tick(&c, &metrics)?;
         Ok(if stop { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
     })?;
+    ck.finish()?;
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &args.summary {
         summary(kind, ended.name(), &c, &metrics, stage.result()?).write(path)?;
@@ -171,6 +184,7 @@ mod tests {
     use tct_interfaces::services;
 
     /// A dopamine stage that claims to publish the motor commands.
+    #[derive(serde::Serialize, serde::Deserialize)]
     struct Miswired;
 
     impl Stage for Miswired {

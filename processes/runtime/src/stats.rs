@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 use tct_interfaces::msg::{Header, ProcessKind, ProcessStats, RunState};
 use tct_interfaces::services;
 
-/// A process's counters.
-#[derive(Debug, Clone, Copy, Default)]
+/// A process's counters (part of its checkpoint).
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     /// Cycles handled.
     pub cycles: u64,

@@ -54,7 +54,7 @@ impl SensorConfig {
 }
 
 /// The sensor-ingest stage.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SensorIngest {
     cfg: SensorConfig,
     rng: Xoshiro256PlusPlus,

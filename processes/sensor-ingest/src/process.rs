@@ -25,7 +25,7 @@ pub struct Args {
 
 /// The process's computation: each episode start reseeds the Poisson draws from the episode's
 /// seed, as the one-process loop does; the stop message carries no current.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct IngestStage {
     cfg: SensorConfig,
     ingest: SensorIngest,

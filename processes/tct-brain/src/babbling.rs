@@ -50,10 +50,21 @@ impl BabblingConfig {
 const TABLE_BITS: u32 = 12;
 const TABLE_LEN: usize = 1 << TABLE_BITS;
 
+/// The table of standard normal quantiles the generator draws from.
+fn normal_table() -> Box<[f32; TABLE_LEN]> {
+    let mut normal = Box::new([0.0f32; TABLE_LEN]);
+    for (k, x) in normal.iter_mut().enumerate() {
+        *x = inverse_normal_cdf((k as f64 + 0.5) / TABLE_LEN as f64) as f32;
+    }
+    normal
+}
+
 /// The babbling generator.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Babbling {
     cfg: BabblingConfig,
+    /// Computed, not part of a checkpoint.
+    #[serde(skip, default = "normal_table")]
     normal: Box<[f32; TABLE_LEN]>,
     biased: Side,
 }
@@ -61,11 +72,7 @@ pub struct Babbling {
 impl Babbling {
     /// A generator; the biased side starts right.
     pub fn new(cfg: BabblingConfig) -> Babbling {
-        let mut normal = Box::new([0.0f32; TABLE_LEN]);
-        for (k, x) in normal.iter_mut().enumerate() {
-            *x = inverse_normal_cdf((k as f64 + 0.5) / TABLE_LEN as f64) as f32;
-        }
-        Babbling { cfg, normal, biased: Side::Right }
+        Babbling { cfg, normal: normal_table(), biased: Side::Right }
     }
 
     /// The configuration.

@@ -48,7 +48,7 @@ const STREAM_WIRING: u64 = 1;
 const STREAM_BABBLING: u64 = 2;
 
 /// The TCT brain.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Brain {
     cfg: BrainConfig,
     /// Parameters of each neuron.
@@ -342,7 +342,7 @@ impl Brain {
 }
 
 /// Neuron parameters as one array per parameter, `a` premultiplied by the step.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Lanes {
     da: Vec<f32>,
     b: Vec<f32>,

@@ -13,7 +13,7 @@ use tct_interfaces::{CycleSpikes, stream_seed, streams};
 
 /// The brain being trained, the frozen copies the evaluations run on, and what the training
 /// records.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct Brains {
     seed: u64,
     main: Brain,
@@ -24,6 +24,8 @@ pub struct Brains {
     sample_every_s: f64,
     trained_cycles: u64,
     train_wall_s: f64,
+    /// Not in a checkpoint: a restored training times itself from its restart.
+    #[serde(skip)]
     train_started: Option<Instant>,
     /// Activity since the last periodic statistics.
     window: ActivityWindow,

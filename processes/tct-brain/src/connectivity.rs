@@ -180,7 +180,7 @@ fn resolve(p: &ProjectionSpec) -> Result<Projection, BrainError> {
 /// `plastic_end[i]`. Rows are in neuron order, so all synapses of excitatory sources (neurons
 /// `0..830`) come before those of inhibitory ones: `0..n_excitatory` indexes both the weights and
 /// the eligibility traces.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Synapses {
     /// Start of each row, length `N_NEURONS + 1`.
     pub row_start: Vec<u32>,

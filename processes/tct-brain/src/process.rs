@@ -107,7 +107,7 @@ pub fn run(args: &Args) -> Result<()> {
     cfg.validate()?;
     let brain = initial_brain(cfg, args.seed, args.load_brain.as_deref(), args.network.as_deref())?;
     anyhow::ensure!(args.sample_every_s > 0.0, "--sample-every-s must be > 0");
-    let weights_before = brain.pathway_weights();
+    let mut weights_before = brain.pathway_weights();
     common.pin()?;
     let kind = ProcessKind::TctBrain;
     let ipc = Ipc::new(&common.prefix, kind.name())?;
@@ -119,7 +119,13 @@ pub fn run(args: &Args) -> Result<()> {
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
     let mut idle = IdleGuard::new(common);
-    let brains = std::cell::RefCell::new(Brains::new(brain, args.seed, args.sample_every_s));
+    let mut brains = Brains::new(brain, args.seed, args.sample_every_s);
+    // A checkpoint holds the counters, every brain and what the result compares against.
+    let mut ck = common.checkpoint.writer(kind);
+    if let Some((_, (counters, restored, before))) = common.checkpoint.restore::<(Counters, Brains, [f32; 4])>(kind)? {
+        (c, brains, weights_before) = (counters, restored, before);
+    }
+    let brains = std::cell::RefCell::new(brains);
     let mut pairing = Pairing::default();
     let mut stopped = false;
     common.enter_realtime()?;
@@ -144,7 +150,12 @@ pub fn run(args: &Args) -> Result<()> {
                     c.dropped += u64::from(pairing.reward(r, now));
                     got_input = true;
                 }
-                let Some((f, r, t0)) = pairing.take(&mut c.dropped) else { break };
+                let Some((f, r, mut t0)) = pairing.take(&mut c.dropped) else { break };
+                if ck.due(f.header.cycle) {
+                    // (Its write is not the cycle's processing time.)
+                    ck.write(f.header.cycle, &(&c, &*brains, &weights_before))?;
+                    t0 = now_ns();
+                }
                 let mut out =
                     SpikeCounts { header: f.header().forward(), episode: f.episode, ..SpikeCounts::default() };
                 let Some(spikes) = brains.step(&f, &r) else {
@@ -170,6 +181,7 @@ pub fn run(args: &Args) -> Result<()> {
         || warmth.set(warmth.get() ^ brains.borrow().warm_caches()),
     )?;
     std::hint::black_box(warmth.get());
+    ck.finish()?;
     let mut brains = brains.into_inner();
     brains.finish();
     let main = brains.main();

@@ -23,7 +23,7 @@ pub struct Sample {
 
 /// Spikes and dopamine summed over a window of cycles: the training's samples and the brain
 /// process's periodic statistics both report a window's rates and mean dopamine.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ActivityWindow {
     spikes: [u64; 9],
     dopamine: f64,
@@ -62,7 +62,7 @@ impl ActivityWindow {
 }
 
 /// Samples the brain every `sample_cycles` cycles of a training.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SeriesRecorder {
     sample_cycles: u64,
     k: u64,

@@ -136,7 +136,7 @@ pub const TRACE_FLOOR: f32 = 0.01;
 ///
 /// With `τ+ = τ−` (the default) the potentiation and depression traces are the same numbers, so
 /// one array serves both.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SpikeTraces {
     plus: Vec<f32>,
     /// Empty when the two time constants are equal.
@@ -192,7 +192,7 @@ impl SpikeTraces {
 }
 
 /// Eligibility traces and the exact per-cycle weight update.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Plasticity {
     cfg: PlasticityConfig,
     traces: SpikeTraces,

@@ -13,7 +13,7 @@ use std::ops::{Index, IndexMut};
 pub const DEFAULT_W_MAX_MV: f32 = 3.0;
 
 /// Weights of all synapses, in synapse order, mV.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Weights {
     /// `[w₀, c₀, w₁, c₁, …]` for the `n_excitatory` first synapses, then the other weights.
     data: Vec<f32>,

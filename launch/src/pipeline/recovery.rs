@@ -1,0 +1,339 @@
+//! Surviving a crash of a lockstep run: where its checkpoints go, when a dead process restarts
+//! the graph, from which checkpoint, how long it waits first, the chaos test's kills, and what
+//! the report says about it.
+//!
+//! A lockstep run is deterministic, so a graph restarted from a consistent checkpoint
+//! (`tct_runtime::checkpoint`) computes exactly what it would have computed without the crash:
+//! the same weights, catches and evaluation table. The recovery restarts every process of the
+//! graph from the latest checkpoint that all five wrote whole (the prefix cleaned in between as
+//! for a new launch), not only the dead one: the living ones have run past that checkpoint.
+
+use super::graph::{CheckedGraph, HostPlan};
+use super::options::{GatewayBackend, LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
+use super::process_settings::CheckpointSettings;
+use super::supervise::RunFiles;
+use super::supervisor::{Running, describe};
+use crate::output::{Extent, Progress};
+use anyhow::{Result, bail};
+use nix::sys::signal::Signal;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitStatus;
+use std::time::{Duration, Instant};
+use tct_interfaces::CYCLE_S;
+use tct_interfaces::msg::ProcessKind;
+use tct_runtime::{Clock, checkpoint};
+
+/// The checkpoint directory of a run directory.
+pub const CHECKPOINT_DIR: &str = "checkpoints";
+
+/// Complete checkpoints kept on disk (older ones are removed as newer ones complete).
+const KEEP: usize = 2;
+
+/// One restart of the graph, in the report.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RestartEvent {
+    /// The process that died.
+    pub process: String,
+    /// How it ended.
+    pub status: String,
+    /// Whether the chaos test killed it.
+    pub chaos: bool,
+    /// When, s since the launch.
+    pub wall_s: f64,
+    /// The gateway's last reported cycle count before the crash.
+    pub at_cycle: Option<u64>,
+    /// The checkpoint the graph restarted from (`None`: the start of the run).
+    pub restored_cycle: Option<u64>,
+    /// From the crash to every process ready again, ms (including the restart delay).
+    pub recovery_ms: f64,
+}
+
+/// What the report says about checkpoints and restarts.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct RecoveryReport {
+    /// A checkpoint every this many cycles (0: none).
+    pub checkpoint_every_cycles: u64,
+    /// The cycle of the latest complete checkpoint the launcher saw.
+    pub latest_checkpoint: Option<u64>,
+    /// Its size, bytes (every process's file).
+    pub checkpoint_bytes: Option<u64>,
+    /// Why the run cannot restart after a crash, when it cannot.
+    pub no_restarts: Option<String>,
+    /// Every restart of the graph.
+    pub restarts: Vec<RestartEvent>,
+}
+
+/// The chaos test's kills (`--chaos SEED --chaos-kills N`): after each start of the graph, once
+/// it has completed a checkpoint beyond the one it started from (so every kill comes after
+/// progress), a random process dies at a random moment within the next 400 ms.
+#[derive(Debug)]
+struct Chaos {
+    rng: u64,
+    left: u32,
+    /// The checkpoint the graph started from: the next kill waits for a newer one.
+    after: Option<u64>,
+    next: Option<Instant>,
+}
+
+impl Chaos {
+    /// splitmix64.
+    fn next_u64(&mut self) -> u64 {
+        self.rng = self.rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.rng;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+}
+
+/// The recovery of one launch.
+#[derive(Debug)]
+pub struct Recoverer {
+    /// Where and how the processes write checkpoints, and the one they start from next.
+    pub checkpoint: Option<CheckpointSettings>,
+    /// Why a crash cannot restart this run (`None`: it can).
+    no_restarts: Option<String>,
+    max_restarts: u32,
+    delay: Duration,
+    restarts: BTreeMap<ProcessKind, u32>,
+    report: RecoveryReport,
+    /// The restart under way: its event, and when the process died.
+    pending: Option<(RestartEvent, Instant)>,
+    chaos: Option<Chaos>,
+    /// The victim of the last chaos kill, until its death is seen.
+    chaos_victim: Option<ProcessKind>,
+    launched: Instant,
+    last_scan: Instant,
+    newest: Option<u64>,
+}
+
+impl Recoverer {
+    /// The recovery of the run `o` of `graph` on this host (`plan`), keeping its checkpoints in
+    /// the run directory; for `--resume`, the latest complete checkpoint there is the start.
+    pub(super) fn new(
+        o: &LaunchOptions,
+        graph: &CheckedGraph,
+        plan: &HostPlan,
+        files: &RunFiles<'_>,
+    ) -> Result<Recoverer> {
+        let r = &o.recovery;
+        let whole_graph_here = ProcessKind::PIPELINE.iter().all(|k| plan.local.contains(k)) && !graph.multi_host();
+        let no_restarts = if r.restart == RestartPolicy::Never {
+            Some("--restart never".to_string())
+        } else if o.clock != Clock::Lockstep {
+            Some("restarts are for lockstep runs (a wall-clock run ends on a crash, the robot stopped)".into())
+        } else if o.gateway != GatewayBackend::Sim {
+            Some("restarts are for the simulated robot".into())
+        } else if !whole_graph_here {
+            Some("restarts are for a graph on one host".into())
+        } else {
+            None
+        };
+        let every_cycles = (r.checkpoint_every_s / CYCLE_S).round() as u64;
+        let checkpointing = no_restarts.is_none() && every_cycles > 0;
+        if r.resume && !checkpointing {
+            bail!(
+                "--resume: this run cannot have checkpoints ({})",
+                no_restarts.as_deref().unwrap_or("--checkpoint-every-s 0")
+            );
+        }
+        let dir: PathBuf = files.dir.join(CHECKPOINT_DIR);
+        let key = format!(
+            "{} load-brain={:?} network={:?} checkpoint-every={every_cycles}",
+            files.options, o.load_brain, o.network
+        );
+        let mut restore = None;
+        if r.resume {
+            let (latest, refused) = checkpoint::latest_complete(&dir, &ProcessKind::PIPELINE, &key);
+            for why in &refused {
+                eprintln!("warning: {why}; an earlier checkpoint is used");
+            }
+            match latest {
+                Some(c) => {
+                    eprintln!("resuming from the checkpoint of cycle {c} ({:.0} simulated s)", (c - 1) as f64 * CYCLE_S)
+                }
+                None => eprintln!("no complete checkpoint in {}: the run starts from its beginning", dir.display()),
+            }
+            restore = latest;
+        } else if checkpointing {
+            // Another run's checkpoints in a reused --run-dir are not this run's.
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        Ok(Recoverer {
+            checkpoint: checkpointing.then(|| CheckpointSettings { dir, every_cycles, key, restore }),
+            report: RecoveryReport {
+                checkpoint_every_cycles: if checkpointing { every_cycles } else { 0 },
+                no_restarts: no_restarts.clone(),
+                ..RecoveryReport::default()
+            },
+            no_restarts,
+            max_restarts: r.max_restarts,
+            delay: r.restart_delay,
+            restarts: BTreeMap::new(),
+            pending: None,
+            chaos: r.chaos.map(|(seed, kills)| Chaos { rng: seed, left: kills, after: restore, next: None }),
+            chaos_victim: None,
+            launched: Instant::now(),
+            last_scan: Instant::now(),
+            newest: restore,
+        })
+    }
+
+    /// Whether the death of `kind` restarts the graph (within its budget).
+    pub fn may_restart(&self, kind: ProcessKind) -> bool {
+        self.no_restarts.is_none()
+            && ProcessKind::PIPELINE.contains(&kind)
+            && self.restarts.get(&kind).copied().unwrap_or(0) < self.max_restarts
+            && !tct_runtime::signals::requested()
+    }
+
+    /// Why the death of `kind` does not restart the graph although restarts are on: its budget
+    /// is spent.
+    pub fn spent(&self, kind: ProcessKind) -> Option<String> {
+        let n = self.restarts.get(&kind).copied().unwrap_or(0);
+        (self.no_restarts.is_none() && ProcessKind::PIPELINE.contains(&kind) && n >= self.max_restarts)
+            .then(|| format!("its restarts are spent ({n} of {}, --max-restarts)", self.max_restarts))
+    }
+
+    /// The graph has stopped after `kind` died (`status`) with the gateway at `at_cycle`: picks
+    /// the checkpoint to restart from (a damaged one is refused by name and the one before it
+    /// used), says what happens, and waits the restart delay (doubling with each restart of the
+    /// same process, capped).
+    pub fn prepare(&mut self, kind: ProcessKind, status: ExitStatus, at_cycle: Option<u64>, progress: &mut Progress) {
+        let died = Instant::now();
+        let n = self.restarts.entry(kind).or_insert(0);
+        *n += 1;
+        let n = *n;
+        let restored = match &mut self.checkpoint {
+            Some(ck) => {
+                let (latest, refused) = checkpoint::latest_complete(&ck.dir, &ProcessKind::PIPELINE, &ck.key);
+                for why in &refused {
+                    eprintln!("warning: {why}; an earlier checkpoint is used");
+                }
+                ck.restore = latest;
+                latest
+            }
+            None => None,
+        };
+        let chaos = self.chaos_victim.take() == Some(kind);
+        let from = restored.map_or("the start of the run".to_string(), |c| format!("the checkpoint of cycle {c}"));
+        progress.interrupt(&format!(
+            "{} {}{}; restarting the graph from {from} (restart {n} of {} for {})",
+            kind.name(),
+            describe(status),
+            if chaos { " (chaos test)" } else { "" },
+            self.max_restarts,
+            kind.name()
+        ));
+        progress.phase("restarting", Extent::Open);
+        let delay = self.delay.saturating_mul(1 << (n - 1).min(16)).min(RESTART_DELAY_CAP);
+        let until = Instant::now() + delay;
+        while Instant::now() < until && !tct_runtime::signals::requested() {
+            std::thread::sleep(Duration::from_millis(10).min(until - Instant::now()));
+        }
+        let event = RestartEvent {
+            process: kind.name().into(),
+            status: describe(status),
+            chaos,
+            wall_s: self.launched.elapsed().as_secs_f64(),
+            at_cycle,
+            restored_cycle: restored,
+            recovery_ms: 0.0,
+        };
+        self.pending = Some((event, died));
+    }
+
+    /// Every process is ready (at the launch, or after a restart).
+    pub fn started(&mut self, _progress: &mut Progress) {
+        if let Some((mut e, died)) = self.pending.take() {
+            e.recovery_ms = died.elapsed().as_secs_f64() * 1e3;
+            self.report.restarts.push(e);
+        }
+        let from = self.checkpoint.as_ref().and_then(|c| c.restore);
+        if let Some(c) = &mut self.chaos {
+            c.after = from;
+            c.next = None;
+        }
+    }
+
+    /// Runs every loop of the launcher: notes and prunes checkpoints (every 100 ms), and kills
+    /// the chaos test's next victim when it is due (only while the run goes on undisturbed).
+    pub fn tick(&mut self, procs: &mut [Running], undisturbed: bool) {
+        if let Some(ck) = &self.checkpoint
+            && self.last_scan.elapsed() >= Duration::from_millis(100)
+        {
+            self.last_scan = Instant::now();
+            let kinds = &ProcessKind::PIPELINE;
+            if let Some(&c) = checkpoint::cycles(&ck.dir).iter().find(|&&c| checkpoint::present(&ck.dir, c, kinds)) {
+                if self.newest.is_none_or(|n| c > n) {
+                    self.newest = Some(c);
+                    self.report.latest_checkpoint = Some(c);
+                    self.report.checkpoint_bytes = Some(size_of(&checkpoint::cycle_dir(&ck.dir, c)));
+                }
+                checkpoint::prune(&ck.dir, kinds, KEEP);
+            }
+        }
+        let newest = self.newest;
+        let Some(chaos) = &mut self.chaos else { return };
+        if !undisturbed || chaos.left == 0 {
+            return;
+        }
+        if chaos.next.is_none() && newest.is_some_and(|n| chaos.after.is_none_or(|a| n > a)) {
+            // Progress since the start: the kill falls at a random moment of the next 400 ms.
+            chaos.next = Some(Instant::now() + Duration::from_millis(chaos.next_u64() % 400));
+        }
+        if chaos.next.is_none_or(|t| Instant::now() < t) {
+            return;
+        }
+        let running: Vec<usize> = (0..procs.len())
+            .filter(|&i| procs[i].status.is_none() && ProcessKind::PIPELINE.contains(&procs[i].kind))
+            .collect();
+        if running.len() < ProcessKind::PIPELINE.len() {
+            return;
+        }
+        let victim = &procs[running[(chaos.next_u64() % running.len() as u64) as usize]];
+        chaos.left -= 1;
+        chaos.next = None;
+        chaos.after = newest;
+        self.chaos_victim = Some(victim.kind);
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(victim.child.id() as i32), Signal::SIGKILL);
+    }
+
+    /// The run is over: its report; a finished run's checkpoints are removed (nothing can resume
+    /// it), any other's are kept for `--resume`.
+    pub fn finish(self, finished: bool) -> RecoveryReport {
+        if let Some(ck) = &self.checkpoint {
+            if finished {
+                let _ = std::fs::remove_dir_all(&ck.dir);
+            } else if checkpoint::latest_complete(&ck.dir, &ProcessKind::PIPELINE, &ck.key).0.is_some() {
+                eprintln!("checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)", ck.dir.display());
+            }
+        }
+        self.report
+    }
+}
+
+/// Bytes of the files in `dir`.
+fn size_of(dir: &std::path::Path) -> u64 {
+    std::fs::read_dir(dir).into_iter().flatten().flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chaos_generator_is_reproducible_and_spreads() {
+        let mut a = Chaos { rng: 7, left: 5, after: None, next: None };
+        let mut b = Chaos { rng: 7, left: 5, after: None, next: None };
+        assert!(a.after.is_none() && a.next.is_none() && a.left == 5);
+        let xs: Vec<u64> = (0..100).map(|_| a.next_u64() % 5).collect();
+        let ys: Vec<u64> = (0..100).map(|_| b.next_u64() % 5).collect();
+        assert_eq!(xs, ys);
+        for k in 0..5 {
+            assert!(xs.iter().filter(|&&x| x == k).count() >= 8, "{xs:?}");
+        }
+    }
+}

@@ -1,0 +1,360 @@
+//! Consistent checkpoints of a lockstep graph: every stateful process writes its whole state at
+//! the same cycle boundary, and a crashed graph restarts from the latest cycle every process
+//! wrote.
+//!
+//! Checkpoint `C` is each process's state *before* it handles cycle `C` (the gateway's before it
+//! starts that cycle, every other process's before it handles that cycle's input). In lockstep
+//! only one cycle is in flight, so at that boundary no message is on the way and the states of
+//! the five processes fit together: restoring all of them and letting the gateway start cycle
+//! `C` again continues the run exactly as if it had never stopped. Checkpoints fall every
+//! `--checkpoint-every-cycles` cycles (cycles `N + 1`, `2N + 1`, ...).
+//!
+//! # Files
+//! `DIR/cycle-<C>/<process>.ckpt`, written to a temporary file, fsynced, renamed, and the
+//! directory fsynced: a file is either absent or whole. Each file is
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 8 | magic `TCTCKPT1` |
+//! | 4 | format version, u32 LE |
+//! | 1 | process kind |
+//! | 3 | zero |
+//! | 8 | cycle `C`, u64 LE |
+//! | 32 | SHA-256 of the run key (the launcher's hash of the run's options and configuration) |
+//! | 8 | payload length, u64 LE |
+//! | 32 | SHA-256 of the payload |
+//! | n | payload: the process's state, postcard |
+//!
+//! A checkpoint counts ([`latest_complete`]) only when every process of the graph wrote a file
+//! for that cycle that passes [`verify`]: magic, version, process, cycle, run key, length and
+//! checksum. A truncated, corrupted or foreign file is refused with a message naming it, and the
+//! previous complete checkpoint is used instead, never a mix of cycles.
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use sha2::{Digest, Sha256};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tct_interfaces::msg::ProcessKind;
+
+/// The first bytes of a checkpoint file.
+pub const MAGIC: &[u8; 8] = b"TCTCKPT1";
+/// The format version this build writes and reads.
+pub const VERSION: u32 = 1;
+/// Bytes before the payload.
+pub const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 32 + 8 + 32;
+/// The extension of a process's checkpoint file.
+const EXT: &str = "ckpt";
+
+/// The checkpoint options every process takes (the launcher passes them).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CheckpointArgs {
+    /// Write consistent checkpoints of the lockstep run under this directory.
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint_dir: Option<PathBuf>,
+    /// A checkpoint every this many cycles (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub checkpoint_every_cycles: u64,
+    /// The run's key, which every checkpoint file carries (a checkpoint of another run is
+    /// refused).
+    #[arg(long, default_value = "")]
+    pub checkpoint_key: String,
+    /// Start from the checkpoint of this cycle under --checkpoint-dir instead of the beginning.
+    #[arg(long, value_name = "CYCLE")]
+    pub restore_cycle: Option<u64>,
+}
+
+impl CheckpointArgs {
+    /// Whether the process writes its state before handling cycle `cycle` (not the cycle it was
+    /// restored at: that checkpoint exists).
+    pub fn due(&self, cycle: u64) -> bool {
+        let n = self.checkpoint_every_cycles;
+        self.checkpoint_dir.is_some()
+            && n > 0
+            && cycle > 1
+            && (cycle - 1).is_multiple_of(n)
+            && self.restore_cycle != Some(cycle)
+    }
+
+    /// The process's writer of checkpoints.
+    pub fn writer(&self, kind: ProcessKind) -> Writer {
+        Writer { args: self.clone(), kind, busy: None }
+    }
+
+    /// `kind`'s state of the checkpoint to restore, with its cycle; `None` when the process
+    /// starts from the beginning.
+    pub fn restore<T: DeserializeOwned>(&self, kind: ProcessKind) -> Result<Option<(u64, T)>> {
+        let Some(cycle) = self.restore_cycle else { return Ok(None) };
+        let dir = self.checkpoint_dir.as_deref().context("--restore-cycle needs --checkpoint-dir")?;
+        let path = file(dir, cycle, kind);
+        let payload = read_file(&path, kind, cycle, &self.checkpoint_key)?;
+        let state = postcard::from_bytes(&payload)
+            .with_context(|| format!("checkpoint {}: its state does not decode", path.display()))?;
+        Ok(Some((cycle, state)))
+    }
+}
+
+/// Writes a process's checkpoints: the state is encoded at once (the cycle boundary), and the
+/// file is written, fsynced and renamed on a thread of its own while the process goes on, so a
+/// checkpoint costs the pipeline the encoding, not the disk. One write at a time: the next
+/// checkpoint waits for the one before (memory stays bounded), and [`Writer::finish`] waits for
+/// the last. A write's error is the process's error at the next checkpoint or at the end.
+#[derive(Debug)]
+pub struct Writer {
+    args: CheckpointArgs,
+    kind: ProcessKind,
+    busy: Option<std::thread::JoinHandle<Result<()>>>,
+}
+
+impl Writer {
+    /// Whether a checkpoint falls before cycle `cycle` ([`CheckpointArgs::due`]).
+    pub fn due(&self, cycle: u64) -> bool {
+        self.args.due(cycle)
+    }
+
+    /// Takes `state` as this process's checkpoint of `cycle`.
+    pub fn write(&mut self, cycle: u64, state: &impl Serialize) -> Result<()> {
+        let Some(dir) = self.args.checkpoint_dir.clone() else { return Ok(()) };
+        let payload = postcard::to_allocvec(state).context("encoding the checkpoint")?;
+        self.wait()?;
+        let (path, kind, key) = (file(&dir, cycle, self.kind), self.kind, self.args.checkpoint_key.clone());
+        let thread = std::thread::Builder::new()
+            .name("checkpoint".into())
+            .spawn(move || write_file(&path, kind, cycle, &key, &payload))
+            .context("starting the checkpoint writer")?;
+        self.busy = Some(thread);
+        Ok(())
+    }
+
+    /// Waits for the write under way.
+    fn wait(&mut self) -> Result<()> {
+        match self.busy.take() {
+            Some(t) => t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))?,
+            None => Ok(()),
+        }
+    }
+
+    /// Waits for the last write.
+    pub fn finish(mut self) -> Result<()> {
+        self.wait()
+    }
+}
+
+/// The directory of checkpoint `cycle`.
+pub fn cycle_dir(dir: &Path, cycle: u64) -> PathBuf {
+    dir.join(format!("cycle-{cycle:012}"))
+}
+
+/// `kind`'s file of checkpoint `cycle`.
+pub fn file(dir: &Path, cycle: u64, kind: ProcessKind) -> PathBuf {
+    cycle_dir(dir, cycle).join(format!("{}.{EXT}", kind.name()))
+}
+
+fn key_hash(key: &str) -> [u8; 32] {
+    Sha256::digest(key.as_bytes()).into()
+}
+
+/// The bytes of a checkpoint file.
+pub fn encode(kind: ProcessKind, cycle: u64, key: &str, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&[kind as u8, 0, 0, 0]);
+    out.extend_from_slice(&cycle.to_le_bytes());
+    out.extend_from_slice(&key_hash(key));
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&Sha256::digest(payload));
+    out.extend_from_slice(payload);
+    out
+}
+
+/// The payload of a checkpoint file's bytes, checked against what it must be: `kind`'s state
+/// of `cycle` in the run with key `key`. The error says what is wrong (without the path).
+pub fn decode<'a>(bytes: &'a [u8], kind: ProcessKind, cycle: u64, key: &str) -> Result<&'a [u8]> {
+    if bytes.len() < HEADER_LEN {
+        if !bytes.starts_with(&MAGIC[..bytes.len().min(8)]) {
+            bail!("not a checkpoint file");
+        }
+        bail!("truncated: {} bytes, shorter than the {HEADER_LEN}-byte header", bytes.len());
+    }
+    let (h, payload) = bytes.split_at(HEADER_LEN);
+    let u64_at = |at: usize| u64::from_le_bytes(h[at..at + 8].try_into().unwrap_or_default());
+    if &h[..8] != MAGIC {
+        bail!("not a checkpoint file");
+    }
+    let version = u32::from_le_bytes(h[8..12].try_into().unwrap_or_default());
+    if version != VERSION {
+        bail!("format version {version}, this build reads version {VERSION}");
+    }
+    let file_kind = h[12];
+    if file_kind != kind as u8 {
+        let name = ProcessKind::from_u8(file_kind).map_or("an unknown process", |k| k.name());
+        bail!("the state of {name}, not of {}", kind.name());
+    }
+    let file_cycle = u64_at(16);
+    if file_cycle != cycle {
+        bail!("written at cycle {file_cycle}, not {cycle}");
+    }
+    if h[24..56] != key_hash(key) {
+        bail!("written by another run (its seed, schedule or configuration differ)");
+    }
+    let len = u64_at(56);
+    if payload.len() as u64 != len {
+        bail!("truncated or extended: {} payload bytes, the header says {len}", payload.len());
+    }
+    if h[64..96] != *Sha256::digest(payload) {
+        bail!("corrupted: its checksum does not match");
+    }
+    Ok(payload)
+}
+
+/// Writes a checkpoint file atomically: a temporary file beside it, fsync, rename, fsync of the
+/// directory. A crash at any point leaves either no file or the whole file.
+pub fn write_file(path: &Path, kind: ProcessKind, cycle: u64, key: &str, payload: &[u8]) -> Result<()> {
+    let dir = path.parent().context("a checkpoint file has a directory")?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let tmp = dir.join(format!(".{}.tmp-{}", kind.name(), std::process::id()));
+    let bytes = encode(kind, cycle, key, payload);
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        std::fs::File::open(dir)?.sync_all()
+    };
+    write().with_context(|| format!("writing checkpoint {}", path.display()))
+}
+
+/// The payload of `kind`'s checkpoint file of `cycle` at `path`, verified.
+pub fn read_file(path: &Path, kind: ProcessKind, cycle: u64, key: &str) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading checkpoint {}", path.display()))?;
+    let payload = decode(&bytes, kind, cycle, key).with_context(|| format!("checkpoint {} refused", path.display()))?;
+    Ok(payload.to_vec())
+}
+
+/// Checks `kind`'s checkpoint file of `cycle` under `dir` whole.
+pub fn verify(dir: &Path, cycle: u64, kind: ProcessKind, key: &str) -> Result<()> {
+    read_file(&file(dir, cycle, kind), kind, cycle, key).map(drop)
+}
+
+/// The cycles that have a checkpoint directory under `dir`, newest first.
+pub fn cycles(dir: &Path) -> Vec<u64> {
+    let mut out: Vec<u64> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix("cycle-")?.parse().ok())
+        .collect();
+    out.sort_unstable_by(|a, b| b.cmp(a));
+    out
+}
+
+/// Whether every one of `kinds` has written its file of checkpoint `cycle` (present, not
+/// checked).
+pub fn present(dir: &Path, cycle: u64, kinds: &[ProcessKind]) -> bool {
+    kinds.iter().all(|&k| file(dir, cycle, k).is_file())
+}
+
+/// The latest checkpoint under `dir` that every one of `kinds` wrote whole, and the reasons the
+/// newer ones were refused (each naming its file). Incomplete newer checkpoints (a process had
+/// not written its file yet) are passed over without a reason.
+pub fn latest_complete(dir: &Path, kinds: &[ProcessKind], key: &str) -> (Option<u64>, Vec<String>) {
+    let mut refused = Vec::new();
+    for cycle in cycles(dir) {
+        if !present(dir, cycle, kinds) {
+            continue;
+        }
+        let problems: Vec<String> =
+            kinds.iter().filter_map(|&k| verify(dir, cycle, k, key).err().map(|e| format!("{e:#}"))).collect();
+        if problems.is_empty() {
+            return (Some(cycle), refused);
+        }
+        refused.extend(problems);
+    }
+    (None, refused)
+}
+
+/// Removes every checkpoint older than the `keep` newest complete ones (of `kinds`); returns how
+/// many it removed. Newer incomplete ones are being written and stay.
+pub fn prune(dir: &Path, kinds: &[ProcessKind], keep: usize) -> usize {
+    let all = cycles(dir);
+    let complete: Vec<u64> = all.iter().copied().filter(|&c| present(dir, c, kinds)).take(keep).collect();
+    let Some(&oldest_kept) = complete.last() else { return 0 };
+    if complete.len() < keep {
+        return 0;
+    }
+    all.into_iter().filter(|&c| c < oldest_kept).filter(|&c| std::fs::remove_dir_all(cycle_dir(dir, c)).is_ok()).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const K: ProcessKind = ProcessKind::Dopamine;
+
+    #[test]
+    fn a_checkpoint_reads_back_and_every_damage_is_refused_by_name() {
+        let payload = postcard::to_allocvec(&(7u64, vec![1.5f32, f32::MIN_POSITIVE])).unwrap();
+        let good = encode(K, 101, "run", &payload);
+        assert_eq!(decode(&good, K, 101, "run").unwrap(), &payload[..]);
+        let err = |bytes: &[u8], kind, cycle, key| format!("{:#}", decode(bytes, kind, cycle, key).unwrap_err());
+        assert!(err(&good[..good.len() - 1], K, 101, "run").contains("truncated"));
+        assert!(err(&good[..40], K, 101, "run").contains("truncated"));
+        let mut flipped = good.clone();
+        *flipped.last_mut().unwrap() ^= 1;
+        assert!(err(&flipped, K, 101, "run").contains("corrupted"));
+        assert!(err(b"{\"not\": 1}", K, 101, "run").contains("not a checkpoint"));
+        assert!(err(&good, ProcessKind::TctBrain, 101, "run").contains("of dopamine, not of tct-brain"));
+        assert!(err(&good, K, 201, "run").contains("at cycle 101"));
+        assert!(err(&good, K, 101, "other").contains("another run"));
+        let mut v2 = good.clone();
+        v2[8] = 2;
+        assert!(err(&v2, K, 101, "run").contains("version 2"));
+    }
+
+    #[test]
+    fn checkpoints_fall_every_n_cycles_but_not_at_the_restored_one() {
+        let mut a = CheckpointArgs {
+            checkpoint_dir: Some(PathBuf::from("/nonexistent")),
+            checkpoint_every_cycles: 100,
+            ..CheckpointArgs::default()
+        };
+        let due: Vec<u64> = (0..=402).filter(|&c| a.due(c)).collect();
+        assert_eq!(due, vec![101, 201, 301, 401]);
+        a.restore_cycle = Some(201);
+        assert!(!a.due(201) && a.due(301));
+        a.checkpoint_every_cycles = 0;
+        assert!(!a.due(101));
+    }
+
+    #[test]
+    fn the_latest_complete_checkpoint_wins_and_a_damaged_one_falls_back_to_the_previous() {
+        let dir = std::env::temp_dir().join(format!("tct-ckpt-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let kinds = [ProcessKind::Dopamine, ProcessKind::MotorCommand];
+        for cycle in [101, 201, 301] {
+            for k in kinds {
+                write_file(&file(&dir, cycle, k), k, cycle, "run", &[cycle as u8; 10]).unwrap();
+            }
+        }
+        // 401 is being written: one process has not written yet.
+        write_file(&file(&dir, 401, K), K, 401, "run", b"x").unwrap();
+        assert_eq!(latest_complete(&dir, &kinds, "run").0, Some(301));
+        // Damage 301: refused by name, 201 is used.
+        let victim = file(&dir, 301, ProcessKind::MotorCommand);
+        let mut bytes = std::fs::read(&victim).unwrap();
+        bytes.truncate(bytes.len() - 3);
+        std::fs::write(&victim, bytes).unwrap();
+        let (latest, refused) = latest_complete(&dir, &kinds, "run");
+        assert_eq!(latest, Some(201));
+        assert_eq!(refused.len(), 1);
+        assert!(refused[0].contains(&victim.display().to_string()) && refused[0].contains("truncated"), "{refused:?}");
+        // Another run's key: nothing is complete.
+        assert_eq!(latest_complete(&dir, &kinds, "other").0, None);
+        // Pruning keeps the two newest complete ones (301, damaged, still counts as present) and 401.
+        assert_eq!(prune(&dir, &kinds, 2), 1);
+        assert_eq!(cycles(&dir), vec![401, 301, 201]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
