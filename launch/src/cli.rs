@@ -83,6 +83,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// The `tct launch` options of a command line as a run directory's index keeps it (`--resume`).
+pub fn launch_args_of(argv: &[String]) -> anyhow::Result<LaunchArgs> {
+    match Cli::try_parse_from(argv)?.command {
+        Command::Launch(a) => Ok(*a),
+        _ => anyhow::bail!("not a `tct launch` command line: {}", argv.join(" ")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,13 +166,5 @@ mod tests {
         assert!(launch.contains("[default: 1000 with the wall clock"), "{launch}");
         let neuron = help(&["neuron"]);
         assert!(neuron.contains("mV/ms"), "{neuron}");
-    }
-}
-
-/// The `tct launch` options of a command line as a run directory's index keeps it (`--resume`).
-pub fn launch_args_of(argv: &[String]) -> anyhow::Result<LaunchArgs> {
-    match Cli::try_parse_from(argv)?.command {
-        Command::Launch(a) => Ok(*a),
-        _ => anyhow::bail!("not a `tct launch` command line: {}", argv.join(" ")),
     }
 }

@@ -83,7 +83,7 @@ fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("dopamine stopped unexpectedly (killed by SIGKILL)"), "{err}");
-    assert!(err.contains("its restarts are spent (0 of 0)"), "{err}");
+    assert!(err.contains("its restarts are spent (0 of 0, --max-restarts)"), "{err}");
     assert!(err.contains("the brain was not saved"), "{err}");
     assert_eq!(std::fs::read(&brain).expect("brain"), b"the brain of an earlier, finished run");
     let r = read_json(&report);

@@ -63,6 +63,11 @@ pub struct ProcessDecl {
     /// Its SCHED_FIFO priority under `tct launch --realtime` (1-49; 0: it stays at normal
     /// priority); default: `pipeline::realtime::default_priority`.
     pub priority: Option<u8>,
+    /// What its death causes in a lockstep run (`never`, `on-failure`); default: `tct launch
+    /// --restart`.
+    pub restart: Option<super::options::RestartPolicy>,
+    /// Its restarts before its death ends the run; default: `tct launch --max-restarts`.
+    pub max_restarts: Option<u32>,
     /// Extra arguments.
     #[serde(default)]
     pub args: Vec<String>,
@@ -552,5 +557,21 @@ mod tests {
         // A one-host graph names no host on its processes.
         let text = DEFAULT_GRAPH.replacen("name = \"tct-brain\"", "name = \"tct-brain\"\nhost = \"pc\"", 1);
         assert!(Graph::parse(&text).err().is_some_and(|e| format!("{e:#}").contains("declares no [[host]]")));
+    }
+
+    /// A process's restart policy and budget come from the graph, and a wrong value is refused.
+    #[test]
+    fn a_process_may_carry_its_restart_policy() {
+        use crate::pipeline::options::RestartPolicy;
+        let text = DEFAULT_GRAPH.replacen(
+            "name = \"tct-brain\"",
+            "name = \"tct-brain\"\nrestart = \"never\"\nmax_restarts = 1",
+            1,
+        );
+        let g = Graph::parse(&text).unwrap_or_else(|e| panic!("{e:#}"));
+        let brain = g.nodes.iter().find(|n| n.kind == ProcessKind::TctBrain).map(|n| &n.decl);
+        assert_eq!(brain.map(|d| (d.restart, d.max_restarts)), Some((Some(RestartPolicy::Never), Some(1))));
+        let bad = DEFAULT_GRAPH.replacen("name = \"tct-brain\"", "name = \"tct-brain\"\nrestart = \"sometimes\"", 1);
+        assert!(Graph::parse(&bad).err().is_some_and(|e| format!("{e:#}").contains("sometimes")));
     }
 }

@@ -67,7 +67,9 @@ pub struct RecoveryReport {
 
 /// The chaos test's kills (`--chaos SEED --chaos-kills N`): after each start of the graph, once
 /// it has completed a checkpoint beyond the one it started from (so every kill comes after
-/// progress), a random process dies at a random moment within the next 400 ms.
+/// progress), a random process dies at a random moment within the next one and a half
+/// checkpoint periods (as measured between the last two checkpoints; 400 ms before two were
+/// seen): between checkpoints, or while the next one is being written.
 #[derive(Debug)]
 struct Chaos {
     rng: u64,
@@ -95,7 +97,8 @@ pub struct Recoverer {
     pub checkpoint: Option<CheckpointSettings>,
     /// Why a crash cannot restart this run (`None`: it can).
     no_restarts: Option<String>,
-    max_restarts: u32,
+    /// Each process's policy and budget: the graph's, else the command line's.
+    policy: BTreeMap<ProcessKind, (RestartPolicy, u32)>,
     delay: Duration,
     restarts: BTreeMap<ProcessKind, u32>,
     report: RecoveryReport,
@@ -107,6 +110,9 @@ pub struct Recoverer {
     launched: Instant,
     last_scan: Instant,
     newest: Option<u64>,
+    /// When the newest complete checkpoint was seen, and the wall time since the one before.
+    newest_seen: Option<Instant>,
+    period: Option<Duration>,
 }
 
 impl Recoverer {
@@ -120,7 +126,12 @@ impl Recoverer {
     ) -> Result<Recoverer> {
         let r = &o.recovery;
         let whole_graph_here = ProcessKind::PIPELINE.iter().all(|k| plan.local.contains(k)) && !graph.multi_host();
-        let no_restarts = if r.restart == RestartPolicy::Never {
+        let every_process_never = plan
+            .nodes
+            .iter()
+            .filter(|n| ProcessKind::PIPELINE.contains(&n.kind))
+            .all(|n| n.decl.restart.unwrap_or(r.restart) == RestartPolicy::Never);
+        let no_restarts = if every_process_never {
             Some("--restart never".to_string())
         } else if o.clock != Clock::Lockstep {
             Some("restarts are for lockstep runs (a wall-clock run ends on a crash, the robot stopped)".into())
@@ -162,14 +173,18 @@ impl Recoverer {
             let _ = std::fs::remove_dir_all(&dir);
         }
         Ok(Recoverer {
-            checkpoint: checkpointing.then(|| CheckpointSettings { dir, every_cycles, key, restore }),
+            checkpoint: checkpointing.then_some(CheckpointSettings { dir, every_cycles, key, restore }),
             report: RecoveryReport {
                 checkpoint_every_cycles: if checkpointing { every_cycles } else { 0 },
                 no_restarts: no_restarts.clone(),
                 ..RecoveryReport::default()
             },
             no_restarts,
-            max_restarts: r.max_restarts,
+            policy: plan
+                .nodes
+                .iter()
+                .map(|n| (n.kind, (n.decl.restart.unwrap_or(r.restart), n.decl.max_restarts.unwrap_or(r.max_restarts))))
+                .collect(),
             delay: r.restart_delay,
             restarts: BTreeMap::new(),
             pending: None,
@@ -178,14 +193,23 @@ impl Recoverer {
             launched: Instant::now(),
             last_scan: Instant::now(),
             newest: restore,
+            newest_seen: None,
+            period: None,
         })
+    }
+
+    /// `kind`'s policy and budget.
+    fn policy(&self, kind: ProcessKind) -> (RestartPolicy, u32) {
+        self.policy.get(&kind).copied().unwrap_or((RestartPolicy::Never, 0))
     }
 
     /// Whether the death of `kind` restarts the graph (within its budget).
     pub fn may_restart(&self, kind: ProcessKind) -> bool {
+        let (policy, max) = self.policy(kind);
         self.no_restarts.is_none()
+            && policy == RestartPolicy::OnFailure
             && ProcessKind::PIPELINE.contains(&kind)
-            && self.restarts.get(&kind).copied().unwrap_or(0) < self.max_restarts
+            && self.restarts.get(&kind).copied().unwrap_or(0) < max
             && !tct_runtime::signals::requested()
     }
 
@@ -193,8 +217,12 @@ impl Recoverer {
     /// is spent.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
         let n = self.restarts.get(&kind).copied().unwrap_or(0);
-        (self.no_restarts.is_none() && ProcessKind::PIPELINE.contains(&kind) && n >= self.max_restarts)
-            .then(|| format!("its restarts are spent ({n} of {}, --max-restarts)", self.max_restarts))
+        let (policy, max) = self.policy(kind);
+        (self.no_restarts.is_none()
+            && policy == RestartPolicy::OnFailure
+            && ProcessKind::PIPELINE.contains(&kind)
+            && n >= max)
+            .then(|| format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }
 
     /// The graph has stopped after `kind` died (`status`) with the gateway at `at_cycle`: picks
@@ -224,7 +252,7 @@ impl Recoverer {
             kind.name(),
             describe(status),
             if chaos { " (chaos test)" } else { "" },
-            self.max_restarts,
+            self.policy(kind).1,
             kind.name()
         ));
         progress.phase("restarting", Extent::Open);
@@ -252,6 +280,8 @@ impl Recoverer {
             self.report.restarts.push(e);
         }
         let from = self.checkpoint.as_ref().and_then(|c| c.restore);
+        // The first checkpoint after a start comes after the start-up, not a period.
+        self.newest_seen = None;
         if let Some(c) = &mut self.chaos {
             c.after = from;
             c.next = None;
@@ -268,6 +298,9 @@ impl Recoverer {
             let kinds = &ProcessKind::PIPELINE;
             if let Some(&c) = checkpoint::cycles(&ck.dir).iter().find(|&&c| checkpoint::present(&ck.dir, c, kinds)) {
                 if self.newest.is_none_or(|n| c > n) {
+                    let now = Instant::now();
+                    self.period = self.newest_seen.map(|t| now - t).or(self.period);
+                    self.newest_seen = Some(now);
                     self.newest = Some(c);
                     self.report.latest_checkpoint = Some(c);
                     self.report.checkpoint_bytes = Some(size_of(&checkpoint::cycle_dir(&ck.dir, c)));
@@ -276,13 +309,14 @@ impl Recoverer {
             }
         }
         let newest = self.newest;
+        let window_ms = self.period.map_or(400, |p| (p.as_millis() as u64 * 3 / 2).max(1));
         let Some(chaos) = &mut self.chaos else { return };
         if !undisturbed || chaos.left == 0 {
             return;
         }
         if chaos.next.is_none() && newest.is_some_and(|n| chaos.after.is_none_or(|a| n > a)) {
-            // Progress since the start: the kill falls at a random moment of the next 400 ms.
-            chaos.next = Some(Instant::now() + Duration::from_millis(chaos.next_u64() % 400));
+            // Progress since the start: the kill falls at a random moment of the window.
+            chaos.next = Some(Instant::now() + Duration::from_millis(chaos.next_u64() % window_ms));
         }
         if chaos.next.is_none_or(|t| Instant::now() < t) {
             return;

@@ -295,14 +295,15 @@ mod tests {
 
     #[test]
     fn a_checkpoint_reads_back_and_every_damage_is_refused_by_name() {
-        let payload = postcard::to_allocvec(&(7u64, vec![1.5f32, f32::MIN_POSITIVE])).unwrap();
+        let payload = postcard::to_allocvec(&(7u64, vec![1.5f32, f32::MIN_POSITIVE])).expect("test setup");
         let good = encode(K, 101, "run", &payload);
-        assert_eq!(decode(&good, K, 101, "run").unwrap(), &payload[..]);
-        let err = |bytes: &[u8], kind, cycle, key| format!("{:#}", decode(bytes, kind, cycle, key).unwrap_err());
+        assert_eq!(decode(&good, K, 101, "run").expect("test setup"), &payload[..]);
+        let err =
+            |bytes: &[u8], kind, cycle, key| format!("{:#}", decode(bytes, kind, cycle, key).expect_err("refused"));
         assert!(err(&good[..good.len() - 1], K, 101, "run").contains("truncated"));
         assert!(err(&good[..40], K, 101, "run").contains("truncated"));
         let mut flipped = good.clone();
-        *flipped.last_mut().unwrap() ^= 1;
+        *flipped.last_mut().expect("test setup") ^= 1;
         assert!(err(&flipped, K, 101, "run").contains("corrupted"));
         assert!(err(b"{\"not\": 1}", K, 101, "run").contains("not a checkpoint"));
         assert!(err(&good, ProcessKind::TctBrain, 101, "run").contains("of dopamine, not of tct-brain"));
@@ -335,17 +336,17 @@ mod tests {
         let kinds = [ProcessKind::Dopamine, ProcessKind::MotorCommand];
         for cycle in [101, 201, 301] {
             for k in kinds {
-                write_file(&file(&dir, cycle, k), k, cycle, "run", &[cycle as u8; 10]).unwrap();
+                write_file(&file(&dir, cycle, k), k, cycle, "run", &[cycle as u8; 10]).expect("test setup");
             }
         }
         // 401 is being written: one process has not written yet.
-        write_file(&file(&dir, 401, K), K, 401, "run", b"x").unwrap();
+        write_file(&file(&dir, 401, K), K, 401, "run", b"x").expect("test setup");
         assert_eq!(latest_complete(&dir, &kinds, "run").0, Some(301));
         // Damage 301: refused by name, 201 is used.
         let victim = file(&dir, 301, ProcessKind::MotorCommand);
-        let mut bytes = std::fs::read(&victim).unwrap();
+        let mut bytes = std::fs::read(&victim).expect("test setup");
         bytes.truncate(bytes.len() - 3);
-        std::fs::write(&victim, bytes).unwrap();
+        std::fs::write(&victim, bytes).expect("test setup");
         let (latest, refused) = latest_complete(&dir, &kinds, "run");
         assert_eq!(latest, Some(201));
         assert_eq!(refused.len(), 1);
