@@ -203,12 +203,13 @@ impl Recoverer {
         self.policy.get(&kind).copied().unwrap_or((RestartPolicy::Never, 0))
     }
 
-    /// Whether the death of `kind` restarts the graph (within its budget).
+    /// Whether the death of `kind` (a pipeline process, or the bridge, whose restart the graph's
+    /// restart includes) restarts the graph (within its budget).
     pub fn may_restart(&self, kind: ProcessKind) -> bool {
         let (policy, max) = self.policy(kind);
         self.no_restarts.is_none()
             && policy == RestartPolicy::OnFailure
-            && ProcessKind::PIPELINE.contains(&kind)
+            && self.policy.contains_key(&kind)
             && self.restarts.get(&kind).copied().unwrap_or(0) < max
             && !tct_runtime::signals::requested()
     }
@@ -220,7 +221,7 @@ impl Recoverer {
         let (policy, max) = self.policy(kind);
         (self.no_restarts.is_none()
             && policy == RestartPolicy::OnFailure
-            && ProcessKind::PIPELINE.contains(&kind)
+            && self.policy.contains_key(&kind)
             && n >= max)
             .then(|| format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }

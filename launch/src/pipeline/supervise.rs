@@ -215,6 +215,7 @@ fn supervise(
                     || Summary::read(&procs[procs.iter().position(|p| p.kind == kind).unwrap_or(0)].summary)
                         .is_ok_and(|s| s.ended == "finished"));
             if !finished_ok
+                && !aux_stopped
                 && outcome == Outcome::Finished
                 && failure.is_none()
                 && stopping_since.is_none()
