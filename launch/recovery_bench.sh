@@ -8,7 +8,8 @@
 #
 #   bash launch/recovery_bench.sh [--train-s S] [--reps N] [--kills K] [--out DIR]
 #
-# Defaults: --train-s 1200, --reps 2, --kills 20. Prints the CPU it ran on; keeps every report in
+# Defaults: --train-s 1200, --reps 2, --kills 20. Also prints each process's checkpoint size and
+# its encode and write times (from the summaries). Prints the CPU it ran on; keeps every report in
 # --out (default: a temporary directory, printed). About 8 minutes on a 2-core VM.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -57,6 +58,11 @@ for kind, rtf, rs in rows:
     print(f"  {label:<16} realtime factor {', '.join(f'{x:.1f}' for x in rtf)}  (mean {statistics.mean(rtf):.1f})")
 plain, ckpt = statistics.mean(rows[0][1]), statistics.mean(rows[1][1])
 print(f"  cost: {100 * (plain - ckpt) / plain:+.1f} % of the training speed")
+print("  per checkpoint (run ckpt-1): process, written, file bytes, encode max ms (the pipeline waits), write mean / max ms (own thread)")
+for name, s in rows[1][2][0]["pipeline"]["processes"].items():
+    k = s.get("checkpoints")
+    if k:
+        print(f"    {name:<14} {k['written']:>4} {k['bytes']:>9} {k['encode_ms_max']:8.2f} {k['write_ms_mean']:8.2f} / {k['write_ms_max']:.2f}")
 same = {r["weights_sha256"] for _, _, rs in rows for r in rs}
 c = load("chaos")
 rec = c["recovery"]

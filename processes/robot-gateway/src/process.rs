@@ -217,11 +217,12 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         stats.tick(&clock.counters, &clock.metrics)?;
         Ok(Flow::Continue { wake_at: Some(clock.wake_at(stats.due())), got_input })
     })?;
-    ck.finish()?;
+    let checkpoints = ck.finish()?;
     let (result, c, metrics) = clock.finish();
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {
-        summary(kind, ended.name(), &c, &metrics, serde_json::to_value(&result)?).write(path)?;
+        let s = summary(kind, ended.name(), &c, &metrics, serde_json::to_value(&result)?);
+        tct_runtime::Summary { checkpoints, ..s }.write(path)?;
     }
     Ok(())
 }

@@ -79,7 +79,7 @@ impl CheckpointArgs {
 
     /// The process's writer of checkpoints.
     pub fn writer(&self, kind: ProcessKind) -> Writer {
-        Writer { args: self.clone(), kind, busy: None }
+        Writer { args: self.clone(), kind, busy: None, stats: CheckpointStats::default() }
     }
 
     /// `kind`'s state of the checkpoint to restore, with its cycle; `None` when the process
@@ -104,7 +104,23 @@ impl CheckpointArgs {
 pub struct Writer {
     args: CheckpointArgs,
     kind: ProcessKind,
-    busy: Option<std::thread::JoinHandle<Result<()>>>,
+    busy: Option<std::thread::JoinHandle<Result<f64>>>,
+    stats: CheckpointStats,
+}
+
+/// What a process's checkpoints cost it (its summary's `checkpoints`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct CheckpointStats {
+    /// Checkpoints written.
+    pub written: u64,
+    /// Size of the last one's file, bytes.
+    pub bytes: u64,
+    /// Encoding the state at the cycle boundary (what the pipeline waits for), ms: the longest.
+    pub encode_ms_max: f64,
+    /// Writing the file on the writer thread (checksum, write, fsync, rename), ms: the mean.
+    pub write_ms_mean: f64,
+    /// The same, the longest.
+    pub write_ms_max: f64,
 }
 
 impl Writer {
@@ -116,12 +132,19 @@ impl Writer {
     /// Takes `state` as this process's checkpoint of `cycle`.
     pub fn write(&mut self, cycle: u64, state: &impl Serialize) -> Result<()> {
         let Some(dir) = self.args.checkpoint_dir.clone() else { return Ok(()) };
+        let t0 = std::time::Instant::now();
         let payload = postcard::to_allocvec(state).context("encoding the checkpoint")?;
+        let s = &mut self.stats;
+        s.encode_ms_max = s.encode_ms_max.max(t0.elapsed().as_secs_f64() * 1e3);
+        s.bytes = (HEADER_LEN + payload.len()) as u64;
         self.wait()?;
         let (path, kind, key) = (file(&dir, cycle, self.kind), self.kind, self.args.checkpoint_key.clone());
         let thread = std::thread::Builder::new()
             .name("checkpoint".into())
-            .spawn(move || write_file(&path, kind, cycle, &key, &payload))
+            .spawn(move || {
+                let t0 = std::time::Instant::now();
+                write_file(&path, kind, cycle, &key, &payload).map(|()| t0.elapsed().as_secs_f64() * 1e3)
+            })
             .context("starting the checkpoint writer")?;
         self.busy = Some(thread);
         Ok(())
@@ -129,15 +152,19 @@ impl Writer {
 
     /// Waits for the write under way.
     fn wait(&mut self) -> Result<()> {
-        match self.busy.take() {
-            Some(t) => t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))?,
-            None => Ok(()),
-        }
+        let Some(t) = self.busy.take() else { return Ok(()) };
+        let ms = t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))??;
+        let s = &mut self.stats;
+        s.write_ms_mean = (s.write_ms_mean * s.written as f64 + ms) / (s.written + 1) as f64;
+        s.write_ms_max = s.write_ms_max.max(ms);
+        s.written += 1;
+        Ok(())
     }
 
-    /// Waits for the last write.
-    pub fn finish(mut self) -> Result<()> {
-        self.wait()
+    /// Waits for the last write; what the checkpoints cost (`None`: none was written).
+    pub fn finish(mut self) -> Result<Option<CheckpointStats>> {
+        self.wait()?;
+        Ok((self.stats.written > 0).then_some(self.stats))
     }
 }
 

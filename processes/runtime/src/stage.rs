@@ -9,6 +9,7 @@ use crate::event_loop::{EventLoop, Flow};
 use crate::ipc::Ipc;
 use crate::metrics::Metrics;
 use crate::stats::{Counters, StatsPublisher, summary};
+use crate::summary::Summary;
 use anyhow::Result;
 use std::time::{Duration, Instant};
 use tct_interfaces::msg::{Episodic, Message, Metric, ProcessKind, RunState, now_ns};
@@ -156,10 +157,10 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
         stats.tick(&c, &metrics)?;
         Ok(if stop { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
     })?;
-    ck.finish()?;
+    let checkpoints = ck.finish()?;
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &args.summary {
-        summary(kind, ended.name(), &c, &metrics, stage.result()?).write(path)?;
+        Summary { checkpoints, ..summary(kind, ended.name(), &c, &metrics, stage.result()?) }.write(path)?;
     }
     Ok(())
 }

@@ -27,6 +27,9 @@ pub struct Summary {
     pub scheduling: crate::realtime::Scheduling,
     /// Process-specific results.
     pub result: serde_json::Value,
+    /// What its checkpoints cost (a lockstep run that wrote some).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoints: Option<crate::checkpoint::CheckpointStats>,
 }
 
 impl Summary {
@@ -42,6 +45,7 @@ impl Summary {
             metrics: metrics.percentiles().into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
             scheduling: crate::realtime::Scheduling::of_this_thread(),
             result: serde_json::Value::Null,
+            checkpoints: None,
         }
     }
 

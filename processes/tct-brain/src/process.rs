@@ -181,7 +181,7 @@ pub fn run(args: &Args) -> Result<()> {
         || warmth.set(warmth.get() ^ brains.borrow().warm_caches()),
     )?;
     std::hint::black_box(warmth.get());
-    ck.finish()?;
+    let checkpoints = ck.finish()?;
     let mut brains = brains.into_inner();
     brains.finish();
     let main = brains.main();
@@ -209,7 +209,7 @@ pub fn run(args: &Args) -> Result<()> {
             samples: brains.samples().to_vec(),
         };
         let result = serde_json::to_value(result).context("encoding the brain's result")?;
-        summary(kind, ended.name(), &c, &metrics, result).write(path)?;
+        tct_runtime::Summary { checkpoints, ..summary(kind, ended.name(), &c, &metrics, result) }.write(path)?;
     }
     Ok(())
 }
