@@ -195,11 +195,14 @@ mod tests {
 
     #[test]
     fn the_timer_floor_records_its_wake_ups_until_stopped() {
+        let t0 = std::time::Instant::now();
         let floor = TimerFloor::start(Duration::from_millis(2), 0).expect("timer");
         std::thread::sleep(Duration::from_millis(100));
         let p = floor.stop().expect("stopped");
-        // About 50 wake-ups of 2 ms in 100 ms; at least a few on any machine.
-        assert!(p.count >= 5 && p.count <= 51, "{p:?}");
+        // One wake-up per 2 ms at most over the time it really ran (a loaded machine oversleeps
+        // the 100 ms), and at least a few on any machine.
+        let most = t0.elapsed().as_millis() as u64 / 2 + 1;
+        assert!(p.count >= 5 && p.count <= most, "{p:?}, at most {most}");
         assert!(p.p50_us > 0.0 && p.max_us >= p.p50_us, "{p:?}");
         assert!(steal_ms() >= 0.0);
     }
