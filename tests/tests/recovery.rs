@@ -180,6 +180,10 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     std::fs::write(&victim, bytes).expect("damaging it");
     let index = read_json(&run_dir.join("run.json"));
     assert_eq!(index["outcome"], Value::Null, "the killed run has no outcome: {index}");
+    let listed = tct_tests::tct(&["runs", "--runs-dir", dir.path().to_str().expect("utf8")]);
+    // (The header line starts with "run" too.)
+    let line = tct_tests::stdout(&listed).lines().skip(1).find(|l| l.starts_with("run ")).map(str::to_string);
+    assert!(line.as_deref().is_some_and(|l| l.contains("resumable")), "{line:?}");
     let out = wait_with_timeout(spawn_tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]), LIMIT);
     let err = stderr(&out);
     assert_eq!(code(out.status), 0, "{err}");
