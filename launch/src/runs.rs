@@ -190,7 +190,9 @@ pub fn list(base: &Path) -> Result<String> {
                     Some(o) => o.clone(),
                     None if pid_alive(i.pid) => "running".into(),
                     // A launch killed with checkpoints on disk can go on (`tct launch --resume`).
-                    None if d.join("checkpoints").is_dir() && i.command == "launch" => "resumable".into(),
+                    None if d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir() && i.command == "launch" => {
+                        "resumable".into()
+                    }
                     None => "did not end".into(),
                 };
                 let _ = writeln!(

@@ -406,3 +406,29 @@ pub fn full_speed_ahead(state: &tct_interfaces::msg::RobotState) -> tct_interfac
     m.right_cm_s = 40.0;
     m
 }
+
+/// The fields of an experiment's result (`tct experiment --json`, a lockstep `tct launch
+/// --report`) that a run giving "the same answer" must reproduce exactly: everything but the
+/// wall times and the time series.
+pub const RESULT_FIELDS: [&str; 13] = [
+    "train_sim_s",
+    "catches_during_training",
+    "before",
+    "after",
+    "control",
+    "reduction",
+    "p_value",
+    "reduction_vs_control",
+    "weights_before_mv",
+    "weights_mv",
+    "weight_histogram",
+    "weights_sha256",
+    "final_rates_hz",
+];
+
+/// Asserts that the result `got` is `want`'s in every one of [`RESULT_FIELDS`].
+pub fn assert_same_result(got: &serde_json::Value, want: &serde_json::Value) {
+    for k in RESULT_FIELDS {
+        assert_eq!(got[k], want[k], "{k} differs");
+    }
+}

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use tct_interfaces::msg::ProcessKind;
 use tct_runtime::checkpoint;
 use tct_tests::{
-    code, is_running, one_host_run, pids_with, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr,
-    wait_with_timeout,
+    assert_same_result, code, is_running, one_host_run, pids_with, prefix, process_pids, read_json, shm_files, signal,
+    spawn_tct, stderr, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -24,20 +24,6 @@ const RUN: [&str; 5] = ["--train-s", "200", "--eval-trials", "1", "-q"];
 /// A checkpoint every 10 simulated s.
 const CHECKPOINTS: [&str; 2] = ["--checkpoint-every-s", "10"];
 
-/// What must be the same as in the undisturbed run: the experiment's whole result.
-const SAME: [&str; 10] = [
-    "train_sim_s",
-    "catches_during_training",
-    "before",
-    "after",
-    "control",
-    "reduction",
-    "p_value",
-    "weights_mv",
-    "weights_sha256",
-    "final_rates_hz",
-];
-
 /// The undisturbed run's report.
 fn reference(tag: &str, dir: &Path) -> Value {
     let mut args = RUN.to_vec();
@@ -45,10 +31,12 @@ fn reference(tag: &str, dir: &Path) -> Value {
     one_host_run(&prefix(tag), &args, &dir.join("reference.json"))
 }
 
-fn assert_same_result(got: &Value, want: &Value) {
-    for k in SAME {
-        assert_eq!(got[k], want[k], "{k} differs from the undisturbed run's");
-    }
+/// Waits for `launcher` to end; it must exit 0. Its report and stderr.
+fn finished(launcher: std::process::Child, report: &Path) -> (Value, String) {
+    let out = wait_with_timeout(launcher, LIMIT);
+    let err = stderr(&out);
+    assert_eq!(code(out.status), 0, "{err}");
+    (read_json(report), err)
 }
 
 /// `tct launch` of [`RUN`] under `p`, keeping its files in `run_dir`, with `extra` options.
@@ -110,10 +98,7 @@ fn each_stage_killed_in_turn_during_training_changes_nothing_in_the_result() {
         signal(pid, Signal::SIGKILL);
         dead.push(pid);
     }
-    let out = wait_with_timeout(launcher, LIMIT);
-    let err = stderr(&out);
-    assert_eq!(code(out.status), 0, "{err}");
-    let got = read_json(&report);
+    let (got, err) = finished(launcher, &report);
     assert_same_result(&got, &want);
     let restarts = got["recovery"]["restarts"].as_array().expect("restarts");
     let killed: Vec<&str> = restarts.iter().filter_map(|r| r["process"].as_str()).collect();
@@ -140,10 +125,7 @@ fn a_chaos_run_with_five_kills_ends_as_the_undisturbed_run() {
         &report,
         &["--chaos", "20261216", "--chaos-kills", "5", "--max-restarts", "5", "--restart-delay-ms", "20"],
     );
-    let out = wait_with_timeout(launcher, LIMIT);
-    let err = stderr(&out);
-    assert_eq!(code(out.status), 0, "{err}");
-    let got = read_json(&report);
+    let (got, err) = finished(launcher, &report);
     assert_same_result(&got, &want);
     let restarts = got["recovery"]["restarts"].as_array().expect("restarts");
     assert_eq!(restarts.len(), 5, "{err}");
@@ -184,9 +166,7 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     // (The header line starts with "run" too.)
     let line = tct_tests::stdout(&listed).lines().skip(1).find(|l| l.starts_with("run ")).map(str::to_string);
     assert!(line.as_deref().is_some_and(|l| l.contains("resumable")), "{line:?}");
-    let out = wait_with_timeout(spawn_tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]), LIMIT);
-    let err = stderr(&out);
-    assert_eq!(code(out.status), 0, "{err}");
+    let (got, err) = finished(spawn_tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]), &report);
     assert!(err.contains(&format!("checkpoint {} refused", victim.display())) && err.contains("corrupted"), "{err}");
     let resumed_from = err
         .lines()
@@ -195,7 +175,7 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
         .and_then(|c| c.parse::<u64>().ok())
         .unwrap_or_else(|| panic!("no resuming line: {err}"));
     assert!(resumed_from < newest, "resumed from {resumed_from}, the damaged one is {newest}");
-    assert_same_result(&read_json(&report), &want);
+    assert_same_result(&got, &want);
     let index = read_json(&run_dir.join("run.json"));
     assert_eq!(index["outcome"], "finished", "{index}");
     assert!(index["args"].as_array().is_some_and(|a| !a.iter().any(|x| x == "--resume")), "{index}");

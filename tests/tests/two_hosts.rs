@@ -79,22 +79,7 @@ fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     assert!(stdout(&out).contains("reduction vs untrained"), "{}", stdout(&out));
     let merged = read_json(std::path::Path::new(&merged));
-    for field in [
-        "weights_sha256",
-        "catches_during_training",
-        "before",
-        "after",
-        "control",
-        "reduction",
-        "p_value",
-        "reduction_vs_control",
-        "weights_before_mv",
-        "weights_mv",
-        "weight_histogram",
-        "final_rates_hz",
-    ] {
-        assert_eq!(merged[field], one[field], "{field}");
-    }
+    tct_tests::assert_same_result(&merged, &one);
     // Either half alone is not a whole run.
     let out = tct_timeout(&["merge-hosts", ra_path.as_str()], LIMIT);
     assert_eq!(code(out.status), 1);

@@ -178,8 +178,11 @@ pub struct LaunchArgs {
 /// 1 failed).
 pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     let Some(dir) = &a.resume else { return launch(a, None) };
-    if std::env::args().skip(2).any(|f| f.starts_with('-') && f != "--resume" && !f.starts_with("--resume=")) {
-        bail!("--resume takes no other option: the run continues with the command line it was started with");
+    // (Not clap's `exclusive`: it counts the options the environment sets, TCT_NO_SAVE and
+    // TCT_RUNS_DIR, as given.)
+    let given: Vec<String> = std::env::args().skip(2).collect();
+    if !(given.len() == 2 && given[0] == "--resume" || given.len() == 1 && given[0].starts_with("--resume=")) {
+        bail!("--resume takes no other option or graph: the run continues with the command line it was started with");
     }
     let index = crate::runs::read_index(dir)?;
     if index.command != "launch" {

@@ -198,32 +198,25 @@ impl Recoverer {
         })
     }
 
-    /// `kind`'s policy and budget.
-    fn policy(&self, kind: ProcessKind) -> (RestartPolicy, u32) {
-        self.policy.get(&kind).copied().unwrap_or((RestartPolicy::Never, 0))
+    /// `kind`'s restarts so far and its budget, when its death restarts the graph in this run
+    /// (`None`: it never does).
+    fn budget(&self, kind: ProcessKind) -> Option<(u32, u32)> {
+        let (policy, max) = self.policy.get(&kind).copied()?;
+        (self.no_restarts.is_none() && policy == RestartPolicy::OnFailure)
+            .then(|| (self.restarts.get(&kind).copied().unwrap_or(0), max))
     }
 
     /// Whether the death of `kind` (a pipeline process, or the bridge, whose restart the graph's
     /// restart includes) restarts the graph (within its budget).
     pub fn may_restart(&self, kind: ProcessKind) -> bool {
-        let (policy, max) = self.policy(kind);
-        self.no_restarts.is_none()
-            && policy == RestartPolicy::OnFailure
-            && self.policy.contains_key(&kind)
-            && self.restarts.get(&kind).copied().unwrap_or(0) < max
-            && !tct_runtime::signals::requested()
+        self.budget(kind).is_some_and(|(n, max)| n < max) && !tct_runtime::signals::requested()
     }
 
     /// Why the death of `kind` does not restart the graph although restarts are on: its budget
     /// is spent.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
-        let n = self.restarts.get(&kind).copied().unwrap_or(0);
-        let (policy, max) = self.policy(kind);
-        (self.no_restarts.is_none()
-            && policy == RestartPolicy::OnFailure
-            && self.policy.contains_key(&kind)
-            && n >= max)
-            .then(|| format!("its restarts are spent ({n} of {max}, --max-restarts)"))
+        let (n, max) = self.budget(kind).filter(|(n, max)| n >= max)?;
+        Some(format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }
 
     /// The graph has stopped after `kind` died (`status`) with the gateway at `at_cycle`: picks
@@ -253,7 +246,7 @@ impl Recoverer {
             kind.name(),
             describe(status),
             if chaos { " (chaos test)" } else { "" },
-            self.policy(kind).1,
+            self.budget(kind).map_or(0, |(_, max)| max),
             kind.name()
         ));
         progress.phase("restarting", Extent::Open);
@@ -275,7 +268,7 @@ impl Recoverer {
     }
 
     /// Every process is ready (at the launch, or after a restart).
-    pub fn started(&mut self, _progress: &mut Progress) {
+    pub fn started(&mut self) {
         if let Some((mut e, died)) = self.pending.take() {
             e.recovery_ms = died.elapsed().as_secs_f64() * 1e3;
             self.report.restarts.push(e);
@@ -363,7 +356,6 @@ mod tests {
     fn the_chaos_generator_is_reproducible_and_spreads() {
         let mut a = Chaos { rng: 7, left: 5, after: None, next: None };
         let mut b = Chaos { rng: 7, left: 5, after: None, next: None };
-        assert!(a.after.is_none() && a.next.is_none() && a.left == 5);
         let xs: Vec<u64> = (0..100).map(|_| a.next_u64() % 5).collect();
         let ys: Vec<u64> = (0..100).map(|_| b.next_u64() % 5).collect();
         assert_eq!(xs, ys);

@@ -158,17 +158,19 @@ fn supervise(
     let mut listener = Listener::new(&o.prefix)?;
     let mut progress = Progress::new(o.quiet, o.progress_every);
     let mut rec = Recoverer::new(o, graph, plan, files)?;
-    let context = |ck| RunContext {
+    // What every start of the graph tells the processes, but for the checkpoint to start from.
+    let context = RunContext {
         options: o,
         graph,
         plan,
         config: files.config,
         brain: files.brain,
         run_options: &files.options,
-        checkpoint: ck,
+        checkpoint: None,
     };
     let ck = rec.checkpoint.clone();
-    let mut procs = match start_graph(o, plan, &context(ck.as_ref()), files.dir, &mut progress) {
+    let first = RunContext { checkpoint: ck.as_ref(), ..context };
+    let mut procs = match start_graph(o, plan, &first, files.dir, &mut progress) {
         Ok(Some(p)) => p,
         Ok(None) => {
             progress.finish();
@@ -179,7 +181,7 @@ fn supervise(
             return Err(e);
         }
     };
-    rec.started(&mut progress);
+    rec.started();
     let mut outcome = Outcome::Finished;
     let mut failure: Option<String> = None;
     let mut last_phase = u8::MAX;
@@ -251,15 +253,15 @@ fn supervise(
             rec.prepare(kind, status, gateway_cycle, &mut progress);
             listener = Listener::new(&o.prefix)?;
             let ck = rec.checkpoint.clone();
-            let context = RunContext { checkpoint: ck.as_ref(), ..context(None) };
-            procs = match start_graph(o, plan, &context, files.dir, &mut progress)? {
+            let again = RunContext { checkpoint: ck.as_ref(), ..context };
+            procs = match start_graph(o, plan, &again, files.dir, &mut progress)? {
                 Some(p) => p,
                 None => {
                     progress.finish();
                     return Ok((None, Outcome::Interrupted));
                 }
             };
-            rec.started(&mut progress);
+            rec.started();
             seen.clear();
             last_phase = u8::MAX;
             continue;
