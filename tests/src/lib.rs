@@ -70,7 +70,7 @@ pub fn spawn_tct(args: &[&str]) -> Child {
 }
 
 /// Starts `cmd` with no standard input and its output captured.
-fn spawn_captured(cmd: &mut Command) -> Child {
+pub fn spawn_captured(cmd: &mut Command) -> Child {
     let child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn();
     child.unwrap_or_else(|e| panic!("spawn {cmd:?}: {e}"))
 }

@@ -12,7 +12,7 @@ use tct_interfaces::msg::ProcessKind;
 use tct_runtime::checkpoint;
 use tct_tests::{
     assert_same_result, code, is_running, one_host_run, pids_with, prefix, process_pids, read_json, shm_files, signal,
-    spawn_tct, stderr, wait_with_timeout,
+    spawn_captured, spawn_tct, stderr, tct_command, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -22,7 +22,16 @@ const LIMIT: Duration = Duration::from_secs(300);
 const RUN: [&str; 5] = ["--train-s", "200", "--eval-trials", "1", "-q"];
 
 /// A checkpoint every 10 simulated s.
-const CHECKPOINTS: [&str; 2] = ["--checkpoint-every-s", "10"];
+const CHECKPOINT_EVERY_S: &str = "10";
+
+/// The pause halfway through every checkpoint write of the test that kills the brain in one,
+/// ms ([`checkpoint::WRITE_PAUSE_ENV`]): ample time to see the half-written file and kill.
+const WRITE_PAUSE_MS: &str = "1500";
+
+/// That test's checkpoint period, simulated s: 4 checkpoints in the run, about 2 s of wall time
+/// apart, so a paused write ends before the next checkpoint falls and the pipeline never waits
+/// for it (with [`CHECKPOINT_EVERY_S`] every checkpoint would wait a second or more).
+const SLOW_CHECKPOINT_EVERY_S: &str = "50";
 
 /// The undisturbed run's report.
 fn reference(tag: &str, dir: &Path) -> Value {
@@ -39,14 +48,21 @@ fn finished(launcher: std::process::Child, report: &Path) -> (Value, String) {
     (read_json(report), err)
 }
 
-/// `tct launch` of [`RUN`] under `p`, keeping its files in `run_dir`, with `extra` options.
-fn spawn_run(p: &str, run_dir: &Path, report: &Path, extra: &[&str]) -> std::process::Child {
+/// The arguments of `tct launch` of [`RUN`] under `p`, keeping its files in `run_dir`, a
+/// checkpoint every `every_s` simulated s, with `extra` options.
+fn run_args<'a>(p: &'a str, run_dir: &'a Path, report: &'a Path, every_s: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let (d, r) = (run_dir.to_str().expect("utf8"), report.to_str().expect("utf8"));
     let mut args = vec!["launch", "--no-bridge", "--prefix", p, "--run-dir", d, "--report", r];
     args.extend(RUN);
-    args.extend(CHECKPOINTS);
+    args.extend(["--checkpoint-every-s", every_s]);
     args.extend(extra);
-    spawn_tct(&args)
+    args
+}
+
+/// `tct launch` of [`RUN`] under `p`, keeping its files in `run_dir`, a checkpoint every
+/// [`CHECKPOINT_EVERY_S`], with `extra` options.
+fn spawn_run(p: &str, run_dir: &Path, report: &Path, extra: &[&str]) -> std::process::Child {
+    spawn_tct(&run_args(p, run_dir, report, CHECKPOINT_EVERY_S, extra))
 }
 
 /// The latest checkpoint under `run_dir` that all five processes wrote.
@@ -78,6 +94,31 @@ fn wait_for_progress(
     }
 }
 
+/// Waits until the brain under `run_dir` is in the middle of writing a checkpoint newer than
+/// `after`: its temporary file half written, in the pause of [`checkpoint::WRITE_PAUSE_ENV`].
+/// Returns that checkpoint's cycle and the temporary file.
+fn wait_for_a_paused_brain_write(run_dir: &Path, after: u64, launcher: &mut std::process::Child) -> (u64, PathBuf) {
+    let dir = run_dir.join("checkpoints");
+    let temp = format!(".{}.tmp-", ProcessKind::TctBrain.name());
+    let start = Instant::now();
+    loop {
+        assert!(launcher.try_wait().expect("try_wait").is_none(), "the launcher ended before the brain's next write");
+        assert!(start.elapsed() < Duration::from_secs(120), "the brain wrote no checkpoint after cycle {after}");
+        for cycle in checkpoint::cycles(&dir).into_iter().filter(|&c| c > after) {
+            let files = std::fs::read_dir(checkpoint::cycle_dir(&dir, cycle)).into_iter().flatten().flatten();
+            let half_written = files.map(|e| e.path()).find(|f| {
+                f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(&temp))
+                    && std::fs::metadata(f).is_ok_and(|m| m.len() > 0)
+            });
+            if let Some(tmp) = half_written {
+                return (cycle, tmp);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Asserts that nothing of the graph under `p` is left: no process, no shared memory.
 fn assert_nothing_left(p: &str) {
     assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
     assert!(shm_files(p).is_empty(), "left in /dev/shm: {:?}", shm_files(p));
@@ -183,5 +224,46 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     let again = tct_tests::tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]);
     assert_eq!(code(again.status), 1);
     assert!(stderr(&again).contains("nothing to continue"), "{}", stderr(&again));
+    assert_nothing_left(&p);
+}
+
+/// The brain killed with SIGKILL halfway through writing a checkpoint (held there by
+/// [`checkpoint::WRITE_PAUSE_ENV`]): the half-written file never counts, the graph restarts from
+/// the complete checkpoint before it, and the run ends with the undisturbed result.
+#[test]
+fn a_kill_during_a_checkpoint_write_leaves_the_previous_checkpoint_usable() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let want = reference("rec_ref4", dir.path());
+    let p = prefix("rec_midwrite");
+    let (run_dir, report) = (dir.path().join("run"), dir.path().join("r.json"));
+    let args = run_args(&p, &run_dir, &report, SLOW_CHECKPOINT_EVERY_S, &["--restart-delay-ms", "20"]);
+    // The launcher's processes inherit its environment.
+    let mut launcher = spawn_captured(tct_command().args(&args).env(checkpoint::WRITE_PAUSE_ENV, WRITE_PAUSE_MS));
+    let first = wait_for_progress(&p, &run_dir, &[], None, &mut launcher);
+    let (interrupted, tmp) = wait_for_a_paused_brain_write(&run_dir, first, &mut launcher);
+    let pid = process_pids(ProcessKind::TctBrain.name(), &p).into_iter().find(|pid| is_running(*pid)).expect("its pid");
+    signal(pid, Signal::SIGKILL);
+    let start = Instant::now();
+    while is_running(pid) {
+        assert!(start.elapsed() < Duration::from_secs(20), "the brain ({pid}) still runs after SIGKILL");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // It died in the write: the half-written temporary file stays, the brain's file of that
+    // checkpoint never appeared, and the latest complete checkpoint is an earlier one.
+    let ckpt_dir = run_dir.join("checkpoints");
+    let brain_file = checkpoint::file(&ckpt_dir, interrupted, ProcessKind::TctBrain);
+    assert!(tmp.is_file(), "{} is gone", tmp.display());
+    assert!(!brain_file.exists(), "the kill came after the write of {} ended", brain_file.display());
+    let previous = latest(&run_dir).expect("a complete checkpoint");
+    assert!(previous < interrupted, "the latest complete checkpoint {previous}, the interrupted one {interrupted}");
+    let (got, err) = finished(launcher, &report);
+    let restarts = got["recovery"]["restarts"].as_array().expect("restarts");
+    assert_eq!(restarts.len(), 1, "{restarts:?}\n{err}");
+    let r = &restarts[0];
+    assert_eq!(r["process"], ProcessKind::TctBrain.name(), "{r}");
+    assert_eq!(r["status"], "killed by SIGKILL", "{r}");
+    assert_eq!(r["restored_cycle"].as_u64(), Some(previous), "interrupted at {interrupted}: {r}\n{err}");
+    assert!(!err.contains("refused"), "an interrupted write left a file that counts: {err}");
+    assert_same_result(&got, &want);
     assert_nothing_left(&p);
 }

@@ -144,20 +144,22 @@ pub struct LaunchArgs {
     /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
     #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
     progress_every_s: f64,
-    /// Lockstep: every process writes a consistent checkpoint of its whole state this often,
-    /// simulated s, into the run directory's checkpoints/ (0: none).
+    /// Every process writes a checkpoint of its whole state this often, simulated s, into the
+    /// run directory's checkpoints/ (lockstep: consistent across the graph; 0: none).
     #[arg(long, default_value_t = CHECKPOINT_EVERY_S, value_name = "S")]
     checkpoint_every_s: f64,
-    /// When a pipeline process dies: on-failure restarts the whole graph from its latest complete
-    /// checkpoint (lockstep, simulated robot, one host), which ends with the result of a run
-    /// that never crashed; never ends the run.
+    /// When a pipeline process dies (graph on one host): on-failure restarts, in lockstep, the
+    /// whole graph from its latest complete checkpoint, which ends with the result of a run that
+    /// never crashed; on the wall clock, the dead process alone from its own latest checkpoint
+    /// while the gateway holds the robot stopped (a dead gateway ends the run); never ends the
+    /// run.
     #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
     restart: RestartPolicy,
     /// Restarts allowed per process before its failure ends the run.
     #[arg(long, default_value_t = MAX_RESTARTS, value_name = "N")]
     max_restarts: u32,
     /// Wait before a process's first restart, ms; doubled at each further restart of it, at most
-    /// 5 s.
+    /// 5 s, and back to this once it ran 10 s.
     #[arg(long, default_value_t = RESTART_DELAY_MS, value_name = "MS")]
     restart_delay_ms: u64,
     /// Continue the run kept in RUN_DIR (its launcher was killed, or the machine rebooted) from
@@ -166,7 +168,8 @@ pub struct LaunchArgs {
     #[arg(long, value_name = "RUN_DIR")]
     resume: Option<PathBuf>,
     /// Chaos test: kill (SIGKILL) a random pipeline process at a random moment, --chaos-kills
-    /// times, from this seed; the run must still end with the result of an undisturbed one.
+    /// times, from this seed; a lockstep run must still end with the result of an undisturbed
+    /// one (on the wall clock: never the gateway, a kill 1-3 s after each start).
     #[arg(long, value_name = "SEED")]
     chaos: Option<u64>,
     /// With --chaos: how many kills.

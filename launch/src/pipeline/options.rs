@@ -50,15 +50,16 @@ pub const RESTART_DELAY_CAP: Duration = Duration::from_secs(5);
 pub enum RestartPolicy {
     /// The run ends, the process named (as before checkpoints existed).
     Never,
-    /// Lockstep: the graph restarts from its latest complete checkpoint, up to --max-restarts
-    /// times per process.
+    /// Lockstep: the graph restarts from its latest complete checkpoint; wall clock: the dead
+    /// process restarts alone from its own latest checkpoint (never the gateway); up to
+    /// --max-restarts times per process.
     OnFailure,
 }
 
-/// How a lockstep run survives a crash: checkpoints, restarts, and a chaos test that kills.
+/// How a run survives a crash: checkpoints, restarts, and a chaos test that kills.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recovery {
-    /// A checkpoint every this long, simulated s (0: none; lockstep only).
+    /// A checkpoint every this long, simulated s (0: none).
     pub checkpoint_every_s: f64,
     /// What a dead process causes.
     pub restart: RestartPolicy,
@@ -229,10 +230,8 @@ impl LaunchOptions {
         if !(r.checkpoint_every_s >= 0.0 && r.checkpoint_every_s.is_finite()) {
             bail!("--checkpoint-every-s must be finite and >= 0");
         }
-        if r.chaos.is_some() && (self.clock != Clock::Lockstep || r.restart == RestartPolicy::Never) {
-            bail!(
-                "--chaos kills processes of a lockstep run that restarts them: it needs the lockstep clock and --restart on-failure"
-            );
+        if r.chaos.is_some() && r.restart == RestartPolicy::Never {
+            bail!("--chaos kills processes of a run that restarts them: it needs --restart on-failure");
         }
         if r.resume && self.clock != Clock::Lockstep {
             bail!("only a lockstep run can be resumed from a checkpoint");

@@ -1,15 +1,23 @@
-//! Surviving a crash of a lockstep run: where its checkpoints go, when a dead process restarts
-//! the graph, from which checkpoint, how long it waits first, the chaos test's kills, and what
-//! the report says about it.
+//! Surviving a crash: where the checkpoints go, what a dead process restarts (the graph, or the
+//! process alone), from which checkpoint, how long it waits first, the chaos test's kills, and
+//! what the report says about it.
 //!
-//! A lockstep run is deterministic, so a graph restarted from a consistent checkpoint
-//! (`tct_runtime::checkpoint`) computes exactly what it would have computed without the crash:
-//! the same weights, catches and evaluation table. The recovery restarts every process of the
-//! graph from the latest checkpoint that all five wrote whole (the prefix cleaned in between as
-//! for a new launch), not only the dead one: the living ones have run past that checkpoint.
+//! Lockstep ([`Mode::Whole`]): the run is deterministic, so a graph restarted from a consistent
+//! checkpoint (`tct_runtime::checkpoint`) computes exactly what it would have computed without
+//! the crash: the same weights, catches and evaluation table. The recovery restarts every process
+//! of the graph from the latest checkpoint that all five wrote whole (the prefix cleaned in
+//! between as for a new launch), not only the dead one: the living ones have run past that
+//! checkpoint.
+//!
+//! Wall clock ([`Mode::Alone`]): time does not wait, so nothing rolls back. The dead process
+//! restarts alone from its own latest checkpoint into the running graph (its dead node's
+//! iceoryx2 resources removed first); the gateway meanwhile counts the missed cycles and holds
+//! the robot stopped (the link's safety stop, the simulated robot's own), and the run goes on
+//! once the new process answers. The gateway itself is not restarted: it owns the robot and the
+//! cycle clock, and its death ends the run (the robot's watchdog stops the robot).
 
 use super::graph::{CheckedGraph, HostPlan};
-use super::options::{GatewayBackend, LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
+use super::options::{LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
 use super::process_settings::CheckpointSettings;
 use super::supervise::RunFiles;
 use super::supervisor::{Running, describe};
@@ -31,6 +39,10 @@ pub const CHECKPOINT_DIR: &str = "checkpoints";
 /// Complete checkpoints kept on disk (older ones are removed as newer ones complete).
 const KEEP: usize = 2;
 
+/// A process that ran this long since its last start restarts after the first delay again (the
+/// doubling is for a process that keeps dying).
+pub const BACKOFF_RESET: Duration = Duration::from_secs(10);
+
 /// One restart of the graph, in the report.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RestartEvent {
@@ -44,10 +56,23 @@ pub struct RestartEvent {
     pub wall_s: f64,
     /// The gateway's last reported cycle count before the crash.
     pub at_cycle: Option<u64>,
-    /// The checkpoint the graph restarted from (`None`: the start of the run).
+    /// What restarted: `graph` (lockstep: every process, from a complete checkpoint) or
+    /// `process` (wall clock: the dead one alone, from its own checkpoint).
+    pub restarted: String,
+    /// The checkpoint it restarted from (`None`: the start of the run).
     pub restored_cycle: Option<u64>,
     /// From the crash to every process ready again, ms (including the restart delay).
     pub recovery_ms: f64,
+}
+
+/// What a crash restarts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Lockstep: the whole graph, from its latest complete checkpoint.
+    Whole,
+    /// Wall clock: the dead process alone, from its own latest checkpoint, into the running
+    /// graph (never the gateway).
+    Alone,
 }
 
 /// What the report says about checkpoints and restarts.
@@ -61,8 +86,13 @@ pub struct RecoveryReport {
     pub checkpoint_bytes: Option<u64>,
     /// Why the run cannot restart after a crash, when it cannot.
     pub no_restarts: Option<String>,
-    /// Every restart of the graph.
+    /// Every restart.
     pub restarts: Vec<RestartEvent>,
+    /// Wall clock: every stretch of cycles the pipeline did not answer, as the gateway counted
+    /// it (a restart's outage, or a stall), at most 1000.
+    pub outages: Vec<robot_gateway::result::Outage>,
+    /// Outages in all.
+    pub outages_total: u64,
 }
 
 /// The chaos test's kills (`--chaos SEED --chaos-kills N`): after each start of the graph, once
@@ -101,12 +131,20 @@ pub struct Recoverer {
     policy: BTreeMap<ProcessKind, (RestartPolicy, u32)>,
     delay: Duration,
     restarts: BTreeMap<ProcessKind, u32>,
+    /// Each process's restarts since it last ran [`BACKOFF_RESET`] (the doubling of the delay).
+    backoff: BTreeMap<ProcessKind, u32>,
+    /// When each process last started.
+    up_since: BTreeMap<ProcessKind, Instant>,
     report: RecoveryReport,
     /// The restart under way: its event, and when the process died.
     pending: Option<(RestartEvent, Instant)>,
     chaos: Option<Chaos>,
     /// The victim of the last chaos kill, until its death is seen.
     chaos_victim: Option<ProcessKind>,
+    /// What a crash restarts.
+    pub mode: Mode,
+    /// The processes that write checkpoints (a checkpoint is complete when each wrote its file).
+    kinds: Vec<ProcessKind>,
     launched: Instant,
     last_scan: Instant,
     newest: Option<u64>,
@@ -133,18 +171,20 @@ impl Recoverer {
             .all(|n| n.decl.restart.unwrap_or(r.restart) == RestartPolicy::Never);
         let no_restarts = if every_process_never {
             Some("--restart never".to_string())
-        } else if o.clock != Clock::Lockstep {
-            Some("restarts are for lockstep runs (a wall-clock run ends on a crash, the robot stopped)".into())
-        } else if o.gateway != GatewayBackend::Sim {
-            Some("restarts are for the simulated robot".into())
         } else if !whole_graph_here {
             Some("restarts are for a graph on one host".into())
         } else {
             None
         };
+        let mode = if o.clock == Clock::Lockstep { Mode::Whole } else { Mode::Alone };
+        // On the wall clock the gateway writes none: it is never restarted.
+        let kinds: Vec<ProcessKind> = ProcessKind::PIPELINE
+            .into_iter()
+            .filter(|&k| mode == Mode::Whole || k != ProcessKind::RobotGateway)
+            .collect();
         let every_cycles = (r.checkpoint_every_s / CYCLE_S).round() as u64;
         let checkpointing = no_restarts.is_none() && every_cycles > 0;
-        if r.resume && !checkpointing {
+        if r.resume && (!checkpointing || mode == Mode::Alone) {
             bail!(
                 "--resume: this run cannot have checkpoints ({})",
                 no_restarts.as_deref().unwrap_or("--checkpoint-every-s 0")
@@ -157,7 +197,7 @@ impl Recoverer {
         );
         let mut restore = None;
         if r.resume {
-            let (latest, refused) = checkpoint::latest_complete(&dir, &ProcessKind::PIPELINE, &key);
+            let (latest, refused) = checkpoint::latest_complete(&dir, &kinds, &key);
             for why in &refused {
                 eprintln!("warning: {why}; an earlier checkpoint is used");
             }
@@ -187,9 +227,13 @@ impl Recoverer {
                 .collect(),
             delay: r.restart_delay,
             restarts: BTreeMap::new(),
+            backoff: BTreeMap::new(),
+            up_since: BTreeMap::new(),
             pending: None,
             chaos: r.chaos.map(|(seed, kills)| Chaos { rng: seed, left: kills, after: restore, next: None }),
             chaos_victim: None,
+            mode,
+            kinds,
             launched: Instant::now(),
             last_scan: Instant::now(),
             newest: restore,
@@ -202,8 +246,13 @@ impl Recoverer {
     /// (`None`: it never does).
     fn budget(&self, kind: ProcessKind) -> Option<(u32, u32)> {
         let (policy, max) = self.policy.get(&kind).copied()?;
-        (self.no_restarts.is_none() && policy == RestartPolicy::OnFailure)
+        (self.no_restarts.is_none() && policy == RestartPolicy::OnFailure && !self.gateway_on_the_wall_clock(kind))
             .then(|| (self.restarts.get(&kind).copied().unwrap_or(0), max))
+    }
+
+    /// A wall-clock run never restarts its gateway.
+    fn gateway_on_the_wall_clock(&self, kind: ProcessKind) -> bool {
+        self.mode == Mode::Alone && kind == ProcessKind::RobotGateway
     }
 
     /// Whether the death of `kind` (a pipeline process, or the bridge, whose restart the graph's
@@ -212,9 +261,15 @@ impl Recoverer {
         self.budget(kind).is_some_and(|(n, max)| n < max) && !tct_runtime::signals::requested()
     }
 
-    /// Why the death of `kind` does not restart the graph although restarts are on: its budget
-    /// is spent.
+    /// Why the death of `kind` does not restart it although restarts are on: its budget is
+    /// spent, or it is the gateway of a wall-clock run.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
+        if self.no_restarts.is_none() && self.gateway_on_the_wall_clock(kind) {
+            return Some(
+                "a wall-clock run does not restart the gateway: it owns the robot and the cycle clock (the robot's watchdog stops the robot)"
+                    .into(),
+            );
+        }
         let (n, max) = self.budget(kind).filter(|(n, max)| n >= max)?;
         Some(format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }
@@ -228,21 +283,36 @@ impl Recoverer {
         let n = self.restarts.entry(kind).or_insert(0);
         *n += 1;
         let n = *n;
+        // Lockstep: the latest checkpoint every process wrote; wall clock: the dead process's
+        // own latest (none for the bridge, which keeps no state).
+        let kinds: &[ProcessKind] = match self.mode {
+            Mode::Whole => &self.kinds,
+            Mode::Alone if self.kinds.contains(&kind) => std::slice::from_ref(&kind),
+            Mode::Alone => &[],
+        };
         let restored = match &mut self.checkpoint {
-            Some(ck) => {
-                let (latest, refused) = checkpoint::latest_complete(&ck.dir, &ProcessKind::PIPELINE, &ck.key);
+            Some(ck) if !kinds.is_empty() => {
+                let (latest, refused) = checkpoint::latest_complete(&ck.dir, kinds, &ck.key);
                 for why in &refused {
                     eprintln!("warning: {why}; an earlier checkpoint is used");
                 }
                 ck.restore = latest;
                 latest
             }
+            Some(ck) => {
+                ck.restore = None;
+                None
+            }
             None => None,
         };
         let chaos = self.chaos_victim.take() == Some(kind);
         let from = restored.map_or("the start of the run".to_string(), |c| format!("the checkpoint of cycle {c}"));
+        let what = match self.mode {
+            Mode::Whole => "the graph".to_string(),
+            Mode::Alone => format!("{} alone (the others run on, the robot held stopped)", kind.name()),
+        };
         progress.interrupt(&format!(
-            "{} {}{}; restarting the graph from {from} (restart {n} of {} for {})",
+            "{} {}{}; restarting {what} from {from} (restart {n} of {} for {})",
             kind.name(),
             describe(status),
             if chaos { " (chaos test)" } else { "" },
@@ -250,7 +320,13 @@ impl Recoverer {
             kind.name()
         ));
         progress.phase("restarting", Extent::Open);
-        let delay = self.delay.saturating_mul(1 << (n - 1).min(16)).min(RESTART_DELAY_CAP);
+        let ran = self.up_since.get(&kind).map_or(Duration::MAX, Instant::elapsed);
+        let k = self.backoff.entry(kind).or_insert(0);
+        if ran >= BACKOFF_RESET {
+            *k = 0;
+        }
+        let delay = self.delay.saturating_mul(1 << (*k).min(16)).min(RESTART_DELAY_CAP);
+        *k += 1;
         let until = Instant::now() + delay;
         while Instant::now() < until && !tct_runtime::signals::requested() {
             std::thread::sleep(Duration::from_millis(10).min(until - Instant::now()));
@@ -261,6 +337,10 @@ impl Recoverer {
             chaos,
             wall_s: self.launched.elapsed().as_secs_f64(),
             at_cycle,
+            restarted: match self.mode {
+                Mode::Whole => "graph".into(),
+                Mode::Alone => "process".into(),
+            },
             restored_cycle: restored,
             recovery_ms: 0.0,
         };
@@ -269,6 +349,15 @@ impl Recoverer {
 
     /// Every process is ready (at the launch, or after a restart).
     pub fn started(&mut self) {
+        let now = Instant::now();
+        match (&self.pending, self.mode) {
+            (Some((e, _)), Mode::Alone) => {
+                if let Some(k) = ProcessKind::from_name(&e.process) {
+                    self.up_since.insert(k, now);
+                }
+            }
+            _ => self.up_since = self.policy.keys().map(|&k| (k, now)).collect(),
+        }
         if let Some((mut e, died)) = self.pending.take() {
             e.recovery_ms = died.elapsed().as_secs_f64() * 1e3;
             self.report.restarts.push(e);
@@ -279,6 +368,10 @@ impl Recoverer {
         if let Some(c) = &mut self.chaos {
             c.after = from;
             c.next = None;
+            if self.mode == Mode::Alone {
+                // Nothing rolls back on the wall clock: a kill 1-3 s after each start.
+                c.next = Some(Instant::now() + Duration::from_millis(1000 + c.next_u64() % 2000));
+            }
         }
     }
 
@@ -289,7 +382,7 @@ impl Recoverer {
             && self.last_scan.elapsed() >= Duration::from_millis(100)
         {
             self.last_scan = Instant::now();
-            let kinds = &ProcessKind::PIPELINE;
+            let kinds = &self.kinds;
             if let Some(&c) = checkpoint::cycles(&ck.dir).iter().find(|&&c| checkpoint::present(&ck.dir, c, kinds)) {
                 if self.newest.is_none_or(|n| c > n) {
                     let now = Instant::now();
@@ -302,13 +395,13 @@ impl Recoverer {
                 checkpoint::prune(&ck.dir, kinds, KEEP);
             }
         }
-        let newest = self.newest;
+        let (newest, mode, kinds) = (self.newest, self.mode, &self.kinds);
         let window_ms = self.period.map_or(400, |p| (p.as_millis() as u64 * 3 / 2).max(1));
         let Some(chaos) = &mut self.chaos else { return };
         if !undisturbed || chaos.left == 0 {
             return;
         }
-        if chaos.next.is_none() && newest.is_some_and(|n| chaos.after.is_none_or(|a| n > a)) {
+        if chaos.next.is_none() && mode == Mode::Whole && newest.is_some_and(|n| chaos.after.is_none_or(|a| n > a)) {
             // Progress since the start: the kill falls at a random moment of the window.
             chaos.next = Some(Instant::now() + Duration::from_millis(chaos.next_u64() % window_ms));
         }
@@ -321,6 +414,9 @@ impl Recoverer {
         if running.len() < ProcessKind::PIPELINE.len() {
             return;
         }
+        // (The wall clock's gateway is never restarted, so never a victim.)
+        let running: Vec<usize> =
+            running.into_iter().filter(|&i| mode == Mode::Whole || kinds.contains(&procs[i].kind)).collect();
         let victim = &procs[running[(chaos.next_u64() % running.len() as u64) as usize]];
         chaos.left -= 1;
         chaos.next = None;
@@ -330,12 +426,15 @@ impl Recoverer {
     }
 
     /// The run is over: its report; a finished run's checkpoints are removed (nothing can resume
-    /// it), any other's are kept for `--resume`.
+    /// it), as are a wall-clock run's; a lockstep run's that did not finish are kept for
+    /// `--resume`.
     pub fn finish(self, finished: bool) -> RecoveryReport {
         if let Some(ck) = &self.checkpoint {
-            if finished {
+            // (Nothing resumes a wall-clock run.)
+            if finished || self.mode == Mode::Alone {
                 let _ = std::fs::remove_dir_all(&ck.dir);
-            } else if checkpoint::latest_complete(&ck.dir, &ProcessKind::PIPELINE, &ck.key).0.is_some() {
+            } else if self.mode == Mode::Whole && checkpoint::latest_complete(&ck.dir, &self.kinds, &ck.key).0.is_some()
+            {
                 eprintln!("checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)", ck.dir.display());
             }
         }

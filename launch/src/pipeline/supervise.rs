@@ -4,7 +4,7 @@ use super::cleanup::{clean_prefix, remove_dead_run_dirs, temp_run_dir};
 use super::graph::{CheckedGraph, Graph, HostPlan};
 use super::options::LaunchOptions;
 use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_options};
-use super::recovery::Recoverer;
+use super::recovery::{Mode, Recoverer};
 use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
@@ -240,6 +240,36 @@ fn supervise(
                 stop_graph(&mut procs, &mut stopping_since);
             }
         }
+        if let Some((kind, status)) = crashed
+            && rec.mode == Mode::Alone
+        {
+            // Wall clock: the dead process alone, into the running graph, once its dead node's
+            // resources are gone; the gateway holds the robot stopped meanwhile.
+            let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
+            rec.prepare(kind, status, gateway_cycle, &mut progress);
+            let ck = rec.checkpoint.clone();
+            let again = RunContext { checkpoint: ck.as_ref(), ..context };
+            match restart_one(o, plan, &again, kind, files.dir) {
+                Ok(Some(p)) => {
+                    if let Some(slot) = procs.iter_mut().find(|p| p.kind == kind) {
+                        *slot = p;
+                    }
+                    rec.started();
+                    seen.remove(&kind);
+                    last_phase = u8::MAX;
+                }
+                Ok(None) => {
+                    outcome = Outcome::Interrupted;
+                    stop_graph(&mut procs, &mut stopping_since);
+                }
+                Err(e) => {
+                    failure = Some(format!("{} stopped unexpectedly ({}); {e:#}", kind.name(), describe(status)));
+                    outcome = Outcome::Failed;
+                    stop_graph(&mut procs, &mut stopping_since);
+                }
+            }
+            continue;
+        }
         if let Some((kind, status)) = crashed {
             // Back to the latest complete checkpoint: everything stops, the prefix is cleaned as
             // for a new launch, and every process starts again from that checkpoint.
@@ -358,8 +388,12 @@ fn supervise(
         report.pipeline.cycles = gw.cycles;
     }
     report.pipeline.remote = remote;
-    let degraded =
-        result_of::<GatewayResult>(&summaries, ProcessKind::RobotGateway).ok().flatten().and_then(|g| g.degraded);
+    let gateway = result_of::<GatewayResult>(&summaries, ProcessKind::RobotGateway).ok().flatten();
+    let degraded = gateway.as_ref().and_then(|g| g.degraded.clone());
+    if let Some(g) = gateway {
+        report.recovery.outages = g.outages;
+        report.recovery.outages_total = g.outages_total;
+    }
     if let Some(why) = degraded
         && outcome == Outcome::Finished
     {
@@ -419,6 +453,36 @@ fn start_graph(
         }
     }
     Ok(Some(procs))
+}
+
+/// Starts `kind` again into the running graph (wall clock, after it died) and waits until it is
+/// ready; `None` when Ctrl-C came first.
+fn restart_one(
+    o: &LaunchOptions,
+    plan: &HostPlan,
+    context: &RunContext<'_>,
+    kind: ProcessKind,
+    dir: &Path,
+) -> Result<Option<Running>> {
+    let node = plan.nodes.iter().find(|n| n.kind == kind).context("the dead process is one of the plan's")?;
+    // The dead node's ports still hold their places in the services (and the samples they had
+    // loaned): iceoryx2 removes them, then the new process takes their place.
+    let dead = ipc::clean_dead_nodes(&o.prefix).context("removing the dead process's iceoryx2 resources")?;
+    if !dead.failed.is_empty() {
+        bail!("iceoryx2 could not remove the dead process's resources: {}", dead.failed.join("; "));
+    }
+    let summary = dir.join(format!("{}.json", kind.name()));
+    let _ = std::fs::remove_file(&summary);
+    if tct_runtime::signals::requested() {
+        return Ok(None);
+    }
+    let args = ProcessSettings::of(node, context, summary.clone()).argv();
+    let r =
+        supervisor::start(node, args, summary, o.ready_timeout).with_context(|| format!("restarting {}", kind.name()));
+    if r.is_err() && tct_runtime::signals::requested() {
+        return Ok(None);
+    }
+    r.map(Some)
 }
 
 /// What the progress says the graph is doing in `phase`.

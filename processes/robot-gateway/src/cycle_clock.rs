@@ -7,7 +7,7 @@
 //! is exactly reproducible. Wall clock: a cycle starts every 16 ms; a command that is not back
 //! by then is a deadline miss and nothing waits for it.
 
-use crate::result::GatewayResult;
+use crate::result::{GatewayResult, MAX_OUTAGES, OUTAGE_CYCLES, Outage};
 use crate::robot::Robot;
 use std::time::{Duration, Instant};
 use tct_interfaces::msg::{Header, Metric, MotorFrame, Phase, RobotState};
@@ -34,6 +34,11 @@ pub struct CycleClock<R: Robot> {
     phase_ended: Option<Counters>,
     /// Its histograms: the motor hop, end to end, the cycle period.
     pub metrics: Metrics,
+    /// The missed cycles in a row so far (wall clock): the first one, how many, when the first
+    /// started (ns).
+    missed_run: Option<(u64, u64, u64)>,
+    outages: Vec<Outage>,
+    outages_total: u64,
 }
 
 impl<R: Robot> CycleClock<R> {
@@ -51,7 +56,26 @@ impl<R: Robot> CycleClock<R> {
             counters: Counters { phase: Phase::NONE, ..Counters::default() },
             phase_ended: None,
             metrics: Metrics::default(),
+            missed_run: None,
+            outages: Vec::new(),
+            outages_total: 0,
         }
+    }
+
+    /// Ends the missed cycles in a row under way at `now_ns`: an outage, when long enough.
+    fn end_missed_run(&mut self, now_ns: u64) {
+        let Some((first_cycle, cycles, since_ns)) = self.missed_run.take() else { return };
+        if cycles >= OUTAGE_CYCLES {
+            self.outages_total += 1;
+            if self.outages.len() < MAX_OUTAGES {
+                self.outages.push(Outage { first_cycle, cycles, ms: now_ns.saturating_sub(since_ns) as f64 / 1e6 });
+            }
+        }
+    }
+
+    /// The outages so far.
+    pub fn outages(&self) -> &[Outage] {
+        &self.outages
     }
 
     /// The robot.
@@ -90,6 +114,7 @@ impl<R: Robot> CycleClock<R> {
         self.robot.command(m.command(), c);
         c.cycles += 1;
         c.last = m.header;
+        self.end_missed_run(now_ns);
     }
 
     /// The state that starts a cycle, if one starts at `now` (`now_ns` on the message clock):
@@ -102,7 +127,10 @@ impl<R: Robot> CycleClock<R> {
             if now < self.next_tick {
                 return None;
             }
-            if self.awaiting.take().is_some() {
+            if let Some(missed) = self.awaiting.take() {
+                let since = self.last_sample_ns.unwrap_or(now_ns);
+                let run = self.missed_run.get_or_insert((missed, 0, since));
+                run.1 += 1;
                 self.counters.cycle_misses += 1;
                 self.robot.missed(&mut self.counters);
                 if R::SIMULATED {
@@ -172,7 +200,10 @@ impl<R: Robot> CycleClock<R> {
 
     /// Ends the run: the result, the counters, the histograms (with the robot's own).
     pub fn finish(mut self) -> (GatewayResult, Counters, Metrics) {
-        let result = self.robot.finish(self.finished, &mut self.counters, &mut self.metrics);
+        self.end_missed_run(tct_interfaces::msg::now_ns());
+        let mut result = self.robot.finish(self.finished, &mut self.counters, &mut self.metrics);
+        result.outages = std::mem::take(&mut self.outages);
+        result.outages_total = self.outages_total;
         (result, self.counters, self.metrics)
     }
 }

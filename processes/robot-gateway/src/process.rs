@@ -202,7 +202,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             && ck.due(next)
         {
             let (cycle, counters, robot) = clock.checkpoint()?;
-            ck.write(next, &(cycle, counters, robot))?;
+            ck.write(next, move || (cycle, counters, robot))?;
         }
         let state = clock.tick(Instant::now(), now_ns());
         let sent = state.is_some();

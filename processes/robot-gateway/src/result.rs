@@ -23,6 +23,22 @@ pub struct PhaseTimes {
     pub timed_out: Vec<bool>,
 }
 
+/// A stretch of at least [`OUTAGE_CYCLES`] consecutive cycles the pipeline did not answer in
+/// time (wall clock): a process that crashed and was restarted, or a stall.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Outage {
+    /// The first cycle not answered.
+    pub first_cycle: u64,
+    /// Cycles not answered in a row.
+    pub cycles: u64,
+    /// From the start of the first of them to the answer that ended the outage (or the end of
+    /// the run), ms.
+    pub ms: f64,
+}
+
+/// Consecutive missed cycles that make an [`Outage`] (48 ms): fewer are deadline misses only.
+pub const OUTAGE_CYCLES: u64 = 3;
+
 /// What the gateway reports at the end (its summary's `result`), read back strictly by the
 /// launcher and by `tct merge-hosts`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -54,4 +70,13 @@ pub struct GatewayResult {
     /// Hardware: why the run is degraded (the robot link was lost during it); `None`: it was not.
     #[serde(default)]
     pub degraded: Option<String>,
+    /// Wall clock: every outage, in order (at most [`MAX_OUTAGES`]; `outages_total` counts all).
+    #[serde(default)]
+    pub outages: Vec<Outage>,
+    /// Outages in all.
+    #[serde(default)]
+    pub outages_total: u64,
 }
+
+/// Outages listed in a result (the rest are counted only).
+pub const MAX_OUTAGES: usize = 1000;

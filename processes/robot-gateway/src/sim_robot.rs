@@ -43,8 +43,14 @@ pub struct SimRobot {
     start_flag: bool,
     caught_prev: Option<u32>,
     last_cmd: MotorCommand,
+    /// Cycles missed in a row (wall clock): past [`SAFETY_STOP_CYCLES`] the robot stands.
+    missed_in_row: u32,
     result: GatewayResult,
 }
+
+/// Missed cycles in a row after which the simulated robot stops, as the robot link's safety stop
+/// does after one quiet 100 ms link period (7 cycles: 112 ms).
+pub const SAFETY_STOP_CYCLES: u32 = 7;
 
 impl SimRobot {
     /// A robot that plays `episodes` in order, seeded from the experiment's `seed`; its first
@@ -62,6 +68,7 @@ impl SimRobot {
             start_flag: true,
             caught_prev: None,
             last_cmd: MotorCommand::default(),
+            missed_in_row: 0,
             result: GatewayResult { clock: clock.into(), ..GatewayResult::default() },
         };
         robot.begin_next_episode();
@@ -70,6 +77,13 @@ impl SimRobot {
 
     fn world(w: Worlds, seed: u64) -> World {
         World::new(w.kind, w.linear, w.diff, stream_seed(seed, streams::WORLD), true)
+    }
+
+    /// Moves the world by `cmd` for a cycle; the next episode begins when this one ended.
+    fn step(&mut self, cmd: MotorCommand, c: &mut Counters) {
+        if self.apply(cmd, c) {
+            self.begin_next_episode();
+        }
     }
 
     /// The result so far.
@@ -196,15 +210,16 @@ impl Robot for SimRobot {
     }
 
     fn command(&mut self, cmd: MotorCommand, c: &mut Counters) {
-        if self.apply(cmd, c) {
-            self.begin_next_episode();
-        }
+        self.missed_in_row = 0;
+        self.step(cmd, c);
     }
 
-    /// The robot keeps its last velocity for the cycle.
+    /// The robot keeps its last velocity for the cycle; after [`SAFETY_STOP_CYCLES`] missed in
+    /// a row (a crashed process, a stall) it stands until a command comes.
     fn missed(&mut self, c: &mut Counters) {
-        let cmd = self.last_cmd;
-        self.command(cmd, c);
+        self.missed_in_row = self.missed_in_row.saturating_add(1);
+        let cmd = if self.missed_in_row >= SAFETY_STOP_CYCLES { MotorCommand::default() } else { self.last_cmd };
+        self.step(cmd, c);
     }
 
     fn finish(mut self, complete: bool, _: &mut Counters, _: &mut Metrics) -> GatewayResult {

@@ -11,7 +11,8 @@
 //!
 //! # Files
 //! `DIR/cycle-<C>/<process>.ckpt`, written to a temporary file, fsynced, renamed, and the
-//! directory fsynced: a file is either absent or whole. Each file is
+//! directory fsynced: a file is either absent or whole (a test stops a write halfway with
+//! [`WRITE_PAUSE_ENV`] to kill the process in it). Each file is
 //!
 //! | bytes | field |
 //! |---|---|
@@ -36,6 +37,7 @@ use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 use tct_interfaces::msg::ProcessKind;
 
 /// The first bytes of a checkpoint file.
@@ -104,7 +106,8 @@ impl CheckpointArgs {
 pub struct Writer {
     args: CheckpointArgs,
     kind: ProcessKind,
-    busy: Option<std::thread::JoinHandle<Result<f64>>>,
+    /// The write under way: its file's size and its time, ms.
+    busy: Option<std::thread::JoinHandle<Result<(u64, f64)>>>,
     stats: CheckpointStats,
 }
 
@@ -115,9 +118,10 @@ pub struct CheckpointStats {
     pub written: u64,
     /// Size of the last one's file, bytes.
     pub bytes: u64,
-    /// Encoding the state at the cycle boundary (what the pipeline waits for), ms: the longest.
-    pub encode_ms_max: f64,
-    /// Writing the file on the writer thread (checksum, write, fsync, rename), ms: the mean.
+    /// Copying the state at the cycle boundary (what the pipeline waits for), ms: the longest.
+    pub snapshot_ms_max: f64,
+    /// Encoding and writing the file on the writer thread (encode, checksum, write, fsync,
+    /// rename), ms: the mean.
     pub write_ms_mean: f64,
     /// The same, the longest.
     pub write_ms_max: f64,
@@ -129,21 +133,25 @@ impl Writer {
         self.args.due(cycle)
     }
 
-    /// Takes `state` as this process's checkpoint of `cycle`.
-    pub fn write(&mut self, cycle: u64, state: &impl Serialize) -> Result<()> {
+    /// Takes the state `snapshot` returns (a copy of the process's state, taken now, at the
+    /// cycle boundary) as this process's checkpoint of `cycle`; encodes and writes it on the
+    /// writer thread, so the pipeline waits only for the copy (and for the previous write, when
+    /// it is still under way).
+    pub fn write<T: Serialize + Send + 'static>(&mut self, cycle: u64, snapshot: impl FnOnce() -> T) -> Result<()> {
         let Some(dir) = self.args.checkpoint_dir.clone() else { return Ok(()) };
-        let t0 = std::time::Instant::now();
-        let payload = postcard::to_allocvec(state).context("encoding the checkpoint")?;
-        let s = &mut self.stats;
-        s.encode_ms_max = s.encode_ms_max.max(t0.elapsed().as_secs_f64() * 1e3);
-        s.bytes = (HEADER_LEN + payload.len()) as u64;
         self.wait()?;
+        let t0 = std::time::Instant::now();
+        let state = snapshot();
+        let s = &mut self.stats;
+        s.snapshot_ms_max = s.snapshot_ms_max.max(t0.elapsed().as_secs_f64() * 1e3);
         let (path, kind, key) = (file(&dir, cycle, self.kind), self.kind, self.args.checkpoint_key.clone());
         let thread = std::thread::Builder::new()
             .name("checkpoint".into())
             .spawn(move || {
                 let t0 = std::time::Instant::now();
-                write_file(&path, kind, cycle, &key, &payload).map(|()| t0.elapsed().as_secs_f64() * 1e3)
+                let payload = postcard::to_allocvec(&state).context("encoding the checkpoint")?;
+                write_file(&path, kind, cycle, &key, &payload)?;
+                Ok(((HEADER_LEN + payload.len()) as u64, t0.elapsed().as_secs_f64() * 1e3))
             })
             .context("starting the checkpoint writer")?;
         self.busy = Some(thread);
@@ -153,8 +161,9 @@ impl Writer {
     /// Waits for the write under way.
     fn wait(&mut self) -> Result<()> {
         let Some(t) = self.busy.take() else { return Ok(()) };
-        let ms = t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))??;
+        let (bytes, ms) = t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))??;
         let s = &mut self.stats;
+        s.bytes = bytes;
         s.write_ms_mean = (s.write_ms_mean * s.written as f64 + ms) / (s.written + 1) as f64;
         s.write_ms_max = s.write_ms_max.max(ms);
         s.written += 1;
@@ -238,19 +247,64 @@ pub fn decode<'a>(bytes: &'a [u8], kind: ProcessKind, cycle: u64, key: &str) -> 
 
 /// Writes a checkpoint file atomically: a temporary file beside it, fsync, rename, fsync of the
 /// directory. A crash at any point leaves either no file or the whole file.
+///
+/// A test hook: with [`WRITE_PAUSE_ENV`] (`TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS`) set to `N > 0`,
+/// the write stops for `N` ms halfway through the temporary file (its first half written and
+/// flushed), so a test can kill the process in the middle of a write. The variable is read at
+/// each write; unset (or 0), nothing changes.
 pub fn write_file(path: &Path, kind: ProcessKind, cycle: u64, key: &str, payload: &[u8]) -> Result<()> {
+    write_file_paused(path, kind, cycle, key, payload, write_pause()?)
+}
+
+/// The environment variable of [`write_file`]'s test hook: a pause of this many ms halfway
+/// through every checkpoint write.
+pub const WRITE_PAUSE_ENV: &str = "TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS";
+
+/// The pause [`WRITE_PAUSE_ENV`] asks for (`None`: unset or 0).
+fn write_pause() -> Result<Option<Duration>> {
+    let Ok(v) = std::env::var(WRITE_PAUSE_ENV) else { return Ok(None) };
+    let ms: u64 =
+        v.trim().parse().with_context(|| format!("{WRITE_PAUSE_ENV} must be a whole number of ms, not {v:?}"))?;
+    Ok((ms > 0).then(|| Duration::from_millis(ms)))
+}
+
+/// [`write_file`], stopping for `pause` (when given) after the first half of the temporary file
+/// is written and flushed.
+pub fn write_file_paused(
+    path: &Path,
+    kind: ProcessKind,
+    cycle: u64,
+    key: &str,
+    payload: &[u8],
+    pause: Option<Duration>,
+) -> Result<()> {
     let dir = path.parent().context("a checkpoint file has a directory")?;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", kind.name(), std::process::id()));
+    let tmp = temp_file(dir, kind);
     let bytes = encode(kind, cycle, key, payload);
     let write = || -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
+        match pause {
+            Some(pause) => {
+                let (first, rest) = bytes.split_at(bytes.len() / 2);
+                f.write_all(first)?;
+                f.sync_data()?;
+                std::thread::sleep(pause);
+                f.write_all(rest)?;
+            }
+            None => f.write_all(&bytes)?,
+        }
         f.sync_all()?;
         std::fs::rename(&tmp, path)?;
         std::fs::File::open(dir)?.sync_all()
     };
     write().with_context(|| format!("writing checkpoint {}", path.display()))
+}
+
+/// The temporary file this process writes `kind`'s checkpoint file to in `dir` before renaming it
+/// (`.<process>.tmp-<pid>`).
+fn temp_file(dir: &Path, kind: ProcessKind) -> PathBuf {
+    dir.join(format!(".{}.tmp-{}", kind.name(), std::process::id()))
 }
 
 /// The payload of `kind`'s checkpoint file of `cycle` at `path`, verified.
@@ -339,6 +393,34 @@ mod tests {
         let mut v2 = good.clone();
         v2[8] = 2;
         assert!(err(&v2, K, 101, "run").contains("version 2"));
+    }
+
+    #[test]
+    fn a_paused_write_shows_only_a_half_written_temporary_file_until_it_ends_whole() {
+        let dir = std::env::temp_dir().join(format!("tct-ckpt-pause-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (path, payload) = (file(&dir, 101, K), vec![7u8; 1000]);
+        let whole = encode(K, 101, "run", &payload).len() as u64;
+        let writer = {
+            let (path, payload) = (path.clone(), payload.clone());
+            std::thread::spawn(move || {
+                write_file_paused(&path, K, 101, "run", &payload, Some(Duration::from_millis(1000)))
+            })
+        };
+        let tmp = temp_file(&cycle_dir(&dir, 101), K);
+        let start = std::time::Instant::now();
+        while !std::fs::metadata(&tmp).is_ok_and(|m| m.len() > 0) {
+            assert!(start.elapsed() < Duration::from_secs(10), "no half-written {}", tmp.display());
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        // In the pause: half of the file in the temporary one, no checkpoint file yet.
+        assert_eq!(std::fs::metadata(&tmp).expect("the temporary file").len(), whole / 2);
+        assert!(!path.exists(), "{} exists before the write ended", path.display());
+        assert_eq!(latest_complete(&dir, &[K], "run").0, None);
+        writer.join().expect("the writer").expect("the paused write");
+        assert!(!tmp.exists(), "{} left behind", tmp.display());
+        assert_eq!(read_file(&path, K, 101, "run").expect("the checkpoint reads back"), payload);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -58,7 +58,7 @@ impl IdleGuard {
 /// What a one-input, one-output stage computes, one output per input, in order, and where it
 /// sits in the graph. The stage itself is its state: it is what the stage's checkpoint holds
 /// (beside the counters), restored whole.
-pub trait Stage: serde::Serialize + serde::de::DeserializeOwned {
+pub trait Stage: Clone + Send + serde::Serialize + serde::de::DeserializeOwned + 'static {
     /// The process it is.
     const KIND: ProcessKind;
     /// The service it takes its input from.
@@ -139,7 +139,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
             metrics.record_span(hop, msg.header().sent_ns, t0);
             // (A checkpoint's write is not the cycle's processing time.)
             let t0 = if ck.due(msg.header().cycle) {
-                ck.write(msg.header().cycle, &(&c, &stage))?;
+                ck.write(msg.header().cycle, || (c, stage.clone()))?;
                 now_ns()
             } else {
                 t0
@@ -185,7 +185,7 @@ mod tests {
     use tct_interfaces::services;
 
     /// A dopamine stage that claims to publish the motor commands.
-    #[derive(serde::Serialize, serde::Deserialize)]
+    #[derive(Clone, serde::Serialize, serde::Deserialize)]
     struct Miswired;
 
     impl Stage for Miswired {

@@ -13,7 +13,7 @@ use tct_interfaces::{CycleSpikes, stream_seed, streams};
 
 /// The brain being trained, the frozen copies the evaluations run on, and what the training
 /// records.
-#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Brains {
     seed: u64,
     main: Brain,

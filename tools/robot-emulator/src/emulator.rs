@@ -134,6 +134,8 @@ impl Body {
 pub struct Event {
     /// ms since the emulator started.
     pub t_ms: f64,
+    /// ms since the Unix epoch (to line events up with other programs' clocks).
+    pub unix_ms: f64,
     /// What.
     pub what: String,
 }
@@ -163,13 +165,18 @@ pub struct State {
     pub events: Vec<Event>,
     /// Whether the last command was Stop.
     pub host_stopped: bool,
+    /// Whether the host stopped a moving robot and has not driven it since.
+    pub stopped_by_host: bool,
     start: Instant,
 }
 
 impl State {
     fn event(&mut self, what: String) {
         let t_ms = self.start.elapsed().as_secs_f64() * 1000.0;
-        self.events.push(Event { t_ms, what });
+        let unix_ms = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64() * 1000.0);
+        self.events.push(Event { t_ms, unix_ms, what });
     }
 }
 
@@ -207,6 +214,7 @@ impl Emulator {
             connections: 0,
             events: Vec::new(),
             host_stopped: true,
+            stopped_by_host: false,
             start: now,
         }));
         let stop = Arc::new(AtomicBool::new(false));
@@ -384,6 +392,10 @@ impl Emulator {
         };
         if c.mode == Mode::Stop && !s.host_stopped {
             s.event("motors stopped: host".into());
+            s.stopped_by_host = true;
+        } else if c.mode != Mode::Stop && s.stopped_by_host {
+            s.event("motors driven again: host".into());
+            s.stopped_by_host = false;
         }
         s.host_stopped = c.mode == Mode::Stop;
         s.body.wheels_cm_s = wheels;

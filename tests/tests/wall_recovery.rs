@@ -1,0 +1,166 @@
+//! Surviving crashes on the wall clock (issue 14): a process killed with SIGKILL restarts alone
+//! into the running graph while the gateway holds the robot stopped, and the run goes on. With
+//! the robot emulator over real TCP, and with the simulated robot. Every test has its own
+//! iceoryx2 prefix and its own port. Timings are printed, never asserted (the recovery times
+//! are `launch/recovery_bench.sh`'s to measure).
+
+use nix::sys::signal::Signal;
+use serde_json::Value;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use tct_tests::{
+    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, wait_with_timeout,
+};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+/// ms since the Unix epoch.
+fn unix_ms() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).expect("clock").as_secs_f64() * 1e3
+}
+
+/// The emulator's logged events `(unix_ms, what)`.
+fn events(log: &Path) -> Vec<(f64, String)> {
+    std::fs::read_to_string(log)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .map(|e| (e["unix_ms"].as_f64().expect("unix_ms"), e["what"].as_str().expect("what").to_string()))
+        .collect()
+}
+
+/// The only pid of `name` under prefix `p`, waiting up to 10 s for it to be a different one
+/// than `not` (a restarted process).
+fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
+    let start = Instant::now();
+    loop {
+        let pids = process_pids(name, p);
+        if pids.len() == 1 && Some(pids[0]) != not {
+            return pids[0];
+        }
+        assert!(start.elapsed() < Duration::from_secs(10), "{name}: {pids:?} (not {not:?})");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn restarts(r: &Value) -> &Vec<Value> {
+    r["recovery"]["restarts"].as_array().expect("restarts")
+}
+
+/// The brain killed during a hardware run: the robot link stops the robot within its quiet
+/// period, the brain restarts alone (the gateway and its connection to the robot stay), the
+/// robot is driven again, and the run ends as finished with the outage in its report.
+#[test]
+fn a_killed_brain_restarts_alone_and_the_robot_is_driven_again() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wallhw");
+    let log = dir.path().join("emu.jsonl");
+    let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
+    let report = dir.path().join("r.json");
+    let launcher = spawn_tct(&[
+        "launch",
+        "--no-bridge",
+        "--gateway",
+        "hardware",
+        "--robot",
+        &emu.addr,
+        "--clock",
+        "wall",
+        "--duration-s",
+        "10",
+        "--prefix",
+        &p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ]);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(2000));
+    let gateway = pid_of("robot-gateway", &p, None);
+    let brain = pid_of("tct-brain", &p, None);
+    let stops = emu.count("motors stopped: host");
+    let killed = unix_ms();
+    signal(brain, Signal::SIGKILL);
+    emu.wait_for_nth("motors stopped: host", stops + 1, Duration::from_secs(5));
+    emu.wait_for("motors driven again: host", Duration::from_secs(15));
+    let again = pid_of("tct-brain", &p, Some(brain));
+    assert_eq!(pid_of("robot-gateway", &p, None), gateway, "the gateway was not restarted");
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "finished", "{r}");
+    let rs = restarts(&r);
+    assert_eq!(rs.len(), 1, "{rs:?}");
+    assert_eq!(rs[0]["process"], "tct-brain");
+    assert_eq!(rs[0]["restarted"], "process");
+    assert_eq!(rs[0]["status"], "killed by SIGKILL");
+    // The gateway saw the outage: cycles in a row with no command, at least the restart delay
+    // long (200 ms: 12 cycles).
+    let outages = r["recovery"]["outages"].as_array().expect("outages");
+    assert!(outages.iter().any(|o| o["cycles"].as_u64().is_some_and(|c| c >= 12)), "{outages:?}");
+    assert!(r["link"]["safety_stops"].as_u64().is_some_and(|n| n >= 1), "{r}");
+    assert!(r["link"]["connects"].as_u64() == Some(1), "{r}");
+    let ev = events(&log);
+    let at = |what: &str| ev.iter().find(|(t, w)| *t >= killed && w == what).map(|(t, _)| t - killed);
+    eprintln!(
+        "brain {brain} killed; stop reached the robot after {:?} ms, driven again after {:?} ms (new brain {again}); \
+         launcher's recovery {} ms; outages {outages:?}",
+        at("motors stopped: host"),
+        at("motors driven again: host"),
+        rs[0]["recovery_ms"]
+    );
+    emu.wait_for("host disconnected", Duration::from_secs(5));
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+/// Each stage but the gateway killed in turn during a wall-clock training with the simulated
+/// robot: each restarts alone (the brain from its own checkpoint), the gateway runs throughout,
+/// and the training ends as finished after its whole simulated time.
+#[test]
+fn each_stage_but_the_gateway_killed_on_the_wall_clock_restarts_alone() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wallsim");
+    let report = dir.path().join("r.json");
+    let launcher = spawn_tct(&[
+        "launch",
+        "--no-bridge",
+        "--clock",
+        "wall",
+        "--train-s",
+        "18",
+        "--checkpoint-every-s",
+        "1",
+        "--max-restarts",
+        "1",
+        "--prefix",
+        &p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ]);
+    let gateway = pid_of("robot-gateway", &p, None);
+    let order = ["tct-brain", "sensor-ingest", "dopamine", "motor-command"];
+    for name in order {
+        // Every process restarted so far runs and the pipeline has passed a checkpoint since.
+        std::thread::sleep(Duration::from_millis(2500));
+        let pid = pid_of(name, &p, None);
+        signal(pid, Signal::SIGKILL);
+        pid_of(name, &p, Some(pid));
+    }
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert!(!process_pids("robot-gateway", &p).contains(&gateway), "the gateway still runs after the run");
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "finished", "{r}");
+    assert_eq!(r["train_sim_s"].as_f64(), Some(18.0), "{r}");
+    let rs = restarts(&r);
+    let names: Vec<&str> = rs.iter().map(|e| e["process"].as_str().expect("process")).collect();
+    assert_eq!(names, order, "{rs:?}");
+    assert!(rs.iter().all(|e| e["restarted"] == "process"), "{rs:?}");
+    // The brain came back from its own checkpoint, not from the start.
+    assert!(rs[0]["restored_cycle"].as_u64().is_some_and(|c| c > 1), "{rs:?}");
+    assert!(r["recovery"]["outages_total"].as_u64().is_some_and(|n| n >= 4), "{r}");
+    eprintln!("recoveries (ms): {:?}", rs.iter().map(|e| e["recovery_ms"].clone()).collect::<Vec<_>>());
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
