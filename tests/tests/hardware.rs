@@ -13,7 +13,11 @@ use tct_tests::{
 const LIMIT: Duration = Duration::from_secs(120);
 
 fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) -> Child {
-    spawn_tct(&[
+    hardware_run_with(p, addr, seconds, report, &[])
+}
+
+fn hardware_run_with(p: &str, addr: &str, seconds: &str, report: &std::path::Path, extra: &[&str]) -> Child {
+    let mut args = vec![
         "launch",
         "--no-bridge",
         "--gateway",
@@ -29,7 +33,9 @@ fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) ->
         "-q",
         "--report",
         report.to_str().expect("utf8"),
-    ])
+    ];
+    args.extend(extra);
+    spawn_tct(&args)
 }
 
 fn link(r: &Value) -> &Value {
@@ -100,7 +106,8 @@ fn the_robot_stops_when_the_pipeline_is_killed() {
     let p = prefix("dead");
     let emu = Emu::start("127.0.0.1:0", &[]);
     let report = dir.path().join("r.json");
-    let launcher = hardware_run(&p, &emu.addr, "60", &report);
+    // No restarts: the gateway's death ends the run (wall_recovery.rs restarts it).
+    let launcher = hardware_run_with(&p, &emu.addr, "60", &report, &["--restart", "never"]);
     emu.wait_for("host connected", Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(1000));
     // Kill the whole graph without warning, the gateway first.

@@ -43,6 +43,29 @@ fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
     }
 }
 
+/// A 10 s hardware run driving the emulator at `addr`, a checkpoint every simulated second.
+fn hardware_run(p: &str, addr: &str, report: &Path) -> std::process::Child {
+    spawn_tct(&[
+        "launch",
+        "--no-bridge",
+        "--gateway",
+        "hardware",
+        "--robot",
+        addr,
+        "--clock",
+        "wall",
+        "--duration-s",
+        "10",
+        "--checkpoint-every-s",
+        "1",
+        "--prefix",
+        p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ])
+}
+
 fn restarts(r: &Value) -> &Vec<Value> {
     r["recovery"]["restarts"].as_array().expect("restarts")
 }
@@ -57,23 +80,7 @@ fn a_killed_brain_restarts_alone_and_the_robot_is_driven_again() {
     let log = dir.path().join("emu.jsonl");
     let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
     let report = dir.path().join("r.json");
-    let launcher = spawn_tct(&[
-        "launch",
-        "--no-bridge",
-        "--gateway",
-        "hardware",
-        "--robot",
-        &emu.addr,
-        "--clock",
-        "wall",
-        "--duration-s",
-        "10",
-        "--prefix",
-        &p,
-        "-q",
-        "--report",
-        report.to_str().expect("utf8"),
-    ]);
+    let launcher = hardware_run(&p, &emu.addr, &report);
     emu.wait_for("host connected", Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(2000));
     let gateway = pid_of("robot-gateway", &p, None);
@@ -114,11 +121,47 @@ fn a_killed_brain_restarts_alone_and_the_robot_is_driven_again() {
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
 }
 
-/// Each stage but the gateway killed in turn during a wall-clock training with the simulated
-/// robot: each restarts alone (the brain from its own checkpoint), the gateway runs throughout,
-/// and the training ends as finished after its whole simulated time.
+/// The gateway killed during a hardware run: the robot stops (its connection is gone), the
+/// gateway restarts alone from its checkpoint, connects again and drives the robot, and the run
+/// keeps its length: the cycle numbers went on as if the clock had not stopped.
 #[test]
-fn each_stage_but_the_gateway_killed_on_the_wall_clock_restarts_alone() {
+fn a_killed_gateway_reconnects_and_the_run_keeps_its_length() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wallgw");
+    let log = dir.path().join("emu.jsonl");
+    let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
+    let report = dir.path().join("r.json");
+    let launcher = hardware_run(&p, &emu.addr, &report);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(3000));
+    let brain = pid_of("tct-brain", &p, None);
+    let gateway = pid_of("robot-gateway", &p, None);
+    signal(gateway, Signal::SIGKILL);
+    emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
+    emu.wait_for_nth("host connected", 2, Duration::from_secs(15));
+    emu.wait_for("motors driven again: host", Duration::from_secs(15));
+    assert_ne!(pid_of("robot-gateway", &p, Some(gateway)), gateway);
+    assert_eq!(pid_of("tct-brain", &p, None), brain, "the brain was not restarted");
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "finished", "{r}");
+    let rs = restarts(&r);
+    assert_eq!(rs.len(), 1, "{rs:?}");
+    assert_eq!(rs[0]["process"], "robot-gateway");
+    assert!(rs[0]["restored_cycle"].as_u64().is_some_and(|c| c > 1), "{rs:?}");
+    // 10 s of 16 ms cycles, counted across the restart.
+    assert_eq!(r["run_cycles"].as_u64(), Some(625), "{r}");
+    eprintln!("gateway restarted in {} ms", rs[0]["recovery_ms"]);
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+/// Each of the five stages killed in turn during a wall-clock training with the simulated
+/// robot: each restarts alone (from its own checkpoint), the others run on, and the training
+/// ends as finished after its whole simulated time.
+#[test]
+fn each_stage_killed_on_the_wall_clock_restarts_alone() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("wallsim");
     let report = dir.path().join("r.json");
@@ -128,7 +171,7 @@ fn each_stage_but_the_gateway_killed_on_the_wall_clock_restarts_alone() {
         "--clock",
         "wall",
         "--train-s",
-        "18",
+        "20",
         "--checkpoint-every-s",
         "1",
         "--max-restarts",
@@ -139,8 +182,8 @@ fn each_stage_but_the_gateway_killed_on_the_wall_clock_restarts_alone() {
         "--report",
         report.to_str().expect("utf8"),
     ]);
-    let gateway = pid_of("robot-gateway", &p, None);
-    let order = ["tct-brain", "sensor-ingest", "dopamine", "motor-command"];
+    // The gateway first, so that the restarted one counts the four outages after it.
+    let order = ["robot-gateway", "tct-brain", "sensor-ingest", "dopamine", "motor-command"];
     for name in order {
         // Every process restarted so far runs and the pipeline has passed a checkpoint since.
         std::thread::sleep(Duration::from_millis(2500));
@@ -150,16 +193,16 @@ fn each_stage_but_the_gateway_killed_on_the_wall_clock_restarts_alone() {
     }
     let out = wait_with_timeout(launcher, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    assert!(!process_pids("robot-gateway", &p).contains(&gateway), "the gateway still runs after the run");
     let r = read_json(&report);
     assert_eq!(r["outcome"], "finished", "{r}");
-    assert_eq!(r["train_sim_s"].as_f64(), Some(18.0), "{r}");
+    // The gateway came back from its checkpoint: the world went on from there.
+    assert_eq!(r["train_sim_s"].as_f64(), Some(20.0), "{r}");
     let rs = restarts(&r);
     let names: Vec<&str> = rs.iter().map(|e| e["process"].as_str().expect("process")).collect();
     assert_eq!(names, order, "{rs:?}");
     assert!(rs.iter().all(|e| e["restarted"] == "process"), "{rs:?}");
-    // The brain came back from its own checkpoint, not from the start.
-    assert!(rs[0]["restored_cycle"].as_u64().is_some_and(|c| c > 1), "{rs:?}");
+    // Each came back from its own checkpoint, not from the start.
+    assert!(rs.iter().all(|e| e["restored_cycle"].as_u64().is_some_and(|c| c > 1)), "{rs:?}");
     assert!(r["recovery"]["outages_total"].as_u64().is_some_and(|n| n >= 4), "{r}");
     eprintln!("recoveries (ms): {:?}", rs.iter().map(|e| e["recovery_ms"].clone()).collect::<Vec<_>>());
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));

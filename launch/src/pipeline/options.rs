@@ -54,6 +54,9 @@ pub enum RestartPolicy {
     /// process restarts alone from its own latest checkpoint (never the gateway); up to
     /// --max-restarts times per process.
     OnFailure,
+    /// The same as on-failure (for graph files written for other supervisors): a pipeline
+    /// process's only clean exit is the end of the run, so every exit before it is a failure.
+    Always,
 }
 
 /// How a run survives a crash: checkpoints, restarts, and a chaos test that kills.

@@ -13,8 +13,8 @@
 //! restarts alone from its own latest checkpoint into the running graph (its dead node's
 //! iceoryx2 resources removed first); the gateway meanwhile counts the missed cycles and holds
 //! the robot stopped (the link's safety stop, the simulated robot's own), and the run goes on
-//! once the new process answers. The gateway itself is not restarted: it owns the robot and the
-//! cycle clock, and its death ends the run (the robot's watchdog stops the robot).
+//! once the new process answers. A dead gateway leaves the robot to its watchdog; the new one
+//! connects again and goes on with the cycle numbers the clock would have reached.
 
 use super::graph::{CheckedGraph, HostPlan};
 use super::options::{LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
@@ -71,7 +71,7 @@ pub enum Mode {
     /// Lockstep: the whole graph, from its latest complete checkpoint.
     Whole,
     /// Wall clock: the dead process alone, from its own latest checkpoint, into the running
-    /// graph (never the gateway).
+    /// graph.
     Alone,
 }
 
@@ -177,11 +177,7 @@ impl Recoverer {
             None
         };
         let mode = if o.clock == Clock::Lockstep { Mode::Whole } else { Mode::Alone };
-        // On the wall clock the gateway writes none: it is never restarted.
-        let kinds: Vec<ProcessKind> = ProcessKind::PIPELINE
-            .into_iter()
-            .filter(|&k| mode == Mode::Whole || k != ProcessKind::RobotGateway)
-            .collect();
+        let kinds = ProcessKind::PIPELINE.to_vec();
         let every_cycles = (r.checkpoint_every_s / CYCLE_S).round() as u64;
         let checkpointing = no_restarts.is_none() && every_cycles > 0;
         if r.resume && (!checkpointing || mode == Mode::Alone) {
@@ -246,13 +242,8 @@ impl Recoverer {
     /// (`None`: it never does).
     fn budget(&self, kind: ProcessKind) -> Option<(u32, u32)> {
         let (policy, max) = self.policy.get(&kind).copied()?;
-        (self.no_restarts.is_none() && policy == RestartPolicy::OnFailure && !self.gateway_on_the_wall_clock(kind))
+        (self.no_restarts.is_none() && policy != RestartPolicy::Never)
             .then(|| (self.restarts.get(&kind).copied().unwrap_or(0), max))
-    }
-
-    /// A wall-clock run never restarts its gateway.
-    fn gateway_on_the_wall_clock(&self, kind: ProcessKind) -> bool {
-        self.mode == Mode::Alone && kind == ProcessKind::RobotGateway
     }
 
     /// Whether the death of `kind` (a pipeline process, or the bridge, whose restart the graph's
@@ -262,14 +253,8 @@ impl Recoverer {
     }
 
     /// Why the death of `kind` does not restart it although restarts are on: its budget is
-    /// spent, or it is the gateway of a wall-clock run.
+    /// spent.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
-        if self.no_restarts.is_none() && self.gateway_on_the_wall_clock(kind) {
-            return Some(
-                "a wall-clock run does not restart the gateway: it owns the robot and the cycle clock (the robot's watchdog stops the robot)"
-                    .into(),
-            );
-        }
         let (n, max) = self.budget(kind).filter(|(n, max)| n >= max)?;
         Some(format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }
@@ -309,6 +294,9 @@ impl Recoverer {
         let from = restored.map_or("the start of the run".to_string(), |c| format!("the checkpoint of cycle {c}"));
         let what = match self.mode {
             Mode::Whole => "the graph".to_string(),
+            Mode::Alone if kind == ProcessKind::RobotGateway => {
+                "robot-gateway alone (the others run on, the robot stopped by its watchdog)".to_string()
+            }
             Mode::Alone => format!("{} alone (the others run on, the robot held stopped)", kind.name()),
         };
         progress.interrupt(&format!(
@@ -395,7 +383,7 @@ impl Recoverer {
                 checkpoint::prune(&ck.dir, kinds, KEEP);
             }
         }
-        let (newest, mode, kinds) = (self.newest, self.mode, &self.kinds);
+        let (newest, mode) = (self.newest, self.mode);
         let window_ms = self.period.map_or(400, |p| (p.as_millis() as u64 * 3 / 2).max(1));
         let Some(chaos) = &mut self.chaos else { return };
         if !undisturbed || chaos.left == 0 {
@@ -414,9 +402,6 @@ impl Recoverer {
         if running.len() < ProcessKind::PIPELINE.len() {
             return;
         }
-        // (The wall clock's gateway is never restarted, so never a victim.)
-        let running: Vec<usize> =
-            running.into_iter().filter(|&i| mode == Mode::Whole || kinds.contains(&procs[i].kind)).collect();
         let victim = &procs[running[(chaos.next_u64() % running.len() as u64) as usize]];
         chaos.left -= 1;
         chaos.next = None;

@@ -178,6 +178,19 @@ impl<R: Robot> CycleClock<R> {
         (!self.wall && self.awaiting.is_none() && !self.stopping).then_some(self.cycle + 1)
     }
 
+    /// The cycle a wall-clock checkpoint of the gateway would be taken before: the next one, when
+    /// its tick is due at `now` (`None` in lockstep, before the tick, and once stopping). The
+    /// cycle in flight, if any, is lost to a restart from it, as it is to the restart anyway.
+    pub fn wall_boundary(&self, now: Instant) -> Option<u64> {
+        (self.wall && !self.stopping && now >= self.next_tick).then_some(self.cycle + 1)
+    }
+
+    /// Wall clock, after a restore: the cycles that would have started since the checkpoint are
+    /// skipped, so that the cycle numbers go on as if the clock had not stopped.
+    pub fn skip(&mut self, cycles: u64) {
+        self.cycle += cycles;
+    }
+
     /// What a checkpoint of the clock holds, beside the robot's state: the cycle last done and
     /// the counters.
     pub fn checkpoint(&self) -> anyhow::Result<(u64, Counters, Vec<u8>)> {

@@ -59,8 +59,36 @@ impl HardwareRobot {
     }
 }
 
+/// What a checkpoint of the hardware robot holds: the result so far and what the next cycles
+/// need (not the link: the restarted gateway connects again and counts its link anew).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct HardwareState {
+    /// How long the run had gone, s.
+    ran_s: Option<f64>,
+    was_at_target: bool,
+    stale_cycles: u64,
+    result: GatewayResult,
+}
+
 impl Robot for HardwareRobot {
     const SIMULATED: bool = false;
+
+    fn state(&self) -> anyhow::Result<Vec<u8>> {
+        let s = HardwareState {
+            ran_s: self.start.map(|t| t.elapsed().as_secs_f64()),
+            was_at_target: self.was_at_target,
+            stale_cycles: self.stale_cycles,
+            result: self.result.clone(),
+        };
+        Ok(postcard::to_allocvec(&s)?)
+    }
+
+    fn restore(&mut self, state: &[u8]) -> anyhow::Result<()> {
+        let s: HardwareState = postcard::from_bytes(state)?;
+        self.start = s.ran_s.and_then(|r| Instant::now().checked_sub(std::time::Duration::from_secs_f64(r)));
+        (self.was_at_target, self.stale_cycles, self.result) = (s.was_at_target, s.stale_cycles, s.result);
+        Ok(())
+    }
 
     fn next_state(&mut self, header: Header, c: &mut Counters) -> RobotState {
         let start = *self.start.get_or_insert_with(Instant::now);
@@ -96,6 +124,7 @@ impl Robot for HardwareRobot {
         }
         self.result.run_cycles = k + 1;
         c.sim_s += CYCLE_S;
+        c.phase_sim_s += CYCLE_S;
         s
     }
 

@@ -185,9 +185,16 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
     let mut clock = CycleClock::new(robot, common.clock, Instant::now());
     let mut ck = common.checkpoint.writer(kind);
-    if let Some((cycle, state)) = common.checkpoint.restore::<(u64, Counters, Vec<u8>)>(kind)? {
-        anyhow::ensure!(state.0 + 1 == cycle, "checkpoint of cycle {cycle} holds the gateway after cycle {}", state.0);
-        clock.restore(state)?;
+    // The clock, the counters, the robot, and when it was taken (ns on the message clock).
+    if let Some((cycle, (done, counters, robot, at_ns))) =
+        common.checkpoint.restore::<(u64, Counters, Vec<u8>, u64)>(kind)?
+    {
+        anyhow::ensure!(done + 1 == cycle, "checkpoint of cycle {cycle} holds the gateway after cycle {done}");
+        clock.restore((done, counters, robot))?;
+        if common.clock == Clock::Wall {
+            // A wall-clock restart: the robot's time went on without the gateway.
+            clock.skip(now_ns().saturating_sub(at_ns) / tct_runtime::stage::CYCLE_NS);
+        }
     }
     let ended = event_loop(common).run(&ipc, &[&rx.listener], || {
         let mut got_input = false;
@@ -198,11 +205,12 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         if clock.finished() {
             return Ok(Flow::Stop);
         }
-        if let Some(next) = clock.boundary()
+        if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
             && ck.due(next)
         {
             let (cycle, counters, robot) = clock.checkpoint()?;
-            ck.write(next, move || (cycle, counters, robot))?;
+            let at_ns = now_ns();
+            ck.write(next, move || (cycle, counters, robot, at_ns))?;
         }
         let state = clock.tick(Instant::now(), now_ns());
         let sent = state.is_some();

@@ -35,7 +35,7 @@ pub trait Robot {
     /// gives the gateway's result; a robot with histograms of its own adds them to `metrics`.
     fn finish(self, complete: bool, c: &mut Counters, metrics: &mut Metrics) -> GatewayResult;
 
-    /// Its whole state, for a checkpoint of a lockstep run (`tct_runtime::checkpoint`).
+    /// Its whole state, for a checkpoint (`tct_runtime::checkpoint`).
     fn state(&self) -> anyhow::Result<Vec<u8>> {
         anyhow::bail!("this robot cannot be checkpointed: only the simulated world can")
     }

@@ -165,7 +165,7 @@ pub struct State {
     pub events: Vec<Event>,
     /// Whether the last command was Stop.
     pub host_stopped: bool,
-    /// Whether the host stopped a moving robot and has not driven it since.
+    /// Whether the host stopped the robot (or went away) and has not driven it since.
     pub stopped_by_host: bool,
     start: Instant,
 }
@@ -314,6 +314,7 @@ impl Emulator {
                     // Safety: no host, no motion.
                     s.burst_until = None;
                     s.host_stopped = true;
+                    s.stopped_by_host = s.commands > 0;
                     s.event("host disconnected: motors stopped".into());
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::thread::sleep(Duration::from_millis(5)),
