@@ -206,3 +206,50 @@ fn the_gateways_host_may_wait_for_the_other_longer_than_the_stall_limit() {
     assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
     assert!(!stderr(&robot_out).contains("stalled"), "{}", stderr(&robot_out));
 }
+
+/// A wall-clock run across the two hosts: the brain killed on the PC restarts there alone (its
+/// launcher's), the robot's half runs on and counts the outage, and both halves finish.
+#[test]
+fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_finish() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = |n: &str| dir.path().join(n).display().to_string();
+    let hosts = TwoHosts::new("w");
+    let (pa, pb) = (prefix("twa"), prefix("twb"));
+    let (ra, rb) = (path("robot.json"), path("pc.json"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let g = graph();
+    let wall = ["--clock", "wall", "--train-s", "12", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
+    pc_args.extend(wall);
+    pc_args.extend(["--report", rb.as_str()]);
+    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let mut robot_args = half(&g, "robot", &pa, &endpoint);
+    robot_args.extend(wall);
+    robot_args.extend(["--report", ra.as_str()]);
+    let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
+    let brain = process_pids("tct-brain", &pb);
+    assert_eq!(brain.len(), 1, "{brain:?}");
+    signal(brain[0], Signal::SIGKILL);
+    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let pc_out = tct_tests::wait_with_timeout(pc, LIMIT);
+    assert_eq!(code(pc_out.status), 0, "pc: {}", stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "robot: {}", stderr(&robot_out));
+    let (ra, rb) = (read_json(std::path::Path::new(&ra)), read_json(std::path::Path::new(&rb)));
+    let restarts = rb["recovery"]["restarts"].as_array().expect("restarts");
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    assert_eq!(restarts[0]["process"], "tct-brain");
+    assert_eq!(restarts[0]["restarted"], "process");
+    assert!(restarts[0]["restored_cycle"].as_u64().is_some_and(|c| c > 1), "{restarts:?}");
+    assert_eq!(ra["recovery"]["restarts"].as_array().map(Vec::len), Some(0), "{ra}");
+    // The robot's gateway saw the cycles nobody answered.
+    assert!(ra["recovery"]["outages_total"].as_u64().is_some_and(|n| n >= 1), "{}", ra["recovery"]);
+    eprintln!(
+        "brain restarted on the pc in {} ms; robot outages {}",
+        restarts[0]["recovery_ms"], ra["recovery"]["outages"]
+    );
+    for p in [&pa, &pb] {
+        assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
+        assert!(shm_files(p).is_empty(), "{:?}", shm_files(p));
+    }
+}

@@ -14,7 +14,9 @@
 //! iceoryx2 resources removed first); the gateway meanwhile counts the missed cycles and holds
 //! the robot stopped (the link's safety stop, the simulated robot's own), and the run goes on
 //! once the new process answers. A dead gateway leaves the robot to its watchdog; the new one
-//! connects again and goes on with the cycle numbers the clock would have reached.
+//! connects again and goes on with the cycle numbers the clock would have reached. In a graph
+//! across hosts each host's launcher restarts its own processes so (a lockstep graph across
+//! hosts does not restart: its rollback would have to span the hosts).
 
 use super::graph::{CheckedGraph, HostPlan};
 use super::options::{LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
@@ -171,13 +173,15 @@ impl Recoverer {
             .all(|n| n.decl.restart.unwrap_or(r.restart) == RestartPolicy::Never);
         let no_restarts = if every_process_never {
             Some("--restart never".to_string())
-        } else if !whole_graph_here {
-            Some("restarts are for a graph on one host".into())
+        } else if !whole_graph_here && o.clock == Clock::Lockstep {
+            Some("lockstep restarts are for a graph on one host (its rollback would span the hosts)".into())
         } else {
             None
         };
         let mode = if o.clock == Clock::Lockstep { Mode::Whole } else { Mode::Alone };
-        let kinds = ProcessKind::PIPELINE.to_vec();
+        // The pipeline's processes on this host (on the wall clock a graph across hosts restarts
+        // each host's own).
+        let kinds: Vec<ProcessKind> = ProcessKind::PIPELINE.into_iter().filter(|k| plan.local.contains(k)).collect();
         let every_cycles = (r.checkpoint_every_s / CYCLE_S).round() as u64;
         let checkpointing = no_restarts.is_none() && every_cycles > 0;
         if r.resume && (!checkpointing || mode == Mode::Alone) {
@@ -399,7 +403,7 @@ impl Recoverer {
         let running: Vec<usize> = (0..procs.len())
             .filter(|&i| procs[i].status.is_none() && ProcessKind::PIPELINE.contains(&procs[i].kind))
             .collect();
-        if running.len() < ProcessKind::PIPELINE.len() {
+        if running.len() < self.kinds.len() || running.is_empty() {
             return;
         }
         let victim = &procs[running[(chaos.next_u64() % running.len() as u64) as usize]];
