@@ -295,16 +295,22 @@ impl Recoverer {
             None => None,
         };
         let chaos = self.chaos_victim.take() == Some(kind);
-        let from = restored.map_or("the start of the run".to_string(), |c| format!("the checkpoint of cycle {c}"));
+        let from = match restored {
+            Some(c) => format!(" from the checkpoint of cycle {c}"),
+            // (The bridge keeps no state.)
+            None if kind == ProcessKind::ZenohBridge => String::new(),
+            None => " from the start of the run".to_string(),
+        };
         let what = match self.mode {
             Mode::Whole => "the graph".to_string(),
+            Mode::Alone if kind == ProcessKind::ZenohBridge => "zenoh-bridge alone (the pipeline runs on)".to_string(),
             Mode::Alone if kind == ProcessKind::RobotGateway => {
                 "robot-gateway alone (the others run on, the robot stopped by its watchdog)".to_string()
             }
             Mode::Alone => format!("{} alone (the others run on, the robot held stopped)", kind.name()),
         };
         progress.interrupt(&format!(
-            "{} {}{}; restarting {what} from {from} (restart {n} of {} for {})",
+            "{} {}{}; restarting {what}{from} (restart {n} of {} for {})",
             kind.name(),
             describe(status),
             if chaos { " (chaos test)" } else { "" },

@@ -204,6 +204,7 @@ pub struct DeadNodes {
 /// cannot clean is reported, not an error: the caller decides what else to remove.
 pub fn clean_dead_nodes(prefix: &str) -> Result<DeadNodes> {
     use iceoryx2::node::NodeCleanupFailure;
+    quiet_global_config();
     let cfg = config(prefix)?;
     let mut dead = Vec::new();
     Node::<ipc::Service>::list(&cfg, |state| {
@@ -222,6 +223,18 @@ pub fn clean_dead_nodes(prefix: &str) -> Result<DeadNodes> {
         }
     }
     Ok(out)
+}
+
+/// iceoryx2 reads its global configuration on its first use (the removal of a dead node's
+/// resources uses it) and warns that no configuration file exists: our ports get their
+/// configuration from [`config`], so that first read is made here once, without the warning.
+fn quiet_global_config() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        set_log_level(LogLevel::Error);
+        let _ = Config::global_config();
+        set_log_level_from_env_or_default();
+    });
 }
 
 /// Nodes alive under `prefix`, by name; a node alive but still being created (its details not
