@@ -66,6 +66,40 @@ fn hardware_run(p: &str, addr: &str, report: &Path) -> std::process::Child {
     ])
 }
 
+/// A hardware run under way (connected) against a fresh emulator that logs its events to a file.
+struct Driving {
+    dir: tempfile::TempDir,
+    p: String,
+    log: std::path::PathBuf,
+    emu: Emu,
+    launcher: std::process::Child,
+}
+
+impl Driving {
+    /// Starts the emulator and the run under a prefix made from `tag`, and waits until the
+    /// gateway has connected and `settle` more has passed.
+    fn start(tag: &str, settle: Duration) -> Driving {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = prefix(tag);
+        let log = dir.path().join("emu.jsonl");
+        let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
+        let launcher = hardware_run(&p, &emu.addr, &dir.path().join("r.json"));
+        emu.wait_for("host connected", Duration::from_secs(30));
+        std::thread::sleep(settle);
+        Driving { dir, p, log, emu, launcher }
+    }
+
+    /// Waits for the launcher: exit 0 and the report, which says the run finished; what is
+    /// left to look at (the directory holds the emulator's log).
+    fn finished(self) -> (Value, Emu, String, tempfile::TempDir) {
+        let out = wait_with_timeout(self.launcher, LIMIT);
+        assert_eq!(code(out.status), 0, "{}", stderr(&out));
+        let r = read_json(&self.dir.path().join("r.json"));
+        assert_eq!(r["outcome"], "finished", "{r}");
+        (r, self.emu, self.p, self.dir)
+    }
+}
+
 fn restarts(r: &Value) -> &Vec<Value> {
     r["recovery"]["restarts"].as_array().expect("restarts")
 }
@@ -75,27 +109,18 @@ fn restarts(r: &Value) -> &Vec<Value> {
 /// robot is driven again, and the run ends as finished with the outage in its report.
 #[test]
 fn a_killed_brain_restarts_alone_and_the_robot_is_driven_again() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let p = prefix("wallhw");
-    let log = dir.path().join("emu.jsonl");
-    let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
-    let report = dir.path().join("r.json");
-    let launcher = hardware_run(&p, &emu.addr, &report);
-    emu.wait_for("host connected", Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(2000));
-    let gateway = pid_of("robot-gateway", &p, None);
-    let brain = pid_of("tct-brain", &p, None);
-    let stops = emu.count("motors stopped: host");
+    let d = Driving::start("wallhw", Duration::from_millis(2000));
+    let gateway = pid_of("robot-gateway", &d.p, None);
+    let brain = pid_of("tct-brain", &d.p, None);
+    let stops = d.emu.count("motors stopped: host");
     let killed = unix_ms();
     signal(brain, Signal::SIGKILL);
-    emu.wait_for_nth("motors stopped: host", stops + 1, Duration::from_secs(5));
-    emu.wait_for("motors driven again: host", Duration::from_secs(15));
-    let again = pid_of("tct-brain", &p, Some(brain));
-    assert_eq!(pid_of("robot-gateway", &p, None), gateway, "the gateway was not restarted");
-    let out = wait_with_timeout(launcher, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let r = read_json(&report);
-    assert_eq!(r["outcome"], "finished", "{r}");
+    d.emu.wait_for_nth("motors stopped: host", stops + 1, Duration::from_secs(5));
+    d.emu.wait_for("motors driven again: host", Duration::from_secs(15));
+    let again = pid_of("tct-brain", &d.p, Some(brain));
+    assert_eq!(pid_of("robot-gateway", &d.p, None), gateway, "the gateway was not restarted");
+    let log = d.log.clone();
+    let (r, emu, p, _dir) = d.finished();
     let rs = restarts(&r);
     assert_eq!(rs.len(), 1, "{rs:?}");
     assert_eq!(rs[0]["process"], "tct-brain");
@@ -126,26 +151,16 @@ fn a_killed_brain_restarts_alone_and_the_robot_is_driven_again() {
 /// keeps its length: the cycle numbers went on as if the clock had not stopped.
 #[test]
 fn a_killed_gateway_reconnects_and_the_run_keeps_its_length() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let p = prefix("wallgw");
-    let log = dir.path().join("emu.jsonl");
-    let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
-    let report = dir.path().join("r.json");
-    let launcher = hardware_run(&p, &emu.addr, &report);
-    emu.wait_for("host connected", Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(3000));
-    let brain = pid_of("tct-brain", &p, None);
-    let gateway = pid_of("robot-gateway", &p, None);
+    let d = Driving::start("wallgw", Duration::from_millis(3000));
+    let brain = pid_of("tct-brain", &d.p, None);
+    let gateway = pid_of("robot-gateway", &d.p, None);
     signal(gateway, Signal::SIGKILL);
-    emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
-    emu.wait_for_nth("host connected", 2, Duration::from_secs(15));
-    emu.wait_for("motors driven again: host", Duration::from_secs(15));
-    assert_ne!(pid_of("robot-gateway", &p, Some(gateway)), gateway);
-    assert_eq!(pid_of("tct-brain", &p, None), brain, "the brain was not restarted");
-    let out = wait_with_timeout(launcher, LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let r = read_json(&report);
-    assert_eq!(r["outcome"], "finished", "{r}");
+    d.emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
+    d.emu.wait_for_nth("host connected", 2, Duration::from_secs(15));
+    d.emu.wait_for("motors driven again: host", Duration::from_secs(15));
+    assert_ne!(pid_of("robot-gateway", &d.p, Some(gateway)), gateway);
+    assert_eq!(pid_of("tct-brain", &d.p, None), brain, "the brain was not restarted");
+    let (r, emu, p, _dir) = d.finished();
     let rs = restarts(&r);
     assert_eq!(rs.len(), 1, "{rs:?}");
     assert_eq!(rs[0]["process"], "robot-gateway");
