@@ -319,12 +319,7 @@ impl Recoverer {
         ));
         progress.phase("restarting", Extent::Open);
         let ran = self.up_since.get(&kind).map_or(Duration::MAX, Instant::elapsed);
-        let k = self.backoff.entry(kind).or_insert(0);
-        if ran >= BACKOFF_RESET {
-            *k = 0;
-        }
-        let delay = self.delay.saturating_mul(1 << (*k).min(16)).min(RESTART_DELAY_CAP);
-        *k += 1;
+        let delay = backoff(self.delay, self.backoff.entry(kind).or_insert(0), ran);
         let until = Instant::now() + delay;
         while Instant::now() < until && !tct_runtime::signals::requested() {
             std::thread::sleep(Duration::from_millis(10).min(until - Instant::now()));
@@ -437,6 +432,18 @@ impl Recoverer {
     }
 }
 
+/// The wait before a restart of a process that ran `ran` since its last start, after `base`:
+/// doubled for each restart in a row (`in_row`, counted here), at most [`RESTART_DELAY_CAP`],
+/// and `base` again once the process ran [`BACKOFF_RESET`].
+fn backoff(base: Duration, in_row: &mut u32, ran: Duration) -> Duration {
+    if ran >= BACKOFF_RESET {
+        *in_row = 0;
+    }
+    let delay = base.saturating_mul(1 << (*in_row).min(16)).min(RESTART_DELAY_CAP);
+    *in_row += 1;
+    delay
+}
+
 /// Bytes of the files in `dir`.
 fn size_of(dir: &std::path::Path) -> u64 {
     std::fs::read_dir(dir).into_iter().flatten().flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum()
@@ -445,6 +452,18 @@ fn size_of(dir: &std::path::Path) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_restart_delay_doubles_for_a_process_that_keeps_dying_and_resets_once_it_ran() {
+        let (base, short, long) = (Duration::from_millis(200), Duration::from_secs(1), BACKOFF_RESET);
+        let mut k = 0;
+        let waits: Vec<u128> = (0..7).map(|_| backoff(base, &mut k, short).as_millis()).collect();
+        assert_eq!(waits, [200, 400, 800, 1600, 3200, 5000, 5000]);
+        assert_eq!(backoff(base, &mut k, long), base);
+        assert_eq!(backoff(base, &mut k, short), 2 * base);
+        let mut k = 0;
+        assert_eq!(backoff(Duration::ZERO, &mut k, short), Duration::ZERO);
+    }
 
     #[test]
     fn the_chaos_generator_is_reproducible_and_spreads() {
