@@ -189,8 +189,12 @@ pub fn list(base: &Path) -> Result<String> {
                 let outcome = match &i.outcome {
                     Some(o) => o.clone(),
                     None if pid_alive(i.pid) => "running".into(),
-                    // A launch killed with checkpoints on disk can go on (`tct launch --resume`).
-                    None if d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir() && i.command == "launch" => {
+                    // A lockstep launch killed with checkpoints on disk can go on (`tct launch
+                    // --resume`); a wall-clock one cannot.
+                    None if d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir()
+                        && i.command == "launch"
+                        && !on_the_wall_clock(&i.args) =>
+                    {
                         "resumable".into()
                     }
                     None => "did not end".into(),
@@ -241,10 +245,24 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (y, m, d)
 }
 
+/// Whether a kept `tct launch` command line ran on the wall clock.
+fn on_the_wall_clock(args: &[String]) -> bool {
+    args.windows(2).any(|w| w[0] == "--clock" && w[1] == "wall") || args.iter().any(|a| a == "--clock=wall")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    #[test]
+    fn a_wall_clock_launch_is_told_from_its_command_line() {
+        let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert!(on_the_wall_clock(&args(&["tct", "launch", "--clock", "wall", "--duration-s", "9"])));
+        assert!(on_the_wall_clock(&args(&["tct", "launch", "--clock=wall"])));
+        assert!(!on_the_wall_clock(&args(&["tct", "launch", "--clock", "lockstep", "--train-s", "60"])));
+        assert!(!on_the_wall_clock(&args(&["tct", "launch", "--train-s", "60"])));
+    }
 
     #[test]
     fn utc_dates_are_the_calendars() {
