@@ -148,11 +148,10 @@ pub struct LaunchArgs {
     /// run directory's checkpoints/ (lockstep: consistent across the graph; 0: none).
     #[arg(long, default_value_t = CHECKPOINT_EVERY_S, value_name = "S")]
     checkpoint_every_s: f64,
-    /// When a pipeline process dies (graph on one host): on-failure restarts, in lockstep, the
-    /// whole graph from its latest complete checkpoint, which ends with the result of a run that
-    /// never crashed; on the wall clock, the dead process alone from its own latest checkpoint
-    /// while the gateway holds the robot stopped (a dead gateway ends the run); never ends the
-    /// run.
+    /// When a pipeline process dies: on-failure (or always, the same) restarts, in lockstep on
+    /// one host, the whole graph from its latest complete checkpoint, which ends with the result
+    /// of a run that never crashed; on the wall clock, the dead process alone from its own latest
+    /// checkpoint while the robot is held stopped (each host its own); never ends the run.
     #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
     restart: RestartPolicy,
     /// Restarts allowed per process before its failure ends the run.
@@ -169,7 +168,7 @@ pub struct LaunchArgs {
     resume: Option<PathBuf>,
     /// Chaos test: kill (SIGKILL) a random pipeline process at a random moment, --chaos-kills
     /// times, from this seed; a lockstep run must still end with the result of an undisturbed
-    /// one (on the wall clock: never the gateway, a kill 1-3 s after each start).
+    /// one (on the wall clock: a kill 1-3 s after each start).
     #[arg(long, value_name = "SEED")]
     chaos: Option<u64>,
     /// With --chaos: how many kills.

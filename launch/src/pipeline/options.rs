@@ -51,8 +51,8 @@ pub enum RestartPolicy {
     /// The run ends, the process named (as before checkpoints existed).
     Never,
     /// Lockstep: the graph restarts from its latest complete checkpoint; wall clock: the dead
-    /// process restarts alone from its own latest checkpoint (never the gateway); up to
-    /// --max-restarts times per process.
+    /// process restarts alone from its own latest checkpoint; up to --max-restarts times per
+    /// process.
     OnFailure,
     /// The same as on-failure (for graph files written for other supervisors): a pipeline
     /// process's only clean exit is the end of the run, so every exit before it is a failure.

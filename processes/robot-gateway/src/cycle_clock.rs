@@ -73,11 +73,6 @@ impl<R: Robot> CycleClock<R> {
         }
     }
 
-    /// The outages so far.
-    pub fn outages(&self) -> &[Outage] {
-        &self.outages
-    }
-
     /// The robot.
     pub fn robot(&self) -> &R {
         &self.robot

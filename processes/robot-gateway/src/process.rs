@@ -208,9 +208,10 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
             && ck.due(next)
         {
-            let (cycle, counters, robot) = clock.checkpoint()?;
-            let at_ns = now_ns();
-            ck.write(next, move || (cycle, counters, robot, at_ns))?;
+            ck.write(next, || {
+                let (cycle, counters, robot) = clock.checkpoint()?;
+                Ok((cycle, counters, robot, now_ns()))
+            })?;
         }
         let state = clock.tick(Instant::now(), now_ns());
         let sent = state.is_some();

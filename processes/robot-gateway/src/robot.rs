@@ -37,11 +37,11 @@ pub trait Robot {
 
     /// Its whole state, for a checkpoint (`tct_runtime::checkpoint`).
     fn state(&self) -> anyhow::Result<Vec<u8>> {
-        anyhow::bail!("this robot cannot be checkpointed: only the simulated world can")
+        anyhow::bail!("this robot cannot be checkpointed")
     }
 
     /// Back to a state [`Robot::state`] gave.
     fn restore(&mut self, _state: &[u8]) -> anyhow::Result<()> {
-        anyhow::bail!("this robot cannot be restored from a checkpoint: only the simulated world can")
+        anyhow::bail!("this robot cannot be restored from a checkpoint")
     }
 }

@@ -136,12 +136,16 @@ impl Writer {
     /// Takes the state `snapshot` returns (a copy of the process's state, taken now, at the
     /// cycle boundary) as this process's checkpoint of `cycle`; encodes and writes it on the
     /// writer thread, so the pipeline waits only for the copy (and for the previous write, when
-    /// it is still under way).
-    pub fn write<T: Serialize + Send + 'static>(&mut self, cycle: u64, snapshot: impl FnOnce() -> T) -> Result<()> {
+    /// it is still under way). The copy's time is the summary's `snapshot_ms_max`.
+    pub fn write<T: Serialize + Send + 'static>(
+        &mut self,
+        cycle: u64,
+        snapshot: impl FnOnce() -> Result<T>,
+    ) -> Result<()> {
         let Some(dir) = self.args.checkpoint_dir.clone() else { return Ok(()) };
         self.wait()?;
         let t0 = std::time::Instant::now();
-        let state = snapshot();
+        let state = snapshot()?;
         let s = &mut self.stats;
         s.snapshot_ms_max = s.snapshot_ms_max.max(t0.elapsed().as_secs_f64() * 1e3);
         let (path, kind, key) = (file(&dir, cycle, self.kind), self.kind, self.args.checkpoint_key.clone());

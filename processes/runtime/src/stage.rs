@@ -139,7 +139,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
             metrics.record_span(hop, msg.header().sent_ns, t0);
             // (A checkpoint's write is not the cycle's processing time.)
             let t0 = if ck.due(msg.header().cycle) {
-                ck.write(msg.header().cycle, || (c, stage.clone()))?;
+                ck.write(msg.header().cycle, || Ok((c, stage.clone())))?;
                 now_ns()
             } else {
                 t0

@@ -153,7 +153,7 @@ pub fn run(args: &Args) -> Result<()> {
                 let Some((f, r, mut t0)) = pairing.take(&mut c.dropped) else { break };
                 if ck.due(f.header.cycle) {
                     // (Its write is not the cycle's processing time.)
-                    ck.write(f.header.cycle, || (c, brains.clone(), weights_before))?;
+                    ck.write(f.header.cycle, || Ok((c, brains.clone(), weights_before)))?;
                     t0 = now_ns();
                 }
                 let mut out =
