@@ -39,7 +39,8 @@ rows=()
 row() {
     local name=$1; shift
     echo "== $name ($minutes min) ==" >&2
-    $tct bench latency --duration-s "$seconds" --load-brain "$brain" --prefix "tctrtb${name//-/}_" \
+    # (A short prefix of the row's own: the bench derives longer ones from it.)
+    $tct bench latency --duration-s "$seconds" --load-brain "$brain" --prefix "tctrtb${#rows[@]}_" \
         --json "$out/$name.json" -q "$@" >/dev/null
     rows+=("$out/$name.json")
 }

@@ -3,8 +3,8 @@
 //! services from it.
 
 use crate::msg::{
-    BenchPing, BrainStats, Message, MotorFrame, ProcessKind, ProcessStats, RewardSignal, RobotState, SensorFrame,
-    SpikeCounts,
+    BenchPing, BrainStats, Message, MotorFrame, ProcessKind, ProcessStats, RecordProgress, RewardSignal, RobotState,
+    SensorFrame, SpikeCounts,
 };
 
 /// One service.
@@ -94,6 +94,16 @@ pub const BENCH_PONG: ServiceSpec = ServiceSpec {
     key: "bench_pong",
     name: "tct/bench/pong",
     type_name: BenchPing::TYPE_NAME,
+    publisher: None,
+    subscribers: &[],
+};
+
+/// `tct launch --record`: how far the launcher's recorder has come (not part of the graph: the
+/// launcher publishes it, a lockstep gateway told `--record-window` waits on it).
+pub const RECORD_PROGRESS: ServiceSpec = ServiceSpec {
+    key: "record_progress",
+    name: "tct/record/progress",
+    type_name: RecordProgress::TYPE_NAME,
     publisher: None,
     subscribers: &[],
 };

@@ -8,6 +8,7 @@ use crate::commands::launch::LaunchArgs;
 use crate::commands::merge_hosts::MergeHostsArgs;
 use crate::commands::monitor::MonitorArgs;
 use crate::commands::neuron::NeuronArgs;
+use crate::commands::record::RecordCommand;
 use crate::commands::summary::SummaryArgs;
 use crate::commands::table5::Table5Args;
 use crate::commands::tls_certs::TlsCertsArgs;
@@ -58,6 +59,10 @@ enum Command {
     /// trained brain and configuration there unless --no-save): when, which command and seed,
     /// how it ended, its result.
     Runs(commands::runs::RunsArgs),
+    /// Recordings of `tct launch --record FILE.mcap`: `tct record info FILE` checks one and says
+    /// what it holds.
+    #[command(subcommand)]
+    Record(RecordCommand),
     /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
     Summary(SummaryArgs),
     /// One experiment table from the `tct launch --host ... --report` files of every host of a
@@ -78,6 +83,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Table5(a) => done(commands::table5::run(*a)),
         Command::Neuron(a) => done(commands::neuron::run(a)),
         Command::Summary(a) => done(commands::summary::run(a)),
+        Command::Record(c) => done(commands::record::run(c)),
         Command::Runs(a) => done(commands::runs::run(a)),
         Command::MergeHosts(a) => done(commands::merge_hosts::run(a)),
     }

@@ -8,6 +8,7 @@
 //! From the bottom up; each module uses only those above it, so none imports one that imports it.
 //! - [`output`]: JSON output files (checked first, written whole) and the progress.
 //! - [`runs`]: the run directories that keep every run's results, `tct runs`.
+//! - [`record`]: MCAP recordings of a run (`tct launch --record`, `tct record info`).
 //! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
 //! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
 //! - [`bench_cross`]: `tct bench cross-host`, the hops between hosts beside raw zenoh.
@@ -26,6 +27,7 @@ pub mod commands;
 pub mod monitor;
 pub mod output;
 pub mod pipeline;
+pub mod record;
 pub mod runs;
 pub mod table5;
 

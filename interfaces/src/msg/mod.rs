@@ -13,6 +13,7 @@ mod episode;
 mod header;
 mod motor_frame;
 mod process_stats;
+mod record_progress;
 mod reward_signal;
 mod robot_state;
 mod sensor_frame;
@@ -24,6 +25,7 @@ pub use episode::{Episode, Phase};
 pub use header::{Header, now_ns};
 pub use motor_frame::MotorFrame;
 pub use process_stats::{Metric, MetricStats, ProcessKind, ProcessStats, RunState};
+pub use record_progress::RecordProgress;
 pub use reward_signal::RewardSignal;
 pub use robot_state::RobotState;
 pub use sensor_frame::SensorFrame;
@@ -97,6 +99,7 @@ mod tests {
             pinned::<BrainStats>(),
             pinned::<ProcessStats>(),
             pinned::<BenchPing>(),
+            pinned::<RecordProgress>(),
         ];
         for (wire, declared) in names {
             assert_eq!(wire, declared);

@@ -3,6 +3,7 @@
 
 use super::common::{BridgeArgs, ConfigArgs};
 use crate::output::{self, JsonOut};
+use crate::pipeline::options::RecordChoice;
 use crate::pipeline::options::{
     CHECKPOINT_EVERY_S, IDLE_TIMEOUT_S, MAX_RESTARTS, READY_TIMEOUT_S, RESTART_DELAY_MS, Recovery, RestartPolicy,
     STALL_TIMEOUT_S,
@@ -25,7 +26,7 @@ pub struct LaunchArgs {
     /// hosts (launch/two_hosts.toml) also needs --host.
     graph: Option<PathBuf>,
     /// Robot backend of the gateway: sim, the simulated world (linear, or --world diff-drive);
-    /// hardware, a robot over TCP (--robot).
+    /// hardware, a robot over TCP (--robot); replay, a recording's robot states (--replay).
     #[arg(long, value_enum, default_value_t = GatewayBackend::Sim)]
     gateway: GatewayBackend,
     /// The robot's address for `--gateway hardware` (the Tabrizbot, or `tct robot-emulator`).
@@ -174,6 +175,28 @@ pub struct LaunchArgs {
     /// With --chaos: how many kills.
     #[arg(long, default_value_t = 5, requires = "chaos", value_name = "N")]
     chaos_kills: u32,
+    /// Record every message the graph's services carry into this MCAP file (JSON messages with
+    /// JSON Schemas, zstd chunks, the run's configuration and report inside; Foxglove and the
+    /// `mcap` Python package read it). Refused if the file exists. In lockstep nothing is lost
+    /// (the graph waits for the recorder); on the wall clock a message the disk cannot take in
+    /// time is dropped and counted, never a deadline.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    /// With --gateway replay: the recording (of `--record`, every cycle) whose robot states the
+    /// gateway plays into the graph; the motor commands that come back are compared bit for
+    /// bit with the recorded ones. Give the recorded run's --seed (and --load-brain, --config)
+    /// to replay into the same brain.
+    #[arg(long, value_name = "FILE.mcap")]
+    replay: Option<PathBuf>,
+    /// With --record: which services, `all` or keys separated by commas (robot_state,
+    /// sensor_frame, reward, spikes, motor, brain_stats, process_stats).
+    #[arg(long, default_value = "all", requires = "record", value_name = "LIST")]
+    record_topics: String,
+    /// With --record: of the per-cycle services, only every Nth cycle (and the last message);
+    /// the statistics always whole. For long trainings.
+    #[arg(long, default_value_t = 1, requires = "record", value_name = "N",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    record_every: u64,
 }
 
 /// Runs `tct launch`; the exit code tells the outcome (0 finished, 2 degraded, 130 interrupted,
@@ -198,6 +221,16 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     b.save.run_dir = Some(dir.clone());
     b.save.no_save = false;
     launch(b, Some(index.args))
+}
+
+/// Where a resumed run records its continuation: beside the first recording, `NAME.resumed-K.mcap`
+/// with the first K not taken (the first recording ends where its launcher died).
+fn resumed_record_path(first: &std::path::Path) -> PathBuf {
+    let stem = first.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    (1..)
+        .map(|k| first.with_file_name(format!("{stem}.resumed-{k}.mcap")))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| first.to_path_buf())
 }
 
 /// Runs `tct launch` with the options `a`; `resumed` is the command line of the run it resumes.
@@ -251,6 +284,15 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
             restart_delay: std::time::Duration::from_millis(a.restart_delay_ms),
             resume: resumed.is_some(),
             chaos: a.chaos.map(|seed| (seed, a.chaos_kills)),
+        },
+        replay: a.replay,
+        record: match a.record {
+            Some(path) => Some(RecordChoice {
+                path: if resumed.is_some() { resumed_record_path(&path) } else { path },
+                channels: crate::record::channels::parse_topics(&a.record_topics)?,
+                every: a.record_every,
+            }),
+            None => None,
         },
         // The bridge options come from `a.bridge`; seed, length and prefix from here.
         ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
@@ -384,4 +426,20 @@ fn print_report(r: &LaunchReport) {
     }
     println!();
     print!("{}", r.pipeline.table());
+    if let Some(rep) = &r.replay {
+        println!("{}", rep.line());
+    }
+    if let Some(rec) = &r.record {
+        let lost = rec.dropped_queue_full + rec.dropped_write_failed;
+        println!(
+            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}), {} dropped{}",
+            rec.messages.values().sum::<u64>(),
+            rec.topics.len(),
+            rec.file.display(),
+            rec.bytes as f64 / 1e6,
+            if rec.every > 1 { format!(", every {}th cycle", rec.every) } else { String::new() },
+            lost,
+            rec.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
+        );
+    }
 }

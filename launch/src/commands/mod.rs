@@ -9,6 +9,7 @@ pub mod launch;
 pub mod merge_hosts;
 pub mod monitor;
 pub mod neuron;
+pub mod record;
 pub mod robot_emulator;
 pub mod runs;
 pub mod summary;

@@ -167,6 +167,21 @@ pub struct LaunchOptions {
     pub save_partial_brain: bool,
     /// Checkpoints and restarts.
     pub recovery: Recovery,
+    /// Record the services into an MCAP file (`--record`).
+    pub record: Option<RecordChoice>,
+    /// The recording the replay backend plays (`--replay`).
+    pub replay: Option<PathBuf>,
+}
+
+/// What `--record` records, and where.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordChoice {
+    /// The MCAP file.
+    pub path: PathBuf,
+    /// The channels (indexes into `record::CHANNELS`).
+    pub channels: Vec<usize>,
+    /// Of the per-cycle services, every this many cycles.
+    pub every: u64,
 }
 
 impl LaunchOptions {
@@ -212,6 +227,8 @@ impl LaunchOptions {
             stall_timeout_s: STALL_TIMEOUT_S,
             save_partial_brain: false,
             recovery: Recovery::default(),
+            record: None,
+            replay: None,
         }
     }
 
@@ -239,8 +256,30 @@ impl LaunchOptions {
         if r.resume && self.clock != Clock::Lockstep {
             bail!("only a lockstep run can be resumed from a checkpoint");
         }
+        match (self.gateway, &self.replay) {
+            (GatewayBackend::Replay, None) => bail!("--gateway replay needs --replay FILE.mcap"),
+            (GatewayBackend::Replay, Some(_)) => {
+                if self.robot.is_some() {
+                    bail!("--robot is for --gateway hardware");
+                }
+                // The schedule is the recording's.
+                return Ok(());
+            }
+            (_, Some(_)) => bail!("--replay is for --gateway replay"),
+            _ => {}
+        }
         if self.train_s == 0.0 && self.eval_trials == 0 && self.duration_s == 0.0 {
             bail!("nothing to run: give --train-s, --eval-trials or --duration-s");
+        }
+        if let Some(r) = &self.record {
+            if r.channels.is_empty() || r.every == 0 {
+                bail!("--record needs at least one topic and --record-every >= 1");
+            }
+            if let Some(dir) = r.path.parent().filter(|d| !d.as_os_str().is_empty())
+                && !dir.is_dir()
+            {
+                bail!("--record {}: the directory {} does not exist", r.path.display(), dir.display());
+            }
         }
         if self.gateway == GatewayBackend::Hardware {
             if self.clock != Clock::Wall {

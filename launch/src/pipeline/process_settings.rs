@@ -66,6 +66,8 @@ pub struct HardwareSettings {
 pub struct GatewaySettings {
     /// Subscribers of the robot state to wait for before the first cycle.
     pub expect_subscribers: usize,
+    /// Lockstep with a recorder: how far ahead of it the graph may run, cycles (0: no recorder).
+    pub record_window: u64,
     /// How long to wait for them, s.
     pub subscribers_timeout_s: f64,
     /// Seed.
@@ -80,6 +82,8 @@ pub struct GatewaySettings {
     pub until_catches: Option<u64>,
     /// The robot over TCP (`None`: the simulated world).
     pub hardware: Option<HardwareSettings>,
+    /// The replay backend's input (the recording's states, `record::replay::input`).
+    pub replay_input: Option<PathBuf>,
 }
 
 /// The brain's own settings.
@@ -247,6 +251,8 @@ pub struct RunContext<'a> {
     pub run_options: &'a str,
     /// Checkpoints of the pipeline's processes.
     pub checkpoint: Option<&'a CheckpointSettings>,
+    /// The replay backend's input file.
+    pub replay_input: Option<&'a Path>,
 }
 
 impl ProcessSettings {
@@ -267,7 +273,15 @@ impl ProcessSettings {
         };
         let role = match node.kind {
             ProcessKind::RobotGateway => Role::Gateway(GatewaySettings {
-                expect_subscribers: r.plan.gateway_subscribers,
+                expect_subscribers: r.plan.gateway_subscribers
+                    + usize::from(o.record.as_ref().is_some_and(|c| {
+                        crate::record::recorder::subscribed(&c.channels, o.clock == Clock::Lockstep).contains(&0)
+                    })),
+                record_window: if o.record.is_some() && o.clock == Clock::Lockstep {
+                    crate::record::recorder::LOCKSTEP_WINDOW
+                } else {
+                    0
+                },
                 subscribers_timeout_s: defaults::SUBSCRIBERS_TIMEOUT_S
                     + if r.graph.multi_host() { o.host_wait_s } else { 0.0 },
                 seed: o.seed,
@@ -277,6 +291,7 @@ impl ProcessSettings {
                 until_catches: o.until_catches,
                 hardware: (o.gateway == GatewayBackend::Hardware)
                     .then(|| HardwareSettings { robot: o.robot.clone(), stop_at_target: o.stop_at_target }),
+                replay_input: r.replay_input.filter(|_| o.gateway == GatewayBackend::Replay).map(Path::to_path_buf),
             }),
             ProcessKind::TctBrain => Role::Brain(BrainSettings {
                 seed: o.seed,
@@ -315,12 +330,19 @@ impl ProcessSettings {
         match &self.role {
             Role::Gateway(g) => {
                 a.value("--expect-subscribers", g.expect_subscribers);
+                if g.record_window > 0 {
+                    a.value("--record-window", g.record_window);
+                }
                 a.value("--subscribers-timeout-s", g.subscribers_timeout_s);
                 a.value("--seed", g.seed);
                 a.value("--train-s", g.train_s);
                 a.value("--eval-trials", g.eval_trials);
                 a.value("--duration-s", g.duration_s);
                 a.maybe("--until-catches", g.until_catches);
+                if let Some(path) = &g.replay_input {
+                    a.value("--backend", GatewayBackend::Replay.name());
+                    a.value("--replay-input", path.display());
+                }
                 if let Some(h) = &g.hardware {
                     a.value("--backend", GatewayBackend::Hardware.name());
                     a.maybe("--robot", h.robot.as_ref());
@@ -473,6 +495,7 @@ mod tests {
                 brain: Path::new("b"),
                 run_options: "x",
                 checkpoint: Some(&checkpoint),
+                replay_input: None,
             };
             for node in &plan.nodes {
                 out.push(ProcessSettings::of(node, &r, PathBuf::from("s")));

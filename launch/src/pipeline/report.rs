@@ -73,6 +73,18 @@ pub enum RunPart {
     Failed(Box<FailedFields>),
 }
 
+impl RunPart {
+    /// The trained weights' digest, where the run has one.
+    pub fn weights_sha256(&self) -> Option<&str> {
+        match self {
+            RunPart::Experiment(e) => Some(&e.weights_sha256),
+            RunPart::Run(f) => Some(&f.weights_sha256),
+            RunPart::Host(h) => h.weights_sha256.as_deref(),
+            RunPart::Failed(_) => None,
+        }
+    }
+}
+
 impl From<RunResult> for RunPart {
     fn from(r: RunResult) -> RunPart {
         match r {
@@ -105,6 +117,12 @@ pub struct LaunchReport {
     pub pipeline: TimingReport,
     /// Checkpoints and restarts.
     pub recovery: super::recovery::RecoveryReport,
+    /// The recording (`--record`): what it holds and lost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record: Option<crate::record::RecordReport>,
+    /// The replay (`--gateway replay`): the motor commands and weights against the recording's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay: Option<crate::record::replay::ReplayReport>,
 }
 
 impl LaunchReport {
@@ -124,6 +142,8 @@ impl LaunchReport {
             },
             pipeline: timing,
             recovery: super::recovery::RecoveryReport::default(),
+            record: None,
+            replay: None,
         }
     }
 }

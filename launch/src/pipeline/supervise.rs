@@ -2,6 +2,7 @@
 
 use super::cleanup::{clean_prefix, remove_dead_run_dirs, temp_run_dir};
 use super::graph::{CheckedGraph, Graph, HostPlan};
+use super::options::GatewayBackend;
 use super::options::LaunchOptions;
 use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_options};
 use super::recovery::{Mode, Recoverer};
@@ -9,6 +10,9 @@ use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, resu
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
 use crate::output::{self, Extent, Progress};
+use crate::record::read::Recording;
+use crate::record::replay::ReplayReport;
+use crate::record::{RecordOptions, RecordReport, Recorder};
 use anyhow::{Context, Result, bail};
 use nix::sys::signal::Signal;
 use robot_gateway::process::GatewayResult;
@@ -38,7 +42,21 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     }
     o.check()?;
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;
-    let (resolved, scheduling) = super::realtime::resolve(o)?;
+    let (mut resolved, scheduling) = super::realtime::resolve(o)?;
+    // A replay plays the recording's schedule: its lengths, for the progress.
+    let replaying = match (&o.replay, o.gateway) {
+        (Some(path), GatewayBackend::Replay) => {
+            let rec = Recording::open(path).context("--replay")?;
+            if let Some(m) = rec.info.metadata.get(crate::record::RUN_METADATA) {
+                let num = |k: &str| m.get(k).and_then(|v| v.parse::<f64>().ok());
+                resolved.train_s = num("train_s").unwrap_or(resolved.train_s);
+                resolved.duration_s = num("duration_s").unwrap_or(resolved.duration_s);
+                resolved.eval_trials = num("eval_trials").map_or(resolved.eval_trials, |n| n as usize);
+            }
+            Some(rec)
+        }
+        _ => None,
+    };
     let o = &resolved;
     // SIGINT/SIGTERM are the launcher's from here on, under iceoryx2's own handler rather than
     // replaced by it later (see `tct_runtime::signals`); the run watches
@@ -82,8 +100,66 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     let brain_path = run_dir.join("brain.tctbrain");
     let _ = std::fs::remove_file(&brain_path);
     let _awake = if o.keep_cores_awake { Some(super::realtime::KeepAwake::start()?) } else { None };
-    let files = RunFiles { dir: &run_dir, config: &config_path, brain: &brain_path, options: run_options(o, &config) };
-    let mut result = supervise(cfg, o, &graph, &plan, &files);
+    // A replay: the recording's robot states, for the gateway, in the run directory.
+    let replayed = match replaying {
+        Some(rec) => {
+            let path = &rec.path;
+            if graph.multi_host() {
+                bail!("--gateway replay replays into a graph on one host; {} spans hosts", graph.name);
+            }
+            let input = crate::record::replay::input(&rec)?;
+            if let Some(seed) = rec.info.metadata.get(crate::record::RUN_METADATA).and_then(|m| m.get("seed"))
+                && *seed != o.seed.to_string()
+            {
+                eprintln!(
+                    "warning: {} was recorded with --seed {seed}, this replay runs --seed {}: another brain, \
+                     so other motor commands",
+                    path.display(),
+                    o.seed
+                );
+            }
+            if rec.attachment(crate::record::CONFIG_ATTACHMENT)?.is_some_and(|c| c != config.as_bytes()) {
+                eprintln!(
+                    "warning: {} was recorded with another configuration than this replay's (its config.toml is \
+                     attached: `tct record info` names it); the brain may answer otherwise",
+                    path.display()
+                );
+            }
+            let file = run_dir.join("replay-input.bin");
+            std::fs::write(&file, postcard::to_allocvec(&input)?)
+                .with_context(|| format!("writing {}", file.display()))?;
+            Some((rec, file))
+        }
+        None => None,
+    };
+    let files = RunFiles {
+        dir: &run_dir,
+        config: &config_path,
+        brain: &brain_path,
+        options: run_options(o, &config),
+        replay_input: replayed.as_ref().map(|(_, f)| f.clone()),
+    };
+    let mut recorder = match &o.record {
+        Some(r) => {
+            if graph.multi_host() {
+                bail!("--record records a graph on one host; {} spans hosts", graph.name);
+            }
+            Some(Recorder::start(RecordOptions {
+                path: r.path.clone(),
+                channels: r.channels.clone(),
+                every: r.every,
+                lockstep: o.clock == tct_runtime::Clock::Lockstep,
+                prefix: o.prefix.clone(),
+                run: run_metadata(o, &graph, &files.options),
+                config_toml: config.clone(),
+            })?)
+        }
+        None => None,
+    };
+    let mut result = supervise(cfg, o, &graph, &plan, &files, recorder.as_mut());
+    // The recorder's node goes before the prefix is cleaned; its file ends once the report is
+    // complete, below.
+    let recorded = recorder.as_mut().map(Recorder::stop);
     if let (Ok((report, outcome)), Some(dest)) = (&mut result, &o.save_brain)
         && plan.local.contains(&ProcessKind::TctBrain)
     {
@@ -102,12 +178,53 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     if temp {
         let _ = std::fs::remove_dir_all(&run_dir);
     }
-    let (mut report, outcome) = result?;
-    cleaned?;
-    if let Some(r) = &mut report {
+    if let Ok((Some(r), _)) = &mut result {
         r.scheduling = scheduling;
+        if let (Some(rp), Some((rec, _))) = (&mut r.replay, &replayed) {
+            let weights = r.run.weights_sha256().map(str::to_string);
+            rp.against(rec, weights.as_deref())?;
+        }
     }
+    if let (Some(rec), Some(counts)) = (recorder, recorded) {
+        let counts = counts?;
+        if let Some(e) = &counts.error {
+            eprintln!("warning: the recording {} failed: {e}", counts.file.display());
+        }
+        let report = result.as_ref().ok().and_then(|(r, _)| r.as_ref());
+        let json = serde_json::to_vec_pretty(&report)?;
+        let bytes = rec.finish(&counts, &json)?;
+        if let Ok((Some(r), _)) = &mut result {
+            r.record = Some(RecordReport { bytes, ..counts });
+        }
+    }
+    let (report, outcome) = result?;
+    cleaned?;
     Ok((report, outcome))
+}
+
+/// What the recording's `tct.run` metadata says of the run.
+fn run_metadata(o: &LaunchOptions, graph: &CheckedGraph, run_options: &str) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put("command", std::env::args().collect::<Vec<_>>().join(" "));
+    put("version", env!("CARGO_PKG_VERSION").into());
+    put("graph", graph.name.clone());
+    put("clock", o.clock.name().into());
+    put("gateway", o.gateway.name().into());
+    put("seed", o.seed.to_string());
+    put("train_s", o.train_s.to_string());
+    put("eval_trials", o.eval_trials.to_string());
+    put("duration_s", o.duration_s.to_string());
+    put("load_brain", o.load_brain.as_ref().map(|p| p.display().to_string()).unwrap_or_default());
+    put("prefix", o.prefix.clone());
+    put("run_options", run_options.into());
+    put("started_unix_ns", tct_interfaces::msg::now_ns().to_string());
+    if let Some(r) = &o.record {
+        put("record_every", r.every.to_string());
+    }
+    m
 }
 
 /// Copies the brain the brain process saved to `dest` (via a temporary file and a rename, so
@@ -143,6 +260,8 @@ pub(super) struct RunFiles<'a> {
     pub brain: &'a Path,
     /// The run options ([`run_options`]).
     pub options: String,
+    /// The replay backend's input (`--gateway replay`).
+    pub replay_input: Option<std::path::PathBuf>,
 }
 
 fn supervise(
@@ -151,6 +270,7 @@ fn supervise(
     graph: &CheckedGraph,
     plan: &HostPlan,
     files: &RunFiles<'_>,
+    mut recorder: Option<&mut Recorder>,
 ) -> Result<(Option<LaunchReport>, Outcome)> {
     let start = Instant::now();
     // Set by the handlers `run` installed.
@@ -167,6 +287,7 @@ fn supervise(
         brain: files.brain,
         run_options: &files.options,
         checkpoint: None,
+        replay_input: files.replay_input.as_deref(),
     };
     let ck = rec.checkpoint.clone();
     let first = RunContext { checkpoint: ck.as_ref(), ..context };
@@ -275,6 +396,9 @@ fn supervise(
             // for a new launch, and every process starts again from that checkpoint.
             let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
             drop(listener);
+            if let Some(r) = recorder.as_deref_mut() {
+                r.pause()?;
+            }
             supervisor::signal_all(&mut procs, Signal::SIGKILL);
             for p in procs.iter_mut().filter(|p| p.status.is_none()) {
                 p.status = Some(p.child.wait()?);
@@ -282,6 +406,9 @@ fn supervise(
             clean_prefix(&o.prefix)?;
             rec.prepare(kind, status, gateway_cycle, &mut progress);
             listener = Listener::new(&o.prefix)?;
+            if let Some(r) = recorder.as_deref_mut() {
+                r.resume()?;
+            }
             let ck = rec.checkpoint.clone();
             let again = RunContext { checkpoint: ck.as_ref(), ..context };
             procs = match start_graph(o, plan, &again, files.dir, &mut progress)? {
@@ -393,6 +520,7 @@ fn supervise(
     if let Some(g) = gateway {
         report.recovery.outages = g.outages;
         report.recovery.outages_total = g.outages_total;
+        report.replay = g.replay.map(|m| ReplayReport::new(o.replay.clone().unwrap_or_default(), m));
     }
     if let Some(why) = degraded
         && outcome == Outcome::Finished

@@ -14,6 +14,7 @@
 //! - [`sim_robot`]: the simulated world and its schedule as a robot.
 //! - [`hardware`]: the TCP robot link (10 Hz, reconnects, safety stops);
 //!   [`hardware_robot`]: the robot behind it as a robot of the clock (stale readings, outages).
+//! - [`replay_robot`]: a recording's robot states played back, the commands compared.
 //! - [`result`]: what the gateway reports at the end ([`GatewayResult`]).
 //! - [`process`]: the robot-gateway process: its command line and the ports around the clock.
 
@@ -25,6 +26,7 @@ pub mod hardware;
 pub mod hardware_robot;
 pub mod linear_world;
 pub mod process;
+pub mod replay_robot;
 pub mod result;
 pub mod robot;
 pub mod schedule;

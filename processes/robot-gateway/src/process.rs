@@ -9,14 +9,15 @@
 use crate::cycle_clock::CycleClock;
 use crate::hardware::Link;
 use crate::hardware_robot::{HardwareRobot, HardwareRun};
+use crate::replay_robot::{ReplayInput, ReplayRobot};
 use crate::robot::Robot;
 use crate::schedule::{ScheduleOptions, schedule};
 use crate::sim_robot::{SimRobot, Worlds};
 use crate::{DiffDriveConfig, WorldConfig, WorldKind};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{MotorFrame, ProcessKind, RobotState, RunState, now_ns};
+use tct_interfaces::msg::{Message, MotorFrame, ProcessKind, RecordProgress, RobotState, RunState, now_ns};
 use tct_interfaces::{CYCLE_S, services};
 use tct_runtime::event_loop::Flow;
 use tct_runtime::stage::{IdleGuard, event_loop};
@@ -73,7 +74,20 @@ pub struct Args {
     /// Hardware: fail when the robot cannot be reached within this long at the start, s.
     #[arg(long, default_value_t = 5.0)]
     pub robot_connect_timeout_s: f64,
+    /// Lockstep: start a cycle only while it is at most this many cycles ahead of what the
+    /// launcher's recorder has received (`tct launch --record`), so that a recording loses
+    /// nothing (0: no recorder to wait for).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=RECORD_WINDOW_MAX))]
+    pub record_window: u64,
+    /// Replay backend: the recorded robot states and motor commands to play (the launcher writes
+    /// this file from the recording, `tct launch --gateway replay --replay FILE.mcap`).
+    #[arg(long, value_name = "FILE")]
+    pub replay_input: Option<std::path::PathBuf>,
 }
+
+/// The largest `--record-window`: the recorder's subscribers queue [`tct_runtime::ipc::BUFFER`]
+/// messages of each service, one a cycle, and must find room for the cycle in flight too.
+pub const RECORD_WINDOW_MAX: u64 = tct_runtime::ipc::BUFFER as u64 / 2;
 
 /// Where the robot is: the gateway's backend (`--backend` here, `--gateway` of `tct launch`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
@@ -83,6 +97,9 @@ pub enum Backend {
     Sim,
     /// A robot (or `tct robot-emulator`) over TCP at `--robot HOST:PORT`; wall clock only.
     Hardware,
+    /// A recording's robot states played back (`--replay`), the motor commands compared with
+    /// the recorded ones; lockstep or wall clock.
+    Replay,
 }
 
 impl Backend {
@@ -91,6 +108,7 @@ impl Backend {
         match self {
             Backend::Sim => "sim",
             Backend::Hardware => "hardware",
+            Backend::Replay => "replay",
         }
     }
 }
@@ -105,6 +123,15 @@ pub fn run(args: &Args) -> Result<()> {
     match args.backend {
         Backend::Sim => {
             let robot = sim_robot(args)?;
+            drive(args, || Ok(robot))
+        }
+        Backend::Replay => {
+            let path = args.replay_input.as_ref().context("--backend replay needs --replay-input FILE")?;
+            let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            let input: ReplayInput =
+                postcard::from_bytes(&bytes).with_context(|| format!("{}: not a replay input", path.display()))?;
+            input.check()?;
+            let robot = ReplayRobot::new(input, args.common.clock.name());
             drive(args, || Ok(robot))
         }
         Backend::Hardware => {
@@ -176,6 +203,11 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     let ipc = Ipc::new(&common.prefix, kind.name())?;
     let mut tx = ipc.sender::<RobotState>(&services::ROBOT_STATE)?;
     let rx = ipc.receiver::<MotorFrame>(&services::MOTOR)?;
+    // A lockstep recording: the recorder's progress paces the cycles.
+    let recorder = (args.record_window > 0 && common.clock == Clock::Lockstep)
+        .then(|| ipc.receiver::<RecordProgress>(&services::RECORD_PROGRESS))
+        .transpose()?;
+    let mut recorded = 0u64;
     let mut stats = StatsPublisher::new(&ipc, kind, common.stats_every_ms)?;
     let mut idle = IdleGuard::new(common);
     let robot = connect()?;
@@ -196,14 +228,28 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             clock.skip(now_ns().saturating_sub(at_ns) / tct_runtime::stage::CYCLE_NS);
         }
     }
-    let ended = event_loop(common).run(&ipc, &[&rx.listener], || {
+    let mut listeners = vec![&rx.listener];
+    listeners.extend(recorder.as_ref().map(|r| &r.listener));
+    let ended = event_loop(common).run(&ipc, &listeners, || {
         let mut got_input = false;
         while let Some(m) = rx.try_recv()? {
             got_input = true;
             clock.receive(&m, now_ns());
         }
+        if let Some(r) = &recorder {
+            while let Some(p) = r.try_recv()? {
+                got_input = true;
+                recorded = recorded.max(p.header().cycle);
+            }
+        }
         if clock.finished() {
             return Ok(Flow::Stop);
+        }
+        if recorder.is_some() && clock.boundary().is_some_and(|next| next > recorded + args.record_window) {
+            // The recorder is behind: the next cycle waits for its progress.
+            idle.check(got_input, services::RECORD_PROGRESS.name)?;
+            stats.tick(&clock.counters, &clock.metrics)?;
+            return Ok(Flow::Continue { wake_at: Some(stats.due()), got_input });
         }
         if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
             && ck.due(next)

@@ -76,6 +76,26 @@ pub struct GatewayResult {
     /// Outages in all.
     #[serde(default)]
     pub outages_total: u64,
+    /// Replay (`--backend replay`): the recorded motor commands against those that came back.
+    #[serde(default)]
+    pub replay: Option<ReplayResult>,
+}
+
+/// What a replay of a recording found (`--backend replay`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReplayResult {
+    /// Robot states in the recording.
+    pub states: u64,
+    /// Robot states played.
+    pub played: u64,
+    /// Motor commands compared with a recorded one.
+    pub compared: u64,
+    /// Of them, the same bits (velocity and both wheels).
+    pub identical: u64,
+    /// The first recorded cycle whose command differed.
+    pub first_difference: Option<u64>,
+    /// Wall clock: played states whose command never came back.
+    pub missed: u64,
 }
 
 /// Outages listed in a result (the rest are counted only).

@@ -1,0 +1,610 @@
+//! The launcher's recorder (`tct launch --record FILE.mcap`).
+//!
+//! Two threads of the launcher, outside the pipeline's processes:
+//! - the *drain* subscribes to the services (its own iceoryx2 node), takes every message off as
+//!   it comes (woken by the services' events), skips what `--record-every` leaves out and what
+//!   a restarted lockstep graph sends again, and hands the rest to a bounded queue; when the
+//!   queue is full, the message is dropped and counted, so nothing in the pipeline ever waits
+//!   for the disk on the wall clock. In lockstep it waits for the writer instead, and publishes
+//!   how far it has come ([`RecordProgress`]); the gateway, told `--record-window`, keeps the
+//!   graph within that many cycles of it, so that a lockstep recording loses nothing (the queues
+//!   of iceoryx2 hold 16 messages) and the training goes as fast as the recording can.
+//! - the *writer* turns each message into JSON and writes it into the MCAP file (zstd chunks),
+//!   ending the chunk under way every second, so that a crash loses at most the last second.
+//!
+//! Around a restart of the whole graph the drain stops (its node must go before the prefix is
+//! cleaned) and starts again; the writer and the file go on.
+
+use super::channels::{CHANNELS, Payload, schema};
+use anyhow::{Context, Result, bail};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver as QueueRx, RecvTimeoutError, SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use tct_interfaces::msg::{
+    BrainStats, Header, Message, MotorFrame, ProcessStats, RecordProgress, RewardSignal, RobotState, SensorFrame,
+    SpikeCounts, now_ns,
+};
+use tct_interfaces::services;
+use tct_runtime::{Ipc, Receiver, Sender};
+
+/// Messages the queue between the two threads holds (about 7 MB): minutes of a wall-clock run.
+pub const QUEUE: usize = 16_384;
+
+/// The writer ends the chunk under way this often, so a crash loses at most this much.
+pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// Chunks are ended at this size too (uncompressed bytes).
+pub const CHUNK_BYTES: u64 = 4 << 20;
+
+/// The gateway's window in lockstep: it starts a cycle only while it is at most this many cycles
+/// ahead of the recorder (`--record-window`; within `robot_gateway`'s limit).
+pub const LOCKSTEP_WINDOW: u64 = robot_gateway::process::RECORD_WINDOW_MAX;
+
+/// What to record, and where.
+#[derive(Debug, Clone)]
+pub struct RecordOptions {
+    /// The MCAP file (must not exist).
+    pub path: PathBuf,
+    /// The channels to record (indexes into [`CHANNELS`]).
+    pub channels: Vec<usize>,
+    /// Of the per-cycle channels, every this many cycles (1: all).
+    pub every: u64,
+    /// The run is on the lockstep clock: pace it, lose nothing.
+    pub lockstep: bool,
+    /// iceoryx2 prefix of the graph.
+    pub prefix: String,
+    /// What the `tct.run` metadata record says of the run.
+    pub run: BTreeMap<String, String>,
+    /// The experiment configuration (attached).
+    pub config_toml: String,
+}
+
+impl RecordOptions {
+    fn subscribed(&self) -> Vec<usize> {
+        subscribed(&self.channels, self.lockstep)
+    }
+}
+
+/// The channels the recorder of `channels` subscribes to: those and, in lockstep, the whole
+/// chain (its progress is the chain's). The gateway waits for one more subscriber of the robot
+/// state when they include it.
+pub fn subscribed(channels: &[usize], lockstep: bool) -> Vec<usize> {
+    (0..CHANNELS.len()).filter(|i| channels.contains(i) || lockstep && CHANNELS[*i].per_cycle).collect()
+}
+
+/// What a recording holds and lost (the report's `record`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RecordReport {
+    /// The file.
+    pub file: PathBuf,
+    /// Its size, bytes.
+    pub bytes: u64,
+    /// The recorded channels' topics.
+    pub topics: Vec<String>,
+    /// Of the per-cycle channels, every this many cycles.
+    pub every: u64,
+    /// Messages written, per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// Messages taken off iceoryx2 (every subscribed channel).
+    pub received: u64,
+    /// Left out by `--record-every`.
+    pub decimated: u64,
+    /// Sent again by a graph restarted from a checkpoint, already recorded: skipped.
+    pub duplicates: u64,
+    /// Per per-cycle topic, cycles that never came (on the wall clock: a deadline miss, an
+    /// outage, a restart; in lockstep, nothing).
+    pub missing_cycles: BTreeMap<String, u64>,
+    /// Dropped because the writer was behind (its queue full).
+    pub dropped_queue_full: u64,
+    /// Dropped after writing failed.
+    pub dropped_write_failed: u64,
+    /// Written bytes of JSON per second of the run, MB/s.
+    pub json_mb_per_s: f64,
+    /// Why writing failed, if it did.
+    pub error: Option<String>,
+}
+
+/// What the drain thread counts; handed from one drain to the next.
+#[derive(Debug, Clone, Default)]
+struct Tally {
+    last: [Option<u64>; CHANNELS.len()],
+    received: u64,
+    decimated: u64,
+    duplicates: u64,
+    missing: [u64; CHANNELS.len()],
+    dropped_full: u64,
+    dropped_failed: u64,
+}
+
+impl Tally {
+    /// Takes one message: counts it, and queues it unless it is left out. `wait`: when the
+    /// queue is full, wait for the writer (lockstep: the graph then waits for the recorder)
+    /// rather than drop the message.
+    fn take(&mut self, p: Payload, record: &[bool], every: u64, queue: &SyncSender<Payload>, wait: bool) {
+        let ch = p.channel();
+        let cycle = p.header().cycle;
+        self.received += 1;
+        // The chain's and the brain's statistics come in cycle order: one that is not newer was
+        // sent again by a graph restarted from a checkpoint.
+        // (The brain's statistics may come twice for a cycle, at the end of a phase.)
+        let per_cycle = CHANNELS[ch].per_cycle;
+        if per_cycle || CHANNELS[ch].spec.key == services::BRAIN_STATS.key {
+            if let Some(last) = self.last[ch] {
+                if cycle < last || per_cycle && cycle == last {
+                    self.duplicates += 1;
+                    return;
+                }
+                if per_cycle {
+                    self.missing[ch] += cycle - last - 1;
+                }
+            }
+            self.last[ch] = Some(cycle);
+        }
+        if !record[ch] {
+            return;
+        }
+        let stops = p.episode().is_some_and(|e| e.stops());
+        if CHANNELS[ch].per_cycle && every > 1 && !cycle.saturating_sub(1).is_multiple_of(every) && !stops {
+            self.decimated += 1;
+            return;
+        }
+        if wait {
+            if queue.send(p).is_err() {
+                self.dropped_failed += 1;
+            }
+            return;
+        }
+        match queue.try_send(p) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) => self.dropped_full += 1,
+            Err(TrySendError::Disconnected(_)) => self.dropped_failed += 1,
+        }
+    }
+
+    /// The last cycle of which every channel of the chain has come (lockstep's progress).
+    fn progress(&self) -> u64 {
+        (0..CHANNELS.len()).filter(|i| CHANNELS[*i].per_cycle).map(|i| self.last[i].unwrap_or(0)).min().unwrap_or(0)
+    }
+}
+
+/// One subscribed service, whatever its type.
+trait Tap {
+    fn listener(&self) -> &Listener<ipc::Service>;
+    fn next(&self) -> Result<Option<Payload>>;
+}
+
+struct TapOf<T: Message> {
+    rx: Receiver<T>,
+    wrap: fn(T) -> Payload,
+}
+
+impl<T: Message> Tap for TapOf<T> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.rx.listener
+    }
+    fn next(&self) -> Result<Option<Payload>> {
+        Ok(self.rx.try_recv()?.map(self.wrap))
+    }
+}
+
+fn tap(ipc: &Ipc, ch: usize) -> Result<Box<dyn Tap>> {
+    fn of<T: Message>(ipc: &Ipc, ch: usize, wrap: fn(T) -> Payload) -> Result<Box<dyn Tap>> {
+        Ok(Box::new(TapOf { rx: ipc.receiver::<T>(CHANNELS[ch].spec)?, wrap }))
+    }
+    match ch {
+        0 => of::<RobotState>(ipc, ch, Payload::RobotState),
+        1 => of::<SensorFrame>(ipc, ch, Payload::SensorFrame),
+        2 => of::<RewardSignal>(ipc, ch, Payload::Reward),
+        3 => of::<SpikeCounts>(ipc, ch, Payload::Spikes),
+        4 => of::<MotorFrame>(ipc, ch, Payload::Motor),
+        5 => of::<BrainStats>(ipc, ch, Payload::BrainStats),
+        _ => of::<ProcessStats>(ipc, ch, Payload::ProcessStats),
+    }
+}
+
+/// The drain's node, its subscribers, and (lockstep) its progress publisher.
+type Ports = (Ipc, Vec<Box<dyn Tap>>, Option<Sender<RecordProgress>>);
+
+/// A running drain thread.
+struct Drain {
+    stop: Arc<AtomicBool>,
+    thread: JoinHandle<Result<Tally>>,
+}
+
+/// How often the lockstep progress is published even when it has not moved (a gateway started
+/// again after a restart has missed the earlier ones).
+const PROGRESS_REPEAT: Duration = Duration::from_millis(50);
+
+fn start_drain(o: &RecordOptions, queue: SyncSender<Payload>, tally: Tally) -> Result<Drain> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
+    let subscribed = o.subscribed();
+    let mut record = [false; CHANNELS.len()];
+    for &c in &o.channels {
+        record[c] = true;
+    }
+    let (prefix, every, lockstep, flag) = (o.prefix.clone(), o.every, o.lockstep, stop.clone());
+    let thread = std::thread::Builder::new()
+        .name("tct-record-drain".into())
+        .spawn(move || {
+            let ports = (|| -> Result<Ports> {
+                let ipc = Ipc::new(&prefix, "tct-record")?;
+                let taps = subscribed.iter().map(|&c| tap(&ipc, c)).collect::<Result<Vec<_>>>()?;
+                let progress =
+                    lockstep.then(|| ipc.sender::<RecordProgress>(&services::RECORD_PROGRESS)).transpose()?;
+                Ok((ipc, taps, progress))
+            })();
+            let (ipc, taps, mut progress) = match ports {
+                Ok(p) => {
+                    let _ = ready_tx.send(Ok(()));
+                    p
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return Ok(tally);
+                }
+            };
+            let r = drain(&taps, progress.as_mut(), &record, every, &queue, &flag, tally);
+            // The ports before their node.
+            drop((taps, progress));
+            drop(ipc);
+            r
+        })
+        .context("starting the recorder's thread")?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(Drain { stop, thread }),
+        Ok(Err(e)) => {
+            let _ = thread.join();
+            Err(e.context("the recorder's iceoryx2 ports"))
+        }
+        Err(_) => bail!("the recorder's thread ended before its ports were made"),
+    }
+}
+
+/// Takes the messages off `taps` until `stop`; with `progress` (lockstep) it publishes how far it
+/// came, and waits for the writer rather than drop a message.
+fn drain(
+    taps: &[Box<dyn Tap>],
+    mut progress: Option<&mut Sender<RecordProgress>>,
+    record: &[bool],
+    every: u64,
+    queue: &SyncSender<Payload>,
+    stop: &AtomicBool,
+    mut tally: Tally,
+) -> Result<Tally> {
+    let waitset =
+        WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("creating the WaitSet: {e:?}"))?;
+    let mut guards = Vec::with_capacity(taps.len());
+    for t in taps {
+        guards.push(
+            waitset.attach_notification(t.listener()).map_err(|e| anyhow::anyhow!("attaching a listener: {e:?}"))?,
+        );
+    }
+    let wait = progress.is_some();
+    let mut sent: Option<(u64, Instant)> = None;
+    let mut signalled = false;
+    loop {
+        // Read before the pass: a stop asked for during the pass gets one more pass.
+        let stopping = stop.load(Ordering::Acquire);
+        for t in taps {
+            while let Some(p) = t.next()? {
+                tally.take(p, record, every, queue, wait);
+            }
+        }
+        if let Some(tx) = progress.as_deref_mut() {
+            let at = tally.progress();
+            if sent.is_none_or(|(c, t)| c != at || t.elapsed() >= PROGRESS_REPEAT) {
+                let header = Header { cycle: at, sample_ns: 0, sent_ns: now_ns() };
+                tx.send(RecordProgress { header })?;
+                sent = Some((at, Instant::now()));
+            }
+        }
+        if stopping {
+            return Ok(tally);
+        }
+        if signalled {
+            // After SIGINT iceoryx2's WaitSet returns at once: poll while the graph stops.
+            std::thread::sleep(Duration::from_millis(1));
+        } else {
+            let r = waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, PROGRESS_REPEAT)
+                .map_err(|e| anyhow::anyhow!("waiting for events: {e:?}"))?;
+            // (An interrupted wait is any signal, a child's SIGCHLD too: only SIGINT/SIGTERM count.)
+            signalled = matches!(r, WaitSetRunResult::TerminationRequest)
+                || matches!(r, WaitSetRunResult::Interrupt) && tct_runtime::signals::requested();
+        }
+        for t in taps {
+            let _ = t.listener().try_wait(|_| {});
+        }
+    }
+}
+
+type McapWriter = mcap::Writer<BufWriter<std::fs::File>>;
+
+/// What the writer thread ends with.
+struct Written {
+    writer: Option<McapWriter>,
+    messages: [u64; CHANNELS.len()],
+    json_bytes: u64,
+    dropped_failed: u64,
+    error: Option<String>,
+}
+
+fn write_all(mut w: McapWriter, ids: [u16; CHANNELS.len()], queue: QueueRx<Payload>) -> Written {
+    let mut out =
+        Written { writer: None, messages: [0; CHANNELS.len()], json_bytes: 0, dropped_failed: 0, error: None };
+    let mut last_flush = Instant::now();
+    let mut unflushed = false;
+    let mut failed = false;
+    loop {
+        let p = match queue.recv_timeout(FLUSH_EVERY) {
+            Ok(p) => Some(p),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        if failed {
+            out.dropped_failed += u64::from(p.is_some());
+            continue;
+        }
+        let r = (|| -> Result<()> {
+            if let Some(p) = p {
+                let h = p.header();
+                let data = p.json()?;
+                let header = mcap::records::MessageHeader {
+                    channel_id: ids[p.channel()],
+                    // The cycle (the MCAP sequence is 32 bits: 2 years of 16 ms cycles).
+                    sequence: h.cycle as u32,
+                    log_time: if h.sample_ns > 0 { h.sample_ns } else { h.sent_ns },
+                    publish_time: h.sent_ns,
+                };
+                w.write_to_known_channel(&header, &data)?;
+                out.messages[p.channel()] += 1;
+                out.json_bytes += data.len() as u64;
+                unflushed = true;
+            }
+            if unflushed && last_flush.elapsed() >= FLUSH_EVERY {
+                w.flush()?;
+                last_flush = Instant::now();
+                unflushed = false;
+            }
+            Ok(())
+        })();
+        if let Err(e) = r {
+            out.error = Some(format!("{e:#}"));
+            out.dropped_failed += u64::from(p.is_some());
+            failed = true;
+        }
+    }
+    if !failed {
+        out.writer = Some(w);
+    }
+    out
+}
+
+/// A recording under way.
+pub struct Recorder {
+    options: RecordOptions,
+    queue: Option<SyncSender<Payload>>,
+    drain: Option<Drain>,
+    tally: Tally,
+    writer: Option<JoinHandle<Written>>,
+    written: Option<Written>,
+    started: Instant,
+}
+
+impl Recorder {
+    /// Creates the file (refused if it exists), writes its header, schemas, channels, the run's
+    /// metadata and configuration, and starts taking messages off the services, before the
+    /// graph starts (so that nothing of its first cycle is missed).
+    pub fn start(o: RecordOptions) -> Result<Recorder> {
+        let file = create_new(&o.path)?;
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile(super::PROFILE)
+            .library(format!("tct {}", env!("CARGO_PKG_VERSION")))
+            .chunk_size(Some(CHUNK_BYTES));
+        let mut w = opts.create(BufWriter::new(file)).with_context(|| format!("writing {}", o.path.display()))?;
+        let mut ids = [0u16; CHANNELS.len()];
+        for &c in &o.channels {
+            let ch = &CHANNELS[c];
+            let schema = serde_json::to_vec(&schema(ch))?;
+            let sid = w.add_schema(ch.spec.type_name, "jsonschema", &schema)?;
+            let meta = BTreeMap::from([
+                ("service".to_string(), ch.spec.name.to_string()),
+                ("per_cycle".to_string(), ch.per_cycle.to_string()),
+                ("every".to_string(), if ch.per_cycle { o.every } else { 1 }.to_string()),
+            ]);
+            ids[c] = w.add_channel(sid, ch.topic, "json", &meta)?;
+        }
+        w.write_metadata(&mcap::records::Metadata { name: super::RUN_METADATA.into(), metadata: o.run.clone() })?;
+        let now = now_ns();
+        w.attach(&mcap::Attachment {
+            log_time: now,
+            create_time: now,
+            name: super::CONFIG_ATTACHMENT.into(),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Borrowed(o.config_toml.as_bytes()),
+        })?;
+        w.flush()?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Payload>(QUEUE);
+        let writer = std::thread::Builder::new()
+            .name("tct-record-write".into())
+            .spawn(move || write_all(w, ids, rx))
+            .context("starting the recorder's writer thread")?;
+        let drain = start_drain(&o, tx.clone(), Tally::default())?;
+        Ok(Recorder {
+            options: o,
+            queue: Some(tx),
+            drain: Some(drain),
+            tally: Tally::default(),
+            writer: Some(writer),
+            written: None,
+            started: Instant::now(),
+        })
+    }
+
+    /// The options it records with.
+    pub fn options(&self) -> &RecordOptions {
+        &self.options
+    }
+
+    fn stop_drain(&mut self) -> Result<()> {
+        if let Some(d) = self.drain.take() {
+            d.stop.store(true, Ordering::Release);
+            self.tally = d.thread.join().map_err(|_| anyhow::anyhow!("the recorder's thread panicked"))??;
+        }
+        Ok(())
+    }
+
+    /// Stops taking messages (its iceoryx2 node goes): before the prefix is cleaned for a
+    /// restart of the whole graph.
+    pub fn pause(&mut self) -> Result<()> {
+        self.stop_drain()
+    }
+
+    /// Takes messages again, with the counts so far (after a restart of the whole graph).
+    pub fn resume(&mut self) -> Result<()> {
+        if self.drain.is_none()
+            && let Some(q) = &self.queue
+        {
+            self.drain = Some(start_drain(&self.options, q.clone(), self.tally.clone())?);
+        }
+        Ok(())
+    }
+
+    /// Stops taking messages, lets the writer write what it has, and says what the recording
+    /// holds (`bytes` is known after [`Recorder::finish`]).
+    pub fn stop(&mut self) -> Result<RecordReport> {
+        self.stop_drain()?;
+        self.queue = None;
+        if let Some(w) = self.writer.take() {
+            self.written = Some(w.join().map_err(|_| anyhow::anyhow!("the recorder's writer thread panicked"))?);
+        }
+        let written = self.written.as_ref().context("the recorder was stopped before")?;
+        let t = &self.tally;
+        let topic = |i: usize| CHANNELS[i].topic.to_string();
+        Ok(RecordReport {
+            file: self.options.path.clone(),
+            bytes: 0,
+            topics: self.options.channels.iter().map(|&i| topic(i)).collect(),
+            every: self.options.every,
+            messages: self.options.channels.iter().map(|&i| (topic(i), written.messages[i])).collect(),
+            received: t.received,
+            decimated: t.decimated,
+            duplicates: t.duplicates,
+            missing_cycles: self
+                .options
+                .channels
+                .iter()
+                .filter(|&&i| CHANNELS[i].per_cycle)
+                .map(|&i| (topic(i), t.missing[i]))
+                .collect(),
+            dropped_queue_full: t.dropped_full,
+            dropped_write_failed: t.dropped_failed + written.dropped_failed,
+            json_mb_per_s: written.json_bytes as f64 / 1e6 / self.started.elapsed().as_secs_f64().max(1e-9),
+            error: written.error.clone(),
+        })
+    }
+
+    /// Ends the file: the run's report attached, the recorder's counts as metadata, the summary
+    /// (statistics, chunk indexes) and the footer. Returns the file's size.
+    pub fn finish(mut self, report: &RecordReport, report_json: &[u8]) -> Result<u64> {
+        let path = self.options.path.clone();
+        let mut w =
+            self.written.as_mut().and_then(|w| w.writer.take()).with_context(|| {
+                format!("{}: writing failed earlier, the file ends where it failed", path.display())
+            })?;
+        let now = now_ns();
+        w.attach(&mcap::Attachment {
+            log_time: now,
+            create_time: now,
+            name: super::REPORT_ATTACHMENT.into(),
+            media_type: "application/json".into(),
+            data: std::borrow::Cow::Borrowed(report_json),
+        })?;
+        let counts = serde_json::to_value(report)?;
+        let metadata =
+            counts.as_object().map(|m| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()).unwrap_or_default();
+        w.write_metadata(&mcap::records::Metadata { name: super::RECORD_METADATA.into(), metadata })?;
+        w.finish().with_context(|| format!("finishing {}", path.display()))?;
+        let mut file = w.into_inner();
+        file.flush()?;
+        file.get_ref().sync_all().with_context(|| format!("syncing {}", path.display()))?;
+        Ok(std::fs::metadata(&path)?.len())
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        let _ = self.stop_drain();
+    }
+}
+
+/// Creates `path` for writing; refused if it exists, so that no recording is overwritten.
+fn create_new(path: &Path) -> Result<std::fs::File> {
+    std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            anyhow::anyhow!("--record {}: the file exists; remove it or choose another name", path.display())
+        } else {
+            anyhow::anyhow!("--record {}: {e}", path.display())
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tct_interfaces::msg::Episode;
+
+    fn motor(cycle: u64) -> Payload {
+        Payload::Motor(MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() })
+    }
+
+    /// Duplicates after a restart are skipped, gaps counted, decimation keeps every Nth cycle
+    /// and the stop message, and a full queue drops and counts instead of waiting.
+    #[test]
+    fn the_tally_skips_counts_and_never_blocks() {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Payload>(4);
+        let mut t = Tally::default();
+        let record = [true; CHANNELS.len()];
+        for c in [1, 2, 3, 2, 3, 6] {
+            t.take(motor(c), &record, 1, &tx, false);
+        }
+        assert_eq!((t.duplicates, t.missing[4], t.dropped_full), (2, 2, 0));
+        let got: Vec<u64> = rx.try_iter().map(|p| p.header().cycle).collect();
+        assert_eq!(got, [1, 2, 3, 6]);
+        let mut t = Tally::default();
+        for c in 1..=10 {
+            t.take(motor(c), &record, 4, &tx, false);
+        }
+        let stop = Episode { stop: 1, ..Episode::default() };
+        t.take(
+            Payload::Motor(MotorFrame {
+                header: Header { cycle: 11, ..Header::default() },
+                episode: stop,
+                ..MotorFrame::default()
+            }),
+            &record,
+            4,
+            &tx,
+            false,
+        );
+        let got: Vec<u64> = rx.try_iter().map(|p| p.header().cycle).collect();
+        assert_eq!(got, [1, 5, 9, 11]);
+        assert_eq!(t.decimated, 7);
+        for c in 12..=20 {
+            t.take(motor(c), &record, 1, &tx, false);
+        }
+        assert_eq!(t.dropped_full, 5);
+        assert_eq!(t.progress(), 0, "only the motor channel came");
+    }
+}
