@@ -86,7 +86,7 @@ if train > 0:
         for kind in ("plain", "record"):
             r = rep(f"train-{kind}-{k}")
             f[kind].append(r["realtime_factor"])
-            print(f"| {kind} {k} | {r['realtime_factor']:.1f} | {r['train_wall_s']:.1f} | " + " | ".join(rec(r)) + " |")
+            print(f"| {kind} {k} | {r['realtime_factor']:.1f} | {r['wall_s']:.1f} | " + " | ".join(rec(r)) + " |")
     a, b = sum(f["plain"]) / reps, sum(f["record"]) / reps
     print(f"\nmean realtime factor: {a:.1f} without, {b:.1f} with the recording ({100 * (1 - b / a):.1f} % slower)")
 EOF

@@ -1,8 +1,8 @@
 //! The launcher's recorder (`tct launch --record FILE.mcap`).
 //!
 //! Two threads of the launcher, outside the pipeline's processes:
-//! - the *drain* subscribes to the services (its own iceoryx2 node), takes every message off as
-//!   it comes (woken by the services' events), skips what `--record-every` leaves out and what
+//! - the *drain* subscribes to the services (its own iceoryx2 node, subscribers without
+//!   listeners, polled: no sender spends a notification on it), takes every message off, skips what `--record-every` leaves out and what
 //!   a restarted lockstep graph sends again, and hands the rest to a bounded queue; when the
 //!   queue is full, the message is dropped and counted, so nothing in the pipeline ever waits
 //!   for the disk on the wall clock. In lockstep it waits for the writer instead, and publishes
@@ -17,9 +17,6 @@
 
 use super::channels::{CHANNELS, Payload, schema};
 use anyhow::{Context, Result, bail};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
@@ -34,7 +31,7 @@ use tct_interfaces::msg::{
     SpikeCounts, now_ns,
 };
 use tct_interfaces::services;
-use tct_runtime::{Ipc, Receiver, Sender};
+use tct_runtime::{Ipc, Poller, Sender};
 
 /// Messages the queue between the two threads holds (about 7 MB): minutes of a wall-clock run.
 pub const QUEUE: usize = 16_384;
@@ -178,19 +175,15 @@ impl Tally {
 
 /// One subscribed service, whatever its type.
 trait Tap {
-    fn listener(&self) -> &Listener<ipc::Service>;
     fn next(&self) -> Result<Option<Payload>>;
 }
 
 struct TapOf<T: Message> {
-    rx: Receiver<T>,
+    rx: Poller<T>,
     wrap: fn(T) -> Payload,
 }
 
 impl<T: Message> Tap for TapOf<T> {
-    fn listener(&self) -> &Listener<ipc::Service> {
-        &self.rx.listener
-    }
     fn next(&self) -> Result<Option<Payload>> {
         Ok(self.rx.try_recv()?.map(self.wrap))
     }
@@ -198,7 +191,7 @@ impl<T: Message> Tap for TapOf<T> {
 
 fn tap(ipc: &Ipc, ch: usize) -> Result<Box<dyn Tap>> {
     fn of<T: Message>(ipc: &Ipc, ch: usize, wrap: fn(T) -> Payload) -> Result<Box<dyn Tap>> {
-        Ok(Box::new(TapOf { rx: ipc.receiver::<T>(CHANNELS[ch].spec)?, wrap }))
+        Ok(Box::new(TapOf { rx: ipc.poller::<T>(CHANNELS[ch].spec)?, wrap }))
     }
     match ch {
         0 => of::<RobotState>(ipc, ch, Payload::RobotState),
@@ -270,6 +263,17 @@ fn start_drain(o: &RecordOptions, queue: SyncSender<Payload>, tally: Tally) -> R
     }
 }
 
+/// How often the drain polls its subscribers. It has no listener, so that no sender in the
+/// pipeline spends a notification on it and it never wakes with each message: in lockstep every
+/// half millisecond (the gateway's window is 8 cycles, each well over that), on the wall clock
+/// every 20 ms (the subscribers queue 16 cycles, 256 ms).
+const POLL_LOCKSTEP: Duration = Duration::from_micros(500);
+const POLL_WALL: Duration = Duration::from_millis(20);
+
+/// The lockstep progress is published when it has moved this many cycles (half the gateway's
+/// window), so that the gateway wakes for it a few times per window only.
+const PROGRESS_STEP: u64 = LOCKSTEP_WINDOW / 2;
+
 /// Takes the messages off `taps` until `stop`; with `progress` (lockstep) it publishes how far it
 /// came, and waits for the writer rather than drop a message.
 fn drain(
@@ -281,17 +285,9 @@ fn drain(
     stop: &AtomicBool,
     mut tally: Tally,
 ) -> Result<Tally> {
-    let waitset =
-        WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| anyhow::anyhow!("creating the WaitSet: {e:?}"))?;
-    let mut guards = Vec::with_capacity(taps.len());
-    for t in taps {
-        guards.push(
-            waitset.attach_notification(t.listener()).map_err(|e| anyhow::anyhow!("attaching a listener: {e:?}"))?,
-        );
-    }
     let wait = progress.is_some();
+    let poll = if wait { POLL_LOCKSTEP } else { POLL_WALL };
     let mut sent: Option<(u64, Instant)> = None;
-    let mut signalled = false;
     loop {
         // Read before the pass: a stop asked for during the pass gets one more pass.
         let stopping = stop.load(Ordering::Acquire);
@@ -302,7 +298,11 @@ fn drain(
         }
         if let Some(tx) = progress.as_deref_mut() {
             let at = tally.progress();
-            if sent.is_none_or(|(c, t)| c != at || t.elapsed() >= PROGRESS_REPEAT) {
+            if sent.is_none_or(|(c, t)| {
+                at >= c + PROGRESS_STEP
+                    || at != c && t.elapsed() >= PROGRESS_REPEAT / 10
+                    || t.elapsed() >= PROGRESS_REPEAT
+            }) {
                 let header = Header { cycle: at, sample_ns: 0, sent_ns: now_ns() };
                 tx.send(RecordProgress { header })?;
                 sent = Some((at, Instant::now()));
@@ -311,20 +311,7 @@ fn drain(
         if stopping {
             return Ok(tally);
         }
-        if signalled {
-            // After SIGINT iceoryx2's WaitSet returns at once: poll while the graph stops.
-            std::thread::sleep(Duration::from_millis(1));
-        } else {
-            let r = waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, PROGRESS_REPEAT)
-                .map_err(|e| anyhow::anyhow!("waiting for events: {e:?}"))?;
-            // (An interrupted wait is any signal, a child's SIGCHLD too: only SIGINT/SIGTERM count.)
-            signalled = matches!(r, WaitSetRunResult::TerminationRequest)
-                || matches!(r, WaitSetRunResult::Interrupt) && tct_runtime::signals::requested();
-        }
-        for t in taps {
-            let _ = t.listener().try_wait(|_| {});
-        }
+        std::thread::sleep(poll);
     }
 }
 

@@ -118,6 +118,38 @@ impl Ipc {
     }
 }
 
+impl Ipc {
+    /// A subscriber on `spec` without a wake-up listener: its owner polls it, and no sender
+    /// spends a notification on it (the launcher's recorder).
+    pub fn poller<T: Message>(&self, spec: &ServiceSpec) -> Result<Poller<T>> {
+        let subscriber = self
+            .pubsub::<T>(spec)?
+            .subscriber_builder()
+            .buffer_size(BUFFER)
+            .create()
+            .map_err(|e| anyhow::anyhow!("subscriber on {}: {e:?}", spec.name))?;
+        Ok(Poller { subscriber, service: spec.name })
+    }
+}
+
+/// Receives one message type by polling (no listener).
+#[derive(Debug)]
+pub struct Poller<T: Message> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    service: &'static str,
+}
+
+impl<T: Message> Poller<T> {
+    /// The next message, copied out of shared memory, if any.
+    pub fn try_recv(&self) -> Result<Option<T>> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(anyhow::anyhow!("receive on {}: {e:?}", self.service)),
+        }
+    }
+}
+
 /// Publishes one message type and wakes its subscribers.
 #[derive(Debug)]
 pub struct Sender<T: Message> {
