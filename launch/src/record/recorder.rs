@@ -7,8 +7,9 @@
 //!   queue is full, the message is dropped and counted, so nothing in the pipeline ever waits
 //!   for the disk on the wall clock. In lockstep it waits for the writer instead, and publishes
 //!   how far it has come ([`RecordProgress`]); the gateway, told `--record-window`, keeps the
-//!   graph within that many cycles of it, so that a lockstep recording loses nothing (the queues
-//!   of iceoryx2 hold 16 messages) and the training goes as fast as the recording can.
+//!   graph within that many cycles of it, so that a lockstep recording loses nothing (the
+//!   recorder's iceoryx2 queues hold 64 messages) and the training goes as fast as the recording
+//!   can.
 //! - the *writer* turns each message into JSON and writes it into the MCAP file (zstd chunks),
 //!   ending the chunk under way every second, so that a crash loses at most the last second.
 //!
@@ -265,14 +266,14 @@ fn start_drain(o: &RecordOptions, queue: SyncSender<Payload>, tally: Tally) -> R
 
 /// How often the drain polls its subscribers. It has no listener, so that no sender in the
 /// pipeline spends a notification on it and it never wakes with each message: in lockstep every
-/// half millisecond (the gateway's window is 8 cycles, each well over that), on the wall clock
-/// every 20 ms (the subscribers queue 16 cycles, 256 ms).
+/// half millisecond (the gateway's window is 32 cycles, each over 0.25 ms), on the wall clock
+/// every 50 ms (its subscribers queue 64 cycles, about a second).
 const POLL_LOCKSTEP: Duration = Duration::from_micros(500);
-const POLL_WALL: Duration = Duration::from_millis(20);
+const POLL_WALL: Duration = Duration::from_millis(50);
 
-/// The lockstep progress is published when it has moved this many cycles (half the gateway's
-/// window), so that the gateway wakes for it a few times per window only.
-const PROGRESS_STEP: u64 = LOCKSTEP_WINDOW / 2;
+/// The lockstep progress is published when it has moved this many cycles (a quarter of the
+/// gateway's window), so that the gateway wakes for it a few times per window only.
+const PROGRESS_STEP: u64 = LOCKSTEP_WINDOW / 4;
 
 /// Takes the messages off `taps` until `stop`; with `progress` (lockstep) it publishes how far it
 /// came, and waits for the writer rather than drop a message.

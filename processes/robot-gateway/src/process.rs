@@ -85,9 +85,10 @@ pub struct Args {
     pub replay_input: Option<std::path::PathBuf>,
 }
 
-/// The largest `--record-window`: the recorder's subscribers queue [`tct_runtime::ipc::BUFFER`]
-/// messages of each service, one a cycle, and must find room for the cycle in flight too.
-pub const RECORD_WINDOW_MAX: u64 = tct_runtime::ipc::BUFFER as u64 / 2;
+/// The largest `--record-window`: the recorder's subscribers queue
+/// [`tct_runtime::ipc::RECORD_BUFFER`] messages of each service, one a cycle, and must find room
+/// for the cycles in flight too.
+pub const RECORD_WINDOW_MAX: u64 = tct_runtime::ipc::RECORD_BUFFER as u64 / 2;
 
 /// Where the robot is: the gateway's backend (`--backend` here, `--gateway` of `tct launch`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]

@@ -14,6 +14,10 @@ use tct_interfaces::services::ServiceSpec;
 /// Queue depth of every subscriber: lockstep has one message in flight per service; the wall
 /// clock keeps the newest.
 pub const BUFFER: usize = 16;
+/// Queue depth a subscriber may ask for: the launcher's recorder polls with this one
+/// ([`Ipc::poller`]), so that a lockstep graph may run [`RECORD_BUFFER`]` / 2` cycles ahead of
+/// it; every other subscriber keeps [`BUFFER`].
+pub const RECORD_BUFFER: usize = 64;
 /// Publishers per service (the stats service has one per process).
 pub const MAX_PUBLISHERS: usize = 16;
 /// Subscribers per service.
@@ -65,7 +69,7 @@ impl Ipc {
         self.node
             .service_builder(&Self::service_name(spec)?)
             .publish_subscribe::<T>()
-            .subscriber_max_buffer_size(BUFFER)
+            .subscriber_max_buffer_size(RECORD_BUFFER)
             .history_size(0)
             .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
@@ -125,7 +129,7 @@ impl Ipc {
         let subscriber = self
             .pubsub::<T>(spec)?
             .subscriber_builder()
-            .buffer_size(BUFFER)
+            .buffer_size(RECORD_BUFFER)
             .create()
             .map_err(|e| anyhow::anyhow!("subscriber on {}: {e:?}", spec.name))?;
         Ok(Poller { subscriber, service: spec.name })
