@@ -414,14 +414,7 @@ impl Recorder {
             ids[c] = w.add_channel(sid, ch.topic, "json", &meta)?;
         }
         w.write_metadata(&mcap::records::Metadata { name: super::RUN_METADATA.into(), metadata: o.run.clone() })?;
-        let now = now_ns();
-        w.attach(&mcap::Attachment {
-            log_time: now,
-            create_time: now,
-            name: super::CONFIG_ATTACHMENT.into(),
-            media_type: "application/toml".into(),
-            data: std::borrow::Cow::Borrowed(o.config_toml.as_bytes()),
-        })?;
+        attach(&mut w, super::CONFIG_ATTACHMENT, "application/toml", o.config_toml.as_bytes())?;
         w.flush()?;
         let (tx, rx) = std::sync::mpsc::sync_channel::<Payload>(QUEUE);
         let writer = std::thread::Builder::new()
@@ -511,14 +504,7 @@ impl Recorder {
             self.written.as_mut().and_then(|w| w.writer.take()).with_context(|| {
                 format!("{}: writing failed earlier, the file ends where it failed", path.display())
             })?;
-        let now = now_ns();
-        w.attach(&mcap::Attachment {
-            log_time: now,
-            create_time: now,
-            name: super::REPORT_ATTACHMENT.into(),
-            media_type: "application/json".into(),
-            data: std::borrow::Cow::Borrowed(report_json),
-        })?;
+        attach(&mut w, super::REPORT_ATTACHMENT, "application/json", report_json)?;
         let counts = serde_json::to_value(report)?;
         let metadata =
             counts.as_object().map(|m| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()).unwrap_or_default();
@@ -535,6 +521,19 @@ impl Drop for Recorder {
     fn drop(&mut self) {
         let _ = self.stop_drain();
     }
+}
+
+/// Attaches `data` as `name`, stamped now.
+fn attach(w: &mut McapWriter, name: &str, media_type: &str, data: &[u8]) -> Result<()> {
+    let now = now_ns();
+    w.attach(&mcap::Attachment {
+        log_time: now,
+        create_time: now,
+        name: name.into(),
+        media_type: media_type.into(),
+        data: std::borrow::Cow::Borrowed(data),
+    })?;
+    Ok(())
 }
 
 /// Creates `path` for writing; refused if it exists, so that no recording is overwritten.

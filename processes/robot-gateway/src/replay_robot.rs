@@ -24,28 +24,29 @@ pub struct ReplayInput {
 }
 
 impl ReplayInput {
-    /// Checks that the states are a whole run: consecutive cycles, at least one, and the motor
-    /// commands (if any) those of the same cycles.
+    /// Checks that the states are a whole run: at least one, in consecutive cycles; and the motor
+    /// commands (if any) in consecutive cycles (each is compared by its cycle).
     pub fn check(&self) -> anyhow::Result<()> {
         anyhow::ensure!(!self.states.is_empty(), "the recording has no robot state");
-        for w in self.states.windows(2) {
-            anyhow::ensure!(
-                w[1].header.cycle == w[0].header.cycle + 1,
-                "the recorded robot states jump from cycle {} to {}: a replay needs every cycle (--record-every 1)",
-                w[0].header.cycle,
-                w[1].header.cycle
-            );
-        }
-        for w in self.motors.windows(2) {
-            anyhow::ensure!(
-                w[1].header.cycle == w[0].header.cycle + 1,
-                "the recorded motor commands jump from cycle {} to {}",
-                w[0].header.cycle,
-                w[1].header.cycle
-            );
-        }
-        Ok(())
+        consecutive(
+            self.states.iter().map(|s| s.header.cycle),
+            "robot states",
+            ": a replay needs every cycle (--record-every 1)",
+        )?;
+        consecutive(self.motors.iter().map(|m| m.header.cycle), "motor commands", "")
     }
+}
+
+/// Refuses a jump in `cycles`, naming `what` and adding `hint`.
+fn consecutive(cycles: impl Iterator<Item = u64>, what: &str, hint: &str) -> anyhow::Result<()> {
+    let mut last: Option<u64> = None;
+    for c in cycles {
+        if let Some(l) = last {
+            anyhow::ensure!(c == l + 1, "the recorded {what} jump from cycle {l} to {c}{hint}");
+        }
+        last = Some(c);
+    }
+    Ok(())
 }
 
 /// The recording as the robot of the cycle clock.

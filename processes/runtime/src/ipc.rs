@@ -107,29 +107,26 @@ impl Ipc {
 
     /// A receiver on `spec`.
     pub fn receiver<T: Message>(&self, spec: &ServiceSpec) -> Result<Receiver<T>> {
-        let subscriber = self
-            .pubsub::<T>(spec)?
-            .subscriber_builder()
-            .buffer_size(BUFFER)
-            .create()
-            .map_err(|e| anyhow::anyhow!("subscriber on {}: {e:?}", spec.name))?;
+        let poller = self.subscriber::<T>(spec, BUFFER)?;
         let listener = self
             .event(spec)?
             .listener_builder()
             .create()
             .map_err(|e| anyhow::anyhow!("listener on {}: {e:?}", spec.name))?;
-        Ok(Receiver { subscriber, listener, service: spec.name })
+        Ok(Receiver { poller, listener })
     }
-}
 
-impl Ipc {
     /// A subscriber on `spec` without a wake-up listener: its owner polls it, and no sender
     /// spends a notification on it (the launcher's recorder).
     pub fn poller<T: Message>(&self, spec: &ServiceSpec) -> Result<Poller<T>> {
+        self.subscriber::<T>(spec, RECORD_BUFFER)
+    }
+
+    fn subscriber<T: Message>(&self, spec: &ServiceSpec, depth: usize) -> Result<Poller<T>> {
         let subscriber = self
             .pubsub::<T>(spec)?
             .subscriber_builder()
-            .buffer_size(RECORD_BUFFER)
+            .buffer_size(depth)
             .create()
             .map_err(|e| anyhow::anyhow!("subscriber on {}: {e:?}", spec.name))?;
         Ok(Poller { subscriber, service: spec.name })
@@ -205,23 +202,19 @@ impl<T: Message> Sender<T> {
     }
 }
 
-/// Receives one message type.
+/// Receives one message type: a subscriber and its wake-up listener.
 #[derive(Debug)]
 pub struct Receiver<T: Message> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
+    poller: Poller<T>,
     /// The wake-up listener (attach it to a WaitSet).
     pub listener: Listener<ipc::Service>,
-    service: &'static str,
 }
 
 impl<T: Message> Receiver<T> {
     /// The next message, copied out of shared memory, if any.
+    #[inline]
     pub fn try_recv(&self) -> Result<Option<T>> {
-        match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample.payload())),
-            Ok(None) => Ok(None),
-            Err(e) => Err(anyhow::anyhow!("receive on {}: {e:?}", self.service)),
-        }
+        self.poller.try_recv()
     }
 }
 
