@@ -14,7 +14,7 @@ if ! command -v ip >/dev/null 2>&1; then
 fi
 # The recording tests read MCAP files with the official Python reader, pinned
 # (tests/python/requirements.txt), in a virtual environment of their own.
-if ! target/py-mcap/bin/python -c "import mcap, jsonschema" >/dev/null 2>&1; then
+if ! target/py-mcap/bin/python -c "import mcap, jsonschema, websockets" >/dev/null 2>&1; then
     rm -rf target/py-mcap
     if ! python3 -m venv target/py-mcap >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
         apt-get update -qq && apt-get install -y -qq python3-venv

@@ -9,6 +9,7 @@
 //! - [`output`]: JSON output files (checked first, written whole) and the progress.
 //! - [`runs`]: the run directories that keep every run's results, `tct runs`.
 //! - [`record`]: MCAP recordings of a run (`tct launch --record`, `tct record info`).
+//! - [`live`]: the live view, a Foxglove WebSocket server of the running graph (`--foxglove`).
 //! - [`pipeline`]: `tct launch`, the multi-process graph over iceoryx2.
 //! - [`bench`]: `tct bench latency`, the raw iceoryx2 baseline beside the pipeline.
 //! - [`bench_cross`]: `tct bench cross-host`, the hops between hosts beside raw zenoh.
@@ -24,6 +25,7 @@ pub mod bench_cross;
 pub mod bench_floor;
 pub mod cli;
 pub mod commands;
+pub mod live;
 pub mod monitor;
 pub mod output;
 pub mod pipeline;

@@ -432,3 +432,39 @@ pub fn assert_same_result(got: &serde_json::Value, want: &serde_json::Value) {
         assert_eq!(got[k], want[k], "{k} differs");
     }
 }
+
+/// The workspace's directory.
+pub fn workspace() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace").to_path_buf()
+}
+
+/// A Python with the pinned packages of tests/python/requirements.txt (`mcap`, `jsonschema`,
+/// `websockets`): target/py-mcap, which
+/// launch/test.sh makes; made here when missing (in a directory of its own, then renamed into
+/// place, so two tests making it at once do not collide).
+pub fn python() -> PathBuf {
+    let venv = workspace().join("target/py-mcap");
+    let py = venv.join("bin/python");
+    let ok = |py: &std::path::Path| {
+        Command::new(py).args(["-c", "import mcap, jsonschema, websockets"]).output().is_ok_and(|o| o.status.success())
+    };
+    if ok(&py) {
+        return py;
+    }
+    let tmp = workspace().join(format!("target/py-mcap.{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let made = Command::new("python3").args(["-m", "venv"]).arg(&tmp).status().expect("python3 -m venv");
+    assert!(made.success(), "python3 -m venv failed");
+    let req = workspace().join("tests/python/requirements.txt");
+    let pip = Command::new(tmp.join("bin/python"))
+        .args(["-m", "pip", "install", "-q", "-r"])
+        .arg(&req)
+        .status()
+        .expect("pip install");
+    assert!(pip.success(), "pip install -r {} failed", req.display());
+    if std::fs::rename(&tmp, &venv).is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    assert!(ok(&py), "{} cannot import mcap, jsonschema and websockets", py.display());
+    py
+}

@@ -6,42 +6,13 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
-use tct_tests::{code, prefix, read_json, shm_files, spawn_tct, stderr, stdout, tct, wait_with_timeout};
+use tct_tests::{code, prefix, python, read_json, shm_files, spawn_tct, stderr, stdout, tct, wait_with_timeout};
 
 const LIMIT: Duration = Duration::from_secs(300);
 
 /// The workspace's directory.
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace").to_path_buf()
-}
-
-/// A Python with the pinned `mcap` and `jsonschema` packages: target/py-mcap, which
-/// launch/test.sh makes; made here when missing (in a directory of its own, then renamed into
-/// place, so two tests making it at once do not collide).
-fn python() -> PathBuf {
-    let venv = root().join("target/py-mcap");
-    let py = venv.join("bin/python");
-    let ok =
-        |py: &Path| Command::new(py).args(["-c", "import mcap, jsonschema"]).output().is_ok_and(|o| o.status.success());
-    if ok(&py) {
-        return py;
-    }
-    let tmp = root().join(format!("target/py-mcap.{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let made = Command::new("python3").args(["-m", "venv"]).arg(&tmp).status().expect("python3 -m venv");
-    assert!(made.success(), "python3 -m venv failed");
-    let req = root().join("tests/python/requirements.txt");
-    let pip = Command::new(tmp.join("bin/python"))
-        .args(["-m", "pip", "install", "-q", "-r"])
-        .arg(&req)
-        .status()
-        .expect("pip install");
-    assert!(pip.success(), "pip install -r {} failed", req.display());
-    if std::fs::rename(&tmp, &venv).is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
-    assert!(ok(&py), "{} cannot import mcap and jsonschema", py.display());
-    py
 }
 
 /// What tests/python/read_recording.py found in `file`.

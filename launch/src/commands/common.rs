@@ -56,7 +56,8 @@ pub struct BridgeArgs {
     /// Let the bridge listen on or connect to addresses beyond loopback without mutual TLS and
     /// the access-control policy (it warns on every start): anyone who reaches it can then read
     /// the graph and, across hosts, inject its inputs. The graph file's `zenoh_config` and
-    /// `tls_dir` are not used (--zenoh-config and --tls-dir still are).
+    /// `tls_dir` are not used (--zenoh-config and --tls-dir still are). Also lets --foxglove
+    /// listen beyond loopback.
     #[arg(long)]
     pub insecure: bool,
 }

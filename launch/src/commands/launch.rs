@@ -197,6 +197,14 @@ pub struct LaunchArgs {
     #[arg(long, default_value_t = 1, requires = "record", value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
     record_every: u64,
+    /// Serve the graph's services live to Foxglove (its "Foxglove WebSocket" connection, or any
+    /// `foxglove.websocket.v1` client) on this address [default when given without a value:
+    /// 127.0.0.1:8765]: the recording's JSON channels and schemas, read-only (no client can
+    /// publish into the graph). Beyond loopback only with --insecure; from another machine use
+    /// `ssh -L 8765:127.0.0.1:8765 HOST`. In lockstep each channel is sampled (its newest
+    /// message every 20 ms).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    foxglove: Option<String>,
 }
 
 /// Runs `tct launch`; the exit code tells the outcome (0 finished, 2 degraded, 130 interrupted,
@@ -251,6 +259,10 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     if let (Some(d), Some(args)) = (&dir, &resumed) {
         d.keep_args(args.clone())?;
     }
+    let foxglove = match &a.foxglove {
+        Some(addr) => Some(crate::live::resolve(addr, a.bridge.insecure)?),
+        None => None,
+    };
     let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,
@@ -294,6 +306,7 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
             }),
             None => None,
         },
+        foxglove,
         // The bridge options come from `a.bridge`; seed, length and prefix from here.
         ..LaunchOptions::wall_run(a.seed, a.duration_s, a.prefix)
     });
@@ -428,6 +441,12 @@ fn print_report(r: &LaunchReport) {
     print!("{}", r.pipeline.table());
     if let Some(rep) = &r.replay {
         println!("{}", rep.line());
+    }
+    if let Some(l) = &r.live {
+        println!(
+            "live view ws://{}: {} client(s), {} messages sent, {} dropped for slow clients, {} requests refused",
+            l.address, l.clients, l.messages_sent, l.dropped_slow_clients, l.refused_requests
+        );
     }
     if let Some(rec) = &r.record {
         let lost = rec.dropped_queue_full + rec.dropped_write_failed;

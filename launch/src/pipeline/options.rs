@@ -171,6 +171,9 @@ pub struct LaunchOptions {
     pub record: Option<RecordChoice>,
     /// The recording the replay backend plays (`--replay`).
     pub replay: Option<PathBuf>,
+    /// Serve the services live to Foxglove on this address (`--foxglove`, checked by
+    /// `live::resolve`).
+    pub foxglove: Option<std::net::SocketAddr>,
 }
 
 /// What `--record` records, and where.
@@ -229,6 +232,7 @@ impl LaunchOptions {
             recovery: Recovery::default(),
             record: None,
             replay: None,
+            foxglove: None,
         }
     }
 

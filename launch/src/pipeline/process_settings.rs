@@ -276,7 +276,8 @@ impl ProcessSettings {
                 expect_subscribers: r.plan.gateway_subscribers
                     + usize::from(o.record.as_ref().is_some_and(|c| {
                         crate::record::recorder::subscribed(&c.channels, o.clock == Clock::Lockstep).contains(&0)
-                    })),
+                    }))
+                    + usize::from(o.foxglove.is_some()),
                 record_window: if o.record.is_some() && o.clock == Clock::Lockstep {
                     crate::record::recorder::LOCKSTEP_WINDOW
                 } else {

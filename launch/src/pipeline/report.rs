@@ -123,6 +123,9 @@ pub struct LaunchReport {
     /// The replay (`--gateway replay`): the motor commands and weights against the recording's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replay: Option<crate::record::replay::ReplayReport>,
+    /// The live view (`--foxglove`): its clients and what it sent and refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live: Option<crate::live::LiveReport>,
 }
 
 impl LaunchReport {
@@ -144,6 +147,7 @@ impl LaunchReport {
             recovery: super::recovery::RecoveryReport::default(),
             record: None,
             replay: None,
+            live: None,
         }
     }
 }

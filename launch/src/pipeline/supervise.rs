@@ -9,6 +9,7 @@ use super::recovery::{Mode, Recoverer};
 use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
+use crate::live::{LiveOptions, LiveView};
 use crate::output::{self, Extent, Progress};
 use crate::record::read::Recording;
 use crate::record::replay::ReplayReport;
@@ -139,7 +140,7 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         options: run_options(o, &config),
         replay_input: replayed.as_ref().map(|(_, f)| f.clone()),
     };
-    let mut recorder = match &o.record {
+    let recorder = match &o.record {
         Some(r) => {
             if graph.multi_host() {
                 bail!("--record records a graph on one host; {} spans hosts", graph.name);
@@ -156,10 +157,34 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         }
         None => None,
     };
-    let mut result = supervise(cfg, o, &graph, &plan, &files, recorder.as_mut());
-    // The recorder's node goes before the prefix is cleaned; its file ends once the report is
-    // complete, below.
-    let recorded = recorder.as_mut().map(Recorder::stop);
+    let live = match o.foxglove {
+        Some(addr) => {
+            if graph.multi_host() {
+                bail!("--foxglove serves a graph on one host; {} spans hosts", graph.name);
+            }
+            let view = LiveView::start(LiveOptions {
+                addr,
+                prefix: o.prefix.clone(),
+                lockstep: o.clock == tct_runtime::Clock::Lockstep,
+                name: format!("tct {} ({})", graph.name, env!("CARGO_PKG_VERSION")),
+                metadata: live_metadata(o, &graph),
+            })?;
+            if !o.quiet {
+                eprintln!(
+                    "live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket; read-only)",
+                    view.addr()
+                );
+            }
+            Some(view)
+        }
+        None => None,
+    };
+    let mut observers = Observers { recorder, live };
+    let mut result = supervise(cfg, o, &graph, &plan, &files, &mut observers);
+    // The recorder's and the live view's nodes go before the prefix is cleaned; the recording
+    // ends once the report is complete, below.
+    let recorded = observers.recorder.as_mut().map(Recorder::stop);
+    let served = observers.live.as_mut().map(LiveView::stop);
     if let (Ok((report, outcome)), Some(dest)) = (&mut result, &o.save_brain)
         && plan.local.contains(&ProcessKind::TctBrain)
     {
@@ -185,7 +210,13 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             rp.against(rec, weights.as_deref())?;
         }
     }
-    if let (Some(rec), Some(counts)) = (recorder, recorded) {
+    if let Some(served) = served {
+        let served = served?;
+        if let Ok((Some(r), _)) = &mut result {
+            r.live = Some(served);
+        }
+    }
+    if let (Some(rec), Some(counts)) = (observers.recorder.take(), recorded) {
         let counts = counts?;
         if let Some(e) = &counts.error {
             eprintln!("warning: the recording {} failed: {e}", counts.file.display());
@@ -200,6 +231,47 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     let (report, outcome) = result?;
     cleaned?;
     Ok((report, outcome))
+}
+
+/// What the live view's server info says of the run.
+fn live_metadata(o: &LaunchOptions, graph: &CheckedGraph) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("graph".to_string(), graph.name.clone()),
+        ("clock".to_string(), o.clock.name().to_string()),
+        ("gateway".to_string(), o.gateway.name().to_string()),
+        ("seed".to_string(), o.seed.to_string()),
+        ("prefix".to_string(), o.prefix.clone()),
+    ])
+}
+
+/// The launcher's own subscribers of the graph's services: the recorder (`--record`) and the
+/// live view (`--foxglove`). Both stop around a restart of the whole graph, whose prefix is
+/// cleaned, and start again after.
+struct Observers {
+    recorder: Option<Recorder>,
+    live: Option<LiveView>,
+}
+
+impl Observers {
+    fn pause(&mut self) -> Result<()> {
+        if let Some(r) = &mut self.recorder {
+            r.pause()?;
+        }
+        if let Some(l) = &mut self.live {
+            l.pause()?;
+        }
+        Ok(())
+    }
+
+    fn resume(&mut self) -> Result<()> {
+        if let Some(r) = &mut self.recorder {
+            r.resume()?;
+        }
+        if let Some(l) = &mut self.live {
+            l.resume()?;
+        }
+        Ok(())
+    }
 }
 
 /// What the recording's `tct.run` metadata says of the run.
@@ -270,7 +342,7 @@ fn supervise(
     graph: &CheckedGraph,
     plan: &HostPlan,
     files: &RunFiles<'_>,
-    mut recorder: Option<&mut Recorder>,
+    observers: &mut Observers,
 ) -> Result<(Option<LaunchReport>, Outcome)> {
     let start = Instant::now();
     // Set by the handlers `run` installed.
@@ -396,9 +468,7 @@ fn supervise(
             // for a new launch, and every process starts again from that checkpoint.
             let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
             drop(listener);
-            if let Some(r) = recorder.as_deref_mut() {
-                r.pause()?;
-            }
+            observers.pause()?;
             supervisor::signal_all(&mut procs, Signal::SIGKILL);
             for p in procs.iter_mut().filter(|p| p.status.is_none()) {
                 p.status = Some(p.child.wait()?);
@@ -406,9 +476,7 @@ fn supervise(
             clean_prefix(&o.prefix)?;
             rec.prepare(kind, status, gateway_cycle, &mut progress);
             listener = Listener::new(&o.prefix)?;
-            if let Some(r) = recorder.as_deref_mut() {
-                r.resume()?;
-            }
+            observers.resume()?;
             let ck = rec.checkpoint.clone();
             let again = RunContext { checkpoint: ck.as_ref(), ..context };
             procs = match start_graph(o, plan, &again, files.dir, &mut progress)? {

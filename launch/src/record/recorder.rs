@@ -17,6 +17,7 @@
 //! cleaned) and starts again; the writer and the file go on.
 
 use super::channels::{CHANNELS, Payload, schema};
+use super::taps::{Tap, tap};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -27,12 +28,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver as QueueRx, RecvTimeoutError, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{
-    BrainStats, Header, Message, MotorFrame, ProcessStats, RecordProgress, RewardSignal, RobotState, SensorFrame,
-    SpikeCounts, now_ns,
-};
+use tct_interfaces::msg::{Header, RecordProgress, now_ns};
 use tct_interfaces::services;
-use tct_runtime::{Ipc, Poller, Sender};
+use tct_runtime::{Ipc, Sender};
 
 /// Messages the queue between the two threads holds (about 7 MB): minutes of a wall-clock run.
 pub const QUEUE: usize = 16_384;
@@ -171,37 +169,6 @@ impl Tally {
     /// The last cycle of which every channel of the chain has come (lockstep's progress).
     fn progress(&self) -> u64 {
         (0..CHANNELS.len()).filter(|i| CHANNELS[*i].per_cycle).map(|i| self.last[i].unwrap_or(0)).min().unwrap_or(0)
-    }
-}
-
-/// One subscribed service, whatever its type.
-trait Tap {
-    fn next(&self) -> Result<Option<Payload>>;
-}
-
-struct TapOf<T: Message> {
-    rx: Poller<T>,
-    wrap: fn(T) -> Payload,
-}
-
-impl<T: Message> Tap for TapOf<T> {
-    fn next(&self) -> Result<Option<Payload>> {
-        Ok(self.rx.try_recv()?.map(self.wrap))
-    }
-}
-
-fn tap(ipc: &Ipc, ch: usize) -> Result<Box<dyn Tap>> {
-    fn of<T: Message>(ipc: &Ipc, ch: usize, wrap: fn(T) -> Payload) -> Result<Box<dyn Tap>> {
-        Ok(Box::new(TapOf { rx: ipc.poller::<T>(CHANNELS[ch].spec)?, wrap }))
-    }
-    match ch {
-        0 => of::<RobotState>(ipc, ch, Payload::RobotState),
-        1 => of::<SensorFrame>(ipc, ch, Payload::SensorFrame),
-        2 => of::<RewardSignal>(ipc, ch, Payload::Reward),
-        3 => of::<SpikeCounts>(ipc, ch, Payload::Spikes),
-        4 => of::<MotorFrame>(ipc, ch, Payload::Motor),
-        5 => of::<BrainStats>(ipc, ch, Payload::BrainStats),
-        _ => of::<ProcessStats>(ipc, ch, Payload::ProcessStats),
     }
 }
 
@@ -550,7 +517,7 @@ fn create_new(path: &Path) -> Result<std::fs::File> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tct_interfaces::msg::Episode;
+    use tct_interfaces::msg::{Episode, MotorFrame};
 
     fn motor(cycle: u64) -> Payload {
         Payload::Motor(MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() })
