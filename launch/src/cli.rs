@@ -63,8 +63,12 @@ enum Command {
     /// what it holds.
     #[command(subcommand)]
     Record(RecordCommand),
-    /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds).
+    /// Print one Markdown table over several `experiment --json` reports (e.g. ten seeds);
+    /// with --figures, also the reduction per seed with its confidence interval as a figure.
     Summary(SummaryArgs),
+    /// Draw the paper's figures (Figs. 6-10) and the learning curve, catch times and latency as
+    /// PNG and SVG from a report, a run directory, or a recording (FILE.mcap).
+    Figures(commands::figures::FiguresArgs),
     /// One experiment table from the `tct launch --host ... --report` files of every host of a
     /// graph across hosts (the gateway's host has the world, the brain's host the weights).
     MergeHosts(MergeHostsArgs),
@@ -83,6 +87,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Table5(a) => done(commands::table5::run(*a)),
         Command::Neuron(a) => done(commands::neuron::run(a)),
         Command::Summary(a) => done(commands::summary::run(a)),
+        Command::Figures(a) => done(commands::figures::run(a)),
         Command::Record(c) => done(commands::record::run(c)),
         Command::Runs(a) => done(commands::runs::run(a)),
         Command::MergeHosts(a) => done(commands::merge_hosts::run(a)),

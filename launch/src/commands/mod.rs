@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod common;
 pub mod experiment;
+pub mod figures;
 pub mod launch;
 pub mod merge_hosts;
 pub mod monitor;

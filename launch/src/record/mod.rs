@@ -11,6 +11,7 @@
 //! - [`channels`]: the channels, their schemas, a message as JSON.
 //! - [`recorder`]: the launcher's recorder: a thread that takes the messages off iceoryx2, and
 //!   one that writes them, so that the pipeline never waits on the disk.
+//! - [`traces`]: a recording's trained catches, for the figures (sensor readings, spikes).
 //! - [`taps`]: the launcher's subscribers of the services (the recorder's and the live view's).
 //! - [`replay`]: a recording's robot states for the replay backend, and the replay's verdict.
 //! - [`read`]: a recording read back: its channels, counts, time span and configuration;
@@ -21,6 +22,7 @@ pub mod read;
 pub mod recorder;
 pub mod replay;
 pub mod taps;
+pub mod traces;
 
 pub use channels::{CHANNELS, Channel};
 pub use recorder::{RecordOptions, RecordReport, Recorder};
