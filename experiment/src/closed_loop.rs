@@ -2,7 +2,8 @@
 //! motor-command → world, with the dopamine stage closing the learning loop.
 
 use crate::config::ExperimentConfig;
-use dopamine::Dopamine;
+use crate::trace::{CycleTrace, Tracer};
+use dopamine::{Dopamine, DopamineConfig};
 use motor_command::MotorConfig;
 use robot_gateway::{Placement, World};
 use sensor_ingest::SensorIngest;
@@ -33,6 +34,11 @@ pub struct ClosedLoop {
     /// Motor-command.
     pub motor: MotorConfig,
     release: DopamineRelease,
+    /// When recorded (`tct experiment --record`): where each cycle's values go.
+    pub tracer: Option<Tracer>,
+    dopamine_cfg: DopamineConfig,
+    caught_prev: u32,
+    catches: u64,
 }
 
 impl ClosedLoop {
@@ -44,6 +50,10 @@ impl ClosedLoop {
             dopamine: Dopamine::new(cfg.dopamine),
             motor: cfg.motor,
             release: DopamineRelease::default(),
+            tracer: None,
+            dopamine_cfg: cfg.dopamine,
+            caught_prev: 0,
+            catches: 0,
         }
     }
 
@@ -58,7 +68,27 @@ impl ClosedLoop {
         let currents = self.sensor.currents(&reading);
         let spikes = brain.run_cycle(&currents, self.release);
         let command = self.motor.command(&spikes);
+        if let Some(t) = &mut self.tracer {
+            // As the pipeline's messages of this cycle carry them: the state before the move,
+            // the dopamine the brain took, its spikes, the command.
+            let p = self.world.placement();
+            let caught = self.caught_prev;
+            t.push(CycleTrace {
+                reading,
+                caught_after_cycles: caught,
+                robot_cm: p.robot_cm,
+                target_cm: p.target_cm,
+                catches: self.catches,
+                currents,
+                dopamine: self.release.amount,
+                reward: if caught > 0 { self.dopamine_cfg.reward(caught) } else { 0.0 },
+                spikes,
+                command,
+            });
+        }
         let outcome = self.world.advance(command);
+        self.caught_prev = outcome.caught_after_cycles.unwrap_or(0);
+        self.catches += u64::from(outcome.caught_after_cycles.is_some());
         self.release = self.dopamine.release(outcome.caught_after_cycles);
         CycleResult { spikes, caught_after_cycles: outcome.caught_after_cycles }
     }

@@ -8,12 +8,14 @@
 use crate::closed_loop::ClosedLoop;
 use crate::config::ExperimentConfig;
 use crate::stats;
+use crate::trace::{TraceSink, Tracer};
 use robot_gateway::Placement;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 use tct_brain::Brain;
 use tct_interfaces::CYCLE_S;
+use tct_interfaces::msg::Phase;
 
 pub use robot_gateway::TrialSet;
 
@@ -41,7 +43,19 @@ pub fn evaluate_with_progress(
     cfg: &ExperimentConfig,
     set: &TrialSet,
     threads: usize,
+    progress: impl FnMut(usize, usize),
+) -> Evaluation {
+    evaluate_traced(brain, cfg, set, threads, progress, None)
+}
+
+/// [`evaluate_with_progress`], each trial's cycles handed to `trace` (as `phase`) when it ends.
+pub fn evaluate_traced(
+    brain: &Brain,
+    cfg: &ExperimentConfig,
+    set: &TrialSet,
+    threads: usize,
     mut progress: impl FnMut(usize, usize),
+    trace: Option<(&TraceSink, Phase)>,
 ) -> Evaluation {
     let n = set.placements.len();
     let max_cycles = (cfg.eval.timeout_s / CYCLE_S).round() as u32;
@@ -58,7 +72,8 @@ pub fn evaluate_with_progress(
                 b.set_plastic(false);
                 for (k, slot) in out.iter_mut().enumerate() {
                     let i = c * chunk + k;
-                    *slot = trial(&mut b, cfg, set.placements[i], set.seeds[i], max_cycles);
+                    let tracer = trace.map(|(sink, phase)| Tracer::new(sink.clone(), phase, i as u32, set.seeds[i]));
+                    *slot = trial(&mut b, cfg, set.placements[i], set.seeds[i], max_cycles, tracer);
                     done.fetch_add(1, Ordering::Relaxed);
                 }
             }));
@@ -88,15 +103,28 @@ impl Evaluation {
 }
 
 /// One trial: catch time in s and whether it timed out.
-fn trial(brain: &mut Brain, cfg: &ExperimentConfig, p: Placement, seed: u64, max_cycles: u32) -> (f64, bool) {
+fn trial(
+    brain: &mut Brain,
+    cfg: &ExperimentConfig,
+    p: Placement,
+    seed: u64,
+    max_cycles: u32,
+    tracer: Option<Tracer>,
+) -> (f64, bool) {
     brain.reset_state();
     brain.reseed(seed);
     let mut lp = ClosedLoop::new(cfg, seed);
+    lp.tracer = tracer;
     lp.place(p);
+    let mut result = (max_cycles as f64 * CYCLE_S, true);
     for k in 1..=max_cycles {
         if lp.cycle(brain).caught_after_cycles.is_some() {
-            return (k as f64 * CYCLE_S, false);
+            result = (k as f64 * CYCLE_S, false);
+            break;
         }
     }
-    (max_cycles as f64 * CYCLE_S, true)
+    if let Some(t) = &mut lp.tracer {
+        t.flush();
+    }
+    result
 }

@@ -3,8 +3,9 @@
 
 use crate::closed_loop::{ClosedLoop, streams};
 use crate::config::ExperimentConfig;
-use crate::evaluation::{Evaluation, TrialSet, evaluate_with_progress};
+use crate::evaluation::{Evaluation, TrialSet, evaluate_traced};
 use crate::stats;
+use crate::trace::{TraceSink, Tracer};
 use crate::training::{CatchEvent, Progress, Sample, TrainOptions, TrainRecord, pathway_names, train};
 use anyhow::Context;
 use serde::Serialize;
@@ -13,6 +14,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tct_brain::brain_file::BrainFile;
 use tct_brain::{Brain, NetworkSpec, stream_seed};
+use tct_interfaces::msg::Phase;
 
 /// Simulated training time of the experiment unless told otherwise, s (`tct experiment`, and
 /// `tct launch` on the lockstep clock).
@@ -145,20 +147,34 @@ pub enum Event<'a> {
 pub fn run(
     cfg: &ExperimentConfig,
     opts: &ExperimentOptions,
+    on: impl FnMut(Event<'_>),
+) -> anyhow::Result<(ExperimentReport, Brain)> {
+    run_traced(cfg, opts, on, None)
+}
+
+/// [`run`], every cycle of every phase handed to `trace` (`tct experiment --record`): the
+/// training's in order as it goes, each evaluation trial whole when it ends. The result is
+/// [`run`]'s.
+pub fn run_traced(
+    cfg: &ExperimentConfig,
+    opts: &ExperimentOptions,
     mut on: impl FnMut(Event<'_>),
+    trace: Option<TraceSink>,
 ) -> anyhow::Result<(ExperimentReport, Brain)> {
     cfg.validate()?;
     let start = Instant::now();
     let mut brain = initial_brain(cfg, opts)?;
     let set = TrialSet::new(&cfg.world, opts.seed, opts.eval_trials);
-    let evaluation = |name: &str, brain: &Brain, on: &mut dyn FnMut(Event<'_>)| {
+    let evaluation = |name: &str, phase: Phase, brain: &Brain, on: &mut dyn FnMut(Event<'_>)| {
         on(Event::Phase { name, train_s: None });
-        evaluate_with_progress(brain, cfg, &set, opts.threads, |done, trials| on(Event::Eval { done, trials }))
+        let progress = |done, trials| on(Event::Eval { done, trials });
+        evaluate_traced(brain, cfg, &set, opts.threads, progress, trace.as_ref().map(|t| (t, phase)))
     };
-    let before = evaluation("evaluating the untrained brain", &brain, &mut on);
+    let before = evaluation("evaluating the untrained brain", Phase::EvalBefore, &brain, &mut on);
     let weights_before = pathway_map(&brain);
     on(Event::Phase { name: "training", train_s: Some(opts.train.train_s) });
     let mut world = ClosedLoop::new(cfg, opts.seed);
+    world.tracer = trace.clone().map(|t| Tracer::new(t, Phase::Train, 0, opts.seed));
     let rec = train(&mut brain, &mut world, opts.train, |p| on(Event::Train(p)));
     brain.set_plastic(false);
     if let Some(path) = &opts.save_brain {
@@ -166,10 +182,10 @@ pub fn run(
         BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses().clone() }
             .save(path)?;
     }
-    let after = evaluation("evaluating the trained brain", &brain, &mut on);
+    let after = evaluation("evaluating the trained brain", Phase::EvalAfter, &brain, &mut on);
     let mut control_brain = brain.clone();
     control_brain.shuffle_tcr_to_py(stream_seed(opts.seed, streams::CONTROL));
-    let control = evaluation("evaluating the direction control", &control_brain, &mut on);
+    let control = evaluation("evaluating the direction control", Phase::EvalControl, &control_brain, &mut on);
     let report = ExperimentReport::assemble(Parts {
         seed: opts.seed,
         cfg,

@@ -8,6 +8,7 @@
 //! - [`config`]: the experiment's configuration, its named regimes, its TOML form.
 //! - [`closed_loop`]: world → sensor-ingest → brain → motor-command → world, dopamine on catches.
 //! - [`training`], [`evaluation`], [`experiment`]: the experiment of `tct experiment`.
+//! - [`trace`]: what a recording of the experiment takes from each cycle (`--record`).
 //! - [`report`]: the result table beside the paper's figures.
 //! - [`stats`]: mean, standard deviation, the paired t-test.
 //! - [`summary`]: `tct summary`, many runs in one table.
@@ -22,4 +23,5 @@ pub mod pipeline_result;
 pub mod report;
 pub mod stats;
 pub mod summary;
+pub mod trace;
 pub mod training;

@@ -87,6 +87,9 @@ pub fn train(
         catches: rec.catches.len() as u64,
         wall_s: start.elapsed().as_secs_f64(),
     });
+    if let Some(t) = &mut world.tracer {
+        t.flush();
+    }
     series.finish(brain, rec.catches.len() as u64);
     rec.samples = series.samples;
     rec.sim_s = done as f64 * CYCLE_S;

@@ -336,3 +336,78 @@ fn a_lockstep_recording_survives_restarts_of_the_graph() {
     assert_eq!(replay["replay"]["motor_identical"], true, "{}", replay["replay"]);
     assert_eq!(replay["weights_sha256"], report["weights_sha256"]);
 }
+
+/// `tct experiment --record` (the stages in one process) records the pipeline's channels with
+/// the pipeline's messages: cycle for cycle equal to a `tct launch --record` of the same seed
+/// and options (but for the times, the gateway's run-wide catch counter and its stop message),
+/// and its run's result unchanged.
+#[test]
+fn an_experiment_recording_equals_the_pipelines_message_for_message() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("recexp");
+    let pipeline = recorded_run(&p, dir.path(), &[]);
+    let (file, json) = (dir.path().join("experiment.mcap"), dir.path().join("experiment.json"));
+    let out = tct(&[
+        "experiment",
+        "--seed",
+        "5",
+        "--train-s",
+        "30",
+        "--eval-trials",
+        "2",
+        "--record",
+        file.to_str().expect("utf8"),
+        "--json",
+        json.to_str().expect("utf8"),
+        "--no-save",
+        "-q",
+    ]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    assert!(stdout(&out).contains("messages of 5 topic(s) into"), "{}", stdout(&out));
+    let experiment = read_json(&json);
+    assert_eq!(experiment["weights_sha256"], pipeline["weights_sha256"]);
+    let cmp = Command::new(python())
+        .arg(root().join("tests/python/compare_recordings.py"))
+        .arg(&file)
+        .arg(dir.path().join("run.mcap"))
+        .output()
+        .expect("python");
+    assert!(cmp.status.success(), "compare_recordings.py: {}", String::from_utf8_lossy(&cmp.stderr));
+    let cmp: Value = serde_json::from_slice(&cmp.stdout).expect("its JSON");
+    for t in CHAIN {
+        let c = &cmp[t];
+        assert!(c["a"].as_u64().expect("n") > 2_000, "{t}: {c}");
+        assert_eq!(c["a"], c["b"], "{t}: {c}");
+        assert_eq!(c["first_difference"], Value::Null, "{t}: {c}");
+    }
+    // Statistics are the processes': asked of the experiment, refused by name.
+    let out = tct(&[
+        "experiment",
+        "--train-s",
+        "1",
+        "--eval-trials",
+        "1",
+        "--record",
+        dir.path().join("x.mcap").to_str().expect("utf8"),
+        "--record-topics",
+        "motor,brain_stats",
+        "--no-save",
+        "-q",
+    ]);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("brain_stats is a statistic"), "{}", stderr(&out));
+    // And an existing file is never overwritten.
+    let out = tct(&[
+        "experiment",
+        "--train-s",
+        "1",
+        "--eval-trials",
+        "1",
+        "--record",
+        file.to_str().expect("utf8"),
+        "--no-save",
+        "-q",
+    ]);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("the file exists"), "{}", stderr(&out));
+}

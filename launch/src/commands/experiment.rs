@@ -2,6 +2,8 @@
 
 use super::common::ConfigArgs;
 use crate::output::{self, Extent, JsonOut, Progress};
+use crate::record::in_process::{self, Collector};
+use crate::record::{RecordOptions, RecordReport, Recorder};
 use crate::runs::{RunDir, SaveArgs};
 use anyhow::{Context, bail};
 use clap::Args;
@@ -60,6 +62,65 @@ pub struct ExperimentArgs {
     /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
     #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
     progress_every_s: f64,
+    /// Record every cycle into this MCAP file, on the channels of a `tct launch --record`
+    /// recording (robot_state, sensor_frame, reward, spikes, motor: the statistics channels are
+    /// the pipeline processes'), message times the simulated time. Refused if the file exists.
+    /// Nothing is lost: the experiment waits for the writer.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    /// With --record: which channels, `all` or keys separated by commas.
+    #[arg(long, default_value = "all", requires = "record", value_name = "LIST")]
+    record_topics: String,
+    /// With --record: only every Nth cycle. For long trainings.
+    #[arg(long, default_value_t = 1, requires = "record", value_name = "N",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    record_every: u64,
+}
+
+/// Creates the recording of `--record` and what feeds it.
+fn start_recording(
+    path: &std::path::Path,
+    topics: &str,
+    every: u64,
+    cfg: &tct_experiment::config::ExperimentConfig,
+    seed: u64,
+    train_s: f64,
+    eval_trials: usize,
+) -> anyhow::Result<(Recorder, Collector)> {
+    let channels = crate::record::channels::parse_topics(topics)?;
+    let chain = in_process::channels();
+    let channels: Vec<usize> = if topics.trim() == "all" { chain.clone() } else { channels };
+    if let Some(&c) = channels.iter().find(|c| !chain.contains(c)) {
+        bail!(
+            "--record-topics: {} is a statistic of the pipeline's processes; the in-process experiment has {}",
+            crate::record::CHANNELS[c].spec.key,
+            chain.iter().map(|&i| crate::record::CHANNELS[i].spec.key).collect::<Vec<_>>().join(", ")
+        );
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        bail!("--record {}: the directory {} does not exist", path.display(), dir.display());
+    }
+    let run = std::collections::BTreeMap::from([
+        ("command".to_string(), std::env::args().collect::<Vec<_>>().join(" ")),
+        ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ("clock".to_string(), "in-process".to_string()),
+        ("seed".to_string(), seed.to_string()),
+        ("train_s".to_string(), train_s.to_string()),
+        ("eval_trials".to_string(), eval_trials.to_string()),
+        ("record_every".to_string(), every.to_string()),
+    ]);
+    let (rec, tx) = Recorder::start_direct(RecordOptions {
+        path: path.to_path_buf(),
+        channels: channels.clone(),
+        every,
+        lockstep: true,
+        prefix: String::new(),
+        run,
+        config_toml: cfg.to_toml()?,
+    })?;
+    Ok((rec, Collector::new(tx, &channels, every)))
 }
 
 /// Runs `tct experiment`.
@@ -85,6 +146,12 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
     }
+    let record = match &a.record {
+        Some(path) => {
+            Some(start_recording(path, &a.record_topics, a.record_every, &cfg, a.seed, a.train_s, a.eval_trials)?)
+        }
+        None => None,
+    };
     let dir = a.save.create("experiment", a.seed)?;
     if let Some(d) = &dir {
         let path = d.file(RunDir::CONFIG);
@@ -101,17 +168,35 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         network: a.network,
     };
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
-    let run = experiment::run(&cfg, &opts, |e| match e {
-        Event::Phase { name, train_s } => {
-            progress.phase(name, train_s.map_or(Extent::Trials(opts.eval_trials), Extent::SimS))
-        }
-        Event::Train(p) => {
-            let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
-            progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
-        }
-        Event::Eval { done, .. } => progress.update(done as f64, ""),
-    });
+    let sink = record.as_ref().map(|(_, c)| c.sink());
+    let run = experiment::run_traced(
+        &cfg,
+        &opts,
+        |e| match e {
+            Event::Phase { name, train_s } => {
+                progress.phase(name, train_s.map_or(Extent::Trials(opts.eval_trials), Extent::SimS))
+            }
+            Event::Train(p) => {
+                let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
+                progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
+            }
+            Event::Eval { done, .. } => progress.update(done as f64, ""),
+        },
+        sink,
+    );
     progress.finish();
+    // The recording ends with the report, or where the run failed.
+    let recorded = match record {
+        Some((mut rec, collector)) => {
+            let (decimated, lost) = collector.finish();
+            let counts = rec.stop()?;
+            let json = serde_json::to_vec_pretty(&run.as_ref().ok().map(|(r, _)| r))?;
+            let counts = RecordReport { decimated, dropped_write_failed: counts.dropped_write_failed + lost, ..counts };
+            let bytes = rec.finish(&counts, &json)?;
+            Some(RecordReport { bytes, ..counts })
+        }
+        None => None,
+    };
     let (report, _) = match run {
         Ok(r) => r,
         Err(e) => {
@@ -123,6 +208,17 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     };
     json.write(&report)?;
     print!("{}", report::table(&report));
+    if let Some(r) = &recorded {
+        println!(
+            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}){}",
+            r.messages.values().sum::<u64>(),
+            r.topics.len(),
+            r.file.display(),
+            r.bytes as f64 / 1e6,
+            if r.every > 1 { format!(", every {}th cycle", r.every) } else { String::new() },
+            r.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
+        );
+    }
     if let Some(d) = &dir {
         output::write_json(&d.file(RunDir::REPORT), &report)?;
         if let Some(dest) = &a.save_brain {

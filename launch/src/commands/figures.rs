@@ -84,6 +84,17 @@ fn read_input(path: &Path) -> Result<Input> {
     Ok(Input::Report(read_report(path)?))
 }
 
+/// What every title says of the run: its seed, regime and, when not the line, its world.
+fn run_label(r: &Value) -> Option<String> {
+    let world = r["config"]["world_kind"].as_str().filter(|w| *w != "linear");
+    Some(format!(
+        "seed {}, {}{}",
+        r["seed"].as_u64()?,
+        r["regime"].as_str()?,
+        world.map(|w| format!(", {w}")).unwrap_or_default()
+    ))
+}
+
 /// Runs `tct figures`.
 pub fn run(a: FiguresArgs) -> Result<()> {
     let names: Vec<&str> = REPORT_FIGURES.iter().copied().chain(RECORDING_FIGURES).collect();
@@ -112,6 +123,7 @@ pub fn run(a: FiguresArgs) -> Result<()> {
         Input::Report(r) => (Some(r), None),
         Input::Recording(rec, r) => (r.as_ref(), Some(rec.as_ref())),
     };
+    let opts = Options { label: report.and_then(run_label), ..opts };
     let mut rendered = Vec::new();
     let mut skipped: Vec<(String, String)> = Vec::new();
     match report {
@@ -139,8 +151,6 @@ pub fn run(a: FiguresArgs) -> Result<()> {
             skipped.extend(REPORT_FIGURES.iter().map(|n| (n.to_string(), why.clone())));
         }
     }
-    let label = report.and_then(|r| Some(format!("seed {}, {}", r["seed"].as_u64()?, r["regime"].as_str()?)));
-    let opts = Options { label, ..opts };
     match recording {
         Some(rec) => {
             let catches = traces::trained_catches(rec)?;

@@ -13,11 +13,13 @@
 //!   one that writes them, so that the pipeline never waits on the disk.
 //! - [`traces`]: a recording's trained catches, for the figures (sensor readings, spikes).
 //! - [`taps`]: the launcher's subscribers of the services (the recorder's and the live view's).
+//! - [`in_process`]: `tct experiment --record`, the in-process experiment's cycles as messages.
 //! - [`replay`]: a recording's robot states for the replay backend, and the replay's verdict.
 //! - [`read`]: a recording read back: its channels, counts, time span and configuration;
 //!   refused with a clear message when it is truncated or corrupt.
 
 pub mod channels;
+pub mod in_process;
 pub mod read;
 pub mod recorder;
 pub mod replay;

@@ -361,6 +361,21 @@ impl Recorder {
     /// metadata and configuration, and starts taking messages off the services, before the
     /// graph starts (so that nothing of its first cycle is missed).
     pub fn start(o: RecordOptions) -> Result<Recorder> {
+        let (mut r, tx) = Recorder::create(o)?;
+        r.drain = Some(start_drain(&r.options, tx, Tally::default())?);
+        Ok(r)
+    }
+
+    /// Creates the file as [`Recorder::start`] does, but takes no messages off iceoryx2: they
+    /// come through the returned queue (`tct experiment --record`, whose stages run in one
+    /// process). A full queue makes its sender wait.
+    pub fn start_direct(o: RecordOptions) -> Result<(Recorder, SyncSender<Payload>)> {
+        let (mut r, tx) = Recorder::create(o)?;
+        r.queue = None;
+        Ok((r, tx))
+    }
+
+    fn create(o: RecordOptions) -> Result<(Recorder, SyncSender<Payload>)> {
         let file = create_new(&o.path)?;
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -388,16 +403,16 @@ impl Recorder {
             .name("tct-record-write".into())
             .spawn(move || write_all(w, ids, rx))
             .context("starting the recorder's writer thread")?;
-        let drain = start_drain(&o, tx.clone(), Tally::default())?;
-        Ok(Recorder {
+        let r = Recorder {
             options: o,
-            queue: Some(tx),
-            drain: Some(drain),
+            queue: Some(tx.clone()),
+            drain: None,
             tally: Tally::default(),
             writer: Some(writer),
             written: None,
             started: Instant::now(),
-        })
+        };
+        Ok((r, tx))
     }
 
     /// The options it records with.
