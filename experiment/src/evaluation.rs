@@ -128,3 +128,54 @@ fn trial(
     }
     result
 }
+
+/// One evaluation trial with every spike kept (Fig. 8 (a)).
+#[derive(Debug, Clone)]
+pub struct RasterTrial {
+    /// Its index in the trial set.
+    pub trial: usize,
+    /// Every spike: ms from the trial's start, neuron.
+    pub spikes: Vec<(f64, u32)>,
+    /// The trial's length, ms.
+    pub length_ms: f64,
+    /// Whether it ended with a catch (else the timeout).
+    pub caught: bool,
+}
+
+/// Of the `trials` evaluation trials of `seed`, the first whose target is first seen on the
+/// right (`right`) or the left, run as the evaluation runs it with a frozen copy of `brain` and
+/// every spike kept; `None` when no trial starts seen on that side.
+pub fn raster_trial(
+    brain: &Brain,
+    cfg: &ExperimentConfig,
+    seed: u64,
+    trials: usize,
+    right: bool,
+) -> Option<RasterTrial> {
+    let set = TrialSet::new(&cfg.world, seed, trials);
+    let max_cycles = (cfg.eval.timeout_s / CYCLE_S).round() as u32;
+    for (i, (&p, &s)) in set.placements.iter().zip(&set.seeds).enumerate() {
+        let mut lp = ClosedLoop::new(cfg, s);
+        lp.place(p);
+        let r = lp.world.sense();
+        if (r.right_cm.is_some(), r.left_cm.is_some()) != (right, !right) {
+            continue;
+        }
+        let mut b = brain.clone();
+        b.set_plastic(false);
+        b.reset_state();
+        b.reseed(s);
+        let t0_ms = b.time_s() * 1e3;
+        b.record_raster();
+        let mut cycles = 0;
+        let mut caught = false;
+        while cycles < max_cycles && !caught {
+            caught = lp.cycle(&mut b).caught_after_cycles.is_some();
+            cycles += 1;
+        }
+        let dt = f64::from(tct_interfaces::DT_MS);
+        let spikes = b.take_raster().into_iter().map(|(step, n)| (step as f64 * dt - t0_ms, u32::from(n))).collect();
+        return Some(RasterTrial { trial: i, spikes, length_ms: f64::from(cycles) * CYCLE_S * 1e3, caught });
+    }
+    None
+}

@@ -22,6 +22,7 @@ fn every_figure_of_a_recorded_run_is_drawn_and_missing_series_are_refused() {
     let p = prefix("figs");
     let dir = tempfile::tempdir().expect("tempdir");
     let (rec, report) = (dir.path().join("run.mcap"), dir.path().join("report.json"));
+    let brain = dir.path().join("trained.tctbrain");
     let child = spawn_tct(&[
         "launch",
         "--no-bridge",
@@ -37,6 +38,8 @@ fn every_figure_of_a_recorded_run_is_drawn_and_missing_series_are_refused() {
         rec.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
+        "--save-brain",
+        brain.to_str().expect("utf8"),
         "-q",
     ]);
     let out = wait_with_timeout(child, LIMIT);
@@ -76,6 +79,34 @@ fn every_figure_of_a_recorded_run_is_drawn_and_missing_series_are_refused() {
         assert!(stdout(&out).contains(&format!("{name}.png")), "{}", stdout(&out));
         assert!(!figs.join(format!("{name}.svg")).exists(), "--format png writes no SVG");
     }
+
+    // The raster: the trained brain catches again in this process, every spike kept.
+    let out = tct(&[
+        "figures",
+        report.to_str().expect("utf8"),
+        "--brain",
+        brain.to_str().expect("utf8"),
+        "--only",
+        "fig8a_raster",
+        "--out",
+        figs.to_str().expect("utf8"),
+        "--format",
+        "png",
+    ]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let (w, h, bytes) = png_size(&figs.join("fig8a_raster.png"));
+    assert_eq!((w, h), (1200, 800));
+    assert!(bytes > 15_000, "fig8a_raster: {bytes} bytes");
+    let out = tct(&[
+        "figures",
+        report.to_str().expect("utf8"),
+        "--only",
+        "fig8a_raster",
+        "--out",
+        figs.to_str().expect("utf8"),
+    ]);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("needs the trained brain"), "{}", stderr(&out));
 
     // A report without the training series: fig6 refused by name; without --only the figures
     // it can have are drawn and the rest said to be skipped.

@@ -411,3 +411,82 @@ fn an_experiment_recording_equals_the_pipelines_message_for_message() {
     assert_eq!(code(out.status), 1);
     assert!(stderr(&out).contains("the file exists"), "{}", stderr(&out));
 }
+
+/// A replay on the wall clock at twice real time plays every recorded state and accounts for
+/// every command (compared or missed); where the brain kept up (nothing dropped, no miss) every
+/// command is the recorded one. The speed is refused where it means nothing.
+#[test]
+fn a_wall_clock_replay_at_twice_real_time_plays_every_state() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("recfast");
+    let file = dir.path().join("short.mcap");
+    let f = file.to_str().expect("utf8");
+    let out = wait_with_timeout(
+        spawn_tct(&[
+            "launch",
+            "--no-bridge",
+            "--prefix",
+            &p,
+            "--seed",
+            "5",
+            "--train-s",
+            "20",
+            "--eval-trials",
+            "0",
+            "--record",
+            f,
+            "-q",
+        ]),
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let report = dir.path().join("replay.json");
+    let out = wait_with_timeout(
+        spawn_tct(&[
+            "launch",
+            "--no-bridge",
+            "--prefix",
+            &p,
+            "--seed",
+            "5",
+            "--gateway",
+            "replay",
+            "--replay",
+            f,
+            "--clock",
+            "wall",
+            "--replay-speed",
+            "2",
+            "--report",
+            report.to_str().expect("utf8"),
+            "-q",
+        ]),
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    let m = &r["replay"]["motor"];
+    let n = |v: &Value| v.as_u64().expect("a count");
+    assert_eq!(n(&m["played"]), n(&m["states"]), "{m}");
+    assert_eq!(n(&m["compared"]) + n(&m["missed"]) + 1, n(&m["played"]), "every command but the stop's: {m}");
+    assert!(n(&m["compared"]) >= 1_000, "{m}");
+    let misses = &r["pipeline"]["misses"];
+    if n(&misses["dropped"]) == 0 && n(&misses["cycle_16ms"]) == 0 {
+        assert_eq!(r["replay"]["motor_identical"], true, "kept up, yet: {m}");
+    }
+    for (args, says) in [
+        (vec!["--replay-speed", "2"], "on the wall clock"),
+        (vec!["--clock", "wall", "--replay-speed", "0.5"], "within 1..=32"),
+    ] {
+        let mut a = vec!["launch", "--no-bridge", "--prefix", &p, "--gateway", "replay", "--replay", f];
+        a.extend(args);
+        let out = tct(&a);
+        assert_eq!(code(out.status), 1);
+        assert!(stderr(&out).contains(says), "{}", stderr(&out));
+    }
+    let out =
+        tct(&["launch", "--no-bridge", "--prefix", &p, "--clock", "wall", "--duration-s", "1", "--replay-speed", "2"]);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("--replay-speed is for --gateway replay"), "{}", stderr(&out));
+    assert!(shm_files(&p).is_empty());
+}

@@ -13,6 +13,10 @@ use tct_figures::{Figure, Format, Options, REPORT_FIGURES, SensorTraces};
 /// The figures only a recording has the data for.
 pub const RECORDING_FIGURES: [&str; 2] = ["fig8a_population", "fig10_sensors"];
 
+/// The figure that needs the trained brain (a run directory's, or --brain): a trained catch
+/// run again with every spike kept.
+pub const BRAIN_FIGURE: &str = "fig8a_raster";
+
 /// The image formats to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Formats {
@@ -36,9 +40,14 @@ pub struct FiguresArgs {
     /// Only these figures, separated by commas (an error if the input lacks what one needs);
     /// default: every figure the input has the data for. The figures: fig6_weights,
     /// fig7_weight_distribution, fig8b_rates, fig9_stdp, learning_curve, catch_times, latency
-    /// (a pipeline run), and from a recording fig8a_population, fig10_sensors.
+    /// (a pipeline run), from a recording fig8a_population, fig10_sensors, and with the trained
+    /// brain fig8a_raster.
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     only: Option<Vec<String>>,
+    /// The trained brain of the run, for fig8a_raster (a trained catch run again in this
+    /// process with every spike kept) [default: a run directory's brain.tctbrain].
+    #[arg(long, value_name = "FILE")]
+    brain: Option<PathBuf>,
     /// Image formats.
     #[arg(long, value_enum, default_value_t = Formats::Both)]
     format: Formats,
@@ -84,6 +93,29 @@ fn read_input(path: &Path) -> Result<Input> {
     Ok(Input::Report(read_report(path)?))
 }
 
+/// Fig. 8 (a): the brain at `path` (trained under `report`'s configuration) catches the first
+/// target of its evaluation seen on the right, every spike kept.
+fn raster(path: &Path, report: &Value) -> Result<Figure> {
+    let cfg: tct_experiment::config::ExperimentConfig =
+        serde_json::from_value(report["config"].clone()).context("the report's configuration")?;
+    let seed = report["seed"].as_u64().context("the report has no seed")?;
+    let trials = report["after"]["trials"].as_u64().unwrap_or(50) as usize;
+    let file = tct_brain::brain_file::BrainFile::load(path, cfg.brain.plasticity.w_max_mv)?;
+    let brain = tct_brain::Brain::from_parts(cfg.brain, file.params, file.synapses, seed)?;
+    let trial = [true, false]
+        .into_iter()
+        .find_map(|right| tct_experiment::evaluation::raster_trial(&brain, &cfg, seed, trials, right))
+        .context("no evaluation trial starts with the target in a sensor's range")?;
+    let groups =
+        tct_interfaces::GROUPS.iter().map(|g| (g.name().to_string(), g.range().start as u32, g.count() as u32));
+    Ok(Figure::Raster(tct_figures::Raster {
+        t0_ms: 0.0,
+        t1_ms: trial.length_ms,
+        spikes: trial.spikes,
+        groups: groups.collect(),
+    }))
+}
+
 /// What every title says of the run: its seed, regime and, when not the line, its world.
 fn run_label(r: &Value) -> Option<String> {
     let world = r["config"]["world_kind"].as_str().filter(|w| *w != "linear");
@@ -97,7 +129,7 @@ fn run_label(r: &Value) -> Option<String> {
 
 /// Runs `tct figures`.
 pub fn run(a: FiguresArgs) -> Result<()> {
-    let names: Vec<&str> = REPORT_FIGURES.iter().copied().chain(RECORDING_FIGURES).collect();
+    let names: Vec<&str> = REPORT_FIGURES.iter().copied().chain(RECORDING_FIGURES).chain([BRAIN_FIGURE]).collect();
     if let Some(only) = &a.only
         && let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str()))
     {
@@ -202,6 +234,26 @@ pub fn run(a: FiguresArgs) -> Result<()> {
                 bail!(
                     "{n} needs a recording (FILE.mcap of `tct launch --record` with a trained evaluation), not a report"
                 );
+            }
+        }
+    }
+    if asked(BRAIN_FIGURE) {
+        let brain = a.brain.clone().or_else(|| Some(a.input.join("brain.tctbrain")).filter(|p| p.is_file()));
+        match (brain, report) {
+            (Some(path), Some(r)) => {
+                let f = raster(&path, r).with_context(|| format!("{BRAIN_FIGURE} from {}", path.display()))?;
+                rendered.extend(tct_figures::render(&f, BRAIN_FIGURE, &a.out, &opts)?);
+            }
+            (b, _) => {
+                let why = if b.is_none() {
+                    "needs the trained brain: a run directory with its brain.tctbrain, or --brain FILE".to_string()
+                } else {
+                    format!("{shown} has no report (the brain's configuration and seed)")
+                };
+                if a.only.is_some() {
+                    bail!("{BRAIN_FIGURE} {why}");
+                }
+                skipped.push((BRAIN_FIGURE.to_string(), why));
             }
         }
     }

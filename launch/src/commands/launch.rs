@@ -188,6 +188,11 @@ pub struct LaunchArgs {
     /// to replay into the same brain.
     #[arg(long, value_name = "FILE.mcap")]
     replay: Option<PathBuf>,
+    /// With --gateway replay --clock wall: play the recording this many times faster than real
+    /// time (a cycle every 16 ms / N, up to 32; a command not back within it counts as a
+    /// deadline miss).
+    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    replay_speed: f64,
     /// With --record: which services, `all` or keys separated by commas (robot_state,
     /// sensor_frame, reward, spikes, motor, brain_stats, process_stats).
     #[arg(long, default_value = "all", requires = "record", value_name = "LIST")]
@@ -298,6 +303,7 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
             chaos: a.chaos.map(|seed| (seed, a.chaos_kills)),
         },
         replay: a.replay,
+        replay_speed: a.replay_speed,
         record: match a.record {
             Some(path) => Some(RecordChoice {
                 path: if resumed.is_some() { resumed_record_path(&path) } else { path },

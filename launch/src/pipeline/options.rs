@@ -171,6 +171,8 @@ pub struct LaunchOptions {
     pub record: Option<RecordChoice>,
     /// The recording the replay backend plays (`--replay`).
     pub replay: Option<PathBuf>,
+    /// The replay's speed on the wall clock, times real time (`--replay-speed`).
+    pub replay_speed: f64,
     /// Serve the services live to Foxglove on this address (`--foxglove`, checked by
     /// `live::resolve`).
     pub foxglove: Option<std::net::SocketAddr>,
@@ -232,6 +234,7 @@ impl LaunchOptions {
             recovery: Recovery::default(),
             record: None,
             replay: None,
+            replay_speed: 1.0,
             foxglove: None,
         }
     }
@@ -266,10 +269,19 @@ impl LaunchOptions {
                 if self.robot.is_some() {
                     bail!("--robot is for --gateway hardware");
                 }
+                if self.replay_speed != 1.0 && self.clock != Clock::Wall {
+                    bail!(
+                        "--replay-speed paces a replay on the wall clock (add --clock wall); in lockstep it goes as fast as the graph"
+                    );
+                }
+                if !(1.0..=robot_gateway::process::MAX_REPLAY_SPEED).contains(&self.replay_speed) {
+                    bail!("--replay-speed must be within 1..={}", robot_gateway::process::MAX_REPLAY_SPEED);
+                }
                 // The schedule is the recording's.
                 return Ok(());
             }
             (_, Some(_)) => bail!("--replay is for --gateway replay"),
+            _ if self.replay_speed != 1.0 => bail!("--replay-speed is for --gateway replay"),
             _ => {}
         }
         if self.train_s == 0.0 && self.eval_trials == 0 && self.duration_s == 0.0 {

@@ -84,6 +84,8 @@ pub struct GatewaySettings {
     pub hardware: Option<HardwareSettings>,
     /// The replay backend's input (the recording's states, `record::replay::input`).
     pub replay_input: Option<PathBuf>,
+    /// The replay's speed on the wall clock, times real time.
+    pub replay_speed: f64,
 }
 
 /// The brain's own settings.
@@ -293,6 +295,7 @@ impl ProcessSettings {
                 hardware: (o.gateway == GatewayBackend::Hardware)
                     .then(|| HardwareSettings { robot: o.robot.clone(), stop_at_target: o.stop_at_target }),
                 replay_input: r.replay_input.filter(|_| o.gateway == GatewayBackend::Replay).map(Path::to_path_buf),
+                replay_speed: o.replay_speed,
             }),
             ProcessKind::TctBrain => Role::Brain(BrainSettings {
                 seed: o.seed,
@@ -343,6 +346,9 @@ impl ProcessSettings {
                 if let Some(path) = &g.replay_input {
                     a.value("--backend", GatewayBackend::Replay.name());
                     a.value("--replay-input", path.display());
+                    if g.replay_speed != 1.0 {
+                        a.value("--replay-speed", g.replay_speed);
+                    }
                 }
                 if let Some(h) = &g.hardware {
                     a.value("--backend", GatewayBackend::Hardware.name());

@@ -19,6 +19,8 @@ use tct_runtime::{Clock, Counters, Metrics};
 pub struct CycleClock<R: Robot> {
     robot: R,
     wall: bool,
+    /// The wall clock's period, ns: 16 ms, or less for a replay faster than real time.
+    period_ns: u64,
     next_tick: Instant,
     cycle: u64,
     /// The cycle whose command is awaited.
@@ -47,6 +49,7 @@ impl<R: Robot> CycleClock<R> {
         CycleClock {
             robot,
             wall: clock == Clock::Wall,
+            period_ns: CYCLE_NS,
             next_tick: start,
             cycle: 0,
             awaiting: None,
@@ -60,6 +63,18 @@ impl<R: Robot> CycleClock<R> {
             outages: Vec::new(),
             outages_total: 0,
         }
+    }
+
+    /// The same clock with a wall-clock cycle every `period_ns` instead of 16 ms (a replay at
+    /// N times real time): a command not back within it is a miss.
+    pub fn with_period(mut self, period_ns: u64) -> CycleClock<R> {
+        self.period_ns = period_ns.max(1);
+        self
+    }
+
+    /// The wall clock's period, ns.
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
     }
 
     /// Ends the missed cycles in a row under way at `now_ns`: an outage, when long enough.
@@ -103,7 +118,7 @@ impl<R: Robot> CycleClock<R> {
         }
         self.awaiting = None;
         self.metrics.record_span(Metric::EndToEnd, m.header.sample_ns, now_ns);
-        if R::SIMULATED && now_ns.saturating_sub(m.header.sample_ns) > CYCLE_NS {
+        if R::SIMULATED && now_ns.saturating_sub(m.header.sample_ns) > self.period_ns {
             c.cycle_misses += 1;
         }
         self.robot.command(m.command(), c);
@@ -132,7 +147,7 @@ impl<R: Robot> CycleClock<R> {
                     self.counters.cycles += 1;
                 }
             }
-            let period = Duration::from_nanos(CYCLE_NS);
+            let period = Duration::from_nanos(self.period_ns);
             self.next_tick += period;
             if self.next_tick < now {
                 self.next_tick = now + period;

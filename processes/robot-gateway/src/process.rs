@@ -83,7 +83,14 @@ pub struct Args {
     /// this file from the recording, `tct launch --gateway replay --replay FILE.mcap`).
     #[arg(long, value_name = "FILE")]
     pub replay_input: Option<std::path::PathBuf>,
+    /// Replay backend on the wall clock: play the states this many times faster than real time
+    /// (a cycle every 16 ms / N; a command not back within it is a deadline miss).
+    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    pub replay_speed: f64,
 }
+
+/// The fastest replay (`--replay-speed`): a cycle every 0.5 ms.
+pub const MAX_REPLAY_SPEED: f64 = 32.0;
 
 /// The largest `--record-window`: the recorder's subscribers queue
 /// [`tct_runtime::ipc::RECORD_BUFFER`] messages of each service, one a cycle, and must find room
@@ -216,7 +223,12 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
     tx.wait_for_subscribers(args.expect_subscribers, Duration::from_secs_f64(args.subscribers_timeout_s))?;
-    let mut clock = CycleClock::new(robot, common.clock, Instant::now());
+    anyhow::ensure!(
+        args.replay_speed >= 1.0 && args.replay_speed <= MAX_REPLAY_SPEED,
+        "--replay-speed must be within 1..={MAX_REPLAY_SPEED}"
+    );
+    let period_ns = (tct_runtime::stage::CYCLE_NS as f64 / args.replay_speed).round() as u64;
+    let mut clock = CycleClock::new(robot, common.clock, Instant::now()).with_period(period_ns);
     let mut ck = common.checkpoint.writer(kind);
     // The clock, the counters, the robot, and when it was taken (ns on the message clock).
     if let Some((cycle, (done, counters, robot, at_ns))) =
@@ -226,7 +238,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         clock.restore((done, counters, robot))?;
         if common.clock == Clock::Wall {
             // A wall-clock restart: the robot's time went on without the gateway.
-            clock.skip(now_ns().saturating_sub(at_ns) / tct_runtime::stage::CYCLE_NS);
+            clock.skip(now_ns().saturating_sub(at_ns) / clock.period_ns());
         }
     }
     let mut listeners = vec![&rx.listener];

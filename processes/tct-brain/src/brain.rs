@@ -77,6 +77,10 @@ pub struct Brain {
     /// 1 where the neuron spiked this step (u32 lanes: the vector compare stores them unpacked).
     fired: Vec<u32>,
     spikes: Vec<u16>,
+    /// While a raster is kept ([`Brain::record_raster`]): every spike as (step, neuron). Never
+    /// saved; off in every run but a figure's.
+    #[serde(skip)]
+    raster: Option<Vec<(u64, u16)>>,
 }
 
 impl Brain {
@@ -124,6 +128,7 @@ impl Brain {
             params,
             fired: vec![0; N_NEURONS],
             spikes: Vec::with_capacity(N_NEURONS),
+            raster: None,
         };
         brain.reset_state();
         Ok(brain)
@@ -190,6 +195,9 @@ impl Brain {
             for &i in &self.spikes {
                 counts[group_index(i as usize)] += 1;
             }
+            if let Some(r) = &mut self.raster {
+                r.extend(self.spikes.iter().map(|&i| (self.step, i)));
+            }
             self.deliver_spikes();
             if self.plastic {
                 self.plasticity.on_spikes(&self.spikes, &mut self.syn);
@@ -255,6 +263,18 @@ impl Brain {
                 }
             }
         }
+    }
+
+    /// Keeps every spike from now on, until [`Brain::take_raster`] (Fig. 8 (a)'s raster; it
+    /// changes nothing in the run).
+    pub fn record_raster(&mut self) {
+        self.raster = Some(Vec::new());
+    }
+
+    /// The spikes kept since [`Brain::record_raster`], as (step of `DT_MS`, neuron), and stops
+    /// keeping them.
+    pub fn take_raster(&mut self) -> Vec<(u64, u16)> {
+        self.raster.take().unwrap_or_default()
     }
 
     /// Phasic dopamine level now.
