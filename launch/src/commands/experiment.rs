@@ -209,15 +209,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     json.write(&report)?;
     print!("{}", report::table(&report));
     if let Some(r) = &recorded {
-        println!(
-            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}){}",
-            r.messages.values().sum::<u64>(),
-            r.topics.len(),
-            r.file.display(),
-            r.bytes as f64 / 1e6,
-            if r.every > 1 { format!(", every {}th cycle", r.every) } else { String::new() },
-            r.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
-        );
+        println!("{}", r.line());
     }
     if let Some(d) = &dir {
         output::write_json(&d.file(RunDir::REPORT), &report)?;

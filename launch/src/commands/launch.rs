@@ -455,16 +455,6 @@ fn print_report(r: &LaunchReport) {
         );
     }
     if let Some(rec) = &r.record {
-        let lost = rec.dropped_queue_full + rec.dropped_write_failed;
-        println!(
-            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}), {} dropped{}",
-            rec.messages.values().sum::<u64>(),
-            rec.topics.len(),
-            rec.file.display(),
-            rec.bytes as f64 / 1e6,
-            if rec.every > 1 { format!(", every {}th cycle", rec.every) } else { String::new() },
-            lost,
-            rec.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
-        );
+        println!("{}", rec.line());
     }
 }

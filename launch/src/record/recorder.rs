@@ -109,6 +109,22 @@ pub struct RecordReport {
     pub error: Option<String>,
 }
 
+impl RecordReport {
+    /// The line `tct launch` and `tct experiment` print after a recording.
+    pub fn line(&self) -> String {
+        format!(
+            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}), {} dropped{}",
+            self.messages.values().sum::<u64>(),
+            self.topics.len(),
+            self.file.display(),
+            self.bytes as f64 / 1e6,
+            if self.every > 1 { format!(", every {}th cycle", self.every) } else { String::new() },
+            self.dropped_queue_full + self.dropped_write_failed,
+            self.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
+        )
+    }
+}
+
 /// What the drain thread counts; handed from one drain to the next.
 #[derive(Debug, Clone, Default)]
 struct Tally {

@@ -3,6 +3,7 @@
 
 use anyhow::Result;
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::text_anchor;
 
@@ -69,6 +70,32 @@ impl Theme {
     /// Height of the x label area: tick labels plus the axis label.
     pub fn x_area(&self) -> u32 {
         self.tick * 2 + self.label * 2
+    }
+
+    /// Draws `chart`'s mesh: the axis descriptions, every number as [`fmt_num`] writes it, the
+    /// theme's fonts and grid.
+    pub fn mesh<DB: DrawingBackend, X, Y>(
+        &self,
+        chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+        x_desc: &str,
+        y_desc: &str,
+    ) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+        X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+        Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    {
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .x_label_formatter(&|v| fmt_num(*v))
+            .y_label_formatter(&|v| fmt_num(*v))
+            .label_style(self.tick_font())
+            .axis_desc_style(self.label_font())
+            .light_line_style(self.grid())
+            .draw()?;
+        Ok(())
     }
 
     /// The light grid colour.

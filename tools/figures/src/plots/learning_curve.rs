@@ -52,16 +52,7 @@ impl LearningCurve {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(5))
             .build_cartesian_2d(t0..t1, (y0..y1).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("training time (s)")
-            .y_desc("catch duration (s, log scale)")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "training time (s)", "catch duration (s, log scale)")?;
         let dot = color(5).mix(0.55).filled();
         let r = th.px(3.0) as i32;
         chart.draw_series(

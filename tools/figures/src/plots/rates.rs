@@ -43,16 +43,7 @@ impl RateSeries {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(4))
             .build_cartesian_2d(t0..t1, 0.0..hi * 1.05)?;
-        chart
-            .configure_mesh()
-            .x_desc("training time (s)")
-            .y_desc("firing rate (Hz)")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "training time (s)", "firing rate (Hz)")?;
         let mut entries = Vec::new();
         for (g, name) in self.groups.iter().enumerate() {
             let pts: Vec<(f64, f64)> = t_s

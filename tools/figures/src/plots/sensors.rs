@@ -66,16 +66,7 @@ impl SensorTraces {
                 .x_label_area_size(th.x_area())
                 .y_label_area_size(th.y_area(4))
                 .build_cartesian_2d(t0..t1, 0.0..y_hi)?;
-            chart
-                .configure_mesh()
-                .x_desc("time (s)")
-                .y_desc("distance seen (cm)")
-                .x_label_formatter(&|v| fmt_num(*v))
-                .y_label_formatter(&|v| fmt_num(*v))
-                .label_style(th.tick_font())
-                .axis_desc_style(th.label_font())
-                .light_line_style(th.grid())
-                .draw()?;
+            th.mesh(&mut chart, "time (s)", "distance seen (cm)")?;
             if let Some(r) = self.range_cm {
                 chart.draw_series(DashedLineSeries::new(
                     vec![(t0, r), (t1, r)],

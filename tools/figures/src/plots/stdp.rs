@@ -112,16 +112,7 @@ impl StdpModel {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(4))
             .build_cartesian_2d(-100.0..100.0, -hi..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("Δt = t_post − t_pre (ms)")
-            .y_desc("eligibility change Δc")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "Δt = t_post − t_pre (ms)", "eligibility change Δc")?;
         let axis = ShapeStyle::from(&RGBColor(90, 90, 90)).stroke_width(1);
         chart.draw_series(std::iter::once(PathElement::new(vec![(-100.0, 0.0), (100.0, 0.0)], axis)))?;
         chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, -hi), (0.0, hi)], axis)))?;
@@ -216,16 +207,7 @@ impl StdpModel {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(4))
             .build_cartesian_2d(t_start..t_end, s_lo..s_hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("time after the pairing (s)")
-            .y_desc("Δs (µV)")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "time after the pairing (s)", "Δs (µV)")?;
         chart.draw_series(LineSeries::new(
             tr.iter().map(|p| (p.0, p.3 * 1000.0)),
             ShapeStyle::from(&color(2)).stroke_width(stroke),

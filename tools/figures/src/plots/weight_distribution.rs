@@ -43,16 +43,7 @@ impl WeightHistogram {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(6))
             .build_cartesian_2d((x0 - pad)..(x1 + pad), (0.5f64..y_hi).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("weight (mV)")
-            .y_desc("synapses per bin (log scale)")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "weight (mV)", "synapses per bin (log scale)")?;
         let fill = crate::theme::color(0).mix(0.75).filled();
         chart.draw_series(
             self.counts

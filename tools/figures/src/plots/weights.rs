@@ -44,16 +44,7 @@ impl WeightSeries {
             .x_label_area_size(th.x_area())
             .y_label_area_size(th.y_area(4))
             .build_cartesian_2d(t0..t1, 0.0..y_hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("training time (s)")
-            .y_desc("mean weight (mV)")
-            .x_label_formatter(&|v| fmt_num(*v))
-            .y_label_formatter(&|v| fmt_num(*v))
-            .label_style(th.tick_font())
-            .axis_desc_style(th.label_font())
-            .light_line_style(th.grid())
-            .draw()?;
+        th.mesh(&mut chart, "training time (s)", "mean weight (mV)")?;
         let mut entries = Vec::new();
         let mut sensors: Vec<String> = Vec::new();
         for (s, _) in self.pathways.iter().filter_map(|p| sides(p)) {
