@@ -214,8 +214,8 @@ pub fn run(a: FiguresArgs) -> Result<()> {
                         "the recording has every {}th cycle of /tct/spikes; it needs every cycle",
                         every.map_or("", |e| e)
                     )),
-                    "fig8a_population" if right.or(left).is_some_and(|c| !c.spikes.is_empty()) => {
-                        Ok(Figure::Population(traces::population(right.or(left).map_or(&catches[0], |c| c))))
+                    "fig8a_population" if let Some(c) = right.or(left).filter(|c| !c.spikes.is_empty()) => {
+                        Ok(Figure::Population(traces::population(c)))
                     }
                     _ => Err(format!(
                         "{shown} has no trained catch with {} (record a run with a trained evaluation, or a hardware run)",

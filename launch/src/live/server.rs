@@ -116,20 +116,17 @@ impl Hub {
         slot.subs.lock().map_or(None, |s| s.by_channel[ch])
     }
 
-    fn wanted(&self, ch: usize) -> bool {
-        self.slots.lock().is_ok_and(|s| s.iter().any(|slot| Self::subscription(slot, ch).is_some()))
-    }
-
-    /// Queues `p` for every client subscribed to its channel; a full queue drops it.
+    /// Queues `p` for every client subscribed to its channel (made JSON once, and only when one
+    /// is); a full queue drops it.
     fn publish(&self, p: &Payload) {
         let ch = p.channel();
-        if !self.wanted(ch) {
+        let Ok(slots) = self.slots.lock() else { return };
+        if !slots.iter().any(|slot| Self::subscription(slot, ch).is_some()) {
             return;
         }
         let Ok(json) = p.json() else { return };
         let h = p.header();
         let (json, ts) = (Arc::new(json), if h.sample_ns > 0 { h.sample_ns } else { h.sent_ns });
-        let Ok(slots) = self.slots.lock() else { return };
         for slot in slots.iter() {
             if let Some(sub) = Self::subscription(slot, ch) {
                 match slot.tx.try_send((sub, ts, json.clone())) {
@@ -345,55 +342,55 @@ fn refusal(status: StatusCode, why: &str) -> ErrorResponse {
 fn serve(stream: TcpStream, hub: &Hub) {
     let counts = &hub.counts;
     let active = counts.active.fetch_add(1, Ordering::AcqRel) + 1;
-    let served = (|| -> Option<()> {
-        stream.set_nonblocking(false).ok()?;
-        stream.set_nodelay(true).ok()?;
-        stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
-        stream.set_write_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
-        let check = |req: &HttpRequest, mut resp: Response| -> Result<Response, ErrorResponse> {
-            if !offers_subprotocol(req) {
-                return Err(refusal(
-                    StatusCode::BAD_REQUEST,
-                    &format!(
-                        "this server speaks the Foxglove WebSocket protocol only: offer {}",
-                        protocol::SUBPROTOCOL
-                    ),
-                ));
-            }
-            if active > MAX_CLIENTS {
-                return Err(refusal(
-                    StatusCode::SERVICE_UNAVAILABLE,
-                    &format!("{MAX_CLIENTS} clients are watching already"),
-                ));
-            }
-            resp.headers_mut().insert("Sec-WebSocket-Protocol", HeaderValue::from_static(protocol::SUBPROTOCOL));
-            Ok(resp)
-        };
-        let config = WebSocketConfig::default()
-            .max_message_size(Some(MAX_CLIENT_MESSAGE))
-            .max_frame_size(Some(MAX_CLIENT_MESSAGE))
-            .max_write_buffer_size(MAX_WRITE_BUFFER);
-        let ws = match tungstenite::accept_hdr_with_config(stream, check, Some(config)) {
-            Ok(ws) => ws,
-            Err(_) => {
-                counts.refused_connections.fetch_add(1, Ordering::Relaxed);
-                return None;
-            }
-        };
-        counts.clients.fetch_add(1, Ordering::Relaxed);
-        ws.get_ref().set_read_timeout(Some(CLIENT_POLL)).ok()?;
-        ws.get_ref().set_write_timeout(Some(WRITE_TIMEOUT)).ok()?;
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Outgoing>(CLIENT_QUEUE);
-        let slot = Arc::new(Slot { subs: Mutex::new(Subscriptions::default()), tx });
-        hub.slots.lock().ok()?.push(slot.clone());
-        let _ = talk(ws, hub, &slot, &rx);
-        if let Ok(mut s) = hub.slots.lock() {
-            s.retain(|x| !Arc::ptr_eq(x, &slot));
-        }
-        Some(())
-    })();
-    let _ = served;
+    let _ = handshake_and_talk(stream, hub, active);
     counts.active.fetch_sub(1, Ordering::AcqRel);
+}
+
+/// The handshake, then [`talk`] until the client leaves; `None` where it ended early.
+fn handshake_and_talk(stream: TcpStream, hub: &Hub, active: u64) -> Option<()> {
+    let counts = &hub.counts;
+    stream.set_nonblocking(false).ok()?;
+    stream.set_nodelay(true).ok()?;
+    stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
+    stream.set_write_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
+    let check = |req: &HttpRequest, mut resp: Response| -> Result<Response, ErrorResponse> {
+        if !offers_subprotocol(req) {
+            return Err(refusal(
+                StatusCode::BAD_REQUEST,
+                &format!("this server speaks the Foxglove WebSocket protocol only: offer {}", protocol::SUBPROTOCOL),
+            ));
+        }
+        if active > MAX_CLIENTS {
+            return Err(refusal(
+                StatusCode::SERVICE_UNAVAILABLE,
+                &format!("{MAX_CLIENTS} clients are watching already"),
+            ));
+        }
+        resp.headers_mut().insert("Sec-WebSocket-Protocol", HeaderValue::from_static(protocol::SUBPROTOCOL));
+        Ok(resp)
+    };
+    let config = WebSocketConfig::default()
+        .max_message_size(Some(MAX_CLIENT_MESSAGE))
+        .max_frame_size(Some(MAX_CLIENT_MESSAGE))
+        .max_write_buffer_size(MAX_WRITE_BUFFER);
+    let ws = match tungstenite::accept_hdr_with_config(stream, check, Some(config)) {
+        Ok(ws) => ws,
+        Err(_) => {
+            counts.refused_connections.fetch_add(1, Ordering::Relaxed);
+            return None;
+        }
+    };
+    counts.clients.fetch_add(1, Ordering::Relaxed);
+    ws.get_ref().set_read_timeout(Some(CLIENT_POLL)).ok()?;
+    ws.get_ref().set_write_timeout(Some(WRITE_TIMEOUT)).ok()?;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Outgoing>(CLIENT_QUEUE);
+    let slot = Arc::new(Slot { subs: Mutex::new(Subscriptions::default()), tx });
+    hub.slots.lock().ok()?.push(slot.clone());
+    let _ = talk(ws, hub, &slot, &rx);
+    if let Ok(mut s) = hub.slots.lock() {
+        s.retain(|x| !Arc::ptr_eq(x, &slot));
+    }
+    Some(())
 }
 
 /// Whether a tungstenite error only means "nothing yet" (the read or write timed out).

@@ -210,11 +210,15 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             rp.against(rec, weights.as_deref())?;
         }
     }
-    if let Some(served) = served {
-        let served = served?;
-        if let Ok((Some(r), _)) = &mut result {
-            r.live = Some(served);
+    // A live view that failed has cost its clients only: the run's report and recording stay.
+    match served {
+        Some(Ok(served)) => {
+            if let Ok((Some(r), _)) = &mut result {
+                r.live = Some(served);
+            }
         }
+        Some(Err(e)) => eprintln!("warning: the live view failed: {e:#}"),
+        None => {}
     }
     if let (Some(rec), Some(counts)) = (observers.recorder.take(), recorded) {
         let counts = counts?;

@@ -15,7 +15,6 @@ use std::sync::{Arc, Mutex};
 use tct_experiment::trace::{CycleTrace, TracePart, TraceSink};
 use tct_interfaces::groups::Group;
 use tct_interfaces::msg::{Episode, Header, MotorFrame, Phase, RewardSignal, RobotState, SensorFrame, SpikeCounts};
-use tct_interfaces::services;
 
 /// The channels the in-process experiment has: the chain (the statistics are the processes').
 pub fn channels() -> Vec<usize> {
@@ -140,7 +139,6 @@ fn messages(c: &CycleTrace, header: Header, episode: Episode) -> [Payload; 5] {
         left_cm_s: c.command.left_cm_s,
         right_cm_s: c.command.right_cm_s,
     };
-    debug_assert_eq!(CHANNELS[0].spec.key, services::ROBOT_STATE.key);
     [
         Payload::RobotState(state),
         Payload::SensorFrame(SensorFrame { header, episode, currents: c.currents.0, reserved: [0; 8] }),
