@@ -1,17 +1,16 @@
 #!/usr/bin/env bash
-# Reproduces the README's ten-seed table: `tct experiment` with the defaults for seeds 1..10
-# (two at a time, one evaluation thread each), then `tct summary` over the JSON reports.
-#   bash launch/ten_seeds.sh [tuned|tuned-fast|paper] [OUT_DIR]
+# Reproduces the README's ten-seed tables: `tct experiment --seeds 1-10` with every default but
+# the regime (one seed per core at a time), which prints the `tct summary` table at the end.
+#   bash launch/ten_seeds.sh [tuned|tuned-fast|paper] [OUT_DIR] [SEEDS] [more tct experiment options]
+# OUT_DIR/seedS.json is each seed's report, OUT_DIR/summary.md the table; SEEDS is a --seeds
+# list (default 1-10), e.g. 101-110 for seeds nobody tuned on.
 set -euo pipefail
 regime=${1:-tuned}
 out=${2:-ten-seeds-$regime}
+seeds=${3:-1-10}
+shift $(($# < 3 ? $# : 3))
 cd "$(dirname "$0")/.."
 cargo build --release -p tct
 mkdir -p "$out"
-run() { ./target/release/tct experiment --regime "$regime" --seed "$1" --threads 1 -q --json "$out/seed$1.json" > "$out/seed$1.txt"; }
-for s in 1 3 5 7 9; do
-  run "$s" & a=$!
-  run $((s + 1)) & b=$!
-  wait "$a" && wait "$b"
-done
-./target/release/tct summary "$out"/seed{1,2,3,4,5,6,7,8,9,10}.json
+./target/release/tct experiment --regime "$regime" --seeds "$seeds" --no-save \
+    --json "$out/seed{seed}.json" "$@" | tee "$out/summary.md"

@@ -16,6 +16,20 @@ fn num(v: &Value, path: &[&str]) -> anyhow::Result<f64> {
 
 /// Renders the Markdown table of `files`.
 pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
+    let reports = files
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+            let v: Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", f.display()))?;
+            Ok((f.display().to_string(), v))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    table_of(&reports)
+}
+
+/// The same table of reports already read, each with the name its errors are given under (its
+/// file); `tct experiment --seeds` prints it from the reports it made.
+pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -23,11 +37,9 @@ pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
     );
     let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let (mut reductions, mut significant, mut same_side, mut beats_control) = (Vec::new(), 0, 0, 0);
-    for f in files {
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-        let v: Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", f.display()))?;
-        let ctx = |e: anyhow::Error| e.context(format!("{}", f.display()));
-        let get = |p: &[&str]| num(&v, p).map_err(ctx);
+    for (name, v) in reports {
+        let ctx = |e: anyhow::Error| e.context(name.clone());
+        let get = |p: &[&str]| num(v, p).map_err(ctx);
         let (before, after, control) =
             (get(&["before", "mean_s"])?, get(&["after", "mean_s"])?, get(&["control", "mean_s"])?);
         let (red, p) = (get(&["reduction"])?, get(&["p_value"])?);

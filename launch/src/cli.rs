@@ -29,7 +29,7 @@ enum Command {
     /// Evaluate the untrained brain, train it (in the linear world, or --world diff-drive),
     /// evaluate it again and evaluate a direction control, in one process; print a table beside
     /// the paper's figures.
-    Experiment(ExperimentArgs),
+    Experiment(Box<ExperimentArgs>),
     /// Run the five-process pipeline over iceoryx2 from a graph file: train and evaluate
     /// (lockstep clock) or drive the robot in real time (wall clock); print the result and the
     /// latency/deadline report.
@@ -78,7 +78,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     match cli.command {
-        Command::Experiment(a) => done(commands::experiment::run(a)),
+        Command::Experiment(a) => done(commands::experiment::run(*a)),
         Command::Launch(a) => commands::launch::run(*a),
         Command::Monitor(a) => done(commands::monitor::run(a)),
         Command::TlsCerts(a) => done(commands::tls_certs::run(a)),

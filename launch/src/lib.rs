@@ -44,3 +44,8 @@ pub fn main_entry() -> std::process::ExitCode {
         }
     }
 }
+
+/// The cores this process may run on (1 if that cannot be told).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

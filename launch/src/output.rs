@@ -250,6 +250,13 @@ impl Progress {
         self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
     }
 
+    /// `message` on its own line (unless quiet), above the bar: a result as it comes.
+    pub fn say(&mut self, message: &str) {
+        if self.plain.is_some() || !self.bar.is_hidden() {
+            self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
+        }
+    }
+
     /// Ends the progress: clears the bar, or says the last phase's figures.
     pub fn finish(&mut self) {
         self.end_phase();

@@ -133,6 +133,12 @@ impl RunDir {
     /// Records how the run ended and its result; says where the run is kept (stdout) and what
     /// is in it.
     pub fn finish(&self, outcome: &str, result: &str) -> Result<()> {
+        println!("{}", self.close(outcome, result)?);
+        Ok(())
+    }
+
+    /// [`RunDir::finish`] without the printing: the line it would print.
+    pub fn close(&self, outcome: &str, result: &str) -> Result<String> {
         let mut index = read_index(&self.path)?;
         index.outcome = Some(outcome.into());
         index.result = Some(result.into());
@@ -141,8 +147,7 @@ impl RunDir {
             .into_iter()
             .filter(|f| self.file(f).is_file())
             .collect();
-        println!("run kept in {}/ ({}); `tct runs` lists the runs", self.path.display(), kept.join(", "));
-        Ok(())
+        Ok(format!("run kept in {}/ ({}); `tct runs` lists the runs", self.path.display(), kept.join(", ")))
     }
 }
 

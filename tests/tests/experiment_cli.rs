@@ -215,3 +215,61 @@ fn help_is_there_for_every_command() {
         assert!(stdout(&out).contains("Usage"));
     }
 }
+
+#[test]
+fn several_seeds_in_one_process_equal_the_same_seeds_run_alone() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let runs = dir.path().join("runs");
+    let template = dir.path().join("seed{seed}.json");
+    let short = ["--train-s", "30", "--eval-trials", "2"];
+    let mut args =
+        vec!["experiment", "-q", "--seeds", "11,5", "--jobs", "2", "--run-dir", runs.to_str().expect("utf8")];
+    args.extend(["--json", template.to_str().expect("utf8")]);
+    args.extend(short);
+    let out = tct(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // Each seed as its own process, one evaluation thread (--seeds gave each one of two cores, or
+    // one): the thread count must not matter, nor the other seed running beside it.
+    for seed in ["5", "11"] {
+        let mut alone = vec!["--seed", seed, "--threads", "2", "--no-save"];
+        alone.extend(short);
+        let (single, _) = experiment(dir.path(), &format!("alone{seed}.json"), &alone);
+        let many = read_json(&dir.path().join(format!("seed{seed}.json")));
+        for key in ["weights_sha256", "reduction", "p_value", "catches_during_training"] {
+            assert_eq!(many[key], single[key], "seed {seed}: {key}");
+        }
+        let kept = read_json(&runs.join(format!("seed{seed}")).join("report.json"));
+        assert_eq!(kept["weights_sha256"], single["weights_sha256"], "seed {seed}: the run directory's report");
+    }
+    // The summary table, seeds in the order given, on stdout and in the run directory.
+    let table = stdout(&out);
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| 11 ") || l.starts_with("| 5 ")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    assert!(rows[0].starts_with("| 11 "), "{table}");
+    assert!(table.contains("2 runs: mean reduction"), "{table}");
+    let kept = std::fs::read_to_string(runs.join("summary.md")).expect("summary.md");
+    assert!(table.starts_with(&kept), "{kept}\n---\n{table}");
+}
+
+#[test]
+fn several_seeds_refuse_bad_lists_and_shared_outputs_before_training() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let one = dir.path().join("out.json");
+    let cases: [(&[&str], &str); 5] = [
+        (&["--seeds", "5-3"], "3-5"),
+        (&["--seeds", "1,x"], "not a seed"),
+        (&["--seeds", "1-3,2"], "named twice"),
+        (&["--seeds", "1-2", "--json", one.to_str().expect("utf8")], "{seed}"),
+        (&["--seeds", "1-2", "--seed", "4"], "cannot be used with"),
+    ];
+    for (args, says) in cases {
+        let mut all = vec!["experiment", "-q", "--no-save", "--train-s", "1"];
+        all.extend_from_slice(args);
+        let out = tct(&all);
+        assert!(!out.status.success(), "{all:?} accepted");
+        assert!(stderr(&out).contains(says), "{all:?}: {}", stderr(&out));
+    }
+    assert!(!one.exists());
+    let out = tct(&["experiment", "--jobs", "2", "--no-save"]);
+    assert!(!out.status.success() && stderr(&out).contains("--seeds"), "{}", stderr(&out));
+}

@@ -19,55 +19,66 @@ use tct_interfaces::defaults;
 pub struct ExperimentArgs {
     /// Seed of every random draw (wiring, babbling, sensors, placements).
     #[arg(long, default_value_t = defaults::SEED)]
-    seed: u64,
+    pub(super) seed: u64,
+    /// Several seeds instead of one, each a whole experiment, on --jobs threads: a list such as
+    /// `1-10` or `1,3,5` or `101-105,120`. Prints the `tct summary` table of them at the end,
+    /// each seed's result as it finishes. Each seed has its own run directory (with --run-dir
+    /// DIR: DIR/seed<S>); --json and --save-brain need `{seed}` in their paths. Results equal
+    /// the same seeds run one by one.
+    #[arg(long, value_name = "LIST", conflicts_with_all = ["seed", "record"], value_parser = super::seeds::parse_list)]
+    pub(super) seeds: Option<super::seeds::SeedList>,
+    /// With --seeds: how many seeds run at once, one core each (default: one per core, at most
+    /// one per seed). Evaluation then uses cores / jobs threads per seed unless --threads.
+    #[arg(long, requires = "seeds", value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub(super) jobs: Option<u64>,
     /// Simulated training time, s.
     #[arg(long, default_value_t = DEFAULT_TRAIN_S)]
-    train_s: f64,
+    pub(super) train_s: f64,
     /// Stop training early after this many catches (the paper's Fig. 2 stops at 100).
     #[arg(long)]
-    until_catches: Option<u64>,
+    pub(super) until_catches: Option<u64>,
     /// Evaluation trials per condition (the same start positions before and after).
     #[arg(long, default_value_t = DEFAULT_EVAL_TRIALS)]
-    eval_trials: usize,
+    pub(super) eval_trials: usize,
     /// Write the full report as JSON here.
     #[arg(long, value_name = "PATH")]
-    json: Option<PathBuf>,
+    pub(super) json: Option<PathBuf>,
     /// Save the trained brain here.
     #[arg(long, value_name = "PATH")]
-    save_brain: Option<PathBuf>,
+    pub(super) save_brain: Option<PathBuf>,
     /// Start from a saved brain instead of a freshly wired one.
     #[arg(long, value_name = "PATH")]
-    load_brain: Option<PathBuf>,
+    pub(super) load_brain: Option<PathBuf>,
     /// The configuration.
     #[command(flatten)]
-    config: ConfigArgs,
+    pub(super) config: ConfigArgs,
     /// Where the run's results are kept.
     #[command(flatten)]
-    save: SaveArgs,
+    pub(super) save: SaveArgs,
     /// Print the configuration that would be used, as TOML, and exit.
     #[arg(long)]
-    print_config: bool,
+    pub(super) print_config: bool,
     /// Network description (groups and projections) instead of the shipped Table III file.
     #[arg(long, value_name = "PATH")]
-    network: Option<PathBuf>,
+    pub(super) network: Option<PathBuf>,
     /// Sampling period of the training time series in the JSON, s.
     #[arg(long, default_value_t = defaults::SAMPLE_EVERY_S)]
-    sample_every_s: f64,
+    pub(super) sample_every_s: f64,
     /// Threads for evaluation (default: all cores). Results do not depend on it.
     #[arg(long)]
-    threads: Option<usize>,
+    pub(super) threads: Option<usize>,
     /// No progress on stderr (a bar on a terminal, otherwise a line every --progress-every-s).
     #[arg(long, short)]
-    quiet: bool,
+    pub(super) quiet: bool,
     /// Where stderr is not a terminal (a file, a pipe): a progress line this often, s.
     #[arg(long, default_value_t = defaults::PROGRESS_EVERY_S, value_name = "S")]
-    progress_every_s: f64,
+    pub(super) progress_every_s: f64,
     /// Record every cycle into this MCAP file, on the channels of a `tct launch --record`
     /// recording (robot_state, sensor_frame, reward, spikes, motor: the statistics channels are
     /// the pipeline processes'), message times the simulated time. Refused if the file exists.
     /// Nothing is lost: the experiment waits for the writer.
     #[arg(long, value_name = "FILE.mcap")]
-    record: Option<PathBuf>,
+    pub(super) record: Option<PathBuf>,
     /// With --record: which channels, `all` or keys separated by commas.
     #[arg(long, default_value = "all", requires = "record", value_name = "LIST")]
     record_topics: String,
@@ -142,7 +153,13 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if !(a.progress_every_s > 0.0 && a.progress_every_s.is_finite()) {
         bail!("--progress-every-s must be > 0");
     }
-    let json = JsonOut::check(a.json, "--json")?;
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    if let Some(seeds) = &a.seeds {
+        return super::seeds::run(&a, &cfg, &seeds.0);
+    }
+    let json = JsonOut::check(a.json.clone(), "--json")?;
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
     }
@@ -152,38 +169,12 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let dir = a.save.create("experiment", a.seed)?;
-    if let Some(d) = &dir {
-        let path = d.file(RunDir::CONFIG);
-        std::fs::write(&path, cfg.to_toml()?).with_context(|| format!("writing {}", path.display()))?;
-    }
-    let opts = ExperimentOptions {
-        seed: a.seed,
-        train: TrainOptions { train_s: a.train_s, until_catches: a.until_catches, sample_every_s: a.sample_every_s },
-        eval_trials: a.eval_trials,
-        threads: a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-        load_brain: a.load_brain,
-        // The run directory's brain, copied to --save-brain at the end.
-        save_brain: dir.as_ref().map(|d| d.file(RunDir::BRAIN)).or(a.save_brain.clone()),
-        network: a.network,
-    };
+    let dir = start_dir(&a.save, a.seed, &cfg)?;
+    let threads = a.threads.unwrap_or_else(crate::cores);
+    let opts = options(&a, a.seed, threads, dir.as_ref(), a.save_brain.as_deref());
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
     let sink = record.as_ref().map(|(_, c)| c.sink());
-    let run = experiment::run_traced(
-        &cfg,
-        &opts,
-        |e| match e {
-            Event::Phase { name, train_s } => {
-                progress.phase(name, train_s.map_or(Extent::Trials(opts.eval_trials), Extent::SimS))
-            }
-            Event::Train(p) => {
-                let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
-                progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
-            }
-            Event::Eval { done, .. } => progress.update(done as f64, ""),
-        },
-        sink,
-    );
+    let run = experiment::run_traced(&cfg, &opts, |e| show(&mut progress, &e, opts.eval_trials), sink);
     progress.finish();
     // The recording ends with the report, or where the run failed.
     let recorded = match record {
@@ -206,17 +197,78 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
             return Err(e);
         }
     };
-    json.write(&report)?;
     print!("{}", report::table(&report));
     if let Some(r) = &recorded {
         println!("{}", r.line());
     }
-    if let Some(d) = &dir {
-        output::write_json(&d.file(RunDir::REPORT), &report)?;
-        if let Some(dest) = &a.save_brain {
-            output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")?;
-        }
-        d.finish("finished", &report::headline(&report))?;
+    if let Some(line) = keep(&report, dir.as_ref(), &json, a.save_brain.as_deref())? {
+        println!("{line}");
     }
     Ok(())
+}
+
+/// A run's directory (none with --no-save), made now, with the configuration in it.
+pub(super) fn start_dir(
+    save: &SaveArgs,
+    seed: u64,
+    cfg: &tct_experiment::config::ExperimentConfig,
+) -> anyhow::Result<Option<RunDir>> {
+    let dir = save.create("experiment", seed)?;
+    if let Some(d) = &dir {
+        let path = d.file(RunDir::CONFIG);
+        std::fs::write(&path, cfg.to_toml()?).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(dir)
+}
+
+/// The experiment's options for `seed`: the trained brain goes to the run directory (copied to
+/// `save_brain` at the end), or to `save_brain` without one.
+pub(super) fn options(
+    a: &ExperimentArgs,
+    seed: u64,
+    threads: usize,
+    dir: Option<&RunDir>,
+    save_brain: Option<&std::path::Path>,
+) -> ExperimentOptions {
+    ExperimentOptions {
+        seed,
+        train: TrainOptions { train_s: a.train_s, until_catches: a.until_catches, sample_every_s: a.sample_every_s },
+        eval_trials: a.eval_trials,
+        threads,
+        load_brain: a.load_brain.clone(),
+        save_brain: dir.map(|d| d.file(RunDir::BRAIN)).or(save_brain.map(PathBuf::from)),
+        network: a.network.clone(),
+    }
+}
+
+/// The progress of one run's event.
+fn show(progress: &mut Progress, e: &Event<'_>, eval_trials: usize) {
+    match e {
+        Event::Phase { name, train_s } => {
+            progress.phase(name, train_s.map_or(Extent::Trials(eval_trials), Extent::SimS))
+        }
+        Event::Train(p) => {
+            let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
+            progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
+        }
+        Event::Eval { done, .. } => progress.update(*done as f64, ""),
+    }
+}
+
+/// Keeps a finished run's results: the JSON report, and in the run directory the report and
+/// the index saying it finished (the trained brain copied to `save_brain`). Returns the line
+/// saying where the run is kept.
+pub(super) fn keep(
+    report: &experiment::ExperimentReport,
+    dir: Option<&RunDir>,
+    json: &JsonOut,
+    save_brain: Option<&std::path::Path>,
+) -> anyhow::Result<Option<String>> {
+    json.write(report)?;
+    let Some(d) = dir else { return Ok(None) };
+    output::write_json(&d.file(RunDir::REPORT), report)?;
+    if let Some(dest) = save_brain {
+        output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")?;
+    }
+    Ok(Some(d.close("finished", &report::headline(report))?))
 }

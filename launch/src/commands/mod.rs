@@ -13,6 +13,7 @@ pub mod neuron;
 pub mod record;
 pub mod robot_emulator;
 pub mod runs;
+pub mod seeds;
 pub mod summary;
 pub mod table5;
 pub mod tls_certs;

@@ -43,7 +43,7 @@ use tct_interfaces::msg::ProcessKind;
 /// The first bytes of a checkpoint file.
 pub const MAGIC: &[u8; 8] = b"TCTCKPT1";
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2; // 2: the brain's delay ring in power-of-two slots
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 32 + 8 + 32;
 /// The extension of a process's checkpoint file.
@@ -394,9 +394,10 @@ mod tests {
         assert!(err(&good, ProcessKind::TctBrain, 101, "run").contains("of dopamine, not of tct-brain"));
         assert!(err(&good, K, 201, "run").contains("at cycle 101"));
         assert!(err(&good, K, 101, "other").contains("another run"));
-        let mut v2 = good.clone();
-        v2[8] = 2;
-        assert!(err(&v2, K, 101, "run").contains("version 2"));
+        // A file of another format version (written by an older or newer build).
+        let mut other = good.clone();
+        other[8..12].copy_from_slice(&(VERSION + 1).to_le_bytes());
+        assert!(err(&other, K, 101, "run").contains(&format!("version {}", VERSION + 1)));
     }
 
     #[test]

@@ -56,7 +56,8 @@ pub struct Brain {
     v: Vec<f32>,
     u: Vec<f32>,
     syn: Synapses,
-    /// Synaptic input arriving in the coming steps, `delay` slots of `N_NEURONS`.
+    /// Synaptic input arriving in the coming steps, `delay` slots of [`SLOT`] floats, the first
+    /// `N_NEURONS` of each used.
     ring: Vec<f32>,
     delay: usize,
     current: Vec<f32>,
@@ -111,7 +112,7 @@ impl Brain {
             v: vec![0.0; N_NEURONS],
             u: vec![0.0; N_NEURONS],
             syn,
-            ring: vec![0.0; delay * N_NEURONS],
+            ring: vec![0.0; delay * SLOT],
             delay,
             current: vec![0.0; N_NEURONS],
             babbling: Babbling::new(cfg.babbling),
@@ -213,7 +214,7 @@ impl Brain {
 
     fn integrate_step(&mut self) {
         let n = N_NEURONS;
-        let slot = (self.step as usize % self.delay) * n;
+        let slot = (self.step as usize % self.delay) * SLOT;
         let arriving = &mut self.ring[slot..slot + n];
         // One loop over every neuron, each parameter from its own array: it vectorises, with no
         // remainder loop per group (one loop per group of equal parameters was 2 % slower).
@@ -247,19 +248,24 @@ impl Brain {
 
     fn deliver_spikes(&mut self) {
         // Arrives `delay` steps later: the slot just read is the one `delay` steps ahead.
-        let slot = ((self.step as usize + self.delay) % self.delay) * N_NEURONS;
-        let target = &mut self.ring[slot..slot + N_NEURONS];
+        let slot = ((self.step as usize + self.delay) % self.delay) * SLOT;
+        // A whole power-of-two slot, indexed by the target masked to it: every target is below
+        // N_NEURONS, so the mask changes nothing, and the scatter-add needs no bounds check.
+        let Ok(target) = <&mut [f32; SLOT]>::try_from(&mut self.ring[slot..slot + SLOT]) else {
+            unreachable!("the ring holds whole slots")
+        };
+        let at = |j: u16| j as usize & (SLOT - 1);
         for &i in &self.spikes {
             let row = self.syn.row(i as usize);
             let post = &self.syn.post[row.clone()];
             // Excitatory rows hold [w, c] pairs, inhibitory rows plain weights.
             if row.end <= self.syn.n_excitatory {
                 for (&j, wc) in post.iter().zip(self.syn.weight.pairs(row).chunks_exact(2)) {
-                    target[j as usize] += wc[0];
+                    target[at(j)] += wc[0];
                 }
             } else {
                 for (&j, &w) in post.iter().zip(self.syn.weight.inhibitory(row)) {
-                    target[j as usize] += w;
+                    target[at(j)] += w;
                 }
             }
         }
@@ -314,9 +320,11 @@ impl Brain {
         }
         let l = &self.lanes;
         let syn = &self.syn;
-        [&self.v, &self.u, &self.ring, &self.current, &l.da, &l.b, &l.c, &l.d, syn.weight.raw()]
+        [&self.v, &self.u, &self.current, &l.da, &l.b, &l.c, &l.d, syn.weight.raw()]
             .into_iter()
             .map(f32s)
+            // Of the ring, the part of each slot in use.
+            .chain(self.ring.chunks_exact(SLOT).map(|s| f32s(&s[..N_NEURONS])))
             .chain([&syn.row_start, &syn.plastic_end, &self.fired].map(|s| u32s(s)))
             .chain([&syn.post, &self.spikes].map(|s| u16s(s)))
             .fold(0, |a, x| a ^ x)
@@ -360,6 +368,9 @@ impl Brain {
         self.plasticity.reset_normalization(&self.syn);
     }
 }
+
+/// Floats per slot of the delay ring: the power of two at or above `N_NEURONS`.
+const SLOT: usize = N_NEURONS.next_power_of_two();
 
 /// Neuron parameters as one array per parameter, `a` premultiplied by the step.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]

@@ -1,0 +1,284 @@
+//! `tct experiment --seeds LIST [--jobs N]`: several seeds in one process, each a whole
+//! experiment on a thread of its own (`--jobs` at a time), each result said as it comes, and at
+//! the end the `tct summary` table of them (`tct_experiment::summary::table_of`).
+//!
+//! A seed's run is exactly `tct experiment --seed S` with the same options (the evaluation's
+//! thread count never changes a result), so the table equals one made from separate runs.
+
+use super::experiment::{self as exp, ExperimentArgs};
+use crate::output::{self, Extent, JsonOut, Progress};
+use crate::runs::SaveArgs;
+use anyhow::{Context, Result, bail};
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tct_experiment::config::ExperimentConfig;
+use tct_experiment::experiment::{self, Event, ExperimentReport};
+use tct_experiment::report;
+
+/// The seeds of `--seeds`, in the order given, each once.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SeedList(pub Vec<u64>);
+
+/// Most seeds one list may name.
+const MAX_SEEDS: usize = 10_000;
+
+/// Parses `1-10`, `1,3,5`, `101-105,120`: numbers and inclusive ranges separated by commas.
+pub fn parse_list(s: &str) -> Result<SeedList, String> {
+    let num =
+        |x: &str| x.trim().parse::<u64>().map_err(|_| format!("`{}` is not a seed (a whole number >= 0)", x.trim()));
+    let mut seen = HashSet::new();
+    let mut seeds = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        if part.is_empty() {
+            return Err(format!("`{s}` has an empty item (a list looks like 1-10 or 1,3,5)"));
+        }
+        let (lo, hi) = match part.split_once('-') {
+            Some((a, b)) => (num(a)?, num(b)?),
+            None => (num(part)?, num(part)?),
+        };
+        if lo > hi {
+            return Err(format!("`{part}`: a range goes up ({hi}-{lo})"));
+        }
+        if hi - lo >= MAX_SEEDS as u64 || seeds.len() + (hi - lo + 1) as usize > MAX_SEEDS {
+            return Err(format!("`{s}` names more than {MAX_SEEDS} seeds"));
+        }
+        for x in lo..=hi {
+            if !seen.insert(x) {
+                return Err(format!("seed {x} is named twice in `{s}`"));
+            }
+            seeds.push(x);
+        }
+    }
+    Ok(SeedList(seeds))
+}
+
+/// An output path of `what` with `{seed}` in it, checked; `None` if the option is not given.
+fn template(path: &Option<PathBuf>, what: &str) -> Result<Option<String>> {
+    let Some(p) = path else { return Ok(None) };
+    let t = p.to_str().with_context(|| format!("{what} {}: not UTF-8", p.display()))?;
+    if !t.contains("{seed}") {
+        bail!(
+            "{what} {t}: with --seeds the path needs {{seed}}, which each seed replaces (for example out/seed{{seed}}.json)"
+        );
+    }
+    Ok(Some(t.to_string()))
+}
+
+fn fill(template: &str, seed: u64) -> PathBuf {
+    PathBuf::from(template.replace("{seed}", &seed.to_string()))
+}
+
+/// Where each seed's run is kept: its own new directory under --runs-dir, or DIR/seed<S> with
+/// --run-dir DIR.
+fn save_for(save: &SaveArgs, seed: u64) -> SaveArgs {
+    SaveArgs { run_dir: save.run_dir.as_ref().map(|d| d.join(format!("seed{seed}"))), ..save.clone() }
+}
+
+/// What every seed's thread reports to: the one progress bar (or line) of all the seeds.
+struct Board {
+    progress: Progress,
+    seeds: Vec<u64>,
+    /// Simulated training so far, per seed (the whole training once a seed is past it).
+    sim_s: Vec<f64>,
+    /// What each seed is doing.
+    doing: Vec<&'static str>,
+    started: Instant,
+    done: usize,
+}
+
+impl Board {
+    fn event(&mut self, i: usize, e: &Event<'_>, train_s: f64) {
+        match e {
+            Event::Phase { train_s: Some(_), .. } => self.doing[i] = "training",
+            Event::Phase { name, .. } => {
+                if self.doing[i] == "training" {
+                    self.sim_s[i] = train_s;
+                }
+                self.doing[i] = if name.contains("untrained") { "evaluating" } else { "evaluating again" };
+            }
+            Event::Train(p) => self.sim_s[i] = p.sim_s,
+            Event::Eval { .. } => {}
+        }
+        self.refresh();
+    }
+
+    fn refresh(&mut self) {
+        let sim: f64 = self.sim_s.iter().sum();
+        let wall = self.started.elapsed().as_secs_f64();
+        let running: Vec<String> = (0..self.seeds.len())
+            .filter(|&i| !matches!(self.doing[i], "queued" | "done" | "failed"))
+            .map(|i| format!("seed {} {}", self.seeds[i], self.doing[i]))
+            .collect();
+        let rtf = if wall > 0.0 { sim / wall } else { 0.0 };
+        self.progress.update(
+            sim,
+            &format!(
+                "{}/{} seeds done, {}; {rtf:.0}x real time in all",
+                self.done,
+                self.seeds.len(),
+                running.join(", ")
+            ),
+        );
+    }
+
+    fn finished(&mut self, i: usize, line: &str, ok: bool, train_s: f64) {
+        self.sim_s[i] = train_s;
+        self.doing[i] = if ok { "done" } else { "failed" };
+        self.done += 1;
+        self.progress.say(line);
+        self.refresh();
+    }
+}
+
+fn lock(board: &Mutex<Board>) -> MutexGuard<'_, Board> {
+    board.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Runs `tct experiment --seeds`.
+pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<()> {
+    let json_t = template(&a.json, "--json")?;
+    let brain_t = template(&a.save_brain, "--save-brain")?;
+    // Every output checked before hours of training.
+    for &s in seeds {
+        if let Some(t) = &json_t {
+            output::check_writable(&fill(t, s), "--json")?;
+        }
+        if let Some(t) = &brain_t {
+            output::check_writable(&fill(t, s), "--save-brain")?;
+        }
+    }
+    if let Some(d) = &a.save.run_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating the run directory {}", d.display()))?;
+    } else if !a.save.no_save {
+        let d = &a.save.runs_dir;
+        std::fs::create_dir_all(d).with_context(|| format!("creating the runs directory {}", d.display()))?;
+    }
+    let cores = crate::cores();
+    let jobs = a.jobs.map_or(cores, |j| j as usize).min(seeds.len()).max(1);
+    let threads = a.threads.unwrap_or((cores / jobs).max(1));
+    let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
+    progress.phase(
+        &format!("{} seeds, {jobs} at a time, {threads} evaluation thread(s) each", seeds.len()),
+        Extent::SimS(a.train_s * seeds.len() as f64),
+    );
+    let board = Mutex::new(Board {
+        progress,
+        seeds: seeds.to_vec(),
+        sim_s: vec![0.0; seeds.len()],
+        doing: vec!["queued"; seeds.len()],
+        started: Instant::now(),
+        done: 0,
+    });
+    let results: Mutex<Vec<Option<Result<ExperimentReport>>>> = Mutex::new((0..seeds.len()).map(|_| None).collect());
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&seed) = seeds.get(i) else { break };
+                    let started = Instant::now();
+                    let on = |e: Event<'_>| lock(&board).event(i, &e, a.train_s);
+                    let r = one(a, cfg, seed, threads, json_t.as_deref(), brain_t.as_deref(), on);
+                    let took = output::clock(started.elapsed());
+                    let line = match &r {
+                        Ok((rep, kept)) => format!(
+                            "seed {seed}: {} ({took}){}",
+                            report::headline(rep),
+                            kept.as_ref().map(|k| format!("; {k}")).unwrap_or_default()
+                        ),
+                        Err(e) => format!("seed {seed} failed after {took}: {e:#}"),
+                    };
+                    lock(&board).finished(i, &line, r.is_ok(), a.train_s);
+                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r.map(|(rep, _)| rep));
+                }
+            });
+        }
+    });
+    let board = board.into_inner().unwrap_or_else(|e| e.into_inner());
+    let mut progress = board.progress;
+    progress.finish();
+    let wall = board.started.elapsed();
+    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let mut reports = Vec::new();
+    let mut failed = Vec::new();
+    for (&seed, r) in seeds.iter().zip(results) {
+        match r {
+            Some(Ok(rep)) => reports.push((format!("seed {seed}"), serde_json::to_value(&rep)?)),
+            Some(Err(e)) => failed.push(format!("seed {seed}: {e:#}")),
+            None => failed.push(format!("seed {seed}: did not run")),
+        }
+    }
+    if !reports.is_empty() {
+        let table = tct_experiment::summary::table_of(&reports)?;
+        print!("{table}");
+        println!("{} seeds in {} wall, {jobs} at a time on {cores} cores", reports.len(), output::clock(wall));
+        if let Some(d) = &a.save.run_dir {
+            let path = d.join("summary.md");
+            std::fs::write(&path, &table).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    if !failed.is_empty() {
+        bail!("{} of {} seeds failed:\n  {}", failed.len(), seeds.len(), failed.join("\n  "));
+    }
+    Ok(())
+}
+
+/// One seed's whole experiment and its outputs; the report and where its run is kept.
+fn one(
+    a: &ExperimentArgs,
+    cfg: &ExperimentConfig,
+    seed: u64,
+    threads: usize,
+    json_t: Option<&str>,
+    brain_t: Option<&str>,
+    on: impl FnMut(Event<'_>),
+) -> Result<(ExperimentReport, Option<String>)> {
+    let json = JsonOut::check(json_t.map(|t| fill(t, seed)), "--json")?;
+    let brain = brain_t.map(|t| fill(t, seed));
+    let dir = exp::start_dir(&save_for(&a.save, seed), seed, cfg)?;
+    let opts = exp::options(a, seed, threads, dir.as_ref(), brain.as_deref());
+    match experiment::run(cfg, &opts, on) {
+        Ok((report, _)) => {
+            let kept = exp::keep(&report, dir.as_ref(), &json, brain.as_deref())?;
+            Ok((report, kept))
+        }
+        Err(e) => {
+            if let Some(d) = dir {
+                d.abandon(&e);
+            }
+            Err(e)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_of_seeds_parse_in_order_each_once() {
+        assert_eq!(parse_list("1-10").expect("range").0, (1..=10).collect::<Vec<_>>());
+        assert_eq!(parse_list("3, 1,5-6").expect("mixed").0, vec![3, 1, 5, 6]);
+        assert_eq!(parse_list("7").expect("one").0, vec![7]);
+        for bad in ["", "1,,2", "5-3", "a", "1-", "-2", "1-3,2", "0-20000"] {
+            assert!(parse_list(bad).is_err(), "{bad} accepted");
+        }
+        assert!(parse_list("5-3").expect_err("reversed").contains("3-5"));
+    }
+
+    #[test]
+    fn per_seed_paths_need_the_placeholder() {
+        let t = template(&Some(PathBuf::from("out/seed{seed}.json")), "--json").expect("template");
+        assert_eq!(fill(&t.expect("given"), 12), PathBuf::from("out/seed12.json"));
+        let e = template(&Some(PathBuf::from("out.json")), "--json").expect_err("no placeholder").to_string();
+        assert!(e.contains("{seed}"), "{e}");
+        assert!(template(&None, "--json").expect("none").is_none());
+        let save = SaveArgs { run_dir: Some("d".into()), runs_dir: "runs".into(), no_save: false };
+        assert_eq!(save_for(&save, 4).run_dir, Some(PathBuf::from("d/seed4")));
+    }
+}
