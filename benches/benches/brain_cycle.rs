@@ -14,8 +14,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use tct_brain::{Brain, NetworkSpec};
-use tct_experiment::closed_loop::ClosedLoop;
+use tct_experiment::closed_loop;
 use tct_experiment::config::Regime;
 
 fn bench(c: &mut Criterion) {
@@ -25,13 +24,7 @@ fn bench(c: &mut Criterion) {
         ("brain_cycle_plastic_tuned_fast", Regime::TunedFast, true),
     ];
     for (name, regime, plastic) in cases {
-        let cfg = regime.config();
-        let mut brain = Brain::new(cfg.brain, &NetworkSpec::default_spec(), 1).expect("brain");
-        brain.set_plastic(plastic);
-        let mut world = ClosedLoop::new(&cfg, 1);
-        for _ in 0..3750 {
-            world.cycle(&mut brain);
-        }
+        let (mut brain, mut world) = closed_loop::warmed_up(regime, 1, plastic, 3750).expect("brain");
         c.bench_function(name, |b| b.iter(|| black_box(world.cycle(&mut brain).spikes)));
         if !plastic && regime == Regime::Tuned {
             let mut g = c.benchmark_group("brain_cycle_frozen_after_16ms_sleep");

@@ -9,20 +9,13 @@
 //! `cargo run --release -p tct-experiment --example cycle_time [ROUNDS]`
 use std::hint::black_box;
 use std::time::Instant;
-use tct_brain::{Brain, NetworkSpec};
-use tct_experiment::closed_loop::ClosedLoop;
+use tct_experiment::closed_loop;
 use tct_experiment::config::Regime;
 
 fn main() {
     let rounds: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(15);
     for (name, regime, plastic) in [("plastic", Regime::Tuned, true), ("frozen", Regime::Tuned, false)] {
-        let cfg = regime.config();
-        let mut brain = Brain::new(cfg.brain, &NetworkSpec::default_spec(), 1).expect("brain");
-        brain.set_plastic(plastic);
-        let mut world = ClosedLoop::new(&cfg, 1);
-        for _ in 0..3750 {
-            world.cycle(&mut brain);
-        }
+        let (mut brain, mut world) = closed_loop::warmed_up(regime, 1, plastic, 3750).expect("brain");
         let mut best = f64::INFINITY;
         let mut all = Vec::new();
         for _ in 0..rounds {
@@ -38,11 +31,6 @@ fn main() {
         println!("{name}: min {best:.1} µs, median {:.1} µs", all[all.len() / 2]);
     }
     // Exactness: 60 s of seed-1 training from scratch, weights hash.
-    let cfg = Regime::Tuned.config();
-    let mut brain = Brain::new(cfg.brain, &NetworkSpec::default_spec(), 1).expect("brain");
-    let mut world = ClosedLoop::new(&cfg, 1);
-    for _ in 0..3750 {
-        world.cycle(&mut brain);
-    }
+    let (brain, _) = closed_loop::warmed_up(Regime::Tuned, 1, true, 3750).expect("brain");
     println!("sha after 60 s: {}", &brain.weights_sha256()[..16]);
 }

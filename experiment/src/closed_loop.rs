@@ -41,6 +41,24 @@ pub struct ClosedLoop {
     catches: u64,
 }
 
+/// A fresh brain of `regime` wired from `seed`, plastic or frozen, and its closed loop after
+/// `warm_up` cycles: the `brain_cycle` bench's starting point (and `examples/cycle_time`'s).
+pub fn warmed_up(
+    regime: crate::config::Regime,
+    seed: u64,
+    plastic: bool,
+    warm_up: usize,
+) -> Result<(Brain, ClosedLoop), tct_brain::BrainError> {
+    let cfg = regime.config();
+    let mut brain = Brain::new(cfg.brain, &tct_brain::NetworkSpec::default_spec(), seed)?;
+    brain.set_plastic(plastic);
+    let mut world = ClosedLoop::new(&cfg, seed);
+    for _ in 0..warm_up {
+        world.cycle(&mut brain);
+    }
+    Ok((brain, world))
+}
+
 impl ClosedLoop {
     /// Stages seeded from `seed` (one stream per stage).
     pub fn new(cfg: &ExperimentConfig, seed: u64) -> ClosedLoop {

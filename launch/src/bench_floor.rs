@@ -81,8 +81,7 @@ pub fn cpu_model() -> String {
         .lines()
         .find_map(|l| l.strip_prefix("model name").and_then(|v| v.split_once(':')).map(|(_, m)| m.trim().to_string()))
         .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    format!("{model}, {cores} cores")
+    format!("{model}, {} cores", crate::cores())
 }
 
 /// CPU hogs at normal priority, one process per core, each spinning on arithmetic until the
@@ -95,7 +94,7 @@ pub struct Hogs {
 impl Hogs {
     /// One hog per core of the machine.
     pub fn start() -> Result<Hogs> {
-        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let n = crate::cores();
         let exe = std::env::current_exe().context("locating tct")?;
         let mut hogs = Hogs { children: Vec::new() };
         for _ in 0..n {

@@ -247,14 +247,18 @@ impl Progress {
     /// when quiet), and the phase ends without its "done".
     pub fn interrupt(&mut self, message: &str) {
         self.last = None;
-        self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
+        self.print(message);
     }
 
     /// `message` on its own line (unless quiet), above the bar: a result as it comes.
     pub fn say(&mut self, message: &str) {
         if self.plain.is_some() || !self.bar.is_hidden() {
-            self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
+            self.print(message);
         }
+    }
+
+    fn print(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("[{}] {message}", clock(self.started.elapsed())));
     }
 
     /// Ends the progress: clears the bar, or says the last phase's figures.

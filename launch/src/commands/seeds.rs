@@ -173,37 +173,47 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
         started: Instant::now(),
         done: 0,
     });
-    let results: Mutex<Vec<Option<Result<ExperimentReport>>>> = Mutex::new((0..seeds.len()).map(|_| None).collect());
+    let mut results: Vec<Option<Result<ExperimentReport>>> = (0..seeds.len()).map(|_| None).collect();
     let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
-        for _ in 0..jobs {
-            scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&seed) = seeds.get(i) else { break };
-                    let started = Instant::now();
-                    let on = |e: Event<'_>| lock(&board).event(i, &e, a.train_s);
-                    let r = one(a, cfg, seed, threads, json_t.as_deref(), brain_t.as_deref(), on);
-                    let took = output::clock(started.elapsed());
-                    let line = match &r {
-                        Ok((rep, kept)) => format!(
-                            "seed {seed}: {} ({took}){}",
-                            report::headline(rep),
-                            kept.as_ref().map(|k| format!("; {k}")).unwrap_or_default()
-                        ),
-                        Err(e) => format!("seed {seed} failed after {took}: {e:#}"),
-                    };
-                    lock(&board).finished(i, &line, r.is_ok(), a.train_s);
-                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r.map(|(rep, _)| rep));
-                }
-            });
+        // Each thread takes the next seed until none is left, and returns what its seeds gave.
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&seed) = seeds.get(i) else { break };
+                        let started = Instant::now();
+                        let on = |e: Event<'_>| lock(&board).event(i, &e, a.train_s);
+                        let r = one(a, cfg, seed, threads, json_t.as_deref(), brain_t.as_deref(), on);
+                        let took = output::clock(started.elapsed());
+                        let line = match &r {
+                            Ok((rep, kept)) => format!(
+                                "seed {seed}: {} ({took}){}",
+                                report::headline(rep),
+                                kept.as_ref().map(|k| format!("; {k}")).unwrap_or_default()
+                            ),
+                            Err(e) => format!("seed {seed} failed after {took}: {e:#}"),
+                        };
+                        lock(&board).finished(i, &line, r.is_ok(), a.train_s);
+                        done.push((i, r.map(|(rep, _)| rep)));
+                    }
+                    done
+                })
+            })
+            .collect();
+        for t in workers {
+            // A thread that panicked loses only its seeds: they count as not run.
+            for (i, r) in t.join().unwrap_or_default() {
+                results[i] = Some(r);
+            }
         }
     });
     let board = board.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut progress = board.progress;
     progress.finish();
     let wall = board.started.elapsed();
-    let results = results.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut reports = Vec::new();
     let mut failed = Vec::new();
     for (&seed, r) in seeds.iter().zip(results) {
