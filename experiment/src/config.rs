@@ -57,11 +57,16 @@ pub enum Regime {
     Paper,
     /// The regime this project measured to learn (see the README): A−/A+ = 0.8, no tonic
     /// dopamine, dopamine relative to a 100 s running mean of the reward, synaptic
-    /// normalisation of each TCR neuron's weights onto PY, learning rate 1/32.
+    /// normalisation of each TCR neuron's weights onto PY, learning rate annealed from 1/4 at
+    /// the start of training to 1/32 (τ 1000 s of training).
     Tuned,
-    /// `tuned` with a plasticity period of four cycles (64 ms): the weight pass over every
-    /// synapse runs a quarter as often and dopamine takes effect at the next period start (up
-    /// to 48 ms late). About 11 % faster; its own ten-seed table is in the README.
+    /// `tuned` at the constant learning rate 1/32 (the default before the schedule): it learns
+    /// more slowly early (29 % after the paper's 100 catches on the tuning seeds), as well after
+    /// 12 000 s; its ten-seed table is in the README.
+    TunedConstant,
+    /// `tuned-constant` with a plasticity period of four cycles (64 ms): the weight pass over
+    /// every synapse runs a quarter as often and dopamine takes effect at the next period start
+    /// (up to 48 ms late). About 11 % faster; its own ten-seed table is in the README.
     TunedFast,
 }
 
@@ -74,6 +79,7 @@ impl Regime {
         match self {
             Regime::Paper => "paper",
             Regime::Tuned => "tuned",
+            Regime::TunedConstant => "tuned-constant",
             Regime::TunedFast => "tuned-fast",
         }
     }
@@ -97,11 +103,17 @@ impl Regime {
             dopamine: DopamineConfig { baseline_tau_s: 100.0, ..paper.dopamine },
             ..paper.clone()
         };
+        let constant = ExperimentConfig {
+            regime: Regime::TunedConstant.name().into(),
+            brain: BrainConfig::TUNED_CONSTANT,
+            ..tuned.clone()
+        };
         match self {
             Regime::Paper => paper,
             Regime::Tuned => tuned,
+            Regime::TunedConstant => constant,
             Regime::TunedFast => {
-                let mut fast = ExperimentConfig { regime: Regime::TunedFast.name().into(), ..tuned };
+                let mut fast = ExperimentConfig { regime: Regime::TunedFast.name().into(), ..constant };
                 fast.brain.plasticity.period_cycles = FAST_PERIOD_CYCLES;
                 fast
             }
@@ -118,12 +130,13 @@ pub const DIFF_DRIVE_LEARNING_RATE: f32 = 0.25;
 
 impl ExperimentConfig {
     /// The configuration for `kind`: the world switched, and for the differential drive the
-    /// tuned regimes' learning rate raised to [`DIFF_DRIVE_LEARNING_RATE`].
+    /// tuned regimes' learning rate raised to a constant [`DIFF_DRIVE_LEARNING_RATE`].
     pub fn for_world(mut self, kind: WorldKind) -> ExperimentConfig {
         self.world_kind = kind;
-        let tuned = [Regime::Tuned, Regime::TunedFast].iter().any(|r| r.name() == self.regime);
+        let tuned = [Regime::Tuned, Regime::TunedConstant, Regime::TunedFast].iter().any(|r| r.name() == self.regime);
         if kind == WorldKind::DiffDrive && tuned {
             self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
+            self.brain.plasticity.schedule = None;
         }
         self
     }
@@ -192,6 +205,7 @@ impl ExperimentConfig {
 mod tests {
     use super::*;
     use clap::ValueEnum;
+    use tct_brain::PlasticityConfig;
 
     #[test]
     fn each_regime_carries_the_name_it_is_chosen_by() {
@@ -200,5 +214,32 @@ mod tests {
             assert_eq!(r.name(), value.get_name());
             assert_eq!(r.config().regime, r.name());
         }
+    }
+
+    #[test]
+    fn the_tuned_regime_anneals_its_rate_and_the_others_keep_it_constant() {
+        let tuned = Regime::Tuned.config().brain.plasticity;
+        assert_eq!(tuned.schedule, Some(tct_brain::brain::RATE_SCHEDULE));
+        let constant = Regime::TunedConstant.config();
+        assert_eq!(constant.brain.plasticity, PlasticityConfig { schedule: None, ..tuned });
+        assert_eq!(Regime::TunedFast.config().brain.plasticity.schedule, None);
+        assert_eq!(Regime::Paper.config().brain.plasticity.schedule, None);
+        // The differential drive learns at its own constant rate in every tuned regime.
+        for r in [Regime::Tuned, Regime::TunedConstant, Regime::TunedFast] {
+            let p = r.config().for_world(WorldKind::DiffDrive).brain.plasticity;
+            assert_eq!((p.learning_rate, p.schedule), (DIFF_DRIVE_LEARNING_RATE, None), "{}", r.name());
+        }
+        // Both forms go through the TOML the processes are given and come back the same.
+        for r in [Regime::Tuned, Regime::TunedConstant] {
+            let text = r.config().to_toml().expect("toml");
+            assert_eq!(text.contains("[brain.plasticity.schedule]"), r == Regime::Tuned, "{text}");
+            let back: ExperimentConfig = toml::from_str(&text).expect("reads back");
+            assert_eq!(back, r.config());
+        }
+        // Everything else of tuned-constant is tuned's.
+        assert_eq!(
+            ExperimentConfig { regime: "tuned".into(), brain: Regime::Tuned.config().brain, ..constant },
+            Regime::Tuned.config()
+        );
     }
 }

@@ -108,8 +108,7 @@ pub struct ExperimentReport {
 /// Builds the starting brain: loaded from a file or freshly wired from the seed.
 pub fn initial_brain(cfg: &ExperimentConfig, opts: &ExperimentOptions) -> anyhow::Result<Brain> {
     if let Some(path) = &opts.load_brain {
-        let file = BrainFile::load(path, cfg.brain.plasticity.w_max_mv)?;
-        return Ok(Brain::from_parts(cfg.brain, file.params, file.synapses, opts.seed)?);
+        return Ok(BrainFile::load(path, cfg.brain.plasticity.w_max_mv)?.into_brain(cfg.brain, opts.seed)?);
     }
     let spec = match &opts.network {
         Some(path) => {
@@ -179,8 +178,7 @@ pub fn run_traced(
     brain.set_plastic(false);
     if let Some(path) = &opts.save_brain {
         let meta = serde_json::json!({ "seed": opts.seed, "train_sim_s": rec.sim_s, "config": cfg });
-        BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses().clone() }
-            .save(path)?;
+        BrainFile::of(&brain, meta).save(path)?;
     }
     let after = evaluation("evaluating the trained brain", Phase::EvalAfter, &brain, &mut on);
     let mut control_brain = brain.clone();

@@ -16,7 +16,6 @@ use robot_gateway::process::GatewayResult;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use tct_brain::Brain;
 use tct_brain::brain_file::BrainFile;
 use tct_brain::process::BrainResult;
 use tct_interfaces::msg::Phase;
@@ -181,7 +180,7 @@ pub fn experiment_part(
     {
         let file = BrainFile::load(brain_path, cfg.brain.plasticity.w_max_mv)
             .with_context(|| format!("loading the brain the pipeline saved ({})", brain_path.display()))?;
-        let brain = Brain::from_parts(cfg.brain, file.params, file.synapses, seed)?;
+        let brain = file.into_brain(cfg.brain, seed)?;
         if brain.weights_sha256() != sha {
             bail!(
                 "the saved brain's weights ({}) differ from what the brain process reported ({sha})",

@@ -107,6 +107,8 @@ pub enum Extent {
     SimS(f64),
     /// So many evaluation trials.
     Trials(usize),
+    /// So many catches (a training `--until-catches`).
+    Catches(u64),
     /// Not known ahead (an evaluation in the graph, a run until stopped).
     Open,
 }
@@ -115,6 +117,7 @@ impl Extent {
     fn unit(self) -> &'static str {
         match self {
             Extent::Trials(_) => "trials",
+            Extent::Catches(_) => "catches",
             Extent::SimS(_) | Extent::Open => "s simulated",
         }
     }
@@ -172,7 +175,7 @@ impl Progress {
         self.phase_started = Instant::now();
         let unit = extent.unit();
         let template = match extent {
-            Extent::SimS(_) | Extent::Trials(_) => {
+            Extent::SimS(_) | Extent::Trials(_) | Extent::Catches(_) => {
                 format!("{{spinner}} {{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}  {{msg}}")
             }
             Extent::Open => format!("{{spinner}} {{prefix}} {{pos}} {unit}  {{msg}}"),
@@ -185,6 +188,7 @@ impl Progress {
         self.bar.set_length(match extent {
             Extent::SimS(s) => s.round() as u64,
             Extent::Trials(n) => n as u64,
+            Extent::Catches(n) => n,
             Extent::Open => 0,
         });
         self.bar.set_position(0);
@@ -215,6 +219,7 @@ impl Progress {
         let total = match self.extent {
             Extent::SimS(s) => Some(s),
             Extent::Trials(n) => Some(n as f64),
+            Extent::Catches(n) => Some(n as f64),
             Extent::Open => None,
         };
         let mut s = match total {

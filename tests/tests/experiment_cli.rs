@@ -172,7 +172,7 @@ fn outputs_that_cannot_be_written_fail_before_training() {
 #[test]
 fn config_round_trips_through_print_config() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for regime in ["paper", "tuned", "tuned-fast"] {
+    for regime in ["paper", "tuned", "tuned-constant", "tuned-fast"] {
         let out = tct(&["experiment", "--regime", regime, "--print-config"]);
         assert!(out.status.success());
         let path = dir.path().join(format!("{regime}.toml"));

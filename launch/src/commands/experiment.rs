@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, Event, ExperimentOptions};
 use tct_experiment::report;
-use tct_experiment::training::TrainOptions;
+use tct_experiment::training::{Progress as TrainProgress, TrainOptions};
 use tct_interfaces::defaults;
 
 /// The options of `tct experiment`.
@@ -174,7 +174,12 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     let opts = options(&a, a.seed, threads, dir.as_ref(), a.save_brain.as_deref());
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
     let sink = record.as_ref().map(|(_, c)| c.sink());
-    let run = experiment::run_traced(&cfg, &opts, |e| show(&mut progress, &e, opts.eval_trials), sink);
+    let run = experiment::run_traced(
+        &cfg,
+        &opts,
+        |e| show(&mut progress, &e, opts.eval_trials, opts.train.until_catches),
+        sink,
+    );
     progress.finish();
     // The recording ends with the report, or where the run failed.
     let recorded = match record {
@@ -241,17 +246,37 @@ pub(super) fn options(
     }
 }
 
-/// The progress of one run's event.
-fn show(progress: &mut Progress, e: &Event<'_>, eval_trials: usize) {
+/// The progress of one run's event (`until`: its `--until-catches`).
+fn show(progress: &mut Progress, e: &Event<'_>, eval_trials: usize, until: Option<u64>) {
     match e {
-        Event::Phase { name, train_s } => {
-            progress.phase(name, train_s.map_or(Extent::Trials(eval_trials), Extent::SimS))
-        }
+        Event::Phase { name, train_s: Some(train_s) } => progress.phase(name, training_extent(*train_s, until)),
+        Event::Phase { name, train_s: None } => progress.phase(name, Extent::Trials(eval_trials)),
         Event::Train(p) => {
             let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
-            progress.update(p.sim_s, &format!("{} catches, {rtf:.0}x real time", p.catches));
+            let what = match until {
+                None => format!("{} catches, {rtf:.0}x real time", p.catches),
+                Some(_) => format!("{:.0} s simulated, {rtf:.0}x real time", p.sim_s),
+            };
+            progress.update(training_done(p, until), &what);
         }
         Event::Eval { done, .. } => progress.update(*done as f64, ""),
+    }
+}
+
+/// How long a training is: `train_s` simulated seconds, or with `--until-catches N` N catches.
+pub(super) fn training_extent(train_s: f64, until: Option<u64>) -> Extent {
+    until.map_or(Extent::SimS(train_s), Extent::Catches)
+}
+
+/// How far a training is in the unit of [`training_extent`]: with `--until-catches` its
+/// catches, or the share of `--train-s` gone if that limit is nearer.
+pub(super) fn training_done(p: &TrainProgress, until: Option<u64>) -> f64 {
+    match until {
+        None => p.sim_s,
+        Some(n) => {
+            let by_time = if p.train_s > 0.0 { p.sim_s / p.train_s * n as f64 } else { 0.0 };
+            (p.catches as f64).max(by_time).min(n as f64)
+        }
     }
 }
 

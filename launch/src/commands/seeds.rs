@@ -5,7 +5,7 @@
 //! A seed's run is exactly `tct experiment --seed S` with the same options (the evaluation's
 //! thread count never changes a result), so the table equals one made from separate runs.
 
-use super::experiment::{self as exp, ExperimentArgs};
+use super::experiment::{self as exp, ExperimentArgs, training_done, training_extent};
 use crate::output::{self, Extent, JsonOut, Progress};
 use crate::runs::SaveArgs;
 use anyhow::{Context, Result, bail};
@@ -82,8 +82,15 @@ fn save_for(save: &SaveArgs, seed: u64) -> SaveArgs {
 struct Board {
     progress: Progress,
     seeds: Vec<u64>,
-    /// Simulated training so far, per seed (the whole training once a seed is past it).
+    /// Training so far, per seed, in the unit of the bar (simulated s, or catches with
+    /// `--until-catches`; the whole training once a seed is past it).
     sim_s: Vec<f64>,
+    /// `--until-catches`.
+    until: Option<u64>,
+    /// `--train-s`.
+    train_s: f64,
+    /// Simulated training so far, per seed.
+    trained_s: Vec<f64>,
     /// What each seed is doing.
     doing: Vec<&'static str>,
     started: Instant,
@@ -91,23 +98,32 @@ struct Board {
 }
 
 impl Board {
-    fn event(&mut self, i: usize, e: &Event<'_>, train_s: f64) {
+    /// One seed's whole training in the bar's unit.
+    fn whole(&self) -> f64 {
+        self.until.map_or(self.train_s, |n| n as f64)
+    }
+
+    fn event(&mut self, i: usize, e: &Event<'_>) {
         match e {
             Event::Phase { train_s: Some(_), .. } => self.doing[i] = "training",
             Event::Phase { name, .. } => {
                 if self.doing[i] == "training" {
-                    self.sim_s[i] = train_s;
+                    self.sim_s[i] = self.whole();
                 }
                 self.doing[i] = if name.contains("untrained") { "evaluating" } else { "evaluating again" };
             }
-            Event::Train(p) => self.sim_s[i] = p.sim_s,
+            Event::Train(p) => {
+                self.sim_s[i] = training_done(p, self.until);
+                self.trained_s[i] = p.sim_s;
+            }
             Event::Eval { .. } => {}
         }
         self.refresh();
     }
 
     fn refresh(&mut self) {
-        let sim: f64 = self.sim_s.iter().sum();
+        let sim: f64 = self.trained_s.iter().sum();
+        let done: f64 = self.sim_s.iter().sum();
         let wall = self.started.elapsed().as_secs_f64();
         let running: Vec<String> = (0..self.seeds.len())
             .filter(|&i| !matches!(self.doing[i], "queued" | "done" | "failed"))
@@ -115,7 +131,7 @@ impl Board {
             .collect();
         let rtf = if wall > 0.0 { sim / wall } else { 0.0 };
         self.progress.update(
-            sim,
+            done,
             &format!(
                 "{}/{} seeds done, {}; {rtf:.0}x real time in all",
                 self.done,
@@ -125,8 +141,8 @@ impl Board {
         );
     }
 
-    fn finished(&mut self, i: usize, line: &str, ok: bool, train_s: f64) {
-        self.sim_s[i] = train_s;
+    fn finished(&mut self, i: usize, line: &str, ok: bool) {
+        self.sim_s[i] = self.whole();
         self.doing[i] = if ok { "done" } else { "failed" };
         self.done += 1;
         self.progress.say(line);
@@ -163,12 +179,18 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
     progress.phase(
         &format!("{} seeds, {jobs} at a time, {threads} evaluation thread(s) each", seeds.len()),
-        Extent::SimS(a.train_s * seeds.len() as f64),
+        match training_extent(a.train_s, a.until_catches) {
+            Extent::Catches(n) => Extent::Catches(n * seeds.len() as u64),
+            _ => Extent::SimS(a.train_s * seeds.len() as f64),
+        },
     );
     let board = Mutex::new(Board {
         progress,
         seeds: seeds.to_vec(),
         sim_s: vec![0.0; seeds.len()],
+        trained_s: vec![0.0; seeds.len()],
+        until: a.until_catches,
+        train_s: a.train_s,
         doing: vec!["queued"; seeds.len()],
         started: Instant::now(),
         done: 0,
@@ -185,7 +207,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(&seed) = seeds.get(i) else { break };
                         let started = Instant::now();
-                        let on = |e: Event<'_>| lock(&board).event(i, &e, a.train_s);
+                        let on = |e: Event<'_>| lock(&board).event(i, &e);
                         let r = one(a, cfg, seed, threads, json_t.as_deref(), brain_t.as_deref(), on);
                         let took = output::clock(started.elapsed());
                         let line = match &r {
@@ -196,7 +218,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
                             ),
                             Err(e) => format!("seed {seed} failed after {took}: {e:#}"),
                         };
-                        lock(&board).finished(i, &line, r.is_ok(), a.train_s);
+                        lock(&board).finished(i, &line, r.is_ok());
                         done.push((i, r.map(|(rep, _)| rep)));
                     }
                     done
@@ -269,6 +291,19 @@ fn one(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_training_until_catches_is_counted_in_catches_or_by_its_time_limit() {
+        use tct_experiment::training::Progress as P;
+        let p = |sim_s, catches| P { sim_s, train_s: 12_000.0, catches, wall_s: 1.0 };
+        assert_eq!(training_extent(12_000.0, None), Extent::SimS(12_000.0));
+        assert_eq!(training_extent(12_000.0, Some(100)), Extent::Catches(100));
+        assert_eq!(training_done(&p(600.0, 30), None), 600.0);
+        assert_eq!(training_done(&p(600.0, 30), Some(100)), 30.0);
+        // Few catches near the time limit: the limit is what ends it.
+        assert_eq!(training_done(&p(9_000.0, 30), Some(100)), 75.0);
+        assert_eq!(training_done(&p(12_000.0, 130), Some(100)), 100.0);
+    }
 
     #[test]
     fn lists_of_seeds_parse_in_order_each_once() {

@@ -5,7 +5,7 @@ use crate::babbling::{Babbling, BabblingConfig};
 use crate::connectivity::{NetworkSpec, Synapses};
 use crate::error::BrainError;
 use crate::neuron::{self, IzhikevichParams, V_INIT_MV};
-use crate::stdp::{Plasticity, PlasticityConfig};
+use crate::stdp::{Plasticity, PlasticityConfig, RateSchedule};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -169,6 +169,21 @@ impl Brain {
     /// The configuration.
     pub fn config(&self) -> &BrainConfig {
         &self.cfg
+    }
+
+    /// Plastic training so far, s (the clock of the learning-rate schedule).
+    pub fn trained_s(&self) -> f64 {
+        self.plasticity.trained_s()
+    }
+
+    /// Sets the plastic training so far (see [`Brain::trained_s`]).
+    pub fn set_trained_s(&mut self, s: f64) {
+        self.plasticity.set_trained_s(s);
+    }
+
+    /// The learning rate the next plasticity period starts with.
+    pub fn learning_rate(&self) -> f64 {
+        self.plasticity.learning_rate()
     }
 
     /// Runs one 16 ms cycle: the TCR currents are held for the cycle, `release` is added to the
@@ -410,6 +425,12 @@ fn group_index(neuron: usize) -> usize {
 #[cfg(test)]
 mod tests;
 
+/// The tuned regime's learning-rate schedule: 1/4 at the start of training, decaying toward the
+/// final 1/32 with τ = 1000 s of training (README, "What moved", item 5). On the tuning seeds
+/// 101-110 the paper's protocol (training until 100 catches, 700-1300 s) gave 29.4 % at a
+/// constant 1/32 and 68.4 % with this schedule.
+pub const RATE_SCHEDULE: RateSchedule = RateSchedule { initial: 0.25, tau_s: 1000.0 };
+
 impl BrainConfig {
     /// The babbling every regime uses (the paper gives no numbers; SPEC "A regime known to
     /// learn", item 3).
@@ -422,8 +443,15 @@ impl BrainConfig {
 
     /// The regime this project measured to learn (README, "What moved"): A−/A+ = 0.8, no tonic
     /// dopamine (the dopamine stage subtracts a reward baseline instead), each TCR neuron's
-    /// weights onto PY normalised, learning rate 1/32.
+    /// weights onto PY normalised, learning rate annealed from 1/4 to 1/32 ([`RATE_SCHEDULE`]).
     pub const TUNED: BrainConfig = BrainConfig {
+        plasticity: PlasticityConfig { schedule: Some(RATE_SCHEDULE), ..BrainConfig::TUNED_CONSTANT.plasticity },
+        ..BrainConfig::PAPER
+    };
+
+    /// [`BrainConfig::TUNED`] at the constant learning rate 1/32 (the default before the
+    /// schedule; the `tuned-constant` and `tuned-fast` regimes).
+    pub const TUNED_CONSTANT: BrainConfig = BrainConfig {
         plasticity: PlasticityConfig {
             a_minus: 0.8,
             tonic_dopamine: 0.0,

@@ -7,7 +7,9 @@
 //! version  u32      1
 //! body_len u64
 //! body     body_len bytes:
-//!   meta_len u32, meta (UTF-8 JSON, free-form provenance: seed, training length, config)
+//!   meta_len u32, meta (UTF-8 JSON, free-form provenance: seed, training length, config;
+//!                       `plastic_s`, the plastic training so far, continues a learning-rate
+//!                       schedule when the brain is trained further)
 //!   n_neurons u32, n_synapses u32, n_excitatory u32
 //!   params   n_neurons × (a, b, c, d) f32
 //!   row_start (n_neurons + 1) × u32, plastic_end n_neurons × u32
@@ -18,6 +20,7 @@
 //! was learned. Loading checks the checksum first, then that the content is a network this build
 //! can run (1090 neurons, consistent rows, finite weights within bounds).
 
+use crate::brain::{Brain, BrainConfig};
 use crate::connectivity::Synapses;
 use crate::error::{BrainError, BrainFileProblem};
 use crate::neuron::IzhikevichParams;
@@ -29,6 +32,8 @@ const MAGIC: &[u8; 8] = b"TCTBRAIN";
 /// Format version this build writes and reads.
 pub const VERSION: u32 = 1;
 const HEADER: usize = 8 + 4 + 8;
+/// Key of the plastic training so far in a file's provenance.
+const PLASTIC_S: &str = "plastic_s";
 
 /// A brain as stored on disk.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,6 +138,31 @@ impl BrainFile {
         let tmp = path.with_extension("tmp-brain");
         std::fs::write(&tmp, self.to_bytes()).map_err(err)?;
         std::fs::rename(&tmp, path).map_err(err)
+    }
+
+    /// The file of `brain`, with the provenance `meta` (a JSON object) and the brain's plastic
+    /// training so far added to it as `plastic_s`.
+    pub fn of(brain: &Brain, mut meta: serde_json::Value) -> BrainFile {
+        if let Some(m) = meta.as_object_mut() {
+            m.insert(PLASTIC_S.into(), brain.trained_s().into());
+        }
+        BrainFile { meta: meta.to_string(), params: brain.neuron_params(), synapses: brain.synapses().clone() }
+    }
+
+    /// The plastic training the saved brain had had, s (its `plastic_s`; 0 when the provenance
+    /// does not say).
+    pub fn plastic_s(&self) -> f64 {
+        let meta: Option<serde_json::Value> = serde_json::from_str(&self.meta).ok();
+        meta.and_then(|m| m.get(PLASTIC_S)?.as_f64()).filter(|s| s.is_finite() && *s >= 0.0).unwrap_or(0.0)
+    }
+
+    /// The saved brain run with `cfg` and generator seed `seed`; further training continues its
+    /// learning-rate schedule where it stopped.
+    pub fn into_brain(self, cfg: BrainConfig, seed: u64) -> Result<Brain, BrainError> {
+        let trained_s = self.plastic_s();
+        let mut brain = Brain::from_parts(cfg, self.params, self.synapses, seed)?;
+        brain.set_trained_s(trained_s);
+        Ok(brain)
     }
 
     /// Reads and checks a file.

@@ -41,4 +41,4 @@ pub use brain::{Brain, BrainConfig, stream_seed};
 pub use connectivity::{NetworkSpec, Synapses};
 pub use error::{BrainError, BrainFileProblem};
 pub use neuron::{IzhikevichParams, NeuronType};
-pub use stdp::{Normalization, PlasticityConfig};
+pub use stdp::{Normalization, PlasticityConfig, RateSchedule};

@@ -60,8 +60,7 @@ pub fn initial_brain(
     network: Option<&std::path::Path>,
 ) -> Result<Brain> {
     if let Some(path) = load {
-        let file = BrainFile::load(path, cfg.plasticity.w_max_mv)?;
-        return Ok(Brain::from_parts(cfg, file.params, file.synapses, seed)?);
+        return Ok(BrainFile::load(path, cfg.plasticity.w_max_mv)?.into_brain(cfg, seed)?);
     }
     let spec = match network {
         Some(path) => {
@@ -194,8 +193,7 @@ pub fn run(args: &Args) -> Result<()> {
             "config": config,
             "ended": ended.name(),
         });
-        BrainFile { meta: meta.to_string(), params: main.neuron_params(), synapses: main.synapses().clone() }
-            .save(path)?;
+        BrainFile::of(main, meta).save(path)?;
     }
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {

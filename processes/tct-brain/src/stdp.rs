@@ -62,10 +62,31 @@ pub struct PlasticityConfig {
     /// its own ten-seed table in the README.
     #[serde(default = "one_cycle")]
     pub period_cycles: u32,
+    /// An optional annealed learning rate: training starts at a higher rate that decays toward
+    /// [`PlasticityConfig::learning_rate`] (see [`RateSchedule`]). None: the rate is constant.
+    /// (Always serialised: checkpoints are postcard, which has no field names to miss; TOML
+    /// leaves a `None` out by itself.)
+    #[serde(default)]
+    pub schedule: Option<RateSchedule>,
 }
 
 fn one_cycle() -> u32 {
     1
+}
+
+/// A learning rate annealed over plastic training ("search then converge", Darken & Moody
+/// 1992; annealed step sizes as in stochastic approximation, Robbins & Monro 1951): early
+/// catches move the weights fast, later ones at the final rate average the eligibility noise
+/// over many catches. At `t` seconds of plastic training (evaluation does not count) the rate
+/// is `learning_rate + (initial − learning_rate)·e^(−t/τ)`, taken at each plasticity period's
+/// start.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateSchedule {
+    /// Learning rate at the start of training (`t = 0`).
+    pub initial: f32,
+    /// Time constant of the decay toward `learning_rate`, s of plastic training.
+    pub tau_s: f32,
 }
 
 /// Synaptic normalisation (an addition to the paper, off in the paper-literal regime).
@@ -96,7 +117,19 @@ impl PlasticityConfig {
         w_max_mv: DEFAULT_W_MAX_MV,
         normalization: Normalization::None,
         period_cycles: 1,
+        schedule: None,
     };
+
+    /// The learning rate after `trained_s` seconds of plastic training.
+    pub fn rate_at(&self, trained_s: f64) -> f64 {
+        let last = f64::from(self.learning_rate);
+        match self.schedule {
+            None => last,
+            Some(RateSchedule { initial, tau_s }) => {
+                last + (f64::from(initial) - last) * (-trained_s / f64::from(tau_s)).exp()
+            }
+        }
+    }
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
@@ -122,6 +155,14 @@ impl PlasticityConfig {
         }
         if !(1..=16).contains(&self.period_cycles) {
             return Err(format!("period_cycles must be in [1, 16], got {}", self.period_cycles));
+        }
+        if let Some(RateSchedule { initial, tau_s }) = self.schedule {
+            if !(initial.is_finite() && initial >= 0.0) {
+                return Err(format!("schedule.initial must be >= 0, got {initial}"));
+            }
+            if !(tau_s.is_finite() && tau_s > 0.0) {
+                return Err(format!("schedule.tau_s must be > 0, got {tau_s}"));
+            }
         }
         Ok(())
     }
@@ -207,6 +248,9 @@ pub struct Plasticity {
     k: usize,
     /// The plastic TCR→PY synapses of each TCR neuron and the summed weight normalisation holds.
     norm_targets: Vec<(std::ops::Range<usize>, f32)>,
+    /// Plastic training so far, s (the clock of [`PlasticityConfig::schedule`]): each
+    /// [`Plasticity::begin_cycle`] adds its period.
+    trained_s: f64,
 }
 
 impl Plasticity {
@@ -224,6 +268,7 @@ impl Plasticity {
             d_pow: (0..cycle_steps).map(|k| (-(k as f64) * dt / cfg.tau_d_ms as f64).exp()).collect(),
             k: 0,
             norm_targets: Vec::new(),
+            trained_s: 0.0,
         };
         p.reset_normalization(syn);
         p
@@ -239,6 +284,21 @@ impl Plasticity {
         &self.cfg
     }
 
+    /// Plastic training so far, s.
+    pub fn trained_s(&self) -> f64 {
+        self.trained_s
+    }
+
+    /// Sets the plastic training so far (a brain loaded from a file continues its schedule).
+    pub fn set_trained_s(&mut self, s: f64) {
+        self.trained_s = s;
+    }
+
+    /// The learning rate the next period starts with.
+    pub fn learning_rate(&self) -> f64 {
+        self.cfg.rate_at(self.trained_s)
+    }
+
     /// Clears traces and eligibility (weights are kept).
     pub fn clear(&mut self, syn: &mut Synapses) {
         self.traces.clear();
@@ -252,7 +312,8 @@ impl Plasticity {
     pub fn begin_cycle(&mut self, d0: f32, syn: &mut Synapses) {
         let n = self.k_rest.len();
         let dt_s = DT_MS as f64 * 1e-3;
-        let lr = self.cfg.learning_rate as f64;
+        let lr = self.cfg.rate_at(self.trained_s);
+        self.trained_s += n as f64 * dt_s;
         let mut acc = 0.0f64;
         for k in (0..n).rev() {
             let d = d0 as f64 * self.d_pow[k];
@@ -409,11 +470,12 @@ pub mod reference {
     }
 
     impl Synapse {
-        /// Advances one step with the pairing increment `dc` of this step and dopamine `d`.
-        pub fn step(&mut self, cfg: &PlasticityConfig, dc: f64, d: f64) {
+        /// Advances one step with the pairing increment `dc` of this step, dopamine `d` and
+        /// learning rate `lr` (`cfg.learning_rate`, or the schedule's rate of the period).
+        pub fn step(&mut self, cfg: &PlasticityConfig, lr: f64, dc: f64, d: f64) {
             let dt = DT_MS as f64;
             self.c += dc;
-            self.s += cfg.learning_rate as f64 * self.c * (d + cfg.tonic_dopamine as f64) * dt * 1e-3;
+            self.s += lr * self.c * (d + cfg.tonic_dopamine as f64) * dt * 1e-3;
             self.s = self.s.clamp(0.0, cfg.w_max_mv as f64);
             self.c *= (-dt / cfg.tau_c_ms as f64).exp();
         }

@@ -71,6 +71,61 @@ fn frozen_plasticity_keeps_weights() {
     assert_eq!(b.weights_sha256(), before);
 }
 
+/// A brain's state goes into checkpoints as postcard, which has no field names: with and
+/// without a schedule it must read back whole (a skipped `None` would shift every later field).
+#[test]
+fn a_brain_with_or_without_a_schedule_survives_a_checkpoint_encoding() {
+    use crate::stdp::RateSchedule;
+    for schedule in [None, Some(RateSchedule { initial: 0.25, tau_s: 1000.0 })] {
+        let mut cfg = BrainConfig::TUNED;
+        cfg.plasticity.schedule = schedule;
+        let mut b = Brain::new(cfg, &NetworkSpec::default_spec(), 8).expect("brain");
+        for _ in 0..20 {
+            b.run_cycle(&sensing(Side::Left, 30.0), DopamineRelease { amount: 0.3 });
+        }
+        let bytes = postcard::to_allocvec(&b).expect("encodes");
+        let mut back: Brain = postcard::from_bytes(&bytes).expect("decodes");
+        assert_eq!(back.config(), b.config());
+        assert_eq!((back.trained_s(), back.weights_sha256()), (b.trained_s(), b.weights_sha256()));
+        // And it runs on exactly as the original.
+        for _ in 0..5 {
+            b.run_cycle(&sensing(Side::Left, 30.0), DopamineRelease { amount: 0.3 });
+            back.run_cycle(&sensing(Side::Left, 30.0), DopamineRelease { amount: 0.3 });
+        }
+        assert_eq!(back.weights_sha256(), b.weights_sha256(), "schedule {schedule:?}");
+    }
+}
+
+/// The learning-rate schedule's clock counts plastic training only, survives a brain file, and
+/// a file without it starts the schedule from its beginning.
+#[test]
+fn the_schedule_clock_counts_plastic_cycles_and_travels_with_a_saved_brain() {
+    use crate::brain_file::BrainFile;
+    use crate::stdp::RateSchedule;
+    let mut cfg = BrainConfig::TUNED;
+    cfg.plasticity.schedule = Some(RateSchedule { initial: 0.25, tau_s: 1.0 });
+    let mut b = Brain::new(cfg, &NetworkSpec::default_spec(), 3).expect("brain");
+    assert_eq!(b.learning_rate(), 0.25);
+    for _ in 0..50 {
+        b.run_cycle(&sensing(Side::Right, 30.0), DopamineRelease { amount: 0.0 });
+    }
+    let trained = 50.0 * STEPS_PER_CYCLE as f64 * DT_MS as f64 * 1e-3;
+    assert!((b.trained_s() - trained).abs() < 1e-9, "{}", b.trained_s());
+    b.set_plastic(false);
+    for _ in 0..50 {
+        b.run_cycle(&sensing(Side::Right, 30.0), DopamineRelease { amount: 0.0 });
+    }
+    assert!((b.trained_s() - trained).abs() < 1e-9, "evaluation moved the clock to {}", b.trained_s());
+    assert!(b.learning_rate() < 0.25 && b.learning_rate() > 1.0 / 32.0);
+    let file = BrainFile::of(&b, serde_json::json!({ "seed": 3 }));
+    let loaded = BrainFile::from_bytes(&file.to_bytes(), cfg.plasticity.w_max_mv).expect("reads back");
+    assert_eq!(loaded.plastic_s(), b.trained_s());
+    let again = loaded.into_brain(cfg, 3).expect("brain");
+    assert_eq!((again.trained_s(), again.learning_rate()), (b.trained_s(), b.learning_rate()));
+    let old = BrainFile { meta: r#"{"seed":3}"#.into(), ..file };
+    assert_eq!(old.into_brain(cfg, 3).expect("brain").learning_rate(), 0.25);
+}
+
 #[test]
 fn shuffle_control_keeps_each_tcr_neurons_weights_and_mixes_sides() {
     let mut b = brain(6);

@@ -128,23 +128,84 @@ fn eligibility_decays_with_tau_c_and_moves_weights_only_with_dopamine() {
 /// change (f32 rounding; no bound is reached).
 #[test]
 fn exact_update_matches_the_per_step_reference() {
-    matches_the_per_step_reference(1);
+    matches_the_per_step_reference(1, None);
 }
 
 #[test]
 fn a_four_cycle_period_matches_the_per_step_reference_with_dopamine_held_to_period_starts() {
-    matches_the_per_step_reference(4);
+    matches_the_per_step_reference(4, None);
+}
+
+/// An annealed rate (four times the final rate at the start, τ = 5 s over the 20 s) against the
+/// reference integrated with the same rate per period.
+#[test]
+fn a_scheduled_learning_rate_matches_the_per_step_reference() {
+    let schedule = Some(RateSchedule { initial: 4.0 * cfg().learning_rate, tau_s: 5.0 });
+    matches_the_per_step_reference(1, schedule);
+    matches_the_per_step_reference(4, schedule);
+}
+
+#[test]
+fn the_scheduled_rate_starts_at_its_initial_value_and_decays_to_the_learning_rate() {
+    let c =
+        PlasticityConfig { learning_rate: 0.125, schedule: Some(RateSchedule { initial: 1.0, tau_s: 100.0 }), ..cfg() };
+    assert_eq!(c.rate_at(0.0), 1.0);
+    let at_tau = 0.125 + 0.875 * (-1.0f64).exp();
+    assert!((c.rate_at(100.0) - at_tau).abs() < 1e-12, "{}", c.rate_at(100.0));
+    assert!((c.rate_at(1e5) - 0.125).abs() < 1e-12);
+    assert!(c.rate_at(50.0) > c.rate_at(60.0));
+    // Without a schedule the rate is the configured one at any time.
+    let constant = PlasticityConfig { learning_rate: 0.125, ..cfg() };
+    assert_eq!(constant.rate_at(0.0), 0.125);
+    assert_eq!(constant.rate_at(1e4), 0.125);
+    // A decay toward a higher rate is allowed (warm-up); nonsense is refused by name.
+    for bad in [RateSchedule { initial: -1.0, tau_s: 1.0 }, RateSchedule { initial: 1.0, tau_s: 0.0 }] {
+        let e = PlasticityConfig { schedule: Some(bad), ..cfg() }.validate().expect_err("refused");
+        assert!(e.contains("schedule."), "{e}");
+    }
+}
+
+/// The clock advances by one period per `begin_cycle` and the rate a period uses is the one
+/// at its start: a period's weight change equals that of a constant rate of the same value.
+#[test]
+fn each_period_uses_the_rate_at_its_start_and_advances_the_clock() {
+    let spikes = |t: usize| match t % CYCLE {
+        1 => vec![0],
+        5 => vec![60],
+        _ => vec![],
+    };
+    let schedule = Some(RateSchedule { initial: 1.0, tau_s: 0.5 });
+    let scheduled = PlasticityConfig { learning_rate: 0.25, tonic_dopamine: 0.0, schedule, ..cfg() };
+    let mut syn = synapses(&[(0, 60)], 1.0);
+    let mut p = Plasticity::new(scheduled, &syn, CYCLE);
+    let period_s = CYCLE as f64 * DT_MS as f64 * 1e-3;
+    for cycle in 0..40 {
+        let t = cycle as f64 * period_s;
+        assert!((p.trained_s() - t).abs() < 1e-9, "cycle {cycle}: clock {}", p.trained_s());
+        assert_eq!(p.learning_rate(), scheduled.rate_at(p.trained_s()));
+        // The same cycle from the same state at the constant rate of this period.
+        let rate = p.learning_rate() as f32;
+        let mut twin_syn = syn.clone();
+        let mut twin = p.clone();
+        twin.cfg = PlasticityConfig { learning_rate: rate, schedule: None, ..scheduled };
+        drive(&mut p, &mut syn, CYCLE, |_| 1.0, spikes);
+        drive(&mut twin, &mut twin_syn, CYCLE, |_| 1.0, spikes);
+        // (The twin's rate is the f32 of the schedule's f64 rate: equal up to that rounding.)
+        let (w, twin_w) = (syn.weight[0], twin_syn.weight[0]);
+        assert!((w - twin_w).abs() <= 1e-6 * w.abs(), "cycle {cycle}: {w} vs {twin_w}");
+    }
+    assert!(syn.weight[0] > 1.0, "the test moved no weight");
 }
 
 /// Random spikes and dopamine for 20 s against the per-step reference, the update run in
 /// periods of `period` cycles: dopamine released every cycle is held to the next period start
 /// (for both), and the weights are compared at every period end.
-fn matches_the_per_step_reference(period: usize) {
+fn matches_the_per_step_reference(period: usize, schedule: Option<RateSchedule>) {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
     let pres: Vec<usize> = (0..10).collect();
     let posts: Vec<usize> = (60..70).collect();
     let pairs: Vec<(usize, usize)> = pres.iter().flat_map(|&i| posts.iter().map(move |&j| (i, j))).collect();
-    let cfg = PlasticityConfig { tonic_dopamine: 0.01, a_minus: 1.2, ..cfg() };
+    let cfg = PlasticityConfig { tonic_dopamine: 0.01, a_minus: 1.2, schedule, ..cfg() };
     let w0 = 50.0; // far from both bounds (w_max 100)
     let mut syn = synapses(&pairs, w0);
     let mut p = Plasticity::new(cfg, &syn, CYCLE * period);
@@ -171,6 +232,7 @@ fn matches_the_per_step_reference(period: usize) {
     let mut now = 0u64;
     let mut worst = 0.0f64;
     let mut compared = 0;
+    let mut lr = cfg.rate_at(0.0);
     for cycle in 0..cycles {
         if rng.random::<f32>() < 0.02 {
             held += 0.5;
@@ -178,6 +240,7 @@ fn matches_the_per_step_reference(period: usize) {
         held -= 0.002; // a reward baseline makes d negative between bursts
         if cycle % period == 0 {
             d += std::mem::take(&mut held);
+            lr = cfg.rate_at(now as f64 * dt * 1e-3);
             p.begin_cycle(d as f32, &mut syn);
         }
         for _ in 0..CYCLE {
@@ -202,7 +265,7 @@ fn matches_the_per_step_reference(period: usize) {
                 last_spike[i] = Some(now);
             }
             for (r, &dci) in reference.iter_mut().zip(&dc) {
-                r.step(&cfg, dci, d);
+                r.step(&cfg, lr, dci, d);
             }
             p.on_spikes(&spikes, &mut syn);
             d *= d_decay;
