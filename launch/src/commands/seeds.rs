@@ -84,7 +84,7 @@ struct Board {
     seeds: Vec<u64>,
     /// Training so far, per seed, in the unit of the bar (simulated s, or catches with
     /// `--until-catches`; the whole training once a seed is past it).
-    sim_s: Vec<f64>,
+    progress_of: Vec<f64>,
     /// `--until-catches`.
     until: Option<u64>,
     /// `--train-s`.
@@ -108,12 +108,12 @@ impl Board {
             Event::Phase { train_s: Some(_), .. } => self.doing[i] = "training",
             Event::Phase { name, .. } => {
                 if self.doing[i] == "training" {
-                    self.sim_s[i] = self.whole();
+                    self.progress_of[i] = self.whole();
                 }
                 self.doing[i] = if name.contains("untrained") { "evaluating" } else { "evaluating again" };
             }
             Event::Train(p) => {
-                self.sim_s[i] = training_done(p, self.until);
+                self.progress_of[i] = training_done(p, self.until);
                 self.trained_s[i] = p.sim_s;
             }
             Event::Eval { .. } => {}
@@ -123,7 +123,7 @@ impl Board {
 
     fn refresh(&mut self) {
         let sim: f64 = self.trained_s.iter().sum();
-        let done: f64 = self.sim_s.iter().sum();
+        let done: f64 = self.progress_of.iter().sum();
         let wall = self.started.elapsed().as_secs_f64();
         let running: Vec<String> = (0..self.seeds.len())
             .filter(|&i| !matches!(self.doing[i], "queued" | "done" | "failed"))
@@ -142,7 +142,7 @@ impl Board {
     }
 
     fn finished(&mut self, i: usize, line: &str, ok: bool) {
-        self.sim_s[i] = self.whole();
+        self.progress_of[i] = self.whole();
         self.doing[i] = if ok { "done" } else { "failed" };
         self.done += 1;
         self.progress.say(line);
@@ -187,7 +187,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     let board = Mutex::new(Board {
         progress,
         seeds: seeds.to_vec(),
-        sim_s: vec![0.0; seeds.len()],
+        progress_of: vec![0.0; seeds.len()],
         trained_s: vec![0.0; seeds.len()],
         until: a.until_catches,
         train_s: a.train_s,
