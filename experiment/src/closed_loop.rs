@@ -107,7 +107,8 @@ impl ClosedLoop {
         let outcome = self.world.advance(command);
         self.caught_prev = outcome.caught_after_cycles.unwrap_or(0);
         self.catches += u64::from(outcome.caught_after_cycles.is_some());
-        self.release = self.dopamine.release(outcome.caught_after_cycles);
+        // The reading the next cycle starts from, as the pipeline's next robot state carries it.
+        self.release = self.dopamine.release(outcome.caught_after_cycles, self.world.sense());
         CycleResult { spikes, caught_after_cycles: outcome.caught_after_cycles }
     }
 }

@@ -128,15 +128,25 @@ impl Regime {
 /// 32 % faster, crossed lead 0.19-0.42 mV), 1/4 kept.
 pub const DIFF_DRIVE_LEARNING_RATE: f32 = 0.25;
 
+/// Dopamine per cm of approach (shaping, [`DopamineConfig::approach_per_cm`]) of the tuned
+/// regimes in the differential-drive world. Without it a catch came about once a minute (about
+/// 170 in 12 000 s), and only the last second before it was credited (the eligibility's τ = 1
+/// s); the turn that made it came earlier. Tried on seeds 101-104, 12 000 s: 0 (earlier
+/// default) TODO, 0.02 TODO, 0.05 68-80 % (mean 74.8 %, 738-817 catches, crossed pathways ahead
+/// 0.6-0.8 mV), 0.2 57-74 % (mean 64.3 %).
+pub const DIFF_DRIVE_APPROACH_PER_CM: f32 = 0.05;
+
 impl ExperimentConfig {
     /// The configuration for `kind`: the world switched, and for the differential drive the
-    /// tuned regimes' learning rate raised to a constant [`DIFF_DRIVE_LEARNING_RATE`].
+    /// tuned regimes' learning rate raised to a constant [`DIFF_DRIVE_LEARNING_RATE`] and their
+    /// approach rewarded ([`DIFF_DRIVE_APPROACH_PER_CM`]).
     pub fn for_world(mut self, kind: WorldKind) -> ExperimentConfig {
         self.world_kind = kind;
         let tuned = [Regime::Tuned, Regime::TunedConstant, Regime::TunedFast].iter().any(|r| r.name() == self.regime);
         if kind == WorldKind::DiffDrive && tuned {
             self.brain.plasticity.learning_rate = DIFF_DRIVE_LEARNING_RATE;
             self.brain.plasticity.schedule = None;
+            self.dopamine.approach_per_cm = DIFF_DRIVE_APPROACH_PER_CM;
         }
         self
     }
@@ -226,9 +236,21 @@ mod tests {
         assert_eq!(Regime::Paper.config().brain.plasticity.schedule, None);
         // The differential drive learns at its own constant rate in every tuned regime.
         for r in [Regime::Tuned, Regime::TunedConstant, Regime::TunedFast] {
-            let p = r.config().for_world(WorldKind::DiffDrive).brain.plasticity;
+            let dd = r.config().for_world(WorldKind::DiffDrive);
+            let p = dd.brain.plasticity;
             assert_eq!((p.learning_rate, p.schedule), (DIFF_DRIVE_LEARNING_RATE, None), "{}", r.name());
+            // ... and rewards approach there, and only there.
+            assert_eq!(dd.dopamine.approach_per_cm, DIFF_DRIVE_APPROACH_PER_CM, "{}", r.name());
+            assert_eq!(r.config().dopamine.approach_per_cm, 0.0, "{}", r.name());
+            let back: ExperimentConfig = toml::from_str(&dd.to_toml().expect("toml")).expect("reads back");
+            assert_eq!(back, dd);
         }
+        // The paper's regime stays literal in either world.
+        let paper = Regime::Paper.config();
+        assert_eq!(
+            paper.clone().for_world(WorldKind::DiffDrive),
+            ExperimentConfig { world_kind: WorldKind::DiffDrive, ..paper }
+        );
         // Both forms go through the TOML the processes are given and come back the same.
         for r in [Regime::Tuned, Regime::TunedConstant] {
             let text = r.config().to_toml().expect("toml");

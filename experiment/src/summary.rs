@@ -27,13 +27,37 @@ pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
     table_of(&reports)
 }
 
+/// The world a report was run in (`config.world_kind`; reports from before the field: linear).
+fn world_of(v: &Value) -> &str {
+    v["config"]["world_kind"].as_str().unwrap_or("linear")
+}
+
 /// The same table of reports already read, each with the name its errors are given under (its
 /// file); `tct experiment --seeds` prints it from the reports it made.
+///
+/// The pathways that should win depend on the body: on the line the same-side ones (TCR_R→PY_R,
+/// TCR_L→PY_L, paper Fig. 6), on the differential drive the crossed ones (a target on the right
+/// is turned to with the left wheel). The weight columns and the closing line follow the world
+/// of the reports; reports of different worlds are refused.
 pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
+    let world = reports.first().map_or("linear", |(_, v)| world_of(v));
+    if let Some((name, v)) = reports.iter().find(|(_, v)| world_of(v) != world) {
+        anyhow::bail!(
+            "{name} was run in the {} world, {} in the {world} world: summarise each world on its own",
+            world_of(v),
+            reports[0].0
+        );
+    }
+    let crossed = world == "diff-drive";
+    let (col_r, col_l, which) = if crossed {
+        ("R→L − R→R mV", "L→R − L→L mV", "crossed")
+    } else {
+        ("R→R − R→L mV", "L→L − L→R mV", "same-side")
+    };
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| seed | untrained s | trained s | control s | reduction | p | R→R − R→L mV | L→L − L→R mV | catches | real time |"
+        "| seed | untrained s | trained s | control s | reduction | p | {col_r} | {col_l} | catches | real time |"
     );
     let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let (mut reductions, mut significant, mut same_side, mut beats_control) = (Vec::new(), 0, 0, 0);
@@ -44,8 +68,10 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
             (get(&["before", "mean_s"])?, get(&["after", "mean_s"])?, get(&["control", "mean_s"])?);
         let (red, p) = (get(&["reduction"])?, get(&["p_value"])?);
         let w = |k: &str| get(&["weights_mv", k]);
-        let d_r = w("TCR_R->PY_R")? - w("TCR_R->PY_L")?;
-        let d_l = w("TCR_L->PY_L")? - w("TCR_L->PY_R")?;
+        let (mut d_r, mut d_l) = (w("TCR_R->PY_R")? - w("TCR_R->PY_L")?, w("TCR_L->PY_L")? - w("TCR_L->PY_R")?);
+        if crossed {
+            (d_r, d_l) = (-d_r, -d_l);
+        }
         let p_ctl = get(&["p_value_vs_control"])?;
         reductions.push(red);
         significant += usize::from(p < 0.01);
@@ -77,7 +103,7 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "{} runs: mean reduction {:.1} % (lowest {:.1} %), p < 0.01 in {}, same-side pathways stronger for both sensors in {}, trained beats its direction control (p < 0.01) in {}. Catch times: mean ± sd (timeouts).",
+        "{} runs: mean reduction {:.1} % (lowest {:.1} %), p < 0.01 in {}, {which} pathways stronger for both sensors in {}, trained beats its direction control (p < 0.01) in {}. Catch times: mean ± sd (timeouts).",
         reductions.len(),
         100.0 * mean,
         100.0 * min,
@@ -86,4 +112,50 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
         beats_control
     );
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// A report whose right sensor's TCR drives PY_R by `same` and PY_L by `crossed` mV (the
+    /// left sensor's the same, mirrored).
+    fn report(seed: u64, world: &str, same: f64, crossed: f64) -> (String, Value) {
+        let phase = |mean: f64| json!({"mean_s": mean, "sd_s": 1.0, "timeouts": 0});
+        let v = json!({
+            "seed": seed,
+            "before": phase(60.0), "after": phase(20.0), "control": phase(58.0),
+            "reduction": 0.66, "p_value": 1e-5, "p_value_vs_control": 1e-4,
+            "weights_mv": {"TCR_R->PY_R": same, "TCR_R->PY_L": crossed, "TCR_L->PY_L": same, "TCR_L->PY_R": crossed},
+            "catches_during_training": 700, "realtime_factor": 90.0,
+            "config": {"world_kind": world},
+        });
+        (format!("{seed}.json"), v)
+    }
+
+    #[test]
+    fn the_pathways_that_should_win_follow_the_world() {
+        let line = table_of(&[report(1, "linear", 1.3, 0.7), report(2, "linear", 0.6, 1.4)]).expect("table");
+        assert!(line.contains("| R→R − R→L mV | L→L − L→R mV |"), "{line}");
+        assert!(line.contains("| +0.60 | +0.60 |") && line.contains("| -0.80 | -0.80 |"), "{line}");
+        assert!(line.contains("same-side pathways stronger for both sensors in 1,"), "{line}");
+        let dd = table_of(&[report(1, "diff-drive", 1.3, 0.7), report(2, "diff-drive", 0.6, 1.4)]).expect("table");
+        assert!(dd.contains("| R→L − R→R mV | L→R − L→L mV |"), "{dd}");
+        assert!(dd.contains("| -0.60 | -0.60 |") && dd.contains("| +0.80 | +0.80 |"), "{dd}");
+        assert!(dd.contains("crossed pathways stronger for both sensors in 1,"), "{dd}");
+        // A report from before `config.world_kind` was written is a linear one.
+        let mut old = report(3, "linear", 1.3, 0.7);
+        old.1.as_object_mut().expect("object").remove("config");
+        assert!(
+            table_of(&[report(1, "linear", 1.3, 0.7), old]).expect("table").contains("stronger for both sensors in 2,")
+        );
+    }
+
+    #[test]
+    fn reports_of_two_worlds_are_refused_by_name() {
+        let e = table_of(&[report(1, "linear", 1.3, 0.7), report(2, "diff-drive", 0.7, 1.3)]).expect_err("mixed");
+        let e = format!("{e:#}");
+        assert!(e.contains("2.json was run in the diff-drive world, 1.json in the linear world"), "{e}");
+    }
 }

@@ -63,7 +63,7 @@ impl Stage for DopamineStage {
             (0.0, 0.0)
         } else {
             let caught = s.caught();
-            let amount = self.dopamine.release(caught).amount;
+            let amount = self.dopamine.release(caught, s.reading()).amount;
             (amount, caught.map_or(0.0, |c| self.cfg.reward(c)))
         };
         if reward > 0.0 {

@@ -13,7 +13,8 @@ pub enum WorldKind {
     /// The paper's simulation: a 1-DOF robot on a 100 cm line (Fig. 4).
     #[default]
     Linear,
-    /// The Tabrizbot's two-wheeled body in 2-D (Table IV).
+    /// The Tabrizbot's two-wheeled body in 2-D (Table IV); the tuned regimes learn there at a
+    /// constant rate of 1/4 and reward approach (0.05 per cm)
     DiffDrive,
 }
 
