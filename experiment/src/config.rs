@@ -129,11 +129,11 @@ impl Regime {
 pub const DIFF_DRIVE_LEARNING_RATE: f32 = 0.25;
 
 /// Dopamine per cm of approach (shaping, [`DopamineConfig::approach_per_cm`]) of the tuned
-/// regimes in the differential-drive world. Without it a catch came about once a minute (about
-/// 170 in 12 000 s), and only the last second before it was credited (the eligibility's τ = 1
-/// s); the turn that made it came earlier. Tried on seeds 101-104, 12 000 s: 0 (earlier
-/// default) TODO, 0.02 TODO, 0.05 68-80 % (mean 74.8 %, 738-817 catches, crossed pathways ahead
-/// 0.6-0.8 mV), 0.2 57-74 % (mean 64.3 %).
+/// regimes in the differential-drive world. Without it a catch came about once a minute (169-209
+/// in 12 000 s, seeds 1-4), and only the last second before it was credited (the eligibility's
+/// τ = 1 s); the turn that made it came earlier. Tried on seeds 101-104, 12 000 s: 0.02 61-76 %
+/// (mean 66.9 %), 0.05 68-80 % (mean 74.8 %, 738-817 catches, crossed pathways ahead 0.5-0.9
+/// mV), 0.2 57-74 % (mean 64.3 %); 0.05 kept.
 pub const DIFF_DRIVE_APPROACH_PER_CM: f32 = 0.05;
 
 impl ExperimentConfig {
