@@ -117,6 +117,18 @@ fn raster(path: &Path, report: &Value) -> Result<Figure> {
 }
 
 /// What every title says of the run: its seed, regime and, when not the line, its world.
+/// The sensors' range of the run's world (what a sensor that sees nothing reads in Fig. 10):
+/// the linear world's or the differential drive's; 100 cm without a configuration.
+fn sensor_range_cm(report: Option<&Value>) -> f64 {
+    report
+        .and_then(|r| {
+            let c = &r["config"];
+            let world = if c["world_kind"].as_str() == Some("diff-drive") { &c["diff_drive"] } else { &c["world"] };
+            world["sensor_range_cm"].as_f64()
+        })
+        .unwrap_or(100.0)
+}
+
 fn run_label(r: &Value) -> Option<String> {
     let world = r["config"]["world_kind"].as_str().filter(|w| *w != "linear");
     Some(format!(
@@ -187,7 +199,7 @@ pub fn run(a: FiguresArgs) -> Result<()> {
         Some(rec) => {
             let catches = traces::trained_catches(rec)?;
             let [left, right] = traces::one_per_side(&catches);
-            let range = report.and_then(|r| r["config"]["world"]["sensor_range_cm"].as_f64()).unwrap_or(100.0);
+            let range = sensor_range_cm(report);
             let every =
                 rec.info.channels.iter().find(|c| c.topic == "/tct/spikes").and_then(|c| c.metadata.get("every"));
             for name in RECORDING_FIGURES.iter().filter(|n| asked(n)) {
@@ -267,4 +279,19 @@ pub fn run(a: FiguresArgs) -> Result<()> {
         bail!("{shown}: no figure could be drawn");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn fig10_reads_the_range_of_the_runs_world() {
+        let config = |kind: &str| json!({"config": {"world_kind": kind, "world": {"sensor_range_cm": 100.0}, "diff_drive": {"sensor_range_cm": 80.0}}});
+        assert_eq!(sensor_range_cm(Some(&config("linear"))), 100.0);
+        assert_eq!(sensor_range_cm(Some(&config("diff-drive"))), 80.0);
+        assert_eq!(sensor_range_cm(Some(&json!({}))), 100.0);
+        assert_eq!(sensor_range_cm(None), 100.0);
+    }
 }
