@@ -2,6 +2,7 @@
 //! table is made with it).
 
 use anyhow::Context;
+use robot_gateway::WorldKind;
 use serde_json::Value;
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -29,7 +30,7 @@ pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
 
 /// The world a report was run in (`config.world_kind`; reports from before the field: linear).
 fn world_of(v: &Value) -> &str {
-    v["config"]["world_kind"].as_str().unwrap_or("linear")
+    v["config"]["world_kind"].as_str().unwrap_or(WorldKind::Linear.name())
 }
 
 /// The same table of reports already read, each with the name its errors are given under (its
@@ -40,7 +41,7 @@ fn world_of(v: &Value) -> &str {
 /// is turned to with the left wheel). The weight columns and the closing line follow the world
 /// of the reports; reports of different worlds are refused.
 pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
-    let world = reports.first().map_or("linear", |(_, v)| world_of(v));
+    let world = reports.first().map_or(WorldKind::Linear.name(), |(_, v)| world_of(v));
     if let Some((name, v)) = reports.iter().find(|(_, v)| world_of(v) != world) {
         anyhow::bail!(
             "{name} was run in the {} world, {} in the {world} world: summarise each world on its own",
@@ -48,7 +49,7 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
             reports[0].0
         );
     }
-    let crossed = world == "diff-drive";
+    let crossed = world == WorldKind::DiffDrive.name();
     let (col_r, col_l, which) = if crossed {
         ("R→L − R→R mV", "L→R − L→L mV", "crossed")
     } else {

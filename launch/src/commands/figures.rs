@@ -116,19 +116,20 @@ fn raster(path: &Path, report: &Value) -> Result<Figure> {
     }))
 }
 
-/// What every title says of the run: its seed, regime and, when not the line, its world.
 /// The sensors' range of the run's world (what a sensor that sees nothing reads in Fig. 10):
 /// the linear world's or the differential drive's; 100 cm without a configuration.
 fn sensor_range_cm(report: Option<&Value>) -> f64 {
     report
         .and_then(|r| {
             let c = &r["config"];
-            let world = if c["world_kind"].as_str() == Some("diff-drive") { &c["diff_drive"] } else { &c["world"] };
+            let diff_drive = c["world_kind"].as_str() == Some(robot_gateway::WorldKind::DiffDrive.name());
+            let world = if diff_drive { &c["diff_drive"] } else { &c["world"] };
             world["sensor_range_cm"].as_f64()
         })
         .unwrap_or(100.0)
 }
 
+/// What every title says of the run: its seed, regime and, when not the line, its world.
 fn run_label(r: &Value) -> Option<String> {
     let world = r["config"]["world_kind"].as_str().filter(|w| *w != "linear");
     Some(format!(

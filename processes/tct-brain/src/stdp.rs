@@ -312,7 +312,7 @@ impl Plasticity {
     pub fn begin_cycle(&mut self, d0: f32, syn: &mut Synapses) {
         let n = self.k_rest.len();
         let dt_s = DT_MS as f64 * 1e-3;
-        let lr = self.cfg.rate_at(self.trained_s);
+        let lr = self.learning_rate();
         self.trained_s += n as f64 * dt_s;
         let mut acc = 0.0f64;
         for k in (0..n).rev() {
