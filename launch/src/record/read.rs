@@ -4,6 +4,7 @@
 
 use anyhow::{Context, Result, bail};
 use mcap::read::Options;
+use mcap::records::{MessageHeader, Record};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -85,38 +86,53 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
     let mut info = Info { file: path.to_path_buf(), bytes: buf.len() as u64, ..Info::default() };
     let mut by_topic: BTreeMap<String, ChannelInfo> = BTreeMap::new();
     let mut damage: Option<String> = None;
+    let mut seen = Seen::default();
+    // Record by record; a chunk counts (its channels, its messages) only once it is whole and
+    // decodes to its CRC. (The streaming readers hand out a chunk's messages as its bytes
+    // decompress, so those of a chunk a crash cut in half would be counted too.)
     for rec in mcap::read::LinearReader::new_with_options(buf, Options::IgnoreEndMagic.into())? {
         match rec {
-            Ok(mcap::records::Record::Chunk { .. }) => info.chunks += 1,
-            Ok(mcap::records::Record::Header(h)) => info.library = h.library,
-            Ok(_) => {}
+            Ok(Record::Chunk { header, data }) => {
+                let index = info.chunks + 1;
+                let mut chunk = seen.clone();
+                let mut messages = Vec::new();
+                let read = mcap::read::ChunkReader::new(header, &data).and_then(|records| {
+                    for r in records {
+                        if let Some(m) = chunk.take(r?)? {
+                            messages.push(m);
+                        }
+                    }
+                    Ok(())
+                });
+                if let Err(e) = read {
+                    damage = Some(format!("chunk {index} does not decode ({e})"));
+                    break;
+                }
+                seen = chunk;
+                info.chunks += 1;
+                for m in &messages {
+                    count(&mut info, &mut by_topic, &seen, m);
+                }
+            }
+            Ok(Record::Header(h)) => info.library = h.library,
+            Ok(r) => match seen.take(r) {
+                Ok(Some(m)) => count(&mut info, &mut by_topic, &seen, &m),
+                Ok(None) => {}
+                Err(e) => {
+                    damage = Some(format!("{e}"));
+                    break;
+                }
+            },
+            // A record longer than the file is what a cut leaves as well.
+            Err(mcap::McapError::RecordTooLarge { .. } | mcap::McapError::UnexpectedEof) => {
+                damage = Some("the file ends in the middle of a record".into());
+                break;
+            }
             Err(e) => {
                 damage = Some(format!("{e}"));
                 break;
             }
         }
-    }
-    let stream = mcap::MessageStream::new_with_options(buf, Options::IgnoreEndMagic | Options::ValidateChunkCrcs)?;
-    for m in stream {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                damage.get_or_insert_with(|| format!("{e}"));
-                break;
-            }
-        };
-        info.messages += 1;
-        let c = by_topic.entry(m.channel.topic.clone()).or_insert_with(|| ChannelInfo {
-            topic: m.channel.topic.clone(),
-            schema: m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-            encoding: m.channel.message_encoding.clone(),
-            metadata: m.channel.metadata.clone(),
-            ..ChannelInfo::default()
-        });
-        c.messages += 1;
-        c.cycles = Some(c.cycles.map_or((m.sequence, m.sequence), |(a, b)| (a.min(m.sequence), b.max(m.sequence))));
-        info.time_ns =
-            Some(info.time_ns.map_or((m.log_time, m.log_time), |(a, b)| (a.min(m.log_time), b.max(m.log_time))));
     }
     if damage.is_none()
         && let Err(why) = check_crcs(buf)
@@ -177,6 +193,52 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
     }
     info.channels = by_topic.into_values().collect();
     Ok(info)
+}
+
+/// The schemas and channels read so far, by id.
+#[derive(Clone, Default)]
+struct Seen {
+    schemas: BTreeMap<u16, String>,
+    channels: BTreeMap<u16, mcap::records::Channel>,
+}
+
+impl Seen {
+    /// Takes in one record: a schema or a channel is kept, a message is returned (its channel
+    /// must have come before it), anything else is passed over.
+    fn take(&mut self, r: Record<'_>) -> mcap::McapResult<Option<MessageHeader>> {
+        match r {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, header.name);
+            }
+            Record::Channel(c) => {
+                self.channels.insert(c.id, c);
+            }
+            Record::Message { header, .. } => {
+                if !self.channels.contains_key(&header.channel_id) {
+                    return Err(mcap::McapError::UnknownChannel(header.sequence, header.channel_id));
+                }
+                return Ok(Some(header));
+            }
+            _ => {}
+        }
+        Ok(None)
+    }
+}
+
+/// Counts one message of a whole chunk (or outside any chunk) under its channel.
+fn count(info: &mut Info, by_topic: &mut BTreeMap<String, ChannelInfo>, seen: &Seen, m: &MessageHeader) {
+    let Some(channel) = seen.channels.get(&m.channel_id) else { return };
+    info.messages += 1;
+    let c = by_topic.entry(channel.topic.clone()).or_insert_with(|| ChannelInfo {
+        topic: channel.topic.clone(),
+        schema: seen.schemas.get(&channel.schema_id).cloned().unwrap_or_default(),
+        encoding: channel.message_encoding.clone(),
+        metadata: channel.metadata.clone(),
+        ..ChannelInfo::default()
+    });
+    c.messages += 1;
+    c.cycles = Some(c.cycles.map_or((m.sequence, m.sequence), |(a, b)| (a.min(m.sequence), b.max(m.sequence))));
+    info.time_ns = Some(info.time_ns.map_or((m.log_time, m.log_time), |(a, b)| (a.min(m.log_time), b.max(m.log_time))));
 }
 
 /// Checks the CRCs of the data section (every byte before the summary: chunks, their message
@@ -241,4 +303,89 @@ pub fn describe(i: &Info) -> String {
         let _ = writeln!(s, "attachment {name}: {size} bytes");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An MCAP file of `n` messages in zstd chunks of about `chunk` bytes; the payloads are
+    /// pseudo-random, so chunks stay large after compression.
+    fn file(n: u32, chunk: u64) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(chunk))
+            .create(&mut out)
+            .expect("writer");
+        let sid = w.add_schema("T", "jsonschema", b"{}").expect("schema");
+        let id = w.add_channel(sid, "/t", "json", &BTreeMap::new()).expect("channel");
+        let mut x = 0x9e37_79b9_u64;
+        for seq in 1..=n {
+            let data: String = (0..200)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    char::from(b'a' + (x % 26) as u8)
+                })
+                .collect();
+            let header =
+                mcap::records::MessageHeader { channel_id: id, sequence: seq, log_time: seq.into(), publish_time: 0 };
+            w.write_to_known_channel(&header, format!("\"{data}\"").as_bytes()).expect("write");
+        }
+        w.finish().expect("finish");
+        drop(w);
+        out.into_inner()
+    }
+
+    fn readable(err: &str) -> (u64, u64) {
+        let after = err.split("Up to the damage, ").nth(1).unwrap_or_else(|| panic!("{err}"));
+        let mut words = after.split(' ');
+        let chunks = words.next().and_then(|c| c.parse().ok()).unwrap_or_else(|| panic!("{err}"));
+        let messages =
+            after.split(" chunk(s) with ").nth(1).and_then(|m| m.split(' ').next()).and_then(|m| m.parse().ok());
+        (chunks, messages.unwrap_or_else(|| panic!("{err}")))
+    }
+
+    /// Cut anywhere inside a chunk, the file is refused, and what it calls readable is exactly
+    /// the messages of the chunks before it: none of the cut chunk's, though its first part
+    /// decompresses (the streaming readers would hand those out).
+    #[test]
+    fn a_cut_chunk_contributes_no_message() {
+        let buf = file(12_000, 512 * 1024);
+        let whole = check(Path::new("t.mcap"), &buf).expect("the whole file reads");
+        assert_eq!(whole.messages, 12_000);
+        let summary = mcap::Summary::read(&buf).expect("summary").expect("a summary");
+        let chunks = &summary.chunk_indexes;
+        assert!(chunks.len() >= 4, "{} chunks", chunks.len());
+        let mut before = 0;
+        for (i, c) in chunks.iter().enumerate() {
+            let start = c.chunk_start_offset as usize;
+            for cut in [start + 30, start + c.chunk_length as usize / 2, start + c.chunk_length as usize - 1] {
+                let err = format!("{:#}", check(Path::new("t.mcap"), &buf[..cut]).expect_err("a cut file"));
+                assert!(err.contains("truncated or corrupt: the file ends in the middle of a record"), "{err}");
+                assert_eq!(readable(&err), (i as u64, before), "cut at {cut} in chunk {i}: {err}");
+            }
+            before += summary.stream_chunk(&buf, c).expect("chunk").count() as u64;
+        }
+    }
+
+    /// A byte changed inside a chunk's compressed data: that chunk and every later one are
+    /// unreadable, the earlier ones readable.
+    #[test]
+    fn a_changed_byte_stops_the_count_at_its_chunk() {
+        let buf = file(12_000, 512 * 1024);
+        let summary = mcap::Summary::read(&buf).expect("summary").expect("a summary");
+        let c = &summary.chunk_indexes[2];
+        let before: u64 = summary.chunk_indexes[..2]
+            .iter()
+            .map(|c| summary.stream_chunk(&buf, c).expect("chunk").count() as u64)
+            .sum();
+        let mut bad = buf.clone();
+        bad[(c.chunk_start_offset + c.chunk_length * 3 / 4) as usize] ^= 0x5a;
+        let err = format!("{:#}", check(Path::new("t.mcap"), &bad).expect_err("a corrupt file"));
+        assert!(err.contains("chunk 3 does not decode"), "{err}");
+        assert_eq!(readable(&err), (2, before), "{err}");
+    }
 }
