@@ -53,12 +53,15 @@ row loaded-realtime --realtime --load
 if [[ $with_build -eq 1 ]]; then
     scratch=$(mktemp -d /tmp/tct-build-load.XXXXXX)
     echo "starting a cargo build into $scratch as the load ..." >&2
-    nohup cargo build --release --workspace --target-dir "$scratch" >/dev/null 2>&1 &
+    # In a session of its own, so that its rustc processes stop with it.
+    setsid nohup cargo build --release --workspace --target-dir "$scratch" >/dev/null 2>&1 &
     build=$!
     row build-realtime --realtime --keep-cores-awake
-    kill "$build" 2>/dev/null || true
+    kill -- "-$build" 2>/dev/null || kill "$build" 2>/dev/null || true
     wait "$build" 2>/dev/null || true
-    rm -rf "$scratch"
+    pkill -f -- "$scratch" 2>/dev/null || true
+    sleep 1
+    rm -rf "$scratch" || echo "could not remove the build's scratch directory $scratch" >&2
 fi
 $tct bench table "${rows[@]}"
 echo "each row's full result (every hop, every process): $out" >&2

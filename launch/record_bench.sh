@@ -7,14 +7,17 @@
 #      realtime factor, the file's size, the messages and what they cost to training speed.
 #
 #   bash launch/record_bench.sh [--seconds S] [--train-s S] [--reps N] [--brain FILE] [--out DIR]
+#                               [-- LAUNCH-OPTIONS...]
 #
 # Defaults: --seconds 60, --train-s 1200, --reps 2 (0 skips a part: --seconds 0, --train-s 0).
 # --brain: the brain of the wall-clock runs (default: one trained here for 1200 simulated s).
 # Prints the CPU it ran on; keeps every report and recording in --out (default: a temporary
-# directory, printed). About 2 x reps x (seconds + 1200/60) s, plus the build.
+# directory, printed). Options after `--` go to every wall-clock run, with and without the
+# recording (e.g. `-- --realtime --keep-cores-awake`). About 2 x reps x (seconds + 1200/60) s,
+# plus the build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=60 train=1200 reps=2 brain="" out=""
+seconds=60 train=1200 reps=2 brain="" out="" wall_opts=()
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --seconds) seconds=$2; shift 2 ;;
@@ -22,7 +25,8 @@ while [[ $# -gt 0 ]]; do
         --reps) reps=$2; shift 2 ;;
         --brain) brain=$2; shift 2 ;;
         --out) out=$2; shift 2 ;;
-        -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        --) shift; wall_opts=("$@"); break ;;
+        -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -32,6 +36,7 @@ out=${out:-$(mktemp -d /tmp/tct-record-bench.XXXXXX)}
 mkdir -p "$out"
 cpu=$(grep -m1 'model name' /proc/cpuinfo | sed 's/.*: //')
 echo "CPU: $cpu, $(nproc) cores; reports and recordings in $out" >&2
+[[ ${#wall_opts[@]} -gt 0 ]] && echo "wall-clock runs with: ${wall_opts[*]}" >&2
 if [[ $seconds -gt 0 && -z "$brain" ]]; then
     brain=$out/brain-1200s.tctbrain
     echo "training a brain for 1200 simulated s into $brain ..." >&2
@@ -45,8 +50,9 @@ launch() { # name, options...
 for k in $(seq 1 "$reps"); do
     if [[ $seconds -gt 0 ]]; then
         echo "wall clock $k of $reps: ${seconds} s without, then with --record ..." >&2
-        launch "wall-plain-$k" --clock wall --duration-s "$seconds" --load-brain "$brain"
-        launch "wall-record-$k" --clock wall --duration-s "$seconds" --load-brain "$brain" --record "$out/wall-record-$k.mcap"
+        launch "wall-plain-$k" --clock wall --duration-s "$seconds" --load-brain "$brain" "${wall_opts[@]}"
+        launch "wall-record-$k" --clock wall --duration-s "$seconds" --load-brain "$brain" "${wall_opts[@]}" \
+            --record "$out/wall-record-$k.mcap"
     fi
     if [[ $train -gt 0 ]]; then
         echo "lockstep $k of $reps: ${train} s training without, then with --record --record-every 10 ..." >&2
@@ -54,7 +60,7 @@ for k in $(seq 1 "$reps"); do
         launch "train-record-$k" --train-s "$train" --eval-trials 0 --record "$out/train-record-$k.mcap" --record-every 10
     fi
 done
-python3 - "$out" "$reps" "$seconds" "$train" "$cpu" <<'EOF'
+python3 - "$out" "$reps" "$seconds" "$train" "$cpu" "${wall_opts[@]}" <<'EOF'
 import json, sys
 out, reps, seconds, train, cpu = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
 def rep(name):
@@ -68,7 +74,8 @@ def rec(r):
     return f"{x['bytes'] / 1e6:.1f}", f"{msgs}", f"{x['json_mb_per_s']:.2f}", f"{lost}"
 print(f"CPU: {cpu}")
 if seconds > 0:
-    print(f"\nwall clock, {seconds} s, trained brain (µs)\n")
+    opts = " ".join(sys.argv[6:])
+    print(f"\nwall clock, {seconds} s, trained brain (µs){', ' + opts if opts else ''}\n")
     print("| run | e2e p50 | e2e p99.9 | e2e max | 16 ms misses | file MB | messages | JSON MB/s | dropped |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for k in range(1, reps + 1):

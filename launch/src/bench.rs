@@ -403,16 +403,19 @@ pub fn read_result(path: &std::path::Path) -> Result<LatencyBench> {
         .with_context(|| format!("{} is not a `tct bench latency --json` result", path.display()))
 }
 
-/// Several results side by side, one row each: the conditions, the floors measured in the same
-/// run, the pipeline, and the deadline misses.
-pub fn comparison(rows: &[LatencyBench]) -> String {
+/// Several results side by side, one row each, named (the file's name: what the row ran beside
+/// it, which the result cannot know, such as a build): the conditions, the floors measured in
+/// the same run, the pipeline, and the deadline misses.
+pub fn comparison(rows: &[(String, LatencyBench)]) -> String {
     let mut s = String::new();
-    let mut cpus: Vec<&str> = rows.iter().map(|r| r.cpu.as_str()).collect();
+    let name_width = rows.iter().map(|(n, _)| n.chars().count()).max().unwrap_or(0).max(3);
+    let mut cpus: Vec<&str> = rows.iter().map(|(_, r)| r.cpu.as_str()).collect();
     cpus.dedup();
     let _ = writeln!(s, "latency, µs, on {}", cpus.join(" / "));
     let _ = writeln!(
         s,
-        "{:14} {:6} {:6} {:>5} | {:>23} | {:>6} | {:>17} | {:>23} | {:>9} | {:>11}",
+        "{:name_width$} | {:14} {:6} {:6} {:>5} | {:>23} | {:>6} | {:>17} | {:>23} | {:>9} | {:>11}",
+        "row",
         "priority",
         "load",
         "bridge",
@@ -424,14 +427,14 @@ pub fn comparison(rows: &[LatencyBench]) -> String {
         "brain p50",
         "miss 16/100"
     );
-    for r in rows {
+    for (name, r) in rows {
         let t = &r.baseline.timer_lateness;
         let rt = &r.baseline.round_trip;
         let e2e = r.pipeline.end_to_end.unwrap_or_default();
         let brain = r.pipeline.processing.get(ProcessKind::TctBrain.name()).map_or(0.0, |p| p.p50_us);
         let _ = writeln!(
             s,
-            "{:14} {:6} {:6} {:5.0} | {:7.0} {:7.0} {:7.0} | {:4.0}ms | {:8.0} {:8.0} | {:7.0} {:7.0} {:7.0} | {:9.0} | {:5} {:5}",
+            "{name:name_width$} | {:14} {:6} {:6} {:5.0} | {:7.0} {:7.0} {:7.0} | {:4.0}ms | {:8.0} {:8.0} | {:7.0} {:7.0} {:7.0} | {:9.0} | {:5} {:5}",
             format!("{}{}", r.scheduling, if r.keep_cores_awake { "+awake" } else { "" }),
             if r.load_hogs > 0 { format!("{}hogs", r.load_hogs) } else { "none".into() },
             if r.bridge { "yes" } else { "no" },

@@ -38,7 +38,7 @@ pub enum BenchCommand {
     /// One table of several `bench latency --json` results side by side (what
     /// launch/realtime_bench.sh prints).
     Table {
-        /// The JSON files, one row each, in order.
+        /// The JSON files, one row each, in order, each named by its file name (without `.json`).
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
@@ -139,7 +139,12 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Pong { prefix, spin, rt_priority } => crate::bench::pong(&prefix, spin, rt_priority),
         BenchCommand::Hog => crate::bench_floor::hog(),
         BenchCommand::Table { files } => {
-            let rows = files.iter().map(|f| crate::bench::read_result(f)).collect::<anyhow::Result<Vec<_>>>()?;
+            let name =
+                |f: &PathBuf| f.file_stem().map_or_else(|| f.display().to_string(), |n| n.to_string_lossy().into());
+            let rows = files
+                .iter()
+                .map(|f| Ok((name(f), crate::bench::read_result(f)?)))
+                .collect::<anyhow::Result<Vec<_>>>()?;
             print!("{}", crate::bench::comparison(&rows));
             Ok(())
         }

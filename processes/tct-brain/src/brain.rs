@@ -66,6 +66,13 @@ pub struct Brain {
     rng: Xoshiro256PlusPlus,
     plasticity: Plasticity,
     plastic: bool,
+    /// While plasticity is off, every weight on its own (synapse order, no eligibility beside
+    /// it): what delivery reads then, half the bytes of the interleaved array. Empty while
+    /// plastic or not yet made; made from `syn.weight` at the first frozen cycle, emptied by
+    /// anything that changes a weight. Delivery reads it only when it has one weight per
+    /// synapse (otherwise the interleaved array). Never saved.
+    #[serde(skip)]
+    frozen_weights: Vec<f32>,
     dopamine: f32,
     /// Released within the current plasticity period, not yet added to `dopamine`.
     held_release: f32,
@@ -120,6 +127,7 @@ impl Brain {
             rng: Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, STREAM_BABBLING)),
             plasticity,
             plastic: true,
+            frozen_weights: Vec::new(),
             dopamine: 0.0,
             held_release: 0.0,
             period_cycle: 0,
@@ -163,6 +171,9 @@ impl Brain {
             // The next cycle starts a plasticity period.
             self.period_cycle = 0;
         }
+        if on {
+            self.frozen_weights = Vec::new();
+        }
         self.plastic = on;
     }
 
@@ -201,6 +212,9 @@ impl Brain {
         self.babbling.start_cycle(&mut self.rng);
         if self.plastic && period_start {
             self.plasticity.begin_cycle(self.dopamine, &mut self.syn);
+        }
+        if !self.plastic && self.frozen_weights.is_empty() {
+            self.frozen_weights = self.syn.weight.iter().collect();
         }
         let mut counts = [0u32; GROUPS.len()];
         for k in 0..STEPS_PER_CYCLE {
@@ -270,6 +284,16 @@ impl Brain {
             unreachable!("the ring holds whole slots")
         };
         let at = |j: u16| j as usize & (SLOT - 1);
+        if !self.plastic && self.frozen_weights.len() == self.syn.weight.len() {
+            // Frozen: the weights alone, in synapse order (the same values, the same sums).
+            for &i in &self.spikes {
+                let row = self.syn.row(i as usize);
+                for (&j, &w) in self.syn.post[row.clone()].iter().zip(&self.frozen_weights[row]) {
+                    target[at(j)] += w;
+                }
+            }
+            return;
+        }
         for &i in &self.spikes {
             let row = self.syn.row(i as usize);
             let post = &self.syn.post[row.clone()];
@@ -335,7 +359,9 @@ impl Brain {
         }
         let l = &self.lanes;
         let syn = &self.syn;
-        [&self.v, &self.u, &self.current, &l.da, &l.b, &l.c, &l.d, syn.weight.raw()]
+        // Of the weights, the array delivery reads: the frozen copy while frozen.
+        let weights = if self.frozen_weights.is_empty() { syn.weight.raw() } else { &self.frozen_weights };
+        [&self.v, &self.u, &self.current, &l.da, &l.b, &l.c, &l.d, weights]
             .into_iter()
             .map(f32s)
             // Of the ring, the part of each slot in use.
@@ -380,6 +406,7 @@ impl Brain {
                 self.syn.weight[s] = w;
             }
         }
+        self.frozen_weights = Vec::new();
         self.plasticity.reset_normalization(&self.syn);
     }
 }

@@ -182,3 +182,49 @@ fn a_plasticity_period_outside_1_to_16_cycles_is_refused() {
         assert!(err.to_string().contains("period_cycles"), "{err}");
     }
 }
+
+/// A frozen brain delivers its spikes from a copy of the weights without the eligibilities:
+/// every cycle's spikes and the membrane state at the end are those of the interleaved array's
+/// delivery, bit for bit, also after the direction control's shuffle changed the weights.
+#[test]
+fn frozen_delivery_from_the_weight_copy_is_exact() {
+    let mut trained = brain(6);
+    for k in 0..300 {
+        let side = if k / 40 % 2 == 0 { Side::Right } else { Side::Left };
+        let release = DopamineRelease { amount: if k % 30 == 29 { 0.5 } else { 0.0 } };
+        trained.run_cycle(&sensing(side, 25.0), release);
+    }
+    for shuffle in [false, true] {
+        let mut copy = trained.clone();
+        let mut interleaved = trained.clone();
+        // One weight is not one per synapse: delivery keeps to the interleaved array.
+        interleaved.frozen_weights = vec![f32::NAN];
+        for b in [&mut copy, &mut interleaved] {
+            b.set_plastic(false);
+            if shuffle {
+                // After the copy was made: the shuffle must not leave it stale.
+                b.run_cycle(&sensing(Side::Right, 20.0), DopamineRelease::default());
+                b.shuffle_tcr_to_py(11);
+            }
+        }
+        interleaved.frozen_weights = vec![f32::NAN];
+        for k in 0..200 {
+            let tcr = sensing(if k / 25 % 2 == 0 { Side::Left } else { Side::Right }, 10.0 + (k % 7) as f32 * 4.0);
+            let a = copy.run_cycle(&tcr, DopamineRelease::default());
+            let b = interleaved.run_cycle(&tcr, DopamineRelease::default());
+            assert_eq!(a.0, b.0, "cycle {k}, shuffled {shuffle}");
+        }
+        assert_eq!(copy.frozen_weights.len(), copy.syn.weight.len(), "the copy was used");
+        assert_eq!(interleaved.frozen_weights.len(), 1, "the interleaved array was used");
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&copy.v), bits(&interleaved.v));
+        assert_eq!(copy.weights_sha256(), interleaved.weights_sha256());
+    }
+    // Plastic again: the copy is gone, and the weights learn as before.
+    let mut b = trained.clone();
+    b.set_plastic(false);
+    b.run_cycle(&sensing(Side::Right, 20.0), DopamineRelease::default());
+    assert!(!b.frozen_weights.is_empty());
+    b.set_plastic(true);
+    assert!(b.frozen_weights.is_empty());
+}
