@@ -138,6 +138,8 @@ pub struct Progress {
     last_line: Instant,
     /// The phase's latest figures: said once more when it ends.
     last: Option<(f64, String)>,
+    /// Said after the time left: what that time does not cover.
+    left_note: String,
 }
 
 impl Progress {
@@ -161,7 +163,14 @@ impl Progress {
             phase_started: now,
             last_line: now,
             last: None,
+            left_note: String::new(),
         }
+    }
+
+    /// What the time left of the plain lines does not cover (for example, work that follows
+    /// what the bar counts), said after it: `"about 2m05s left{note}"`.
+    pub fn left_note(&mut self, note: &str) {
+        self.left_note = note.to_string();
     }
 
     /// A new phase starts: `name` says what it does (the bar's label, the lines' subject).
@@ -236,7 +245,7 @@ impl Progress {
             && t - done >= 1.0
         {
             let left = Duration::from_secs_f64((t - done) * spent / done);
-            s.push_str(&format!(", about {} left", clock(left)));
+            s.push_str(&format!(", about {} left{}", clock(left), self.left_note));
         }
         s
     }
@@ -308,5 +317,10 @@ mod tests {
         assert!(l.ends_with(" left") && (l.contains("30s") || l.contains("29s") || l.contains("31s")), "{l}");
         p.phase("evaluating the trained brain", Extent::Open);
         assert_eq!(p.line(40.0, ""), "evaluating the trained brain: 40 s simulated");
+        // What the time left leaves out is said after it.
+        p.left_note(" of training");
+        p.phase("training", Extent::SimS(1000.0));
+        p.phase_started = Instant::now() - Duration::from_secs(10);
+        assert!(p.line(500.0, "").ends_with(" left of training"), "{}", p.line(500.0, ""));
     }
 }

@@ -184,6 +184,9 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
             _ => Extent::SimS(a.train_s * seeds.len() as f64),
         },
     );
+    if a.eval_trials > 0 {
+        progress.left_note(" of training (each seed's evaluations follow its training, not counted)");
+    }
     let board = Mutex::new(Board {
         progress,
         seeds: seeds.to_vec(),
