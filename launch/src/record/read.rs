@@ -87,18 +87,18 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
     let mut by_topic: BTreeMap<String, ChannelInfo> = BTreeMap::new();
     let mut damage: Option<String> = None;
     let mut seen = Seen::default();
-    // Record by record; a chunk counts (its channels, its messages) only once it is whole and
-    // decodes to its CRC. (The streaming readers hand out a chunk's messages as its bytes
-    // decompress, so those of a chunk a crash cut in half would be counted too.)
+    // Record by record; a chunk's messages count only once it is whole and decodes to its CRC.
+    // (The streaming readers hand out a chunk's messages as its bytes decompress, so those of a
+    // chunk a crash cut in half would be counted too.) Nothing is counted after a damaged
+    // chunk, so the channels it declared may stay in `seen`.
     for rec in mcap::read::LinearReader::new_with_options(buf, Options::IgnoreEndMagic.into())? {
         match rec {
             Ok(Record::Chunk { header, data }) => {
                 let index = info.chunks + 1;
-                let mut chunk = seen.clone();
                 let mut messages = Vec::new();
                 let read = mcap::read::ChunkReader::new(header, &data).and_then(|records| {
                     for r in records {
-                        if let Some(m) = chunk.take(r?)? {
+                        if let Some(m) = seen.take(r?)? {
                             messages.push(m);
                         }
                     }
@@ -108,7 +108,6 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
                     damage = Some(format!("chunk {index} does not decode ({e})"));
                     break;
                 }
-                seen = chunk;
                 info.chunks += 1;
                 for m in &messages {
                     count(&mut info, &mut by_topic, &seen, m);
@@ -196,7 +195,7 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
 }
 
 /// The schemas and channels read so far, by id.
-#[derive(Clone, Default)]
+#[derive(Default)]
 struct Seen {
     schemas: BTreeMap<u16, String>,
     channels: BTreeMap<u16, mcap::records::Channel>,

@@ -359,8 +359,9 @@ impl Brain {
         }
         let l = &self.lanes;
         let syn = &self.syn;
-        // Of the weights, the array delivery reads: the frozen copy while frozen.
-        let weights = if self.frozen_weights.is_empty() { syn.weight.raw() } else { &self.frozen_weights };
+        // Of the weights, the array delivery reads (the same test as `deliver_spikes`).
+        let frozen = !self.plastic && self.frozen_weights.len() == syn.weight.len();
+        let weights = if frozen { &self.frozen_weights } else { syn.weight.raw() };
         [&self.v, &self.u, &self.current, &l.da, &l.b, &l.c, &l.d, weights]
             .into_iter()
             .map(f32s)

@@ -220,7 +220,7 @@ fn frozen_delivery_from_the_weight_copy_is_exact() {
         assert_eq!(bits(&copy.v), bits(&interleaved.v));
         assert_eq!(copy.weights_sha256(), interleaved.weights_sha256());
     }
-    // Plastic again: the copy is gone, and the weights learn as before.
+    // Plastic again: the copy is gone (delivery reads the interleaved array again).
     let mut b = trained.clone();
     b.set_plastic(false);
     b.run_cycle(&sensing(Side::Right, 20.0), DopamineRelease::default());
