@@ -73,5 +73,17 @@ fn a_run_with_the_bridge_ends_by_itself() {
     let r = read_json(&report);
     assert_eq!(r["outcome"], "finished");
     assert_eq!(r["pipeline"]["processes"]["zenoh-bridge"]["ended"], "finished");
+    // Woken once a cycle (by the motor command), the bridge still put every message of every
+    // chain service it exports on zenoh: one a cycle, and the stop message.
+    let processes = &r["pipeline"]["processes"];
+    let cycles = processes["robot-gateway"]["cycles"].as_u64().expect("gateway cycles");
+    assert!(cycles > 1000, "{processes}");
+    for key in ["robot_state", "reward", "spikes", "motor"] {
+        assert_eq!(
+            processes["zenoh-bridge"]["result"]["exported"][key].as_u64(),
+            Some(cycles + 1),
+            "{key}: {processes}"
+        );
+    }
     assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
 }

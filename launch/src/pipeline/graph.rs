@@ -133,6 +133,9 @@ pub struct HostPlan {
     pub local: Vec<ProcessKind>,
     /// Services its bridge forwards to zenoh.
     pub export: Vec<&'static str>,
+    /// Of those, the ones no process of another host takes (monitors only): the bridge
+    /// forwards them in batches instead of waking on each message.
+    pub watched: Vec<&'static str>,
     /// Services its bridge takes from zenoh, with the number of local subscribers.
     pub import: Vec<(&'static str, usize)>,
     /// The gateway's host: the hosts to wait for before the clock starts.
@@ -184,6 +187,7 @@ impl CheckedGraph {
                 .count()
         };
         let mut export = Vec::new();
+        let mut watched = Vec::new();
         let mut import = Vec::new();
         for spec in services::SERVICES {
             match spec.publisher {
@@ -191,6 +195,9 @@ impl CheckedGraph {
                     let remote = subscribers(spec.key, false) > subscribers(spec.key, true);
                     if remote || tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key) {
                         export.push(spec.key);
+                    }
+                    if !remote && tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key) {
+                        watched.push(spec.key);
                     }
                 }
                 Some(_) => {
@@ -200,7 +207,10 @@ impl CheckedGraph {
                     }
                 }
                 None => {
+                    // Statistics: each host's launcher reads the others' for its progress
+                    // display, which may lag a cycle.
                     export.push(spec.key);
+                    watched.push(spec.key);
                     if self.multi_host() {
                         // The other hosts' statistics, for this host's progress display.
                         import.push((spec.key, 0));
@@ -221,6 +231,7 @@ impl CheckedGraph {
             nodes,
             local,
             export,
+            watched,
             import,
             await_hosts,
             gateway_subscribers,
@@ -508,6 +519,8 @@ mod tests {
             [ProcessKind::ZenohBridge, ProcessKind::RobotGateway]
         );
         assert_eq!(robot.export, ["robot_state", "process_stats"]);
+        // The other host takes the robot state: its messages wake the bridge one by one.
+        assert_eq!(robot.watched, ["process_stats"]);
         assert_eq!(robot.import, [("motor", 1), ("process_stats", 0)]);
         assert_eq!(robot.await_hosts, ["pc"]);
         // No local subscriber: the gateway waits for the bridge, which waits for the PC.
@@ -515,12 +528,15 @@ mod tests {
         let pc = g.plan(g.host(Some("pc")).unwrap_or_else(|e| panic!("{e:#}")));
         assert_eq!(pc.local.len(), 4);
         assert_eq!(pc.export, ["reward", "spikes", "motor", "brain_stats", "process_stats"]);
+        assert_eq!(pc.watched, ["reward", "spikes", "brain_stats", "process_stats"]);
         assert_eq!(pc.import, [("robot_state", 2), ("process_stats", 0)]);
         assert!(pc.await_hosts.is_empty());
         // One host: what the bridge always carried, nothing taken in, the gateway waits for two.
         let one = Graph::parse(DEFAULT_GRAPH).unwrap_or_else(|e| panic!("{e:#}"));
         let local = one.plan(one.host(None).unwrap_or_else(|e| panic!("{e:#}")));
         assert_eq!(local.export.to_vec(), tct_interfaces::zenoh_keys::MONITORED.to_vec());
+        // Only monitors watch them all.
+        assert_eq!(local.watched, local.export);
         assert!(local.import.is_empty() && local.await_hosts.is_empty());
         assert_eq!(local.gateway_subscribers, 2);
         assert_eq!(local.host.zenoh_listen, ["tcp/127.0.0.1:7447"]);

@@ -205,6 +205,8 @@ pub struct BridgeSettings {
     pub processes: Vec<ProcessKind>,
     /// Services forwarded to zenoh.
     pub export: Vec<&'static str>,
+    /// Of those, the ones only monitors watch (forwarded in batches).
+    pub watched: Vec<&'static str>,
     /// Services taken from zenoh.
     pub import: Vec<Import>,
     /// The gateway's host: the hosts to wait for, and how long, s.
@@ -379,6 +381,9 @@ impl ProcessSettings {
                 a.switch("--insecure", b.insecure);
                 a.list("--processes", b.processes.iter().map(|k| k.name()));
                 a.list("--export", &b.export);
+                if !b.watched.is_empty() {
+                    a.list("--watch-only", &b.watched);
+                }
                 if !b.import.is_empty() {
                     a.list("--import", &b.import);
                 }
@@ -411,6 +416,7 @@ fn bridge(r: &RunContext<'_>) -> BridgeSettings {
         insecure: o.insecure,
         processes: plan.local.clone(),
         export: plan.export.clone(),
+        watched: plan.watched.clone(),
         import: plan.import.iter().map(|(k, n)| Import { key: k, subscribers: *n, producer: producer(k) }).collect(),
         await_hosts: (!plan.await_hosts.is_empty()).then(|| (plan.await_hosts.clone(), o.host_wait_s)),
     }

@@ -140,6 +140,13 @@ impl EventLoop {
                 std::thread::yield_now();
                 continue;
             }
+            if listeners.is_empty() {
+                // Nothing to wait on (a WaitSet refuses to wait without attachments): the timer.
+                if ipc.node.wait(timeout).is_err() {
+                    return Ok(Ended::Interrupted);
+                }
+                continue;
+            }
             let r = waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
                 .map_err(|e| anyhow::anyhow!("waiting for events: {e:?}"))?;
@@ -155,6 +162,9 @@ impl EventLoop {
     }
 
     fn poll_signals(&self, ipc: &Ipc, waitset: &WaitSet<ipc::Service>) -> Result<bool> {
+        if waitset.is_empty() {
+            return Ok(crate::signals::requested() || ipc.node.wait(Duration::ZERO).is_err());
+        }
         let r = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
             .map_err(|e| anyhow::anyhow!("polling events: {e:?}"))?;

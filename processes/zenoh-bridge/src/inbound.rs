@@ -200,6 +200,7 @@ mod tests {
         let plan = Plan {
             local: vec![],
             export: vec![],
+            watched: vec![],
             import: vec![(&services::ROBOT_STATE, 2), (&services::PROCESS_STATS, 0)],
             producers: vec![None, None],
         };

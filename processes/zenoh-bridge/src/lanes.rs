@@ -1,6 +1,9 @@
 //! The lanes of the bridge: one per bridged service and direction.
 //!
-//! - Out: an iceoryx2 subscriber whose messages are put on `tct/<robot>/<topic>`.
+//! - Out: an iceoryx2 subscriber whose messages are put on `tct/<robot>/<topic>`; with a
+//!   listener that wakes the bridge on each message, or, for a service only monitors watch
+//!   ([`crate::Plan::wakes_on`]), without one: read whenever the bridge wakes, and at least every
+//!   [`WATCH_DRAIN`].
 //! - In: a zenoh subscriber whose payloads are decoded and published into iceoryx2, for a
 //!   service whose producer runs on another host. A payload that does not decode is counted
 //!   and dropped; it never reaches a process.
@@ -18,7 +21,7 @@ use tct_interfaces::msg::{
 };
 use tct_interfaces::services::ServiceSpec;
 use tct_interfaces::wire::{BridgeStatus, Status, decode, encode};
-use tct_runtime::{Ipc, Receiver, Sender};
+use tct_runtime::{Ipc, Poller, Receiver, Sender};
 use zenoh::Wait;
 
 /// Calls `make::<T>(args)` with the message type of `spec`.
@@ -37,6 +40,10 @@ macro_rules! dispatch {
         }
     }};
 }
+
+/// The longest a watched lane without a listener waits to be read while nothing else wakes
+/// the bridge (its subscriber holds [`tct_runtime::ipc::RECORD_BUFFER`] messages).
+pub const WATCH_DRAIN: std::time::Duration = std::time::Duration::from_millis(20);
 
 /// The services of the cycle chain, each ending with the schedule's stop message.
 pub const CHAIN: [&str; 5] = ["robot_state", "sensor_frame", "reward", "spikes", "motor"];
@@ -97,21 +104,41 @@ impl Context<'_> {
 
 /// iceoryx2 → zenoh.
 pub trait Outbound {
-    /// Its wake-up listener.
-    fn listener(&self) -> &Listener<ipc::Service>;
+    /// Its wake-up listener, if it wakes the bridge.
+    fn listener(&self) -> Option<&Listener<ipc::Service>>;
     /// Forwards everything waiting; returns whether anything came, and the statistics seen.
     fn pump(&self, cx: &Context<'_>, statuses: &mut Vec<Status>) -> Result<bool>;
 }
 
+/// An outbound lane's subscriber.
+enum Rx<T: Message> {
+    /// Wakes the bridge on each message.
+    Woken(Box<Receiver<T>>),
+    /// Read when the bridge wakes for something else: no sender spends a notification on it.
+    Polled(Poller<T>),
+}
+
+impl<T: Message> Rx<T> {
+    fn try_recv(&self) -> Result<Option<T>> {
+        match self {
+            Rx::Woken(r) => r.try_recv(),
+            Rx::Polled(p) => p.try_recv(),
+        }
+    }
+}
+
 struct Out<T: Message> {
     key: &'static str,
-    rx: Receiver<T>,
+    rx: Rx<T>,
     publisher: zenoh::pubsub::Publisher<'static>,
 }
 
 impl<T: Bridgeable> Outbound for Out<T> {
-    fn listener(&self) -> &Listener<ipc::Service> {
-        &self.rx.listener
+    fn listener(&self) -> Option<&Listener<ipc::Service>> {
+        match &self.rx {
+            Rx::Woken(r) => Some(&r.listener),
+            Rx::Polled(_) => None,
+        }
     }
 
     fn pump(&self, cx: &Context<'_>, statuses: &mut Vec<Status>) -> Result<bool> {
@@ -136,13 +163,20 @@ impl<T: Bridgeable> Outbound for Out<T> {
     }
 }
 
-/// An outbound lane for `spec`.
-pub fn outbound(ipc: &Ipc, session: &zenoh::Session, robot: &str, spec: &ServiceSpec) -> Result<Box<dyn Outbound>> {
+/// An outbound lane for `spec`; with a listener if it `wakes` the bridge.
+pub fn outbound(
+    ipc: &Ipc,
+    session: &zenoh::Session,
+    robot: &str,
+    spec: &ServiceSpec,
+    wakes: bool,
+) -> Result<Box<dyn Outbound>> {
     fn make<T: Bridgeable>(
         ipc: &Ipc,
         session: &zenoh::Session,
         robot: &str,
         spec: &ServiceSpec,
+        wakes: bool,
     ) -> Result<Box<dyn Outbound>> {
         let publisher = session
             .declare_publisher(tct_interfaces::zenoh_keys::topic(robot, spec.key))
@@ -151,9 +185,10 @@ pub fn outbound(ipc: &Ipc, session: &zenoh::Session, robot: &str, spec: &Service
             .express(true)
             .wait()
             .map_err(|e| anyhow::anyhow!("zenoh publisher {}: {e}", spec.key))?;
-        Ok(Box::new(Out::<T> { key: spec.key, rx: ipc.receiver(spec)?, publisher }))
+        let rx = if wakes { Rx::Woken(Box::new(ipc.receiver(spec)?)) } else { Rx::Polled(ipc.poller(spec)?) };
+        Ok(Box::new(Out::<T> { key: spec.key, rx, publisher }))
     }
-    dispatch!(spec, make, ipc, session, robot, spec)
+    dispatch!(spec, make, ipc, session, robot, spec, wakes)
 }
 
 /// What became of one inbound payload.

@@ -3,6 +3,9 @@
 //!
 //! - Every exported iceoryx2 service is published on `tct/<robot>/<topic>`, postcard-encoded
 //!   behind a version byte (`tct_interfaces::wire`, keys in `tct_interfaces::zenoh_keys`).
+//!   An export another host takes wakes the bridge on each message; the ones only monitors
+//!   watch (`--watch-only`) go out together when the cycle's last of them comes in, so the
+//!   bridge does not wake at every hop of the cycle ([`Plan::wakes_on`]).
 //! - Every imported key (a service whose producer runs on another host) is decoded and
 //!   published into iceoryx2; a payload that does not decode is counted and dropped.
 //! - For every process of this host whose iceoryx2 node is alive it holds a liveliness token
@@ -77,7 +80,7 @@ pub fn run(args: &Args) -> Result<()> {
     let echo = ping::Echo::declare(&session, robot, host, &status)?;
     let mut pinger = ping::Pinger::declare(&session, robot, &args.await_hosts, &status)?;
     let outbound = || -> Result<Vec<Box<dyn lanes::Outbound>>> {
-        plan.export.iter().map(|s| lanes::outbound(&ipc, &session, robot, s)).collect()
+        plan.export.iter().map(|s| lanes::outbound(&ipc, &session, robot, s, plan.wakes_on(s.key))).collect()
     };
     // The outbound lanes subscribe to local services. On the gateway's host those subscriptions
     // are what the gateway waits for before its first cycle (they stand for the other hosts), so
@@ -132,7 +135,10 @@ fn forward(
     pinger: &mut ping::Pinger,
 ) -> Result<Ended> {
     let mut hosts = control::Hosts::declare(session, args)?;
-    let listeners: Vec<_> = outs.iter().map(|o| o.listener()).collect();
+    let listeners: Vec<_> = outs.iter().filter_map(|o| o.listener()).collect();
+    // Watched lanes without a listener are read at every wake-up; with nothing else to wake
+    // the bridge, at least every WATCH_DRAIN.
+    let drain = outs.iter().any(|o| o.listener().is_none()).then_some(lanes::WATCH_DRAIN);
     let chain = plan.carried_chain();
     let cx = lanes::Context { local: &plan.local, status };
     let mut tokens = liveliness::Tokens::new(&args.robot);
@@ -153,7 +159,11 @@ fn forward(
             return Ok(Flow::Stop);
         }
         hosts.check(status)?;
-        Ok(Flow::Continue { wake_at: Some(tokens.next_poll()), got_input: got })
+        let wake_at = match drain {
+            Some(d) => tokens.next_poll().min(std::time::Instant::now() + d),
+            None => tokens.next_poll(),
+        };
+        Ok(Flow::Continue { wake_at: Some(wake_at), got_input: got })
     })?;
     for o in outs {
         o.pump(&cx, &mut Vec::new())?;

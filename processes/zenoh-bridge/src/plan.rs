@@ -12,6 +12,8 @@ pub struct Plan {
     pub local: Vec<ProcessKind>,
     /// Services to zenoh.
     pub export: Vec<&'static services::ServiceSpec>,
+    /// The exports only monitors watch (`--watch-only`), by key: forwarded in batches.
+    pub watched: Vec<&'static str>,
     /// Services from zenoh, with the number of local subscribers to wait for.
     pub import: Vec<(&'static services::ServiceSpec, usize)>,
     /// The producing host of each import, where `--import` names it (`SERVICE=N@HOST`).
@@ -48,6 +50,16 @@ impl Plan {
         keys.filter(|k| crate::lanes::CHAIN.contains(k)).collect()
     }
 
+    /// Whether the bridge wakes on each message of the export `key` (a listener): every export
+    /// another host takes, and the last export of the cycle chain even when only watched (its
+    /// arrival means the cycle's other messages are in, and the bridge forwards them all).
+    /// The other watched exports are read whenever the bridge wakes, and at least every
+    /// [`crate::lanes::WATCH_DRAIN`].
+    pub fn wakes_on(&self, key: &str) -> bool {
+        let last_of_chain = crate::lanes::CHAIN.iter().rev().find(|k| self.export.iter().any(|s| s.key == **k));
+        !self.watched.contains(&key) || last_of_chain == Some(&key)
+    }
+
     /// Checks the arguments: the robot id and host name (each one key chunk), the processes and
     /// the services.
     pub fn of(args: &Args) -> Result<Plan> {
@@ -78,6 +90,12 @@ impl Plan {
             Some(keys) => keys.iter().map(|k| spec(k)).collect::<Result<Vec<_>>>()?,
             None => zenoh_keys::MONITORED.iter().map(|k| spec(k)).collect::<Result<Vec<_>>>()?,
         };
+        let mut watched = Vec::new();
+        for k in &args.watch_only {
+            let s = spec(k)?;
+            anyhow::ensure!(export.contains(&s), "--watch-only {k}: not an exported service");
+            watched.push(s.key);
+        }
         let mut import = Vec::new();
         let mut producers = Vec::new();
         for i in &args.imports {
@@ -107,7 +125,7 @@ impl Plan {
             import.push((s, n));
             producers.push(producer);
         }
-        Ok(Plan { local, export, import, producers })
+        Ok(Plan { local, export, watched, import, producers })
     }
 }
 
@@ -138,6 +156,28 @@ mod tests {
         assert!(p.import.is_empty() && p.producers.is_empty());
         assert_eq!(p.bound_imports().ok(), Some(vec![]));
         assert_eq!(p.carried_chain(), ["robot_state", "reward", "spikes", "motor"]);
+        // Without --watch-only every export wakes the bridge.
+        assert!(p.watched.is_empty() && p.export.iter().all(|s| p.wakes_on(s.key)));
+    }
+
+    #[test]
+    fn of_the_watched_exports_only_the_last_of_the_chain_wakes_the_bridge() {
+        let p = plan(&["--watch-only", "reward,robot_state,spikes,motor,brain_stats,process_stats"])
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        let wakers: Vec<&str> = p.export.iter().map(|s| s.key).filter(|k| p.wakes_on(k)).collect();
+        assert_eq!(wakers, ["motor"]);
+        // Every unwatched export wakes it; a watched one only when it is the chain's last
+        // export (here the motor command wakes it, and the watched lanes are read then).
+        let p = plan(&["--watch-only", "robot_state,reward,process_stats"]).unwrap_or_else(|e| panic!("{e:#}"));
+        let wakers: Vec<&str> = p.export.iter().map(|s| s.key).filter(|k| p.wakes_on(k)).collect();
+        assert_eq!(wakers, ["spikes", "motor", "brain_stats"]);
+        let p = plan(&["--export", "robot_state,reward,process_stats", "--watch-only", "reward,process_stats"])
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        let wakers: Vec<&str> = p.export.iter().map(|s| s.key).filter(|k| p.wakes_on(k)).collect();
+        assert_eq!(wakers, ["robot_state", "reward"]);
+        // Statistics alone: no chain service among them, none wakes it (the periodic drain).
+        let p = plan(&["--watch-only", "process_stats"]).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(!p.wakes_on("process_stats") && p.wakes_on("motor"));
     }
 
     #[test]
@@ -169,6 +209,10 @@ mod tests {
         assert!(error(&["--processes", "zenoh-bridge"]).contains("not a pipeline process"));
         assert!(error(&["--export", "nope"]).contains("unknown service \"nope\""));
         assert!(error(&["--import", "motor=x"]).contains("N must be a number"));
+        assert!(
+            error(&["--export", "motor", "--watch-only", "reward"]).contains("--watch-only reward: not an exported")
+        );
+        assert!(error(&["--watch-only", "nope"]).contains("unknown service \"nope\""));
         assert!(error(&["--import", "motor=1@a/b"]).contains("is not a host name"));
         // By default every process is local and the motor commands go out.
         assert!(error(&["--import", "motor=1"]).contains("exported too"));
