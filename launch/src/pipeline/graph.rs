@@ -450,6 +450,7 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--tls-dir",
     "--processes",
     "--export",
+    "--watch-only",
     "--import",
     "--await-hosts",
     "--await-timeout-s",
