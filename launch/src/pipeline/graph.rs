@@ -193,10 +193,12 @@ impl CheckedGraph {
             match spec.publisher {
                 Some(p) if local.contains(&p) => {
                     let remote = subscribers(spec.key, false) > subscribers(spec.key, true);
-                    if remote || tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key) {
+                    let monitored = tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key);
+                    if remote || monitored {
                         export.push(spec.key);
                     }
-                    if !remote && tct_interfaces::zenoh_keys::MONITORED.contains(&spec.key) {
+                    // Only monitors take it: the bridge need not wake for each message.
+                    if !remote && monitored {
                         watched.push(spec.key);
                     }
                 }
@@ -207,8 +209,8 @@ impl CheckedGraph {
                     }
                 }
                 None => {
-                    // Statistics: each host's launcher reads the others' for its progress
-                    // display, which may lag a cycle.
+                    // Statistics are watched even across hosts: a launcher's progress display
+                    // may see them a cycle late.
                     export.push(spec.key);
                     watched.push(spec.key);
                     if self.multi_host() {
