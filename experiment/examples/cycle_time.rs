@@ -9,10 +9,12 @@
 //! `cargo run --release -p tct-experiment --example cycle_time [ROUNDS]`
 //!
 //! With `--brain FILE` (a saved brain, as `tct bench latency --load-brain` drives) it times
-//! that brain frozen in the same closed loop instead, back to back and then each cycle after a
-//! 16 ms sleep (as on the wall clock), warmed by `Brain::warm_caches` or not, and after 16 ms of
-//! spinning in place (the core kept busy): what separates the
-//! bench's frozen cycle from the pipeline brain's processing time.
+//! that brain frozen in the same closed loop instead: back to back, and then each cycle alone
+//! after 16 ms asleep (as on the wall clock) or spinning in place (the core kept busy), warmed by
+//! `Brain::warm_caches` or not; the first and the fifth cycle after the gap, the modes
+//! interleaved so that the VM's changes of speed fall on all of them, and beside each a probe
+//! of the core's speed (a dependent chain of adds): what separates the bench's frozen cycle
+//! from the pipeline brain's processing time.
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use tct_experiment::closed_loop::{self, ClosedLoop};
@@ -49,27 +51,40 @@ fn back_to_back(brain: &mut tct_brain::Brain, world: &mut ClosedLoop, rounds: us
     (all[0], all[all.len() / 2])
 }
 
-/// Percentiles of `n` cycles each after a 16 ms sleep (or 16 ms of spinning in place), µs.
-fn after_sleep(brain: &mut tct_brain::Brain, world: &mut ClosedLoop, n: usize, warm: bool, spin: bool) -> String {
-    let mut all = Vec::with_capacity(n);
-    for _ in 0..n {
-        if spin {
-            let until = Instant::now() + Duration::from_millis(16);
-            while Instant::now() < until {
-                std::hint::spin_loop();
-            }
-        } else {
-            std::thread::sleep(Duration::from_millis(16));
-        }
-        if warm {
-            black_box(brain.warm_caches());
-        }
-        let t = Instant::now();
-        black_box(world.cycle(brain).spikes);
-        all.push(t.elapsed().as_secs_f64() * 1e6);
+/// How the 16 ms before a timed cycle are spent, for `--brain`.
+#[derive(Clone, Copy)]
+enum Gap {
+    /// No gap: 20 cycles back to back, then the timed ones.
+    None,
+    /// Asleep (as a blocking wall-clock stage).
+    Sleep,
+    /// Spinning in place, the core never idle, touching nothing.
+    Spin,
+}
+
+/// The modes `--brain` interleaves: (name, gap, `Brain::warm_caches` just before the cycle).
+const MODES: [(&str, Gap, bool); 5] = [
+    ("back to back", Gap::None, false),
+    ("after a 16 ms sleep", Gap::Sleep, false),
+    ("after a 16 ms sleep, warmed", Gap::Sleep, true),
+    ("after 16 ms of spinning", Gap::Spin, false),
+    ("after 16 ms of spinning, warmed", Gap::Spin, true),
+];
+
+/// Cycles timed after each gap: the first and the fifth are reported.
+const AFTER_GAP: usize = 5;
+
+/// The core's clock: a chain of 20 000 dependent shift-xor-multiplies in registers (a fixed number of
+/// clocks each), µs. The VMs this runs on change speed by 2x within minutes; the probe beside
+/// each mode shows whether the core itself ran slower there.
+fn core_probe() -> f64 {
+    let t = Instant::now();
+    let mut x = black_box(1u64);
+    for i in 0..20_000u64 {
+        x = (x ^ (x >> 29)).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ i;
     }
-    all.sort_by(f64::total_cmp);
-    format!("p50 {:.1} µs, p90 {:.1} µs", all[n / 2], all[n * 9 / 10])
+    black_box(x);
+    t.elapsed().as_secs_f64() * 1e6
 }
 
 fn saved(path: &std::path::Path) {
@@ -83,9 +98,61 @@ fn saved(path: &std::path::Path) {
     }
     let (best, median) = back_to_back(&mut brain, &mut world, 15);
     println!("{}: frozen back to back: min {best:.1} µs, median {median:.1} µs", path.display());
-    println!("after a 16 ms sleep: {}", after_sleep(&mut brain, &mut world, 300, false, false));
-    println!("after a 16 ms sleep, warmed: {}", after_sleep(&mut brain, &mut world, 300, true, false));
-    println!("after 16 ms of spinning: {}", after_sleep(&mut brain, &mut world, 300, false, true));
+    // The modes interleaved, one after the other 200 times, so that a change of the machine's
+    // speed during the run falls on every mode alike.
+    let rounds = 200;
+    let mut first = vec![Vec::with_capacity(rounds); MODES.len()];
+    let mut fifth = vec![Vec::with_capacity(rounds); MODES.len()];
+    let mut probe = vec![Vec::with_capacity(rounds); MODES.len()];
+    let mut probe_before = vec![Vec::with_capacity(rounds); MODES.len()];
+    for _ in 0..rounds {
+        for (m, &(_, gap, warm)) in MODES.iter().enumerate() {
+            match gap {
+                Gap::None => {
+                    for _ in 0..20 {
+                        black_box(world.cycle(&mut brain).spikes);
+                    }
+                }
+                Gap::Sleep => std::thread::sleep(Duration::from_millis(16)),
+                Gap::Spin => {
+                    let until = Instant::now() + Duration::from_millis(16);
+                    while Instant::now() < until {
+                        std::hint::spin_loop();
+                    }
+                }
+            }
+            probe_before[m].push(core_probe());
+            if warm {
+                black_box(brain.warm_caches());
+            }
+            for k in 0..AFTER_GAP {
+                let t = Instant::now();
+                black_box(world.cycle(&mut brain).spikes);
+                let us = t.elapsed().as_secs_f64() * 1e6;
+                if k == 0 {
+                    first[m].push(us);
+                } else if k == AFTER_GAP - 1 {
+                    fifth[m].push(us);
+                }
+            }
+            probe[m].push(core_probe());
+        }
+    }
+    let pct = |v: &mut Vec<f64>, q: usize| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() * q / 100]
+    };
+    println!("each cycle timed alone, {rounds} rounds of the modes interleaved; µs:");
+    for (m, &(name, _, _)) in MODES.iter().enumerate() {
+        println!(
+            "{name:>32}: first cycle p50 {:.1}, p90 {:.1}; fifth cycle p50 {:.1}; core probe {:.1} before, {:.1} after",
+            pct(&mut first[m], 50),
+            pct(&mut first[m], 90),
+            pct(&mut fifth[m], 50),
+            pct(&mut probe_before[m], 50),
+            pct(&mut probe[m], 50)
+        );
+    }
     let (best, median) = back_to_back(&mut brain, &mut world, 15);
     println!("back to back again: min {best:.1} µs, median {median:.1} µs");
 }

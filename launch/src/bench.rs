@@ -378,6 +378,12 @@ pub fn table(b: &LatencyBench) -> String {
     if let Some(p) = &b.pipeline.cycle_period {
         row(&mut s, "cycle period", p);
     }
+    if let Some(p) = b.pipeline.processing.get(ProcessKind::TctBrain.name()) {
+        row(&mut s, "brain processing (inputs in → sent)", p);
+    }
+    if let Some(p) = &b.pipeline.brain_cycle {
+        row(&mut s, "  of it the network cycle", p);
+    }
     let _ = writeln!(
         s,
         "median hop p50 {:.1} µs = {:.2}x the raw one-way p50; end-to-end p50 = {:.2}x the raw round trip p50, \
@@ -414,7 +420,7 @@ pub fn comparison(rows: &[(String, LatencyBench)]) -> String {
     let _ = writeln!(s, "latency, µs, on {}", cpus.join(" / "));
     let _ = writeln!(
         s,
-        "{:name_width$} | {:14} {:6} {:6} {:>5} | {:>23} | {:>6} | {:>17} | {:>23} | {:>9} | {:>11}",
+        "{:name_width$} | {:14} {:6} {:6} {:>5} | {:>23} | {:>6} | {:>17} | {:>23} | {:>15} | {:>11}",
         "row",
         "priority",
         "load",
@@ -424,7 +430,7 @@ pub fn comparison(rows: &[(String, LatencyBench)]) -> String {
         "steal",
         "raw RT p50/p99.9",
         "end to end p50/p99.9/max",
-        "brain p50",
+        "brain p50/cycle",
         "miss 16/100"
     );
     for (name, r) in rows {
@@ -432,9 +438,11 @@ pub fn comparison(rows: &[(String, LatencyBench)]) -> String {
         let rt = &r.baseline.round_trip;
         let e2e = r.pipeline.end_to_end.unwrap_or_default();
         let brain = r.pipeline.processing.get(ProcessKind::TctBrain.name()).map_or(0.0, |p| p.p50_us);
+        // Older results have no cycle of their own: "-".
+        let cycle = r.pipeline.brain_cycle.map_or("-".to_string(), |p| format!("{:.0}", p.p50_us));
         let _ = writeln!(
             s,
-            "{name:name_width$} | {:14} {:6} {:6} {:5.0} | {:7.0} {:7.0} {:7.0} | {:4.0}ms | {:8.0} {:8.0} | {:7.0} {:7.0} {:7.0} | {:9.0} | {:5} {:5}",
+            "{name:name_width$} | {:14} {:6} {:6} {:5.0} | {:7.0} {:7.0} {:7.0} | {:4.0}ms | {:8.0} {:8.0} | {:7.0} {:7.0} {:7.0} | {:7.0} {:>7} | {:5} {:5}",
             format!("{}{}", r.scheduling, if r.keep_cores_awake { "+awake" } else { "" }),
             if r.load_hogs > 0 { format!("{}hogs", r.load_hogs) } else { "none".into() },
             if r.bridge { "yes" } else { "no" },
@@ -449,6 +457,7 @@ pub fn comparison(rows: &[(String, LatencyBench)]) -> String {
             e2e.p999_us,
             e2e.max_us,
             brain,
+            cycle,
             r.pipeline.misses.cycle_16ms,
             r.pipeline.misses.link_100ms
         );

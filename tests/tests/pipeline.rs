@@ -47,6 +47,15 @@ fn lockstep_pipeline_gives_the_one_process_answer() {
     }
     assert_eq!(t["end_to_end"]["count"].as_u64(), Some(cycles));
     assert_eq!(t["misses"]["dropped"].as_u64(), Some(0));
+    // The brain's network cycle is timed on its own, once a cycle, inside its processing: as
+    // many values, none larger, so no percentile larger.
+    let (cycle, processing) = (&t["brain_cycle"], &t["processing"]["tct-brain"]);
+    assert!(cycle["count"].as_u64().is_some_and(|n| n + 1 >= cycles), "{cycle}");
+    assert_eq!(cycle["count"], processing["count"], "{cycle} {processing}");
+    for key in ["p50_us", "p99_us", "max_us"] {
+        let (c, whole) = (cycle[key].as_f64(), processing[key].as_f64());
+        assert!(c.is_some_and(|c| c > 0.0) && c <= whole, "{key}: cycle {c:?}, processing {whole:?}");
+    }
     assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
 }
 

@@ -89,11 +89,14 @@ pub enum Metric {
     LinkRoundTrip = 9,
     /// Raw zenoh ping-pong between the bridges of two hosts, round trip.
     ZenohRoundTrip = 10,
+    /// The brain's network cycle alone (`Brain::run_cycle`), the part of its processing that is
+    /// not receiving and sending.
+    BrainCycle = 11,
 }
 
 impl Metric {
     /// Every metric.
-    pub const ALL: [Metric; 11] = [
+    pub const ALL: [Metric; 12] = [
         Metric::HopGatewaySensor,
         Metric::HopGatewayDopamine,
         Metric::HopSensorBrain,
@@ -105,6 +108,7 @@ impl Metric {
         Metric::Processing,
         Metric::LinkRoundTrip,
         Metric::ZenohRoundTrip,
+        Metric::BrainCycle,
     ];
 
     /// Report name.
@@ -121,6 +125,7 @@ impl Metric {
             Metric::Processing => "processing",
             Metric::LinkRoundTrip => "link-round-trip",
             Metric::ZenohRoundTrip => "zenoh-round-trip",
+            Metric::BrainCycle => "brain-cycle",
         }
     }
 

@@ -35,6 +35,10 @@ pub struct TimingReport {
     pub cycle_period: Option<Percentiles>,
     /// Processing time per stage, µs.
     pub processing: BTreeMap<String, Percentiles>,
+    /// The brain's network cycle alone, the part of its processing that is neither receiving
+    /// nor sending, µs (absent in reports of older builds).
+    #[serde(default)]
+    pub brain_cycle: Option<Percentiles>,
     /// Robot link round trip (hardware backend), µs.
     pub link_round_trip: Option<Percentiles>,
     /// Across hosts: the raw zenoh ping-pong between this host's bridge and the others', round
@@ -60,6 +64,7 @@ impl TimingReport {
             end_to_end: None,
             cycle_period: None,
             processing: BTreeMap::new(),
+            brain_cycle: None,
             link_round_trip: None,
             zenoh_round_trip: None,
             remote: BTreeMap::new(),
@@ -78,6 +83,7 @@ impl TimingReport {
                     Some(Metric::CyclePeriod) => r.cycle_period = Some(*p),
                     Some(Metric::LinkRoundTrip) => r.link_round_trip = Some(*p),
                     Some(Metric::ZenohRoundTrip) => r.zenoh_round_trip = Some(*p),
+                    Some(Metric::BrainCycle) => r.brain_cycle = Some(*p),
                     Some(Metric::Processing) => {
                         r.processing.insert(s.process.clone(), *p);
                     }
@@ -149,6 +155,9 @@ impl TimingReport {
         }
         for (name, p) in &self.processing {
             row(&format!("processing {name}"), p);
+        }
+        if let Some(p) = &self.brain_cycle {
+            row("  of it the brain's network cycle", p);
         }
         if let Some(p) = &self.link_round_trip {
             row("robot link round trip (10 Hz)", p);

@@ -157,7 +157,10 @@ pub fn run(args: &Args) -> Result<()> {
                 }
                 let mut out =
                     SpikeCounts { header: f.header().forward(), episode: f.episode, ..SpikeCounts::default() };
-                let Some(spikes) = brains.step(&f, &r) else {
+                let cycle_start = now_ns();
+                let stepped = brains.step(&f, &r);
+                let cycle_end = now_ns();
+                let Some(spikes) = stepped else {
                     tx.send(out)?;
                     stopped = true;
                     break;
@@ -165,6 +168,7 @@ pub fn run(args: &Args) -> Result<()> {
                 out.groups = spikes.0;
                 tx.send(out)?;
                 count_processed(&mut c, &mut metrics, &f, t0, now_ns());
+                metrics.record_span(Metric::BrainCycle, cycle_start, cycle_end);
                 c.sim_s += CYCLE_S;
                 brains.record(&spikes);
             }
