@@ -13,8 +13,8 @@
 //! after 16 ms asleep (as on the wall clock) or spinning in place (the core kept busy), warmed by
 //! `Brain::warm_caches` or not; the first and the fifth cycle after the gap, the modes
 //! interleaved so that the VM's changes of speed fall on all of them, and beside each a probe
-//! of the core's speed (a dependent chain of adds): what separates the bench's frozen cycle
-//! from the pipeline brain's processing time.
+//! of the core's clock (a chain of dependent multiplies): what separates the bench's frozen
+//! cycle from the pipeline brain's processing time.
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use tct_experiment::closed_loop::{self, ClosedLoop};
@@ -74,9 +74,9 @@ const MODES: [(&str, Gap, bool); 5] = [
 /// Cycles timed after each gap: the first and the fifth are reported.
 const AFTER_GAP: usize = 5;
 
-/// The core's clock: a chain of 20 000 dependent shift-xor-multiplies in registers (a fixed number of
-/// clocks each), µs. The VMs this runs on change speed by 2x within minutes; the probe beside
-/// each mode shows whether the core itself ran slower there.
+/// The core's clock: a chain of 20 000 dependent shift-xor-multiplies in registers (a fixed
+/// number of clocks each), µs. The VMs this runs on change speed by 2x within minutes; the
+/// probe beside each mode shows whether the core itself ran slower there.
 fn core_probe() -> f64 {
     let t = Instant::now();
     let mut x = black_box(1u64);
