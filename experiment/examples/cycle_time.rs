@@ -8,6 +8,14 @@
 //!
 //! `cargo run --release -p tct-experiment --example cycle_time [ROUNDS]`
 //!
+//! With `--ab OTHER` (OTHER: another build of this harness, say the one of the commit before
+//! a change) the two builds take turns on the same core, 200 cycles each, for 60 rounds per
+//! case, in two processes that talk over a pipe: a change of the machine's speed that lasts
+//! longer than a turn falls on both alike, which separate runs minutes apart cannot promise on
+//! these VMs. It prints each build's median and the median of the per-round ratio (OTHER over
+//! this build), with its 10th and 90th percentiles. Pin it to one core: `taskset -c 1
+//! target/release/examples/cycle_time --ab /tmp/old/cycle_time`.
+//!
 //! With `--brain FILE` (a saved brain, as `tct bench latency --load-brain` drives) it times
 //! that brain frozen in the same closed loop instead: back to back, and then each cycle alone
 //! after 16 ms asleep (as on the wall clock) or spinning in place (the core kept busy), warmed by
@@ -22,6 +30,12 @@ use tct_experiment::config::Regime;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(k) = args.iter().position(|a| a == "--ab") {
+        return ab(args.get(k + 1).expect("--ab OTHER"));
+    }
+    if args.iter().any(|a| a == "--ab-child") {
+        return ab_child();
+    }
     if let Some(k) = args.iter().position(|a| a == "--brain") {
         let path = args.get(k + 1).expect("--brain FILE");
         return saved(std::path::Path::new(path));
@@ -35,6 +49,128 @@ fn main() {
     // Exactness: 60 s of seed-1 training from scratch, weights hash.
     let (brain, _) = closed_loop::warmed_up(Regime::Tuned, 1, true, 3750).expect("brain");
     println!("sha after 60 s: {}", &brain.weights_sha256()[..16]);
+}
+
+/// The cases `--ab` compares: (name, plastic).
+const AB_CASES: [(&str, bool); 2] = [("plastic", true), ("frozen", false)];
+/// Rounds per case and cycles per turn of `--ab`.
+const AB_ROUNDS: usize = 60;
+const AB_TURN: usize = 200;
+
+/// One warmed-up brain and world per [`AB_CASES`] entry.
+fn ab_brains() -> Vec<(tct_brain::Brain, ClosedLoop)> {
+    AB_CASES
+        .iter()
+        .map(|&(_, plastic)| closed_loop::warmed_up(Regime::Tuned, 1, plastic, 3750).expect("brain"))
+        .collect()
+}
+
+/// µs a cycle over one turn of [`AB_TURN`] cycles.
+fn ab_turn(brain: &mut tct_brain::Brain, world: &mut ClosedLoop) -> f64 {
+    let t = Instant::now();
+    for _ in 0..AB_TURN {
+        black_box(world.cycle(brain).spikes);
+    }
+    t.elapsed().as_secs_f64() * 1e6 / AB_TURN as f64
+}
+
+/// One build under `--ab`, a child process answering over a pipe.
+struct AbChild {
+    process: std::process::Child,
+    to: std::process::ChildStdin,
+    from: std::io::BufReader<std::process::ChildStdout>,
+}
+
+impl AbChild {
+    fn start(exe: &std::path::Path) -> AbChild {
+        let mut process = std::process::Command::new(exe)
+            .arg("--ab-child")
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {}: {e}", exe.display()));
+        let to = process.stdin.take().expect("piped");
+        let from = std::io::BufReader::new(process.stdout.take().expect("piped"));
+        AbChild { process, to, from }
+    }
+
+    fn ask(&mut self, msg: &str) -> String {
+        use std::io::{BufRead, Write};
+        writeln!(self.to, "{msg}").expect("writing to a build");
+        let mut line = String::new();
+        self.from.read_line(&mut line).expect("reading a build");
+        line.trim().to_string()
+    }
+}
+
+/// `--ab OTHER`: this build and OTHER, each in a child process of its own (so that neither is
+/// the one that coordinates), take turns.
+fn ab(other: &str) {
+    let this = std::env::current_exe().expect("this build's path");
+    let mut builds = [AbChild::start(&this), AbChild::start(std::path::Path::new(other))];
+    for b in &mut builds {
+        assert_eq!(b.ask("ready"), "ready", "a build did not start");
+    }
+    println!("this build against {other}, turns of {AB_TURN} cycles, {AB_ROUNDS} rounds a case; µs a cycle:");
+    for (c, &(name, _)) in AB_CASES.iter().enumerate() {
+        let (mut mine, mut theirs, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+        for r in 0..AB_ROUNDS {
+            // Who goes first alternates, so neither build always follows the other.
+            let mut turn = |k: usize| builds[k].ask(&format!("turn {c}")).parse::<f64>().expect("a time");
+            let (a, b) = if r % 2 == 0 {
+                let a = turn(0);
+                (a, turn(1))
+            } else {
+                let b = turn(1);
+                (turn(0), b)
+            };
+            mine.push(a);
+            theirs.push(b);
+            ratio.push(b / a);
+        }
+        let q = |v: &mut Vec<f64>, p: usize| {
+            v.sort_by(f64::total_cmp);
+            v[(v.len() - 1) * p / 100]
+        };
+        println!(
+            "{name}: this {:.1}, other {:.1}; other / this p50 {:.3} (p10 {:.3}, p90 {:.3})",
+            q(&mut mine, 50),
+            q(&mut theirs, 50),
+            q(&mut ratio, 50),
+            q(&mut ratio, 10),
+            q(&mut ratio, 90)
+        );
+    }
+    let [a, b] = builds.each_mut().map(|b| b.ask("sha"));
+    println!("sha after 60 s: this {a}, other {b}");
+    for mut b in builds {
+        drop(b.to);
+        b.process.wait().expect("a build");
+    }
+}
+
+/// The other side of `--ab`: answers `ready`, `turn CASE` (with its µs a cycle) and `sha`.
+fn ab_child() {
+    use std::io::{BufRead, Write};
+    let mut brains = ab_brains();
+    let mut out = std::io::stdout().lock();
+    for line in std::io::stdin().lock().lines() {
+        let line = line.expect("reading the pipe");
+        let answer = match line.split_whitespace().collect::<Vec<_>>()[..] {
+            ["ready"] => "ready".to_string(),
+            ["turn", c] => {
+                let (brain, world) = &mut brains[c.parse::<usize>().expect("a case")];
+                format!("{}", ab_turn(brain, world))
+            }
+            ["sha"] => {
+                let (brain, _) = closed_loop::warmed_up(Regime::Tuned, 1, true, 3750).expect("brain");
+                brain.weights_sha256()[..16].to_string()
+            }
+            _ => panic!("unknown request {line:?}"),
+        };
+        writeln!(out, "{answer}").expect("writing the pipe");
+        out.flush().expect("writing the pipe");
+    }
 }
 
 /// Min and median over `rounds` rounds of 500 cycles, µs a cycle.

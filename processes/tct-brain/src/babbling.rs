@@ -98,11 +98,11 @@ impl Babbling {
         for side in [Side::Right, Side::Left] {
             let base = self.cfg.mean + if side == self.biased { self.cfg.side_bias } else { 0.0 };
             let sd = self.cfg.sd;
-            for chunk in current[side.py().range()].chunks_mut(5) {
-                let mut bits = rng.next_u64();
-                for x in chunk {
-                    *x = base + sd * self.normal[(bits & mask) as usize];
-                    bits >>= TABLE_BITS;
+            // Five deviates a draw of the generator, each from its own 12 bits.
+            for chunk in current[side.py().range()].chunks_exact_mut(5) {
+                let bits = rng.next_u64();
+                for (k, x) in chunk.iter_mut().enumerate() {
+                    *x = base + sd * self.normal[(bits >> (k as u32 * TABLE_BITS) & mask) as usize];
                 }
             }
         }
@@ -115,6 +115,8 @@ impl Babbling {
 }
 
 const _: () = assert!(Group::PyR.range().end == Group::PyL.range().start);
+// Whole draws of five a side (the loop has no remainder to handle).
+const _: () = assert!(Group::PyR.count().is_multiple_of(5) && Group::PyL.count().is_multiple_of(5));
 
 /// Inverse of the standard normal CDF (Acklam's rational approximation, |rel. error| < 1.2e-9).
 #[allow(clippy::excessive_precision)] // Acklam's published coefficients, verbatim

@@ -388,7 +388,7 @@ impl Brain {
 
     /// Weights of all plastic synapses, mV.
     pub fn plastic_weights(&self) -> Vec<f32> {
-        self.syn.in_syn.iter().map(|&s| self.syn.weight[s as usize]).collect()
+        self.syn.incoming.iter().map(|s| self.syn.weight[s.synapse()]).collect()
     }
 
     /// The direction control: every TCR neuron's weights onto PY_R and PY_L are shuffled among

@@ -193,13 +193,43 @@ pub struct Synapses {
     /// Number of synapses whose source is excitatory.
     pub n_excitatory: usize,
     /// Incoming plastic synapses per postsynaptic neuron: `in_start[j]..in_start[j + 1]` indexes
-    /// `in_syn` (synapse index) and `in_pre` (its source).
+    /// `incoming`.
     pub in_start: Vec<u32>,
-    /// Synapse index of each incoming plastic synapse.
-    pub in_syn: Vec<u32>,
-    /// Source neuron of each incoming plastic synapse.
-    pub in_pre: Vec<u16>,
+    /// Each incoming plastic synapse, in source order per target: its index and its source in
+    /// one word ([`Incoming`]; one array instead of two, so that potentiation streams 4 bytes
+    /// a pairing instead of 6).
+    pub incoming: Vec<Incoming>,
 }
+
+/// An incoming plastic synapse: the synapse index in the low [`Incoming::SYNAPSE_BITS`] bits,
+/// its source neuron above them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Incoming(u32);
+
+impl Incoming {
+    /// Bits of the synapse index: room for every synapse of a network of `N_NEURONS` neurons
+    /// wired all to all (the source needs the other 11 bits).
+    pub const SYNAPSE_BITS: u32 = 21;
+
+    fn new(synapse: usize, pre: usize) -> Incoming {
+        Incoming(synapse as u32 | (pre as u32) << Incoming::SYNAPSE_BITS)
+    }
+
+    /// The synapse's index.
+    #[inline(always)]
+    pub fn synapse(self) -> usize {
+        (self.0 & ((1 << Incoming::SYNAPSE_BITS) - 1)) as usize
+    }
+
+    /// Its source neuron.
+    #[inline(always)]
+    pub fn pre(self) -> usize {
+        (self.0 >> Incoming::SYNAPSE_BITS) as usize
+    }
+}
+
+const _: () = assert!(N_NEURONS * (N_NEURONS - 1) < 1 << Incoming::SYNAPSE_BITS);
+const _: () = assert!(N_NEURONS <= 1 << (32 - Incoming::SYNAPSE_BITS));
 
 impl Synapses {
     /// Draws the wiring of `spec` with `rng`.
@@ -259,20 +289,18 @@ impl Synapses {
         }
         let in_start = count.clone();
         let total = in_start[N_NEURONS] as usize;
-        let mut in_syn = vec![0u32; total];
-        let mut in_pre = vec![0u16; total];
+        let mut incoming = vec![Incoming(0); total];
         let mut fill = count;
         for pre in 0..plastic_end.len() {
             for s in row_start[pre]..plastic_end[pre] {
                 let j = post[s as usize] as usize;
                 let at = fill[j] as usize;
-                in_syn[at] = s;
-                in_pre[at] = pre as u16;
+                incoming[at] = Incoming::new(s as usize, pre);
                 fill[j] += 1;
             }
         }
         let weight = Weights::new(weight, n_excitatory);
-        Synapses { row_start, plastic_end, post, weight, n_excitatory, in_start, in_syn, in_pre }
+        Synapses { row_start, plastic_end, post, weight, n_excitatory, in_start, incoming }
     }
 
     /// Total synapse count.
@@ -287,7 +315,7 @@ impl Synapses {
 
     /// Number of plastic synapses.
     pub fn plastic_count(&self) -> usize {
-        self.in_syn.len()
+        self.incoming.len()
     }
 
     /// Synapse indices of row `pre`.
@@ -391,7 +419,7 @@ mod tests {
         assert_eq!(syn.plastic_count(), syn.n_excitatory - py_tcr);
         for j in 0..N_NEURONS {
             for k in syn.in_start[j] as usize..syn.in_start[j + 1] as usize {
-                let (s, pre) = (syn.in_syn[k] as usize, syn.in_pre[k] as usize);
+                let (s, pre) = (syn.incoming[k].synapse(), syn.incoming[k].pre());
                 assert_eq!(syn.post[s] as usize, j);
                 assert!(syn.is_plastic(pre, s));
             }
@@ -399,6 +427,15 @@ mod tests {
         for pre in 830..N_NEURONS {
             assert!(syn.plastic_row(pre).is_empty());
             assert!(syn.row(pre).all(|s| syn.weight[s] < 0.0));
+        }
+    }
+
+    #[test]
+    fn an_incoming_synapse_keeps_its_index_and_source_at_their_largest() {
+        let all_to_all = N_NEURONS * (N_NEURONS - 1);
+        for (s, pre) in [(0, 0), (all_to_all - 1, N_NEURONS - 1), ((1 << Incoming::SYNAPSE_BITS) - 1, 0), (5, 1089)] {
+            let x = Incoming::new(s, pre);
+            assert_eq!((x.synapse(), x.pre()), (s, pre));
         }
     }
 

@@ -356,9 +356,9 @@ impl Plasticity {
             }
             // i as postsynaptic: pre-before-post pairings potentiate.
             let (lo, hi) = (syn.in_start[i] as usize, syn.in_start[i + 1] as usize);
-            for (&s, &pre) in syn.in_syn[lo..hi].iter().zip(&syn.in_pre[lo..hi]) {
-                let dc = a_plus * x_plus[pre as usize];
-                let s = 2 * s as usize;
+            for s in &syn.incoming[lo..hi] {
+                let dc = a_plus * x_plus[s.pre()];
+                let s = 2 * s.synapse();
                 wc[s + 1] += dc * kc;
                 wc[s] = (wc[s] + dc * ks).clamp(0.0, w_max);
             }
