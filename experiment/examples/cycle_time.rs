@@ -10,9 +10,9 @@
 //!
 //! With `--ab OTHER` (OTHER: another build of this harness, say the one of the commit before
 //! a change) the two builds take turns on the same core, 200 cycles each, for 60 rounds per
-//! case, in two processes that talk over a pipe: a change of the machine's speed that lasts
-//! longer than a turn falls on both alike, which separate runs minutes apart cannot promise on
-//! these VMs. It prints each build's median and the median of the per-round ratio (OTHER over
+//! case, each in a child process of its own that this one (which times nothing) drives over a
+//! pipe: a change of the machine's speed that lasts longer than a turn falls on both alike,
+//! which separate runs minutes apart cannot promise on these VMs. It prints each build's median and the median of the per-round ratio (OTHER over
 //! this build), with its 10th and 90th percentiles. Pin it to one core: `taskset -c 1
 //! target/release/examples/cycle_time --ab /tmp/old/cycle_time`.
 //!
