@@ -342,14 +342,15 @@ impl Plasticity {
         let a_minus = self.cfg.a_minus;
         let a_plus = self.cfg.a_plus;
         let (x_plus, y_minus) = (self.traces.plus(), self.traces.minus());
-        let wc = syn.weight.excitatory_pairs_mut();
+        // One `[w, c]` pair a synapse: one bounds check a pairing, not one a value.
+        let (wc, _) = syn.weight.excitatory_pairs_mut().as_chunks_mut::<2>();
         for &i in spikes {
             let i = i as usize;
             // i as presynaptic: post-before-pre pairings depress.
             // (Inhibitory neurons have no plastic row; their rows lie past the pairs.)
             let row = syn.row_start[i] as usize..syn.plastic_end[i] as usize;
-            let pairs = if row.is_empty() { &mut [][..] } else { &mut wc[2 * row.start..2 * row.end] };
-            for (&j, p) in syn.post[row.clone()].iter().zip(pairs.chunks_exact_mut(2)) {
+            let pairs = if row.is_empty() { &mut [][..] } else { &mut wc[row.clone()] };
+            for (&j, p) in syn.post[row].iter().zip(pairs) {
                 let dc = -a_minus * y_minus[j as usize];
                 p[1] += dc * kc;
                 p[0] = (p[0] + dc * ks).clamp(0.0, w_max);
@@ -358,9 +359,9 @@ impl Plasticity {
             let (lo, hi) = (syn.in_start[i] as usize, syn.in_start[i + 1] as usize);
             for s in &syn.incoming[lo..hi] {
                 let dc = a_plus * x_plus[s.pre()];
-                let s = 2 * s.synapse();
-                wc[s + 1] += dc * kc;
-                wc[s] = (wc[s] + dc * ks).clamp(0.0, w_max);
+                let p = &mut wc[s.synapse()];
+                p[1] += dc * kc;
+                p[0] = (p[0] + dc * ks).clamp(0.0, w_max);
             }
         }
         self.traces.advance(spikes);
