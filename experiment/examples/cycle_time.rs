@@ -46,9 +46,14 @@ fn main() {
         let (best, median) = back_to_back(&mut brain, &mut world, rounds);
         println!("{name}: min {best:.1} µs, median {median:.1} µs");
     }
-    // Exactness: 60 s of seed-1 training from scratch, weights hash.
+    println!("sha after 60 s: {}", sha_after_60s());
+}
+
+/// The first 16 hex digits of the weights' hash of a fresh seed-1 brain after 60 s of
+/// closed-loop training: an exact change keeps it.
+fn sha_after_60s() -> String {
     let (brain, _) = closed_loop::warmed_up(Regime::Tuned, 1, true, 3750).expect("brain");
-    println!("sha after 60 s: {}", &brain.weights_sha256()[..16]);
+    brain.weights_sha256()[..16].to_string()
 }
 
 /// The cases `--ab` compares: (name, plastic).
@@ -162,10 +167,7 @@ fn ab_child() {
                 let (brain, world) = &mut brains[c.parse::<usize>().expect("a case")];
                 format!("{}", ab_turn(brain, world))
             }
-            ["sha"] => {
-                let (brain, _) = closed_loop::warmed_up(Regime::Tuned, 1, true, 3750).expect("brain");
-                brain.weights_sha256()[..16].to_string()
-            }
+            ["sha"] => sha_after_60s(),
             _ => panic!("unknown request {line:?}"),
         };
         writeln!(out, "{answer}").expect("writing the pipe");

@@ -21,7 +21,7 @@
 //! can run (1090 neurons, consistent rows, finite weights within bounds).
 
 use crate::brain::{Brain, BrainConfig};
-use crate::connectivity::Synapses;
+use crate::connectivity::{MAX_SYNAPSES, Synapses};
 use crate::error::{BrainError, BrainFileProblem};
 use crate::neuron::IzhikevichParams;
 use sha2::{Digest, Sha256};
@@ -186,6 +186,9 @@ fn parse_body(body: &[u8]) -> Result<BrainFile, BrainFileProblem> {
     if n != N_NEURONS {
         return Err(BrainFileProblem::Incompatible(format!("{n} neurons, this build runs {N_NEURONS}")));
     }
+    if m > MAX_SYNAPSES {
+        return Err(BrainFileProblem::Incompatible(format!("{m} synapses, this build holds at most {MAX_SYNAPSES}")));
+    }
     let parse = |r: &mut Reader| -> Option<BrainFile> {
         let mut params = Vec::with_capacity(n);
         for _ in 0..n {
@@ -304,5 +307,15 @@ mod tests {
         let mut f = sample();
         f.synapses.post[10] = 5000;
         assert!(matches!(BrainFile::from_bytes(&f.to_bytes(), 3.0), Err(BrainFileProblem::Incompatible(_))));
+    }
+
+    #[test]
+    fn more_synapses_than_an_incoming_index_holds_are_refused_by_name() {
+        let mut body = 0u32.to_le_bytes().to_vec(); // no metadata
+        for x in [N_NEURONS, MAX_SYNAPSES + 1, 0] {
+            body.extend((x as u32).to_le_bytes());
+        }
+        let err = parse_body(&body).expect_err("too many synapses");
+        assert!(err.to_string().contains(&format!("{} synapses", MAX_SYNAPSES + 1)), "{err}");
     }
 }

@@ -228,7 +228,10 @@ impl Incoming {
     }
 }
 
-const _: () = assert!(N_NEURONS * (N_NEURONS - 1) < 1 << Incoming::SYNAPSE_BITS);
+/// The most synapses a network can have here: every synapse index fits [`Incoming`].
+pub const MAX_SYNAPSES: usize = 1 << Incoming::SYNAPSE_BITS;
+
+const _: () = assert!(N_NEURONS * (N_NEURONS - 1) <= MAX_SYNAPSES);
 const _: () = assert!(N_NEURONS <= 1 << (32 - Incoming::SYNAPSE_BITS));
 
 impl Synapses {
@@ -287,6 +290,9 @@ impl Synapses {
         for j in 0..N_NEURONS {
             count[j + 1] += count[j];
         }
+        // A description cannot exceed it (no neuron has more targets than all the others); a
+        // brain file that claims more is refused by its reader.
+        assert!(post.len() <= MAX_SYNAPSES, "{} synapses, at most {MAX_SYNAPSES}", post.len());
         let in_start = count.clone();
         let total = in_start[N_NEURONS] as usize;
         let mut incoming = vec![Incoming(0); total];
