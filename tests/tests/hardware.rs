@@ -123,6 +123,38 @@ fn the_robot_stops_when_the_pipeline_is_killed() {
 }
 
 #[test]
+fn a_slow_robot_has_little_left_to_play_when_the_gateway_freezes() {
+    // The robot answers each command 300 ms after reading it, a third of the link's rate. The
+    // gateway holds its commands back while the robot is behind, so when the gateway freezes
+    // (SIGSTOP: its socket stays open, as when its computer hangs or the network path breaks,
+    // so the robot sees no disconnection) the robot has only a few queued commands left to
+    // play. Without the hold, 4 s at 10 Hz into 3.3 Hz would queue some 27 of them: 8 s of
+    // motion after the gateway is gone. The robot's end of the queue is seen when the emulator
+    // drops the host as silent, 2 s after the last command it read.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("slow");
+    let emu = Emu::start("127.0.0.1:0", &["--latency-ms", "300"]);
+    let report = dir.path().join("r.json");
+    let launcher = hardware_run_with(&p, &emu.addr, "60", &report, &["--restart", "never"]);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_secs(4));
+    let gateway = process_pids("robot-gateway", &p);
+    assert_eq!(gateway.len(), 1);
+    signal(gateway[0], Signal::SIGSTOP);
+    let frozen = Instant::now();
+    emu.wait_for("host silent", Duration::from_secs(6));
+    eprintln!(
+        "the slow robot's queue ran out {:?} after the gateway froze (2 s of it the emulator's wait)",
+        frozen.elapsed()
+    );
+    signal(gateway[0], Signal::SIGKILL);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_ne!(code(out.status), 0, "{}", stderr(&out));
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+#[test]
 fn the_gateway_reconnects_after_the_emulator_restarts() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("recon");

@@ -4,9 +4,19 @@
 //! Every link period it sends the motor command the pipeline asked for (the mean velocity of the
 //! 16 ms commands since the last send, so the robot covers the distance the brain intended) and
 //! waits up to one period for the robot's report; a report later than that is a 100 ms link
-//! deadline miss. It reconnects with backoff when the connection drops. Safety: when no motor
-//! command has come from the pipeline for two link periods it sends Stop instead, and it sends
-//! Stop when it shuts down; the robot's own watchdog covers a stalled link.
+//! deadline miss. It reconnects with backoff when the connection drops. Safety:
+//! - when no motor command has come from the pipeline for more than one link period, or the
+//!   robot's last report is older than [`STALE_AFTER`] (the gateway would drive blind), it sends
+//!   Stop instead; it sends Stop when it shuts down;
+//! - a pipeline command with a non-finite velocity is dropped (counted), and every velocity is
+//!   held to the `[motor]` section's limits ([`Limits`]) before it reaches the robot;
+//! - a robot that falls behind (answers a command [`BEHIND_BY`] or more sequence numbers older
+//!   than the newest sent) gets no new command until it has answered the newest one, so at most
+//!   a few commands ever wait in its input: a stale queue cannot keep it moving after the
+//!   gateway is gone;
+//! - every write has a timeout of one link period, and a robot that sends nothing at all for
+//!   [`SILENT_PERIODS`] link periods (a half-open or dead connection) is dropped and reconnected;
+//!   the robot's own watchdog covers the time in between.
 
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -45,7 +55,47 @@ pub struct LinkCounters {
     /// [`STALE_AFTER`]): their state says "stale" and carries no reading.
     #[serde(default)]
     pub stale_cycles: u64,
+    /// Stop commands sent because the robot's last report was older than [`STALE_AFTER`].
+    #[serde(default)]
+    pub stale_stops: u64,
+    /// Link periods in which no command was sent because the robot had fallen behind.
+    #[serde(default)]
+    pub held: u64,
+    /// Connections dropped because the robot sent nothing for [`SILENT_PERIODS`] link periods
+    /// (also counted in `disconnects`).
+    #[serde(default)]
+    pub silent_drops: u64,
+    /// Pipeline commands dropped for a non-finite velocity.
+    #[serde(default)]
+    pub rejected_commands: u64,
 }
+
+/// The velocities a command may ask of the robot: the `[motor]` section's limits (cm/s).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Limits {
+    /// Largest velocity of the linear robot, cm/s.
+    pub max_speed_cm_s: f32,
+    /// Largest wheel speed of the differential-drive robot, cm/s.
+    pub max_wheel_cm_s: f32,
+}
+
+impl Limits {
+    /// Checks that both limits are finite and not negative.
+    pub fn validate(&self) -> Result<()> {
+        for (name, x) in [("max_speed_cm_s", self.max_speed_cm_s), ("max_wheel_cm_s", self.max_wheel_cm_s)] {
+            anyhow::ensure!(x.is_finite() && x >= 0.0, "[motor] {name} must be finite and >= 0, got {x}");
+        }
+        Ok(())
+    }
+}
+
+/// A robot that answers a command this many sequence numbers older than the newest one sent has
+/// fallen behind: the link sends nothing more until it has answered the newest.
+pub const BEHIND_BY: u32 = 2;
+
+/// Link periods without a single byte from the robot (while connected) after which the
+/// connection is taken for dead, dropped and made again.
+pub const SILENT_PERIODS: u32 = 5;
 
 /// A report older than this is not published as the robot's current reading: two link periods
 /// without an answer.
@@ -84,6 +134,8 @@ pub struct Shared {
     pub down_since: Option<Instant>,
     /// The decoder counts of the connections before the current one.
     pub decode_before: DecodeStats,
+    /// The velocity limits of the commands sent.
+    pub limits: Option<Limits>,
 }
 
 /// A running link.
@@ -101,14 +153,15 @@ fn lock(s: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 
 impl Link {
     /// Starts the link to `robot` (`HOST:PORT`); `wheels` sends each wheel's speed
-    /// (differential drive) instead of one velocity.
-    pub fn start(robot: &str, wheels: bool) -> Result<Link> {
+    /// (differential drive) instead of one velocity; no command exceeds `limits`.
+    pub fn start(robot: &str, wheels: bool, limits: Limits) -> Result<Link> {
+        limits.validate()?;
         let addr: SocketAddr = robot
             .to_socket_addrs()
             .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
             .next()
             .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
-        let shared = Arc::new(Mutex::new(Shared { wheels, ..Shared::default() }));
+        let shared = Arc::new(Mutex::new(Shared { wheels, limits: Some(limits), ..Shared::default() }));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
@@ -119,12 +172,7 @@ impl Link {
 
     /// Notes one of the pipeline's 16 ms commands.
     pub fn command(&self, cmd: tct_interfaces::MotorCommand) {
-        let mut s = lock(&self.shared);
-        s.velocity_sum += f64::from(cmd.velocity_cm_s);
-        s.wheel_sum.0 += f64::from(cmd.left_cm_s);
-        s.wheel_sum.1 += f64::from(cmd.right_cm_s);
-        s.velocity_count += 1;
-        s.last_motor = Some(Instant::now());
+        note_command(&mut lock(&self.shared), cmd, Instant::now());
     }
 
     /// Waits until the link is connected; fails after `limit` with the last connection error,
@@ -215,14 +263,48 @@ pub fn at_target(r: &Report) -> bool {
     r.status & status::AT_TARGET != 0
 }
 
+/// Adds one of the pipeline's commands to the mean the next send asks for: one with a
+/// non-finite velocity is dropped and counted (it does not count as a command either, so the
+/// pipeline is quiet if nothing else comes), the others are held to the limits.
+pub(crate) fn note_command(s: &mut Shared, cmd: tct_interfaces::MotorCommand, now: Instant) {
+    let (v, l, r) = (cmd.velocity_cm_s, cmd.left_cm_s, cmd.right_cm_s);
+    if !(v.is_finite() && l.is_finite() && r.is_finite()) {
+        s.counters.rejected_commands += 1;
+        return;
+    }
+    let (vmax, wmax) = s.limits.map_or((f32::INFINITY, f32::INFINITY), |m| (m.max_speed_cm_s, m.max_wheel_cm_s));
+    s.velocity_sum += f64::from(v.clamp(-vmax, vmax));
+    s.wheel_sum.0 += f64::from(l.clamp(-wmax, wmax));
+    s.wheel_sum.1 += f64::from(r.clamp(-wmax, wmax));
+    s.velocity_count += 1;
+    s.last_motor = Some(now);
+}
+
+/// Forgets the commands of before a (re)connection: the first command on a new connection is the
+/// pipeline's of now, not the mean of an outage.
+fn forget_commands(s: &mut Shared) {
+    s.velocity_sum = 0.0;
+    s.wheel_sum = (0.0, 0.0);
+    s.velocity_count = 0;
+    s.last_velocity = 0.0;
+    s.last_wheels = (0.0, 0.0);
+}
+
 pub(crate) fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     let period = Duration::from_millis(LINK_PERIOD_MS);
     // More than one link period without a command (six 16 ms cycles): the next send, at most
     // one more period away, is a Stop, so the robot hears it within two link periods.
-    let quiet = s.last_motor.is_none_or(|t| now - t > period);
+    let quiet = s.last_motor.is_none_or(|t| now.saturating_duration_since(t) > period);
     if quiet && !s.stopped && s.last_motor.is_some() {
         s.counters.safety_stops += 1;
     }
+    // No report for two link periods: the pipeline's command was made without the robot's
+    // reading (the gateway publishes such cycles as stale), so the robot is not driven blind.
+    let blind = !quiet && s.latest.is_none_or(|(_, at)| now.saturating_duration_since(at) > STALE_AFTER);
+    if blind && !s.stopped && s.latest.is_some() {
+        s.counters.stale_stops += 1;
+    }
+    let quiet = quiet || blind;
     s.stopped = quiet;
     let (v, wl, wr) = if quiet {
         (0.0, 0.0, 0.0)
@@ -275,20 +357,30 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
         };
         backoff = Duration::from_millis(100);
         let _ = stream.set_nodelay(true);
+        // A robot that stops reading cannot block the link (and its Stop on shutdown) for longer
+        // than a link period: the write fails and the connection is made again.
+        let _ = stream.set_write_timeout(Some(period));
         {
             let mut s = lock(shared);
             s.counters.connects += 1;
             s.connected = true;
             s.end_outage();
+            forget_commands(&mut s);
         }
         let mut decoder = Decoder::default();
         let mut next = Instant::now();
         let mut buf = [0u8; 512];
+        // When the robot last sent anything (a byte, garbled or not), and whether it has fallen
+        // behind the commands sent.
+        let mut heard = Instant::now();
+        let mut behind = false;
+        let stop_frame = |seq: u32| {
+            Frame::Command(Command { seq, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 }).encode()
+        };
         let ok = loop {
             if stop.load(Ordering::Relaxed) {
                 seq = seq.wrapping_add(1);
-                let bye = Command { seq, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 };
-                let _ = stream.write_all(&Frame::Command(bye).encode());
+                let _ = stream.write_all(&stop_frame(seq));
                 break true;
             }
             let now = Instant::now();
@@ -299,14 +391,28 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             if next < Instant::now() {
                 next = Instant::now() + period;
             }
-            seq = seq.wrapping_add(1);
-            let cmd = next_command(&mut lock(shared), seq, Instant::now());
-            let t0 = Instant::now();
-            if stream.write_all(&Frame::Command(cmd).encode()).is_err() {
+            if heard.elapsed() > period * SILENT_PERIODS {
+                // Nothing from the robot for five periods: a dead or half-open connection.
+                // Tell it to stop if it still reads, then drop it and connect again.
+                seq = seq.wrapping_add(1);
+                let _ = stream.write_all(&stop_frame(seq));
+                lock(shared).counters.silent_drops += 1;
                 break false;
             }
-            lock(shared).counters.sent += 1;
-            // Wait up to one link period for the answer.
+            let t0 = Instant::now();
+            let sent = if behind {
+                lock(shared).counters.held += 1;
+                false
+            } else {
+                seq = seq.wrapping_add(1);
+                let cmd = next_command(&mut lock(shared), seq, Instant::now());
+                if stream.write_all(&Frame::Command(cmd).encode()).is_err() {
+                    break false;
+                }
+                lock(shared).counters.sent += 1;
+                true
+            };
+            // Wait up to one link period for the answer (held: read what comes meanwhile).
             let deadline = t0 + period;
             let mut answered = false;
             let mut broken = false;
@@ -318,7 +424,10 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
                         broken = true;
                         break;
                     }
-                    Ok(n) => decoder.push(&buf[..n]),
+                    Ok(n) => {
+                        heard = Instant::now();
+                        decoder.push(&buf[..n]);
+                    }
                     Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
                     Err(_) => {
                         broken = true;
@@ -329,10 +438,17 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
                     if let Frame::Report(r) = f {
                         let mut s = lock(shared);
                         s.latest = Some((r, Instant::now()));
-                        if r.seq == seq {
-                            answered = true;
-                            s.counters.answered += 1;
-                            s.metrics.record(Metric::LinkRoundTrip, t0.elapsed().as_nanos() as u64);
+                        // How many commands the robot has still to answer after this one.
+                        let lag = seq.wrapping_sub(r.seq);
+                        if lag == 0 {
+                            behind = false;
+                            if sent {
+                                answered = true;
+                                s.counters.answered += 1;
+                                s.metrics.record(Metric::LinkRoundTrip, t0.elapsed().as_nanos() as u64);
+                            }
+                        } else if (BEHIND_BY..u32::MAX / 2).contains(&lag) {
+                            behind = true;
                         }
                     }
                 }
@@ -340,7 +456,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             {
                 let mut s = lock(shared);
                 s.counters.decode = s.decode_before.plus(&decoder.stats);
-                if !answered {
+                if sent && !answered {
                     s.counters.deadline_misses += 1;
                 }
             }
@@ -371,10 +487,15 @@ mod tests {
         s.last_motor = Some(at);
     }
 
+    fn report(seq: u32) -> Report {
+        Report { seq, right_mm: 800, left_mm: 800, status: 0, robot_ms: 0 }
+    }
+
     #[test]
     fn the_link_sends_the_mean_command_and_stops_when_the_pipeline_is_quiet() {
         let t0 = Instant::now();
-        let mut s = Shared::default();
+        // A robot that answered just now.
+        let mut s = Shared { latest: Some((report(0), t0)), ..Shared::default() };
         // Nothing from the pipeline yet: Stop, not counted as a safety stop.
         assert_eq!(next_command(&mut s, 1, t0).mode, Mode::Stop);
         assert_eq!(s.counters.safety_stops, 0);
@@ -391,11 +512,158 @@ mod tests {
         assert_eq!(next_command(&mut s, 5, late).mode, Mode::Stop);
         assert_eq!(s.counters.safety_stops, 1);
         // Differential drive: each wheel's mean.
-        let mut w = Shared { wheels: true, ..Shared::default() };
+        let mut w = Shared { wheels: true, latest: Some((report(0), t0)), ..Shared::default() };
         push(&mut w, 0.0, 4.0, 8.0, t0);
         push(&mut w, 0.0, 6.0, 12.0, t0);
         let c = next_command(&mut w, 1, t0);
         assert_eq!((c.mode, c.left_mm_s, c.right_mm_s), (Mode::Wheels, 50, 100));
+    }
+
+    fn cmd(v: f32, l: f32, r: f32) -> tct_interfaces::MotorCommand {
+        tct_interfaces::MotorCommand { velocity_cm_s: v, left_cm_s: l, right_cm_s: r }
+    }
+
+    #[test]
+    fn non_finite_commands_are_dropped_and_the_rest_held_to_the_limits() {
+        let t0 = Instant::now();
+        let limits = Limits { max_speed_cm_s: 20.0, max_wheel_cm_s: 40.0 };
+        let mut s = Shared { latest: Some((report(0), t0)), limits: Some(limits), ..Shared::default() };
+        note_command(&mut s, cmd(f32::INFINITY, 0.0, 0.0), t0);
+        note_command(&mut s, cmd(f32::NAN, 0.0, 0.0), t0);
+        note_command(&mut s, cmd(0.0, f32::NEG_INFINITY, 0.0), t0);
+        assert_eq!(s.counters.rejected_commands, 3);
+        // Nothing valid came: the pipeline is quiet, the robot is stopped.
+        assert_eq!(next_command(&mut s, 1, t0).mode, Mode::Stop);
+        // Far beyond the limits: held to them (20 cm/s = 200 mm/s).
+        note_command(&mut s, cmd(1.0e6, 0.0, 0.0), t0);
+        let c = next_command(&mut s, 2, t0);
+        assert_eq!((c.mode, c.velocity_mm_s), (Mode::Linear, 200));
+        note_command(&mut s, cmd(-1.0e6, 0.0, 0.0), t0);
+        assert_eq!(next_command(&mut s, 3, t0).velocity_mm_s, -200);
+        let mut w = Shared { wheels: true, latest: Some((report(0), t0)), limits: Some(limits), ..Shared::default() };
+        note_command(&mut w, cmd(0.0, 1.0e9, -1.0e9), t0);
+        let c = next_command(&mut w, 1, t0);
+        assert_eq!((c.mode, c.left_mm_s, c.right_mm_s), (Mode::Wheels, 400, -400));
+        assert!(Limits { max_speed_cm_s: f32::NAN, max_wheel_cm_s: 1.0 }.validate().is_err());
+        assert!(Limits { max_speed_cm_s: 1.0, max_wheel_cm_s: -1.0 }.validate().is_err());
+    }
+
+    #[test]
+    fn the_robot_is_not_driven_while_its_reports_are_stale() {
+        let t0 = Instant::now();
+        let mut s = Shared { latest: Some((report(0), t0)), ..Shared::default() };
+        note_command(&mut s, cmd(10.0, 0.0, 0.0), t0);
+        assert_eq!(next_command(&mut s, 1, t0).mode, Mode::Linear);
+        // The pipeline goes on, but the robot's last report is older than two link periods.
+        let later = t0 + STALE_AFTER + Duration::from_millis(10);
+        note_command(&mut s, cmd(10.0, 0.0, 0.0), later);
+        assert_eq!(next_command(&mut s, 2, later).mode, Mode::Stop);
+        note_command(&mut s, cmd(10.0, 0.0, 0.0), later);
+        assert_eq!(next_command(&mut s, 3, later).mode, Mode::Stop);
+        assert_eq!((s.counters.stale_stops, s.counters.safety_stops), (1, 0));
+        // A report again: driven again.
+        s.latest = Some((report(3), later));
+        note_command(&mut s, cmd(10.0, 0.0, 0.0), later);
+        assert_eq!(next_command(&mut s, 4, later).mode, Mode::Linear);
+        // Never answered at all (a new connection): Stop, not counted as a stale stop.
+        let mut fresh = Shared::default();
+        note_command(&mut fresh, cmd(10.0, 0.0, 0.0), t0);
+        assert_eq!(next_command(&mut fresh, 1, t0).mode, Mode::Stop);
+        assert_eq!(fresh.counters.stale_stops, 0);
+    }
+
+    fn limits() -> Limits {
+        Limits { max_speed_cm_s: 20.0, max_wheel_cm_s: 40.0 }
+    }
+
+    fn wait_until(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
+        let start = Instant::now();
+        while !f() {
+            assert!(start.elapsed() < limit, "{what} within {limit:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    #[test]
+    fn a_robot_that_never_answers_is_dropped_and_reconnected() {
+        // A real socket whose peer accepts and then neither reads nor writes (a hung robot, or a
+        // half-open connection): the link gives it up after SILENT_PERIODS and connects again.
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let addr = listener.local_addr().expect("addr").to_string();
+        let held = std::thread::spawn(move || {
+            let mut kept = Vec::new();
+            for c in listener.incoming().take(2) {
+                kept.push(c.expect("accept"));
+            }
+            // Keep the connections open (unread) until the link is shut down.
+            std::thread::sleep(Duration::from_millis(500));
+            kept.len()
+        });
+        let mut link = Link::start(&addr, false, limits()).expect("link");
+        let limit = Duration::from_secs(20);
+        wait_until("a silent robot dropped and a second connection made", limit, || {
+            let s = lock(&link.shared);
+            s.counters.silent_drops >= 1 && s.counters.connects >= 2
+        });
+        let t = Instant::now();
+        let c = link.shutdown();
+        assert!(t.elapsed() < Duration::from_secs(5), "shutdown took {:?}", t.elapsed());
+        assert_eq!(c.answered, 0);
+        assert!(c.disconnects >= 1, "{c:?}");
+        assert_eq!(held.join().expect("peer"), 2);
+    }
+
+    #[test]
+    fn a_robot_that_falls_behind_gets_no_more_than_a_few_commands_queued() {
+        // A real socket whose peer answers each command 300 ms after reading it, one at a time
+        // (a robot three times slower than the link): the commands waiting in its input stay
+        // few, so none of them can keep it moving long after the gateway is gone.
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let addr = listener.local_addr().expect("addr").to_string();
+        let peer = std::thread::spawn(move || {
+            let (mut stream, _) = listener.accept().expect("accept");
+            stream.set_read_timeout(Some(Duration::from_millis(20))).expect("timeout");
+            let mut decoder = Decoder::default();
+            let mut queue = std::collections::VecDeque::new();
+            let (mut buf, mut most, mut answered) = ([0u8; 512], 0usize, 0u32);
+            let mut busy_until: Option<Instant> = None;
+            let end = Instant::now() + Duration::from_secs(4);
+            while Instant::now() < end {
+                match stream.read(&mut buf) {
+                    Ok(0) => break,
+                    Ok(n) => decoder.push(&buf[..n]),
+                    Err(_) => {}
+                }
+                while let Some(f) = decoder.next_frame() {
+                    if let Frame::Command(c) = f {
+                        queue.push_back(c.seq);
+                    }
+                }
+                most = most.max(queue.len());
+                let now = Instant::now();
+                if busy_until.is_none() && !queue.is_empty() {
+                    busy_until = Some(now + Duration::from_millis(300));
+                }
+                if busy_until.is_some_and(|t| now >= t) {
+                    let seq = queue.pop_front().expect("a command in work");
+                    stream.write_all(&Frame::Report(report(seq)).encode()).expect("write");
+                    answered += 1;
+                    busy_until = (!queue.is_empty()).then(|| now + Duration::from_millis(300));
+                }
+            }
+            // The connection stays open until the link has shut down.
+            (most, answered, stream)
+        });
+        let mut link = Link::start(&addr, false, limits()).expect("link");
+        let (most, answered, stream) = peer.join().expect("peer");
+        let c = link.shutdown();
+        drop(stream);
+        // Waiting, plus the one in work: without the hold, 4 s of 10 Hz into a 3.3 Hz robot
+        // would have left some 25 commands queued.
+        assert!(most <= usize::try_from(BEHIND_BY).expect("small") + 2, "{most} commands queued: {c:?}");
+        assert!(answered >= 8, "{answered} answered: {c:?}");
+        assert!(c.held > 0, "{c:?}");
+        assert_eq!(c.disconnects, 0, "{c:?}");
     }
 
     #[test]

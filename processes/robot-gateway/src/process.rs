@@ -7,7 +7,7 @@
 //! around them.
 
 use crate::cycle_clock::CycleClock;
-use crate::hardware::Link;
+use crate::hardware::{Limits, Link};
 use crate::hardware_robot::{HardwareRobot, HardwareRun};
 use crate::replay_robot::{ReplayInput, ReplayRobot};
 use crate::robot::Robot;
@@ -145,8 +145,10 @@ pub fn run(args: &Args) -> Result<()> {
         Backend::Hardware => {
             let (robot, run) = hardware_run(args)?;
             let world_kind: WorldKind = config_section(&args.common.config, "world_kind")?;
+            // The robot is never asked for more than motor-command's limits.
+            let limits: Limits = config_section(&args.common.config, "motor")?;
             drive(args, || {
-                let link = Link::start(robot, world_kind == WorldKind::DiffDrive)?;
+                let link = Link::start(robot, world_kind == WorldKind::DiffDrive, limits)?;
                 // A run that cannot reach the robot ends here, before the graph starts its clock.
                 link.wait_connected(robot, Duration::from_secs_f64(args.robot_connect_timeout_s))?;
                 Ok(HardwareRobot::new(link, run, args.common.clock.name()))

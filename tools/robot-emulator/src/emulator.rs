@@ -29,6 +29,11 @@ pub const WHEEL_BASE_CM: f32 = 15.0;
 pub const MOTOR_RPM: f32 = 560.0;
 /// Wheel diameter, cm (not in Table IV; an assumption of ours, a common 65 mm wheel).
 pub const WHEEL_DIAMETER_CM: f32 = 6.5;
+
+/// A host that sends nothing for this long is taken for gone and its connection closed (the
+/// gateway sends a command every 100 ms, and at most a few periods none while the robot catches
+/// up).
+pub const HOST_SILENT: Duration = Duration::from_secs(2);
 /// Top wheel speed, cm/s (560 RPM on a 6.5 cm wheel).
 pub fn top_speed_cm_s() -> f32 {
     MOTOR_RPM / 60.0 * std::f32::consts::PI * WHEEL_DIAMETER_CM
@@ -331,13 +336,24 @@ impl Emulator {
         let mut decoder = Decoder::default();
         let mut buf = [0u8; 512];
         let top = top_speed_cm_s();
+        let mut heard = Instant::now();
         while !self.stop.load(Ordering::Relaxed) {
             let n = match stream.read(&mut buf) {
                 Ok(0) => return Ok(()),
                 Ok(n) => n,
-                Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => continue,
+                Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                    // A host that sends nothing is gone (a half-open connection would otherwise
+                    // keep the next host from being served): close it.
+                    if heard.elapsed() > HOST_SILENT {
+                        lock(&self.state)
+                            .event(format!("host silent for {} s: connection closed", HOST_SILENT.as_secs()));
+                        return Ok(());
+                    }
+                    continue;
+                }
                 Err(e) => return Err(e.into()),
             };
+            heard = Instant::now();
             decoder.push(&buf[..n]);
             while let Some(frame) = decoder.next_frame() {
                 let Frame::Command(c) = frame else { continue };
@@ -431,5 +447,45 @@ impl Emulator {
             st |= status::AT_TARGET;
         }
         Report { seq: c.seq, right_mm, left_mm, status: st, robot_ms: (now - s.start).as_millis() as u32 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saw(emu: &Emulator, what: &str) -> bool {
+        lock(&emu.state).events.iter().any(|e| e.what.contains(what))
+    }
+
+    #[test]
+    fn a_silent_host_is_dropped_and_the_next_one_served() {
+        let emu = Emulator::start("127.0.0.1:0", DEFAULT, 30.0).expect("emulator");
+        // A host that connects and then says nothing (or whose connection is half-open).
+        let silent = TcpStream::connect(emu.addr).expect("connect");
+        let start = Instant::now();
+        while !saw(&emu, "host silent") {
+            assert!(start.elapsed() < Duration::from_secs(20), "the silent host was never dropped");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(start.elapsed() >= HOST_SILENT, "dropped after {:?}", start.elapsed());
+        // The next host is served: its command is answered.
+        let mut host = TcpStream::connect(emu.addr).expect("connect");
+        host.set_read_timeout(Some(Duration::from_secs(10))).expect("timeout");
+        let c = Command { seq: 7, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 };
+        host.write_all(&Frame::Command(c).encode()).expect("write");
+        let mut decoder = Decoder::default();
+        let mut buf = [0u8; 512];
+        let report = loop {
+            let n = host.read(&mut buf).expect("an answer");
+            assert!(n > 0, "closed");
+            decoder.push(&buf[..n]);
+            if let Some(Frame::Report(r)) = decoder.next_frame() {
+                break r;
+            }
+        };
+        assert_eq!(report.seq, 7);
+        drop(silent);
+        emu.shutdown();
     }
 }

@@ -86,6 +86,8 @@ fn the_cycle_commands_go_to_the_link_and_a_missing_command_stops_the_motors() {
     }
     let link = &clock.robot().link().shared;
     let now = Instant::now();
+    // The robot answered just now (without a fresh report the link would send Stop).
+    link.lock().expect("lock").latest = Some((report(800, false), now));
     let sent = next_command(&mut link.lock().expect("lock"), 1, now);
     assert_eq!((sent.mode, sent.velocity_mm_s), (Mode::Linear, 100), "the mean of the cycles' commands");
     // The pipeline goes quiet for longer than a link period: the link sends Stop.
