@@ -227,6 +227,45 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     assert_nothing_left(&p);
 }
 
+/// Every checkpoint of a killed run damaged: `--resume` names each, starts the run over, and
+/// sets them aside, so that pruning does not delete the new checkpoints (lower cycles) as older
+/// than them while they are written; the run ends with the undisturbed result.
+#[test]
+fn a_resume_whose_every_checkpoint_is_damaged_starts_over_and_finishes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let want = reference("rec_ref5", dir.path());
+    let p = prefix("rec_allbad");
+    let (run_dir, report) = (dir.path().join("run"), dir.path().join("r.json"));
+    let mut launcher = spawn_run(&p, &run_dir, &report, &[]);
+    let first = wait_for_progress(&p, &run_dir, &[], None, &mut launcher);
+    wait_for_progress(&p, &run_dir, &[], Some(first), &mut launcher);
+    signal(launcher.id() as i32, Signal::SIGKILL);
+    let _ = launcher.wait();
+    let start = Instant::now();
+    while !pids_with(&["--prefix", &p]).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(20), "orphans of the killed launcher are still running");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let ck = run_dir.join("checkpoints");
+    let mut damaged = 0;
+    for cycle in checkpoint::cycles(&ck) {
+        for kind in ProcessKind::PIPELINE {
+            let f = checkpoint::file(&ck, cycle, kind);
+            if f.is_file() {
+                let bytes = std::fs::read(&f).expect("a checkpoint file");
+                std::fs::write(&f, &bytes[..10]).expect("truncating it");
+                damaged += 1;
+            }
+        }
+    }
+    assert!(damaged >= 2 * ProcessKind::PIPELINE.len(), "{damaged} files damaged");
+    let (got, err) = finished(spawn_tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]), &report);
+    assert!(err.contains("truncated") && err.contains("the run starts from its beginning"), "{err}");
+    assert!(err.contains("set aside"), "{err}");
+    assert_same_result(&got, &want);
+    assert_nothing_left(&p);
+}
+
 /// The brain killed with SIGKILL halfway through writing a checkpoint (held there by
 /// [`checkpoint::WRITE_PAUSE_ENV`]): the half-written file never counts, the graph restarts from
 /// the complete checkpoint before it, and the run ends with the undisturbed result.

@@ -24,11 +24,11 @@ use super::process_settings::CheckpointSettings;
 use super::supervise::RunFiles;
 use super::supervisor::{Running, describe};
 use crate::output::{Extent, Progress};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use nix::sys::signal::Signal;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 use tct_interfaces::CYCLE_S;
@@ -207,6 +207,7 @@ impl Recoverer {
                 }
                 None => eprintln!("no complete checkpoint in {}: the run starts from its beginning", dir.display()),
             }
+            set_aside(&dir, latest)?;
             restore = latest;
         } else if checkpointing {
             // Another run's checkpoints in a reused --run-dir are not this run's.
@@ -284,6 +285,13 @@ impl Recoverer {
                 let (latest, refused) = checkpoint::latest_complete(&ck.dir, kinds, &ck.key);
                 for why in &refused {
                     eprintln!("warning: {why}; an earlier checkpoint is used");
+                }
+                // The whole graph restarts from `latest`: what lies beyond it is never resumed.
+                // (On the wall clock the others run on, writing newer checkpoints of their own.)
+                if self.mode == Mode::Whole
+                    && let Err(e) = set_aside(&ck.dir, latest)
+                {
+                    eprintln!("warning: {e:#}");
                 }
                 ck.restore = latest;
                 latest
@@ -430,6 +438,21 @@ impl Recoverer {
         }
         self.report
     }
+}
+
+/// Sets the checkpoints newer than `from` aside (refused or incomplete ones, which pruning would
+/// otherwise keep over the restarted run's new ones), saying so.
+fn set_aside(dir: &Path, from: Option<u64>) -> Result<()> {
+    let moved = checkpoint::set_aside_newer(dir, from)
+        .with_context(|| format!("setting the unused checkpoints in {} aside", dir.display()))?;
+    if !moved.is_empty() {
+        eprintln!(
+            "{} checkpoint(s) newer than the one used set aside in {}",
+            moved.len(),
+            dir.join(checkpoint::SET_ASIDE_DIR).display()
+        );
+    }
+    Ok(())
 }
 
 /// The wait before a restart of a process that ran `ran` since its last start, after `base`:

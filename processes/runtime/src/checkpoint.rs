@@ -360,6 +360,35 @@ pub fn latest_complete(dir: &Path, kinds: &[ProcessKind], key: &str) -> (Option<
     (None, refused)
 }
 
+/// Where [`set_aside_newer`] puts the checkpoints a restart passed over, under the checkpoint
+/// directory ([`cycles`] does not see them there).
+pub const SET_ASIDE_DIR: &str = "set-aside";
+
+/// Moves every checkpoint newer than `from` (every one with `None`) into [`SET_ASIDE_DIR`], and
+/// returns the cycles it moved. Call it when a whole graph restarts from `from`: the newer ones
+/// were refused (damaged) or never completed, and the restarted run writes checkpoints with
+/// lower cycle numbers, which [`prune`] would otherwise delete, while they are written, as
+/// older than them.
+pub fn set_aside_newer(dir: &Path, from: Option<u64>) -> std::io::Result<Vec<u64>> {
+    let newer: Vec<u64> = cycles(dir).into_iter().filter(|&c| from.is_none_or(|f| c > f)).collect();
+    if newer.is_empty() {
+        return Ok(newer);
+    }
+    let aside = dir.join(SET_ASIDE_DIR);
+    std::fs::create_dir_all(&aside)?;
+    for &c in &newer {
+        let from = cycle_dir(dir, c);
+        let Some(name) = from.file_name() else { continue };
+        let to = aside.join(name);
+        // One set aside before under the same cycle (an earlier restart): the newer copy wins.
+        if to.exists() {
+            std::fs::remove_dir_all(&to)?;
+        }
+        std::fs::rename(&from, &to)?;
+    }
+    Ok(newer)
+}
+
 /// Removes every checkpoint older than the `keep` newest complete ones (of `kinds`); returns how
 /// many it removed. Newer incomplete ones are being written and stay.
 pub fn prune(dir: &Path, kinds: &[ProcessKind], keep: usize) -> usize {
@@ -470,6 +499,42 @@ mod tests {
         // Pruning keeps the two newest complete ones (301, damaged, still counts as present) and 401.
         assert_eq!(prune(&dir, &kinds, 2), 1);
         assert_eq!(cycles(&dir), vec![401, 301, 201]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_restart_sets_the_passed_over_checkpoints_aside_so_pruning_keeps_the_new_ones() {
+        let dir = std::env::temp_dir().join(format!("tct-ckpt-aside-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let kinds = [ProcessKind::Dopamine, ProcessKind::MotorCommand];
+        let write = |cycle: u64| {
+            for k in kinds {
+                write_file(&file(&dir, cycle, k), k, cycle, "run", &[cycle as u8; 10]).expect("test setup");
+            }
+        };
+        // Two damaged checkpoints (present, refused) above the one the run restarts from.
+        for cycle in [101, 901, 1001] {
+            write(cycle);
+        }
+        for cycle in [901, 1001] {
+            std::fs::write(file(&dir, cycle, K), b"garbage").expect("test setup");
+        }
+        let (latest, refused) = latest_complete(&dir, &kinds, "run");
+        assert_eq!((latest, refused.len()), (Some(101), 2));
+        // Without setting them aside, the restarted run's first new checkpoints would be pruned.
+        assert_eq!(set_aside_newer(&dir, latest).expect("set aside"), vec![1001, 901]);
+        assert_eq!(cycles(&dir), vec![101]);
+        assert!(cycle_dir(&dir.join(SET_ASIDE_DIR), 1001).is_dir());
+        write(201);
+        write(301);
+        assert_eq!(prune(&dir, &kinds, 2), 1);
+        assert_eq!(cycles(&dir), vec![301, 201]);
+        // Starting over (nothing usable): every checkpoint goes aside, and again under the same
+        // name replaces the copy set aside before.
+        write(901);
+        assert_eq!(set_aside_newer(&dir, None).expect("set aside"), vec![901, 301, 201]);
+        assert!(cycles(&dir).is_empty());
+        assert_eq!(cycles(&dir.join(SET_ASIDE_DIR)), vec![1001, 901, 301, 201]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
