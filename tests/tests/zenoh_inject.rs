@@ -188,10 +188,12 @@ impl Tls {
         Tls { dir, certs, bridge_cfg: zenoh_dir.join("bridge.json5"), monitor_cfg: zenoh_dir.join("monitor.json5") }
     }
 
-    /// The options both halves of the graph get.
+    /// The options both halves of the graph get: the shared bridge certificate on both hosts
+    /// (the bridge-certificate intruder's commands get in only then), which a graph across hosts
+    /// takes only when told.
     fn launch_args(&self) -> Vec<String> {
         let (b, c) = (self.bridge_cfg.display().to_string(), self.certs.display().to_string());
-        vec!["--zenoh-config".into(), b, "--tls-dir".into(), c]
+        vec!["--zenoh-config".into(), b, "--tls-dir".into(), c, "--shared-bridge-certificate".into()]
     }
 
     /// [`two_hosts`] over mutual TLS with the access-control policy: `run` on both halves.
@@ -207,6 +209,57 @@ impl Tls {
         zenoh_bridge::security::apply_tls(&mut cfg, &self.certs, role).expect("tls");
         cfg
     }
+}
+
+/// Each host with only what the README gives it, ca.pem and its own `bridge-HOST` pair (made by
+/// `tct tls-certs --host robot --host pc`, each half in a directory of its own), runs its half of
+/// the shipped two-host graph over mutual TLS with the policy, and every motor command the PC
+/// sent reached the robot. A host given only the shared pair is refused before anything starts,
+/// naming the certificate it expected.
+#[test]
+fn each_host_runs_with_only_the_ca_and_its_own_certificate() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let made = dir.path().join("made");
+    let out = tct_tests::tct(&["tls-certs", "--out", made.to_str().expect("utf8"), "--host", "robot", "--host", "pc"]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let give = |name: &str, files: &[&str]| -> String {
+        let to = dir.path().join(name);
+        std::fs::create_dir_all(&to).expect("mkdir");
+        for f in files {
+            std::fs::copy(made.join(f), to.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        }
+        to.display().to_string()
+    };
+    let robot_dir = give("robot", &["ca.pem", "bridge-robot.pem", "bridge-robot-key.pem"]);
+    let pc_dir = give("pc", &["ca.pem", "bridge-pc.pem", "bridge-pc-key.pem"]);
+    let shared_dir = give("shared", &["ca.pem", "bridge.pem", "bridge-key.pem"]);
+
+    let g = tct_tests::two_hosts_graph().display().to_string();
+    let (p, endpoint) = (prefix("ownx"), format!("tls/127.0.0.1:{}", free_port()));
+    let mut args = vec!["launch", &g, "--host", "robot", "--prefix", &p, "--zenoh-listen", &endpoint];
+    args.extend(["--tls-dir", &shared_dir]);
+    args.extend(RUN);
+    let out = tct_tests::tct_timeout(&args, LIMIT);
+    let e = stderr(&out);
+    assert_eq!(code(out.status), 1, "{e}");
+    assert!(e.contains("bridge-robot.pem is missing") && e.contains("--shared-bridge-certificate"), "{e}");
+    assert!(tct_tests::pids_with(&["--prefix", &p]).is_empty(), "nothing started");
+
+    let robot_run: Vec<&str> = RUN.iter().copied().chain(["--tls-dir", robot_dir.as_str()]).collect();
+    let pc_run: Vec<&str> = RUN.iter().copied().chain(["--tls-dir", pc_dir.as_str()]).collect();
+    let pair = start_two_hosts(dir.path(), "own", "tls", &robot_run, &pc_run, &[]);
+    let robot_out = wait_with_timeout(pair.robot, LIMIT);
+    let pc_out = wait_with_timeout(pair.pc, LIMIT);
+    let both = format!("robot: {}\npc: {}", stderr(&robot_out), stderr(&pc_out));
+    assert_eq!(code(robot_out.status), 0, "{both}");
+    assert_eq!(code(pc_out.status), 0, "{both}");
+    assert!(!both.contains("--shared-bridge-certificate"), "{both}");
+    let (robot, pc) = (read_json(&pair.reports.0), read_json(&pair.reports.1));
+    assert_eq!(robot["outcome"], "finished", "{both}");
+    let (rb, pb) = (bridge(&robot), bridge(&pc));
+    assert!(count(pb, "exported", "motor") > 0, "{pb}");
+    assert_eq!(count(rb, "imported", "motor"), count(pb, "exported", "motor"), "{rb}\n{pb}");
+    assert_eq!(count(pb, "imported", "robot_state"), count(rb, "exported", "robot_state"), "{rb}\n{pb}");
 }
 
 /// A session with the monitor's (or a bridge's) certificate puts valid motor commands for

@@ -171,10 +171,12 @@ fn an_intruder_on_a_one_host_graph_cannot_stop_or_steer_it() {
     assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
 }
 
-/// Certificates for the two-host graph in a fresh directory, for the address the PC connects to.
+/// Certificates for the two-host graph in a fresh directory, for the address the PC connects to,
+/// with each host's own (a graph across hosts takes the shared one only when told).
 fn certificates(dir: &Path) -> std::path::PathBuf {
     let certs = dir.join("certs");
-    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], &[], false).expect("certificates");
+    let hosts = ["robot".to_string(), "pc".to_string()];
+    zenoh_bridge::security::generate(&certs, &[HOST_A.to_string()], &hosts, false).expect("certificates");
     certs
 }
 

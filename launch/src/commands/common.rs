@@ -53,6 +53,12 @@ pub struct BridgeArgs {
     /// Across hosts: how long the gateway's host waits for the other hosts to start, s.
     #[arg(long, default_value_t = defaults::HOST_WAIT_S)]
     pub host_wait_s: f64,
+    /// In a graph across hosts, let this host's bridge use the shared `bridge.pem` when the
+    /// certificate directory has none of the host's own (`bridge-HOST.pem`, `tct tls-certs
+    /// --host HOST`) instead of refusing: any holder of `bridge-key.pem` can then put every input
+    /// (the bridge warns on every start).
+    #[arg(long)]
+    pub shared_bridge_certificate: bool,
     /// Let the bridge listen on or connect to addresses beyond loopback without mutual TLS and
     /// the access-control policy (it warns on every start): anyone who reaches it can then read
     /// the graph and, across hosts, inject its inputs. The graph file's `zenoh_config` and
@@ -73,6 +79,7 @@ impl BridgeArgs {
             tls_dir: self.tls_dir,
             host_wait_s: self.host_wait_s,
             insecure: self.insecure,
+            shared_bridge_certificate: self.shared_bridge_certificate,
             ..opts
         }
     }

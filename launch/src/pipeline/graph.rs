@@ -458,6 +458,7 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--await-timeout-s",
     "--graph-hosts",
     "--insecure",
+    "--shared-bridge-certificate",
 ];
 
 /// The launcher-owned flag `arg` sets (`--flag` or `--flag=value`), if any.

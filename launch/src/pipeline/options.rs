@@ -120,6 +120,8 @@ pub struct LaunchOptions {
     /// Let the bridge reach beyond loopback without mutual TLS and the access-control policy;
     /// the graph's `zenoh_config` and `tls_dir` are then not used.
     pub insecure: bool,
+    /// Across hosts, let a bridge without its host's own certificate use the shared one.
+    pub shared_bridge_certificate: bool,
     /// Clock.
     pub clock: Clock,
     /// Seed.
@@ -209,6 +211,7 @@ impl LaunchOptions {
             tls_dir: None,
             host_wait_s: defaults::HOST_WAIT_S,
             insecure: false,
+            shared_bridge_certificate: false,
             clock: Clock::Wall,
             seed,
             train_s: 0.0,

@@ -134,27 +134,24 @@ impl BridgeSession {
         }
     }
 
-    /// Checks, before anything starts, that the bridge will open this session: a bridge that
-    /// reaches beyond loopback needs mutual TLS and the access-control policy, or `insecure`
-    /// (the bridge checks it again, whoever starts it).
-    pub fn check(&self, host: &str, insecure: bool) -> Result<()> {
+    /// Checks, before anything starts, that the bridge of `host` in a graph of `graph_hosts`
+    /// will open this session (the bridge checks it again, whoever starts it): with its TLS
+    /// directory, the certificate the bridge will present (the host's own, or across hosts the
+    /// shared one only with `shared_certificate`) and, with the host's own, an access-control
+    /// policy it can bind the hosts in; a bridge that reaches beyond loopback needs mutual TLS
+    /// and the access-control policy, or `insecure`.
+    pub fn check(&self, host: &str, graph_hosts: &[String], insecure: bool, shared_certificate: bool) -> Result<()> {
+        use zenoh_bridge::security;
+        let context = || format!("the zenoh bridge of host {host}");
         let mut cfg = zenoh_bridge::zenoh_config(self.config.as_deref(), "peer", &self.listen, &self.connect)
-            .with_context(|| format!("the zenoh bridge of host {host}"))?;
-        if let Some(dir) = &self.tls_dir {
-            zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Bridge).with_context(
-                || {
-                    format!(
-                        "the zenoh bridge of host {host}: no certificates in {} (make them with `tct tls-certs --out \
-                         {} --san ADDRESS` for every address the bridges are reached at, and copy them to every \
-                         host; see docs/zenoh-security.md), or give --tls-dir DIR",
-                        dir.display(),
-                        dir.display()
-                    )
-                },
-            )?;
+            .with_context(context)?;
+        if let Some(dir) = &self.tls_dir
+            && security::apply_bridge_tls(&mut cfg, dir, host, graph_hosts, shared_certificate).with_context(context)?
+        {
+            // The robot id and the imports change the rules, not whether they can be made.
+            security::bind_hosts(&mut cfg, defaults::ROBOT_ID, graph_hosts, &[]).with_context(context)?;
         }
-        zenoh_bridge::security::check_exposure(&cfg, insecure)
-            .with_context(|| format!("the zenoh bridge of host {host}"))?;
+        security::check_exposure(&cfg, insecure).with_context(context)?;
         Ok(())
     }
 }
@@ -201,6 +198,8 @@ pub struct BridgeSettings {
     pub session: BridgeSession,
     /// Reach beyond loopback without mutual TLS.
     pub insecure: bool,
+    /// Across hosts, the shared bridge certificate where the host has none of its own.
+    pub shared_certificate: bool,
     /// This host's pipeline processes.
     pub processes: Vec<ProcessKind>,
     /// Services forwarded to zenoh.
@@ -379,6 +378,7 @@ impl ProcessSettings {
                 a.maybe("--zenoh-config", b.session.config.as_ref().map(|p| p.display()));
                 a.maybe("--tls-dir", b.session.tls_dir.as_ref().map(|p| p.display()));
                 a.switch("--insecure", b.insecure);
+                a.switch("--shared-bridge-certificate", b.shared_certificate);
                 a.list("--processes", b.processes.iter().map(|k| k.name()));
                 a.list("--export", &b.export);
                 if !b.watched.is_empty() {
@@ -414,6 +414,7 @@ fn bridge(r: &RunContext<'_>) -> BridgeSettings {
         graph_hosts: graph.hosts.iter().map(|h| h.name.clone()).collect(),
         session: BridgeSession::of(o, plan),
         insecure: o.insecure,
+        shared_certificate: o.shared_bridge_certificate,
         processes: plan.local.clone(),
         export: plan.export.clone(),
         watched: plan.watched.clone(),
@@ -490,6 +491,7 @@ mod tests {
         o.zenoh_config = Some("z".into());
         o.tls_dir = Some("t".into());
         o.insecure = true;
+        o.shared_bridge_certificate = true;
         o
     }
 
@@ -622,6 +624,57 @@ mod tests {
         assert!(robot.iter().any(|i| i.starts_with("process_stats=") && !i.contains('@')), "{robot:?}");
         let pc = imports("pc");
         assert!(pc.iter().any(|i| i.starts_with("robot_state=") && i.ends_with("@robot")), "{pc:?}");
+    }
+
+    /// The launcher's check before anything starts takes what the bridge will use: on each host
+    /// of the two-host graph, a directory with only ca.pem and that host's own pair (as
+    /// `tct tls-certs --host robot --host pc` makes them and the README deploys them) passes; one
+    /// without the host's own certificate is refused, naming it, and so is one with only the
+    /// shared pair unless `--shared-bridge-certificate`.
+    #[test]
+    fn the_bridge_check_wants_the_hosts_own_certificate_across_hosts() {
+        use zenoh_bridge::security;
+        let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let hosts = vec!["robot".to_string(), "pc".to_string()];
+        let made = tmp.path().join("made");
+        security::generate(&made, &[], &hosts, false).unwrap_or_else(|e| panic!("{e:#}"));
+        let session = |dir: &Path| BridgeSession {
+            listen: vec!["tls/0.0.0.0:7447".into()],
+            connect: Vec::new(),
+            config: Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("zenoh/bridge.json5")),
+            tls_dir: Some(dir.to_path_buf()),
+        };
+        let copy = |name: &str, files: &[String]| {
+            let dir = tmp.path().join(name);
+            std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+            for f in files {
+                std::fs::copy(made.join(f), dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+            }
+            dir
+        };
+        for host in &hosts {
+            let own = [format!("bridge-{host}.pem"), format!("bridge-{host}-key.pem")];
+            let dir = copy(host, &["ca.pem".to_string(), own[0].clone(), own[1].clone()]);
+            session(&dir).check(host, &hosts, false, false).unwrap_or_else(|e| panic!("{host}: {e:#}"));
+            // Without its own certificate: refused, naming the file and how to make it.
+            std::fs::remove_file(dir.join(&own[0])).unwrap_or_else(|e| panic!("{e}"));
+            let err = session(&dir).check(host, &hosts, false, false).err().map(|e| format!("{e:#}"));
+            let err = err.unwrap_or_default();
+            assert!(err.contains(&format!("bridge-{host}.pem is missing")), "{err}");
+            assert!(err.contains("tct tls-certs --out") && err.contains("--host robot --host pc"), "{err}");
+        }
+        // Only the shared pair: refused across hosts, taken when told, and on one host.
+        let shared = copy("shared", &["ca.pem".into(), "bridge.pem".into(), "bridge-key.pem".into()]);
+        let err = session(&shared).check("robot", &hosts, false, false).err().map(|e| format!("{e:#}"));
+        assert!(err.as_deref().is_some_and(|e| e.contains("bridge-robot.pem is missing")), "{err:?}");
+        session(&shared).check("robot", &hosts, false, true).unwrap_or_else(|e| panic!("{e:#}"));
+        session(&shared).check("robot", &hosts[..1], false, false).unwrap_or_else(|e| panic!("{e:#}"));
+        // The host's own certificate without the access-control policy: refused before the start.
+        let robot = tmp.path().join("robot");
+        std::fs::copy(made.join("bridge-robot.pem"), robot.join("bridge-robot.pem")).unwrap_or_else(|e| panic!("{e}"));
+        let local = BridgeSession { listen: vec!["tls/127.0.0.1:7447".into()], config: None, ..session(&robot) };
+        let err = local.check("robot", &hosts, false, false).err().map(|e| format!("{e:#}"));
+        assert!(err.as_deref().is_some_and(|e| e.contains("no access control")), "{err:?}");
     }
 
     /// Across hosts the gateway waits for its subscribers as long as for the other hosts, and

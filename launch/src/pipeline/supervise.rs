@@ -39,7 +39,8 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         );
     }
     if o.bridge {
-        BridgeSession::of(o, &plan).check(&plan.host.name, o.insecure)?;
+        let hosts: Vec<String> = graph.hosts.iter().map(|h| h.name.clone()).collect();
+        BridgeSession::of(o, &plan).check(&plan.host.name, &hosts, o.insecure, o.shared_bridge_certificate)?;
     }
     o.check()?;
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;

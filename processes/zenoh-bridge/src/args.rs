@@ -67,6 +67,11 @@ pub struct Args {
     /// none from the network].
     #[arg(long, value_delimiter = ',', value_name = "HOST,...")]
     pub graph_hosts: Vec<String>,
+    /// In a graph across hosts, use the shared `bridge.pem` when `--tls-dir` has no certificate
+    /// of this host's own (`bridge-<host>.pem`), instead of refusing to start: any holder of
+    /// `bridge-key.pem` can then put every input (a warning says so on every start).
+    #[arg(long)]
+    pub shared_bridge_certificate: bool,
     /// Open the zenoh session even when an endpoint reaches beyond loopback without mutual TLS
     /// and the access-control policy (a warning says so on every start).
     #[arg(long)]

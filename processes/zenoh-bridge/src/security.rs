@@ -224,18 +224,60 @@ pub fn apply_tls(cfg: &mut zenoh::Config, dir: &Path, role: Role) -> Result<()> 
     apply_tls_files(cfg, dir, &role.certificate(dir), &role.private_key(dir))
 }
 
-/// [`apply_tls`] for the bridge of host `host`: its own certificate (`bridge-<host>.pem`, CN
-/// `tct-bridge-<host>`) when `dir` has one, else the shared `bridge.pem`. Returns whether it is
-/// the host's own.
-pub fn apply_bridge_tls(cfg: &mut zenoh::Config, dir: &Path, host: &str) -> Result<bool> {
+/// [`apply_tls`] for the bridge of host `host` in a graph of `graph_hosts`: its own certificate
+/// (`bridge-<host>.pem`, CN `tct-bridge-<host>`) when `dir` has one, else the shared `bridge.pem`.
+/// Returns whether it is the host's own.
+///
+/// In a graph across hosts the shared certificate binds no input to its producer (whoever holds
+/// `bridge-key.pem` may put every input), so there a host without its own certificate is an
+/// error that names the file, unless `shared_across_hosts` (`--shared-bridge-certificate`) opts
+/// into the shared one; the caller then warns with [`shared_certificate_warning`].
+pub fn apply_bridge_tls(
+    cfg: &mut zenoh::Config,
+    dir: &Path,
+    host: &str,
+    graph_hosts: &[String],
+    shared_across_hosts: bool,
+) -> Result<bool> {
     let (cert, key) = (host_certificate(dir, host), host_private_key(dir, host));
     if cert.is_file() {
         apply_tls_files(cfg, dir, &cert, &key)?;
-        Ok(true)
-    } else {
-        apply_tls(cfg, dir, Role::Bridge)?;
-        Ok(false)
+        return Ok(true);
     }
+    let across_hosts = graph_hosts.iter().any(|h| h != host);
+    anyhow::ensure!(
+        !across_hosts || shared_across_hosts,
+        "TLS directory {dir}: {cert} is missing: in a graph across hosts ({hosts}) each bridge needs its \
+         host's own certificate, which binds every input to the host that produces it. Make them with \
+         `tct tls-certs --out {dir} {flags} --san ADDRESS` (a new CA: give each host ca.pem and its own \
+         bridge-HOST.pem and bridge-HOST-key.pem); or pass --shared-bridge-certificate \
+         to use the shared bridge.pem, with which any holder of bridge-key.pem can put every input \
+         (docs/zenoh-security.md)",
+        dir = dir.display(),
+        cert = cert.display(),
+        hosts = graph_hosts.join(", "),
+        flags = host_flags(graph_hosts),
+    );
+    apply_tls(cfg, dir, Role::Bridge)?;
+    Ok(false)
+}
+
+/// `--host A --host B ...`: the `tct tls-certs` options of `hosts`.
+fn host_flags(hosts: &[String]) -> String {
+    hosts.iter().map(|h| format!("--host {h}")).collect::<Vec<_>>().join(" ")
+}
+
+/// The warning of a bridge of host `host` on the shared certificate in a graph of `graph_hosts`
+/// across hosts (`--shared-bridge-certificate`), printed on every start.
+pub fn shared_certificate_warning(host: &str, graph_hosts: &[String]) -> String {
+    format!(
+        "WARNING: --shared-bridge-certificate: host {host}'s bridge uses the shared bridge.pem (CN {cn}) in a \
+         graph across hosts: its inputs are not bound to the hosts that produce them, and anyone who holds \
+         bridge-key.pem can put them (motor commands included). Make per-host certificates with `tct tls-certs \
+         {flags}` (docs/zenoh-security.md).",
+        cn = Role::Bridge.common_name(),
+        flags = host_flags(graph_hosts),
+    )
 }
 
 /// Points `cfg`'s TLS links at `cert` and `key`, trusting `dir`'s CA, with mutual TLS on.
@@ -655,14 +697,54 @@ mod tests {
         assert!(err.contains("bridge-pc-key.pem"), "{err}");
         assert!(generate(tmp.path(), &[], &hosts, true).is_ok());
         assert!(generate(&tmp.path().join("x"), &[], &["a/b".to_string()], false).is_err());
-        // The host's own certificate where there is one, the shared one elsewhere.
+        // The host's own certificate where there is one, the shared one on a graph of one host.
         let mut cfg = zenoh::Config::default();
-        assert!(apply_bridge_tls(&mut cfg, tmp.path(), "pc").unwrap_or_else(|e| panic!("{e:#}")));
+        let graph = ["robot".to_string(), "pc".to_string()];
+        assert!(apply_bridge_tls(&mut cfg, tmp.path(), "pc", &graph, false).unwrap_or_else(|e| panic!("{e:#}")));
         let cert = cfg.get_json("transport/link/tls/connect_certificate").unwrap_or_default();
         assert!(cert.ends_with("bridge-pc.pem\""), "{cert}");
-        assert!(!apply_bridge_tls(&mut cfg, tmp.path(), "lab").unwrap_or_else(|e| panic!("{e:#}")));
+        let alone = ["lab".to_string()];
+        assert!(!apply_bridge_tls(&mut cfg, tmp.path(), "lab", &alone, false).unwrap_or_else(|e| panic!("{e:#}")));
         let cert = cfg.get_json("transport/link/tls/connect_certificate").unwrap_or_default();
         assert!(cert.ends_with("/bridge.pem\""), "{cert}");
+    }
+
+    /// A host of a graph across hosts needs its own certificate: with only the shared pair it is
+    /// refused, naming the file it expected and how to make it, unless it opts into the shared
+    /// one. Each machine needs only ca.pem and its own pair.
+    #[test]
+    fn across_hosts_a_bridge_without_its_own_certificate_is_refused_unless_told() {
+        let tmp = tempdir();
+        let graph = ["robot".to_string(), "pc".to_string()];
+        generate(tmp.path(), &[], &graph, false).unwrap_or_else(|e| panic!("{e:#}"));
+        // The robot's machine as the README deploys it: ca.pem and bridge-robot*.pem only.
+        for f in ["ca-key.pem", "bridge.pem", "bridge-key.pem", "monitor.pem", "monitor-key.pem"] {
+            std::fs::remove_file(tmp.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        }
+        for f in [host_certificate(tmp.path(), "pc"), host_private_key(tmp.path(), "pc")] {
+            std::fs::remove_file(f).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let mut cfg = zenoh::Config::default();
+        assert!(apply_bridge_tls(&mut cfg, tmp.path(), "robot", &graph, false).unwrap_or_else(|e| panic!("{e:#}")));
+        // The PC's pair is not there: refused, naming it.
+        let err = apply_bridge_tls(&mut cfg, tmp.path(), "pc", &graph, false).err().map(|e| e.to_string());
+        let err = err.unwrap_or_default();
+        assert!(err.contains("bridge-pc.pem is missing"), "{err}");
+        assert!(err.contains("tct tls-certs --out") && err.contains("--host robot --host pc"), "{err}");
+        assert!(err.contains("--shared-bridge-certificate"), "{err}");
+
+        // Only the shared pair (and the CA): refused across hosts, taken when told or alone.
+        let shared = tempdir();
+        generate(shared.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        let err = apply_bridge_tls(&mut cfg, shared.path(), "robot", &graph, false).err().map(|e| e.to_string());
+        assert!(err.as_deref().is_some_and(|e| e.contains("bridge-robot.pem is missing")), "{err:?}");
+        assert!(!apply_bridge_tls(&mut cfg, shared.path(), "robot", &graph, true).unwrap_or_else(|e| panic!("{e:#}")));
+        let cert = cfg.get_json("transport/link/tls/connect_certificate").unwrap_or_default();
+        assert!(cert.ends_with("/bridge.pem\""), "{cert}");
+        let alone = ["robot".to_string()];
+        assert!(!apply_bridge_tls(&mut cfg, shared.path(), "robot", &alone, false).unwrap_or_else(|e| panic!("{e:#}")));
+        let warning = shared_certificate_warning("robot", &graph);
+        assert!(warning.contains("tct tls-certs --host robot --host pc"), "{warning}");
     }
 
     #[test]

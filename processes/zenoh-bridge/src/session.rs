@@ -52,13 +52,17 @@ pub fn zenoh_config(
 /// The bridge's session configuration, checked before anything else exists: a bridge reachable
 /// from other machines needs mutual TLS and the access-control policy, or `--insecure` (then a
 /// warning says so). With this host's own certificate, its links take each input only from its
-/// producing host.
+/// producing host; in a graph across hosts a host without one is refused unless
+/// `--shared-bridge-certificate` (then a warning says so).
 pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
     let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
-    if let Some(dir) = &args.tls_dir
-        && security::apply_bridge_tls(&mut cfg, dir, &args.host)?
-    {
-        security::bind_hosts(&mut cfg, &args.robot, &args.graph_hosts(), &plan.bound_imports()?)?;
+    let hosts = args.graph_hosts();
+    if let Some(dir) = &args.tls_dir {
+        if security::apply_bridge_tls(&mut cfg, dir, &args.host, &hosts, args.shared_bridge_certificate)? {
+            security::bind_hosts(&mut cfg, &args.robot, &hosts, &plan.bound_imports()?)?;
+        } else if hosts.iter().any(|h| *h != args.host) {
+            eprintln!("zenoh-bridge: {}", security::shared_certificate_warning(&args.host, &hosts));
+        }
     }
     if let security::Exposure::Insecure { exposed, missing } = security::check_exposure(&cfg, args.insecure)? {
         eprintln!("zenoh-bridge: {}", security::insecure_warning(&exposed, &missing));
@@ -69,4 +73,36 @@ pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
 /// Opens a session.
 pub fn open(cfg: zenoh::Config) -> Result<zenoh::Session> {
     zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn args(argv: &[&str]) -> Args {
+        // The configuration file is the processes' business: never read here.
+        let argv = ["zenoh-bridge", "--config", "unread.toml"].into_iter().chain(argv.iter().copied());
+        Args::try_parse_from(argv).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn config(argv: &[&str]) -> Result<zenoh::Config> {
+        let a = args(argv);
+        bridge_config(&a, &Plan::of(&a)?)
+    }
+
+    /// A bridge of a graph across hosts given only the shared certificate refuses to start,
+    /// naming the certificate it expected, unless `--shared-bridge-certificate`.
+    #[test]
+    fn across_hosts_the_bridge_refuses_the_shared_certificate_unless_told() {
+        let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        crate::security::generate(tmp.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        let dir = tmp.path().to_str().unwrap_or_else(|| panic!("not UTF-8"));
+        let two = ["--host", "pc", "--graph-hosts", "robot,pc", "--processes", "tct-brain", "--tls-dir", dir];
+        let err = config(&two).err().map(|e| format!("{e:#}")).unwrap_or_default();
+        assert!(err.contains("bridge-pc.pem is missing") && err.contains("tct tls-certs"), "{err}");
+        config(&[&two[..], &["--shared-bridge-certificate"]].concat()).unwrap_or_else(|e| panic!("{e:#}"));
+        // One host: the shared certificate, as before.
+        config(&["--tls-dir", dir]).unwrap_or_else(|e| panic!("{e:#}"));
+    }
 }
