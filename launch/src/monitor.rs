@@ -75,6 +75,8 @@ pub fn session(
     // A client: the bridge it connects to routes everything of the graph to it, other hosts'
     // bridges included (a peer would only hear from the peers it reaches itself).
     let mut cfg = zenoh_config(file, "client", &[], connect)?;
+    // It reaches the graph through the bridges it is told of, and takes no part in gossip.
+    zenoh_bridge::session::without_gossip(&mut cfg)?;
     if let Some(dir) = tls_dir {
         zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Monitor)?;
     }

@@ -49,6 +49,20 @@ pub fn zenoh_config(
     Ok(cfg)
 }
 
+/// From this many hosts on, a bridge keeps zenoh's gossip scouting at zenoh's default (on), so
+/// that bridges reach the ones they are not told of. Below, it is off: every link of a graph of
+/// one or two hosts is an explicit endpoint, so gossip has nothing to find, and would only let
+/// a session with a link (a monitor's certificate is enough: zenoh's access control does not
+/// filter gossip) tell the bridge where else to connect.
+pub const GOSSIP_FROM_HOSTS: usize = 3;
+
+/// Turns zenoh's gossip scouting off in `cfg` (multicast scouting is off in every
+/// [`zenoh_config`]).
+pub fn without_gossip(cfg: &mut zenoh::Config) -> Result<()> {
+    cfg.insert_json5("scouting/gossip/enabled", "false")
+        .map_err(|e| anyhow::anyhow!("zenoh config scouting/gossip/enabled = false: {e}"))
+}
+
 /// The bridge's session configuration, checked before anything else exists: a bridge reachable
 /// from other machines needs mutual TLS and the access-control policy, or `--insecure` (then a
 /// warning says so). With this host's own certificate, its links take each input only from its
@@ -57,6 +71,9 @@ pub fn zenoh_config(
 pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
     let mut cfg = zenoh_config(args.zenoh_config.as_deref(), "peer", &args.listen, &args.connect)?;
     let hosts = args.graph_hosts();
+    if hosts.len() < GOSSIP_FROM_HOSTS {
+        without_gossip(&mut cfg)?;
+    }
     if let Some(dir) = &args.tls_dir {
         if security::apply_bridge_tls(&mut cfg, dir, &args.host, &hosts, args.shared_bridge_certificate)? {
             security::bind_hosts(&mut cfg, &args.robot, &hosts, &plan.bound_imports()?)?;
@@ -89,6 +106,31 @@ mod tests {
     fn config(argv: &[&str]) -> Result<zenoh::Config> {
         let a = args(argv);
         bridge_config(&a, &Plan::of(&a)?)
+    }
+
+    fn gossip(cfg: &zenoh::Config) -> String {
+        cfg.get_json("scouting/gossip/enabled").unwrap_or_default()
+    }
+
+    /// Every link of a graph of one or two hosts is an explicit endpoint: the bridge's gossip is
+    /// off, multicast scouting too; a graph of three hosts keeps zenoh's default gossip.
+    #[test]
+    fn a_bridge_of_one_or_two_hosts_does_not_gossip() {
+        let one = config(&[]).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(gossip(&one), "false");
+        assert_eq!(one.get_json("scouting/multicast/enabled").unwrap_or_default(), "false");
+        let two = ["--host", "pc", "--graph-hosts", "robot,pc", "--processes", "tct-brain"];
+        let cfg = config(&two).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(gossip(&cfg), "false");
+        // Whatever a configuration file says.
+        let policy = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/zenoh/bridge.json5");
+        let policy = policy.to_str().unwrap_or_else(|| panic!("not UTF-8"));
+        let cfg = config(&[&two[..], &["--zenoh-config", policy]].concat()).unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(gossip(&cfg), "false");
+        let three = ["--host", "pc", "--graph-hosts", "robot,pc,lab", "--processes", "tct-brain"];
+        let cfg = config(&three).unwrap_or_else(|e| panic!("{e:#}"));
+        // Unset: zenoh's default, on.
+        assert_ne!(gossip(&cfg), "false");
     }
 
     /// A bridge of a graph across hosts given only the shared certificate refuses to start,
