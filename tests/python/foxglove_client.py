@@ -1,7 +1,8 @@
 """A Foxglove WebSocket client (the `websockets` package, pinned in requirements.txt) against
 `tct launch --foxglove`: it connects, checks the handshake, subscribes to every advertised
 channel, validates every message against its advertised JSON Schema, then tries to publish into
-the graph and to set a parameter, and prints what it saw as one JSON object.
+the graph and to set a parameter, connects without the subprotocol, from a foreign web origin and
+from Foxglove's, and prints what it saw as one JSON object.
 
 usage: foxglove_client.py ws://HOST:PORT SECONDS [--idle]
 
@@ -127,6 +128,15 @@ def main():
         out["plain_websocket"] = "accepted"
     except InvalidStatus as e:
         out["plain_websocket"] = e.response.status_code
+    # A page of another web origin is refused at the handshake (HTTP 403); Foxglove's web app is
+    # served like a client without an origin.
+    try:
+        connect(url, open_timeout=5, subprotocols=[SUBPROTOCOL], origin="http://evil.example").close()
+        out["foreign_origin"] = "accepted"
+    except InvalidStatus as e:
+        out["foreign_origin"] = e.response.status_code
+    with connect(url, open_timeout=5, subprotocols=[SUBPROTOCOL], origin="https://app.foxglove.dev") as app:
+        out["foxglove_origin"] = json.loads(app.recv(timeout=5))["op"]
     print(json.dumps(out))
 
 

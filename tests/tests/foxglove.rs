@@ -29,7 +29,8 @@ fn client(port: u16, seconds: &str, extra: &[&str]) -> Value {
 
 /// A wall-clock run watched by one client: the handshake, the channels, every message valid and
 /// in cycle order with next to none missing, the writes refused with the connection still
-/// serving, a client without the subprotocol refused; the report counts what happened.
+/// serving, a client without the subprotocol refused, a page of another web origin refused (HTTP
+/// 403, logged) and Foxglove's web app served; the report counts what happened.
 #[test]
 fn a_foxglove_client_watches_a_running_graph_and_cannot_publish() {
     let p = prefix("foxwatch");
@@ -89,12 +90,20 @@ fn a_foxglove_client_watches_a_running_graph_and_cannot_publish() {
     assert!(said("advertise: this server is read-only"), "{statuses:?}");
     assert!(said("client message data: this server is read-only"), "{statuses:?}");
     assert_eq!(seen["plain_websocket"], 400, "a client without the subprotocol is refused");
+    assert_eq!(seen["foreign_origin"], 403, "a page of another origin is refused");
+    assert_eq!(seen["foxglove_origin"], "serverInfo", "Foxglove's web app is served");
 
     let r = read_json(&report);
     assert_eq!(r["outcome"], "finished");
     let live = &r["live"];
     assert_eq!(live["address"], addr.as_str());
-    assert_eq!((live["clients"].as_u64(), live["refused_connections"].as_u64()), (Some(1), Some(1)), "{live}");
+    assert_eq!((live["clients"].as_u64(), live["refused_connections"].as_u64()), (Some(2), Some(2)), "{live}");
+    assert_eq!(live["refused_origins"], 1, "{live}");
+    assert!(
+        stderr(&out).contains("live view: refused a WebSocket from origin \"http://evil.example\""),
+        "{}",
+        stderr(&out)
+    );
     assert_eq!(live["refused_requests"], 4, "{live}");
     let got: u64 = seen["counts"].as_object().expect("counts").values().filter_map(Value::as_u64).sum();
     assert!(live["messages_sent"].as_u64().expect("n") >= got, "{live}");

@@ -46,6 +46,17 @@ const MAX_WRITE_BUFFER: usize = 4 << 20;
 /// The largest message a client may send (its subscriptions); anything larger ends it.
 const MAX_CLIENT_MESSAGE: usize = 64 << 10;
 
+/// The web origins whose pages may open the live view: Foxglove's web app. A handshake without
+/// an `Origin` header (a program, such as Foxglove's desktop app, which serves its pages from
+/// `file://` and sends none or `file://`) is accepted too; any other origin, `null` included (a
+/// sandboxed frame of any page sends it), is refused with HTTP 403, so that a web page open in
+/// a browser on this machine cannot read the graph through it.
+pub const ALLOWED_ORIGINS: &[&str] = &["https://app.foxglove.dev", "file://"];
+
+/// Refused origins logged, one line each; beyond, they are only counted
+/// (`live.refused_origins`).
+const LOGGED_ORIGINS: u64 = 5;
+
 /// Where and what the live view serves.
 #[derive(Debug, Clone)]
 pub struct LiveOptions {
@@ -71,6 +82,8 @@ pub struct LiveReport {
     /// Connections refused: no `foxglove.websocket.v1` subprotocol, too many clients, or a
     /// failed handshake.
     pub refused_connections: u64,
+    /// Of those, handshakes from a web origin not in [`ALLOWED_ORIGINS`] (HTTP 403).
+    pub refused_origins: u64,
     /// Messages sent to clients (over all clients).
     pub messages_sent: u64,
     /// Messages dropped because a client was behind (its queue full).
@@ -88,6 +101,7 @@ struct Counters {
     clients: AtomicU64,
     active: AtomicU64,
     refused_connections: AtomicU64,
+    refused_origins: AtomicU64,
     sent: AtomicU64,
     dropped: AtomicU64,
     refused_requests: AtomicU64,
@@ -280,6 +294,7 @@ impl LiveView {
             address: self.addr.to_string(),
             clients: n(&c.clients),
             refused_connections: n(&c.refused_connections),
+            refused_origins: n(&c.refused_origins),
             messages_sent: n(&c.sent),
             dropped_slow_clients: n(&c.dropped),
             refused_requests: n(&c.refused_requests),
@@ -331,6 +346,25 @@ fn offers_subprotocol(req: &HttpRequest) -> bool {
         .any(|p| p.trim() == protocol::SUBPROTOCOL)
 }
 
+/// The first `Origin` header of `req` that is not in [`ALLOWED_ORIGINS`], if any.
+fn foreign_origin(req: &HttpRequest) -> Option<&[u8]> {
+    req.headers()
+        .get_all("Origin")
+        .iter()
+        .map(HeaderValue::as_bytes)
+        .find(|o| !ALLOWED_ORIGINS.iter().any(|a| a.as_bytes() == *o))
+}
+
+/// Logs a refused origin (the first [`LOGGED_ORIGINS`] of them), quoted and cut short: it is
+/// what a web page sent.
+fn log_refused_origin(origin: &[u8], refused_before: u64) {
+    if refused_before < LOGGED_ORIGINS {
+        let text: String = String::from_utf8_lossy(origin).chars().take(80).collect();
+        let more = if refused_before + 1 == LOGGED_ORIGINS { " (further ones are only counted)" } else { "" };
+        eprintln!("live view: refused a WebSocket from origin {text:?} (HTTP 403: not Foxglove's){more}");
+    }
+}
+
 fn refusal(status: StatusCode, why: &str) -> ErrorResponse {
     let mut r = ErrorResponse::new(Some(format!("{why}\n")));
     *r.status_mut() = status;
@@ -354,6 +388,13 @@ fn handshake_and_talk(stream: TcpStream, hub: &Hub, active: u64) -> Option<()> {
     stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
     stream.set_write_timeout(Some(HANDSHAKE_TIMEOUT)).ok()?;
     let check = |req: &HttpRequest, mut resp: Response| -> Result<Response, ErrorResponse> {
+        if let Some(origin) = foreign_origin(req) {
+            log_refused_origin(origin, counts.refused_origins.fetch_add(1, Ordering::Relaxed));
+            return Err(refusal(
+                StatusCode::FORBIDDEN,
+                &format!("a page of this origin may not watch the live view (allowed: {})", ALLOWED_ORIGINS.join(", ")),
+            ));
+        }
         if !offers_subprotocol(req) {
             return Err(refusal(
                 StatusCode::BAD_REQUEST,
@@ -453,5 +494,41 @@ fn talk(mut ws: WebSocket<TcpStream>, hub: &Hub, slot: &Slot, rx: &Receiver<Outg
             Err(e) if would_block(&e) => {}
             Err(e) => return Err(e),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(origins: &[&str]) -> HttpRequest {
+        let mut b = tungstenite::http::Request::builder().uri("/");
+        for o in origins {
+            b = b.header("Origin", *o);
+        }
+        b.body(()).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Foxglove's web app, its desktop app (no origin, or `file://`) and programs may connect;
+    /// any other page may not, a sandboxed one (`null`) nor a look-alike either.
+    #[test]
+    fn only_foxglove_origins_may_open_the_live_view() {
+        for ok in [&[][..], &["https://app.foxglove.dev"], &["file://"]] {
+            assert_eq!(foreign_origin(&request(ok)), None, "{ok:?}");
+        }
+        for bad in [
+            "http://evil.example",
+            "null",
+            "http://app.foxglove.dev",
+            "https://app.foxglove.dev.evil.example",
+            "https://app.foxglove.dev:444",
+            "http://127.0.0.1:8080",
+            "",
+        ] {
+            assert_eq!(foreign_origin(&request(&[bad])), Some(bad.as_bytes()), "{bad:?}");
+        }
+        // One foreign origin among several is enough to refuse.
+        let two = request(&["https://app.foxglove.dev", "http://evil.example"]);
+        assert_eq!(foreign_origin(&two), Some(&b"http://evil.example"[..]));
     }
 }
