@@ -40,3 +40,7 @@ pub const PROGRESS_EVERY_S: f64 = 10.0;
 /// Range of the robot's ultrasonic sensors (SRF-04), cm: the emulator reports the range when
 /// nothing is in range, and the hardware gateway reads a reading at the range as nothing.
 pub const ROBOT_RANGE_CM: f32 = 80.0;
+
+/// The longest run `--train-s` and `--duration-s` accept, simulated s (about three years; the
+/// paper trains 12 000 s): beyond it a number is a typo, and time estimates overflow.
+pub const MAX_RUN_S: f64 = 1.0e8;

@@ -243,8 +243,8 @@ impl Progress {
         if let Some(t) = total
             && done > 0.0
             && t - done >= 1.0
+            && let Ok(left) = Duration::try_from_secs_f64((t - done) * spent / done)
         {
-            let left = Duration::from_secs_f64((t - done) * spent / done);
             s.push_str(&format!(", about {} left{}", clock(left), self.left_note));
         }
         s

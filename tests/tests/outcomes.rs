@@ -184,3 +184,33 @@ fn graph_args_cannot_override_the_launchers_options() {
         assert!(stderr(&out).contains("which tct launch sets itself"), "{args}: {}", stderr(&out));
     }
 }
+
+/// A run without a run directory of its own (`--no-save`) keeps its checkpoints in a temporary
+/// one, removed when the launcher ends: interrupted, it does not point at them for `--resume`,
+/// and says how to keep them instead. Lengths beyond `MAX_RUN_S` are refused before anything
+/// starts (1e30 s used to crash the progress line's estimate).
+#[test]
+fn an_interrupted_temporary_run_promises_no_checkpoints_and_absurd_lengths_are_refused() {
+    let p = prefix("nosave");
+    let mut args = long_training(&p);
+    args.extend(["--no-save", "--checkpoint-every-s", "10"]);
+    let mut child = spawn_tct(&args);
+    wait_until_running(&p, &mut [&mut child], SETTLE);
+    std::thread::sleep(Duration::from_secs(3));
+    signal(child.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(child, LIMIT);
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(!err.contains("checkpoints kept in"), "{err}");
+    assert!(err.contains("go with its temporary directory") && err.contains("--run-dir"), "{err}");
+    for cmd in [
+        vec!["launch", "--no-bridge", "--prefix", &p, "--train-s", "1e30"],
+        vec!["launch", "--no-bridge", "--prefix", &p, "--duration-s", "1e12", "--clock", "wall"],
+        vec!["experiment", "--no-save", "--train-s", "1e30"],
+    ] {
+        let out = tct_timeout(&cmd, LIMIT);
+        assert_eq!(code(out.status), 1, "{cmd:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains("1e8"), "{cmd:?}: {}", stderr(&out));
+        assert!(process_pids("tct-brain", &p).is_empty());
+    }
+}

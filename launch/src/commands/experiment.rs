@@ -141,8 +141,9 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         print!("{}", cfg.to_toml()?);
         return Ok(());
     }
-    if !(a.train_s >= 0.0 && a.train_s.is_finite()) {
-        bail!("--train-s must be >= 0");
+    let max = tct_interfaces::defaults::MAX_RUN_S;
+    if !(0.0..=max).contains(&a.train_s) {
+        bail!("--train-s must be in [0, {max:e}] s, got {}", a.train_s);
     }
     if a.eval_trials == 0 {
         bail!("--eval-trials must be at least 1");

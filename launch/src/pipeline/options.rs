@@ -247,8 +247,13 @@ impl LaunchOptions {
         if !(self.host_wait_s > 0.0 && self.host_wait_s.is_finite()) {
             bail!("--host-wait-s must be > 0");
         }
-        if !(self.train_s >= 0.0 && self.train_s.is_finite() && self.duration_s >= 0.0 && self.duration_s.is_finite()) {
-            bail!("--train-s and --duration-s must be finite and >= 0");
+        let max = tct_interfaces::defaults::MAX_RUN_S;
+        if !((0.0..=max).contains(&self.train_s) && (0.0..=max).contains(&self.duration_s)) {
+            bail!(
+                "--train-s and --duration-s must be in [0, {max:e}] s, got {} and {}",
+                self.train_s,
+                self.duration_s
+            );
         }
         if !(self.sample_every_s > 0.0) {
             bail!("--sample-every-s must be > 0");

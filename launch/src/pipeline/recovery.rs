@@ -153,6 +153,9 @@ pub struct Recoverer {
     /// When the newest complete checkpoint was seen, and the wall time since the one before.
     newest_seen: Option<Instant>,
     period: Option<Duration>,
+    /// The run directory is temporary (no `--run-dir`, e.g. `--no-save`): removed with the run,
+    /// checkpoints and all.
+    temporary: bool,
 }
 
 impl Recoverer {
@@ -240,6 +243,7 @@ impl Recoverer {
             newest: restore,
             newest_seen: None,
             period: None,
+            temporary: o.run_dir.is_none(),
         })
     }
 
@@ -433,7 +437,14 @@ impl Recoverer {
                 let _ = std::fs::remove_dir_all(&ck.dir);
             } else if self.mode == Mode::Whole && checkpoint::latest_complete(&ck.dir, &self.kinds, &ck.key).0.is_some()
             {
-                eprintln!("checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)", ck.dir.display());
+                if self.temporary {
+                    eprintln!(
+                        "the run's checkpoints go with its temporary directory (--no-save): give --run-dir DIR to \
+                         keep them for `tct launch --resume`"
+                    );
+                } else {
+                    eprintln!("checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)", ck.dir.display());
+                }
             }
         }
         self.report
