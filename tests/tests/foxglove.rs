@@ -192,4 +192,12 @@ fn a_live_view_beyond_loopback_or_on_a_taken_port_is_refused() {
     assert!(e.contains("cannot listen"), "{e}");
     drop(taken);
     assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+    // Nor a temporary run directory (`tct-run-<pid>-<prefix>`) of the refused launches.
+    let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
+        .expect("the temporary directory")
+        .flatten()
+        .filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with("tct-run-") && n.ends_with(&format!("-{p}"))))
+        .map(|e| e.path())
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
 }

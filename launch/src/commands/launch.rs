@@ -260,14 +260,15 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     if !(a.ready_timeout_s > 0.0 && a.ready_timeout_s.is_finite()) {
         bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
     }
-    let dir = a.save.create("launch", a.seed)?;
-    if let (Some(d), Some(args)) = (&dir, &resumed) {
-        d.keep_args(args.clone())?;
-    }
+    // (Before the run directory exists: a bad address leaves no run behind.)
     let foxglove = match &a.foxglove {
         Some(addr) => Some(crate::live::resolve(addr, a.bridge.insecure)?),
         None => None,
     };
+    let dir = a.save.create("launch", a.seed)?;
+    if let (Some(d), Some(args)) = (&dir, &resumed) {
+        d.keep_args(args.clone())?;
+    }
     let opts = a.bridge.apply(LaunchOptions {
         graph: a.graph,
         gateway: a.gateway,

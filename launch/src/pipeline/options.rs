@@ -249,11 +249,7 @@ impl LaunchOptions {
         }
         let max = tct_interfaces::defaults::MAX_RUN_S;
         if !((0.0..=max).contains(&self.train_s) && (0.0..=max).contains(&self.duration_s)) {
-            bail!(
-                "--train-s and --duration-s must be in [0, {max:e}] s, got {} and {}",
-                self.train_s,
-                self.duration_s
-            );
+            bail!("--train-s and --duration-s must be in [0, {max:e}] s, got {} and {}", self.train_s, self.duration_s);
         }
         if !(self.sample_every_s > 0.0) {
             bail!("--sample-every-s must be > 0");

@@ -443,7 +443,10 @@ impl Recoverer {
                          keep them for `tct launch --resume`"
                     );
                 } else {
-                    eprintln!("checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)", ck.dir.display());
+                    eprintln!(
+                        "checkpoints kept in {} (`tct launch --resume RUN_DIR` continues the run)",
+                        ck.dir.display()
+                    );
                 }
             }
         }

@@ -93,6 +93,9 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             (d, true)
         }
     };
+    // A run refused after this point (a recording that exists, a taken port) takes its temporary
+    // directory with it too.
+    let _temp_dir = RemoveOnDrop(temp.then(|| run_dir.clone()));
     let config_path = run_dir.join("config.toml");
     let config = cfg.to_toml()?;
     std::fs::write(&config_path, &config).with_context(|| format!("writing {}", config_path.display()))?;
@@ -743,4 +746,15 @@ fn stalled(
         _ => "hung: running but not making progress",
     };
     Some(format!("{} stalled: no statistics for {:.1} s, {state}", p.kind.name(), quiet.as_secs_f64()))
+}
+
+/// Removes its directory, if any, when dropped.
+struct RemoveOnDrop(Option<std::path::PathBuf>);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        if let Some(d) = &self.0 {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
 }
