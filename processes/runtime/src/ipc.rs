@@ -16,7 +16,9 @@ use tct_interfaces::services::ServiceSpec;
 pub const BUFFER: usize = 16;
 /// Queue depth a subscriber may ask for: the launcher's recorder polls with this one
 /// ([`Ipc::poller`]), so that a lockstep graph may run [`RECORD_BUFFER`]` / 2` cycles ahead of
-/// it; every other subscriber keeps [`BUFFER`].
+/// it, and the zenoh bridge's subscribers have it ([`Ipc::poller`], [`Ipc::deep_receiver`]):
+/// nothing waits for the bridge of a one-host graph, whose lockstep cycles can come a few
+/// thousand a second; every other subscriber keeps [`BUFFER`].
 pub const RECORD_BUFFER: usize = 64;
 /// Publishers per service (the stats service has one per process).
 pub const MAX_PUBLISHERS: usize = 16;
@@ -107,7 +109,17 @@ impl Ipc {
 
     /// A receiver on `spec`.
     pub fn receiver<T: Message>(&self, spec: &ServiceSpec) -> Result<Receiver<T>> {
-        let poller = self.subscriber::<T>(spec, BUFFER)?;
+        self.receiver_of_depth(spec, BUFFER)
+    }
+
+    /// A receiver on `spec` that may fall [`RECORD_BUFFER`] messages behind before it loses one:
+    /// for a process off the cycle chain that nothing waits for (the zenoh bridge).
+    pub fn deep_receiver<T: Message>(&self, spec: &ServiceSpec) -> Result<Receiver<T>> {
+        self.receiver_of_depth(spec, RECORD_BUFFER)
+    }
+
+    fn receiver_of_depth<T: Message>(&self, spec: &ServiceSpec, depth: usize) -> Result<Receiver<T>> {
+        let poller = self.subscriber::<T>(spec, depth)?;
         let listener = self
             .event(spec)?
             .listener_builder()

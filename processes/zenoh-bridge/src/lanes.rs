@@ -185,7 +185,9 @@ pub fn outbound(
             .express(true)
             .wait()
             .map_err(|e| anyhow::anyhow!("zenoh publisher {}: {e}", spec.key))?;
-        let rx = if wakes { Rx::Woken(Box::new(ipc.receiver(spec)?)) } else { Rx::Polled(ipc.poller(spec)?) };
+        // As deep as the polled lanes: the lane that wakes the bridge (the motor command) must
+        // not be the first to overflow when the bridge falls behind a fast lockstep graph.
+        let rx = if wakes { Rx::Woken(Box::new(ipc.deep_receiver(spec)?)) } else { Rx::Polled(ipc.poller(spec)?) };
         Ok(Box::new(Out::<T> { key: spec.key, rx, publisher }))
     }
     dispatch!(spec, make, ipc, session, robot, spec, wakes)

@@ -280,6 +280,20 @@ pub fn shared_certificate_warning(host: &str, graph_hosts: &[String]) -> String 
     )
 }
 
+/// The warning of a TLS directory `dir` that holds the CA's private key, if it does: nothing at
+/// run time needs it, and whoever can read it (on a robot, anyone with its files) can make
+/// certificates of any role, a bridge's included. Printed on every start of a session using `dir`.
+pub fn ca_key_warning(dir: &Path) -> Option<String> {
+    let key = dir.join(CA_PRIVATE_KEY);
+    key.exists().then(|| {
+        format!(
+            "WARNING: {} is in the TLS directory: nothing at run time needs the CA's key, and whoever can read it \
+             can make certificates of any role. Keep it only where certificates are made (docs/zenoh-security.md).",
+            key.display()
+        )
+    })
+}
+
 /// Points `cfg`'s TLS links at `cert` and `key`, trusting `dir`'s CA, with mutual TLS on.
 fn apply_tls_files(cfg: &mut zenoh::Config, dir: &Path, cert: &Path, key: &Path) -> Result<()> {
     let file = |path: PathBuf| -> Result<String> {
@@ -597,6 +611,16 @@ mod tests {
             assert!(generate(tmp.path(), &[bad.to_string()], &[], false).is_err(), "{bad:?}");
         }
         assert!(std::fs::read_dir(tmp.path()).map(|d| d.count()).unwrap_or(1) == 0, "nothing written");
+    }
+
+    #[test]
+    fn a_tls_directory_holding_the_ca_key_is_warned_of() {
+        let tmp = tempdir();
+        generate(tmp.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        let w = ca_key_warning(tmp.path()).unwrap_or_default();
+        assert!(w.contains("ca-key.pem") && w.contains("WARNING"), "{w}");
+        std::fs::remove_file(tmp.path().join(CA_PRIVATE_KEY)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(ca_key_warning(tmp.path()), None);
     }
 
     #[test]

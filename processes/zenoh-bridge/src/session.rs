@@ -75,6 +75,9 @@ pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
         without_gossip(&mut cfg)?;
     }
     if let Some(dir) = &args.tls_dir {
+        if let Some(w) = security::ca_key_warning(dir) {
+            eprintln!("zenoh-bridge: {w}");
+        }
         if security::apply_bridge_tls(&mut cfg, dir, &args.host, &hosts, args.shared_bridge_certificate)? {
             security::bind_hosts(&mut cfg, &args.robot, &hosts, &plan.bound_imports()?)?;
         } else if hosts.iter().any(|h| *h != args.host) {
