@@ -118,6 +118,21 @@ fn wait_for_a_paused_brain_write(run_dir: &Path, after: u64, launcher: &mut std:
     }
 }
 
+/// Runs [`RUN`] under `p` until it has completed two checkpoints, then kills its launcher with
+/// SIGKILL and waits until the processes, which die with it, are gone.
+fn kill_the_launcher_after_two_checkpoints(p: &str, run_dir: &Path, report: &Path) {
+    let mut launcher = spawn_run(p, run_dir, report, &[]);
+    let first = wait_for_progress(p, run_dir, &[], None, &mut launcher);
+    wait_for_progress(p, run_dir, &[], Some(first), &mut launcher);
+    signal(launcher.id() as i32, Signal::SIGKILL);
+    let _ = launcher.wait();
+    let start = Instant::now();
+    while !pids_with(&["--prefix", p]).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(20), "orphans of the killed launcher are still running");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// Asserts that nothing of the graph under `p` is left: no process, no shared memory.
 fn assert_nothing_left(p: &str) {
     assert!(pids_with(&["--prefix", p]).is_empty(), "processes left running under {p}");
@@ -184,16 +199,7 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     let want = reference("rec_ref3", dir.path());
     let p = prefix("rec_resume");
     let (run_dir, report) = (dir.path().join("run"), dir.path().join("r.json"));
-    let mut launcher = spawn_run(&p, &run_dir, &report, &[]);
-    let first = wait_for_progress(&p, &run_dir, &[], None, &mut launcher);
-    wait_for_progress(&p, &run_dir, &[], Some(first), &mut launcher);
-    signal(launcher.id() as i32, Signal::SIGKILL);
-    let _ = launcher.wait();
-    let start = Instant::now();
-    while !pids_with(&["--prefix", &p]).is_empty() {
-        assert!(start.elapsed() < Duration::from_secs(20), "orphans of the killed launcher are still running");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    kill_the_launcher_after_two_checkpoints(&p, &run_dir, &report);
     // Damage the newest complete checkpoint: flip a byte of the brain's state.
     let newest = latest(&run_dir).expect("a complete checkpoint");
     let victim: PathBuf = checkpoint::file(&run_dir.join("checkpoints"), newest, ProcessKind::TctBrain);
@@ -236,16 +242,7 @@ fn a_resume_whose_every_checkpoint_is_damaged_starts_over_and_finishes() {
     let want = reference("rec_ref5", dir.path());
     let p = prefix("rec_allbad");
     let (run_dir, report) = (dir.path().join("run"), dir.path().join("r.json"));
-    let mut launcher = spawn_run(&p, &run_dir, &report, &[]);
-    let first = wait_for_progress(&p, &run_dir, &[], None, &mut launcher);
-    wait_for_progress(&p, &run_dir, &[], Some(first), &mut launcher);
-    signal(launcher.id() as i32, Signal::SIGKILL);
-    let _ = launcher.wait();
-    let start = Instant::now();
-    while !pids_with(&["--prefix", &p]).is_empty() {
-        assert!(start.elapsed() < Duration::from_secs(20), "orphans of the killed launcher are still running");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    kill_the_launcher_after_two_checkpoints(&p, &run_dir, &report);
     let ck = run_dir.join("checkpoints");
     let mut damaged = 0;
     for cycle in checkpoint::cycles(&ck) {

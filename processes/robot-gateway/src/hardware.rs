@@ -526,7 +526,7 @@ mod tests {
     #[test]
     fn non_finite_commands_are_dropped_and_the_rest_held_to_the_limits() {
         let t0 = Instant::now();
-        let limits = Limits { max_speed_cm_s: 20.0, max_wheel_cm_s: 40.0 };
+        let limits = limits();
         let mut s = Shared { latest: Some((report(0), t0)), limits: Some(limits), ..Shared::default() };
         note_command(&mut s, cmd(f32::INFINITY, 0.0, 0.0), t0);
         note_command(&mut s, cmd(f32::NAN, 0.0, 0.0), t0);
