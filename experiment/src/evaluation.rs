@@ -11,7 +11,7 @@ use crate::stats;
 use crate::trace::{TraceSink, Tracer};
 use robot_gateway::Placement;
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 use tct_brain::Brain;
 use tct_interfaces::CYCLE_S;
@@ -45,10 +45,12 @@ pub fn evaluate_with_progress(
     threads: usize,
     progress: impl FnMut(usize, usize),
 ) -> Evaluation {
-    evaluate_traced(brain, cfg, set, threads, progress, None)
+    evaluate_traced(brain, cfg, set, threads, progress, None, None)
 }
 
 /// [`evaluate_with_progress`], each trial's cycles handed to `trace` (as `phase`) when it ends.
+/// Once `stop` is set no further trial starts; the result is then not one to report (the
+/// trials not run are left at 0 s), and [`crate::experiment::run`] discards it.
 pub fn evaluate_traced(
     brain: &Brain,
     cfg: &ExperimentConfig,
@@ -56,6 +58,7 @@ pub fn evaluate_traced(
     threads: usize,
     mut progress: impl FnMut(usize, usize),
     trace: Option<(&TraceSink, Phase)>,
+    stop: Option<&AtomicBool>,
 ) -> Evaluation {
     let n = set.placements.len();
     let max_cycles = (cfg.eval.timeout_s / CYCLE_S).round() as u32;
@@ -71,6 +74,9 @@ pub fn evaluate_traced(
             workers.push(s.spawn(move || {
                 b.set_plastic(false);
                 for (k, slot) in out.iter_mut().enumerate() {
+                    if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                        break;
+                    }
                     let i = c * chunk + k;
                     let tracer = trace.map(|(sink, phase)| Tracer::new(sink.clone(), phase, i as u32, set.seeds[i]));
                     *slot = trial(&mut b, cfg, set.placements[i], set.seeds[i], max_cycles, tracer);

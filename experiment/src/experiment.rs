@@ -11,6 +11,8 @@ use anyhow::Context;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use tct_brain::brain_file::BrainFile;
 use tct_brain::{Brain, NetworkSpec, stream_seed};
@@ -41,6 +43,45 @@ pub struct ExperimentOptions {
     pub save_brain: Option<PathBuf>,
     /// Network description file (default: the shipped one).
     pub network: Option<PathBuf>,
+    /// Once set (by a signal handler, say), the run stops after the cycle or trial in progress
+    /// and returns [`Interrupted`] instead of a report.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// The error of a run stopped through [`ExperimentOptions::stop`]: where it was, and what of it
+/// can be kept.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The phase it was in ("training", "evaluating the trained brain", ...).
+    pub phase: &'static str,
+    /// Simulated training done, s.
+    pub train_sim_s: f64,
+    /// Catches in that training.
+    pub catches: u64,
+    /// Whether the training had run to its end: the trained brain was then saved to
+    /// [`ExperimentOptions::save_brain`], only its evaluation is missing.
+    pub trained: bool,
+    /// The part-trained brain (plasticity off), when the run was stopped in its training.
+    pub brain: Option<Box<Brain>>,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted while {}", self.phase)?;
+        if self.trained || self.brain.is_some() {
+            let s = if self.catches == 1 { "" } else { "es" };
+            write!(f, ", after {:.0} s of training ({} catch{s})", self.train_sim_s, self.catches)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// A brain as a file, with what it was trained from in its metadata (the seed, the simulated
+/// training, the configuration).
+pub fn brain_file(brain: &Brain, seed: u64, train_sim_s: f64, cfg: &ExperimentConfig) -> BrainFile {
+    BrainFile::of(brain, serde_json::json!({ "seed": seed, "train_sim_s": train_sim_s, "config": cfg }))
 }
 
 pub use tct_brain::series::{Histogram, histogram};
@@ -162,28 +203,51 @@ pub fn run_traced(
 ) -> anyhow::Result<(ExperimentReport, Brain)> {
     cfg.validate()?;
     let start = Instant::now();
+    let stop = opts.stop.as_deref();
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let interrupted = |phase, rec: Option<&TrainRecord>, trained, brain: Option<&Brain>| Interrupted {
+        phase,
+        train_sim_s: rec.map_or(0.0, |r| r.sim_s),
+        catches: rec.map_or(0, |r| r.catches.len() as u64),
+        trained,
+        brain: brain.map(|b| Box::new(b.clone())),
+    };
     let mut brain = initial_brain(cfg, opts)?;
     let set = TrialSet::new(&cfg.world, opts.seed, opts.eval_trials);
     let evaluation = |name: &str, phase: Phase, brain: &Brain, on: &mut dyn FnMut(Event<'_>)| {
         on(Event::Phase { name, train_s: None });
         let progress = |done, trials| on(Event::Eval { done, trials });
-        evaluate_traced(brain, cfg, &set, opts.threads, progress, trace.as_ref().map(|t| (t, phase)))
+        evaluate_traced(brain, cfg, &set, opts.threads, progress, trace.as_ref().map(|t| (t, phase)), stop)
     };
-    let before = evaluation("evaluating the untrained brain", Phase::EvalBefore, &brain, &mut on);
+    const BEFORE: &str = "evaluating the untrained brain";
+    let before = evaluation(BEFORE, Phase::EvalBefore, &brain, &mut on);
+    if stopped() {
+        return Err(interrupted(BEFORE, None, false, None).into());
+    }
     let weights_before = pathway_map(&brain);
     on(Event::Phase { name: "training", train_s: Some(opts.train.train_s) });
     let mut world = ClosedLoop::new(cfg, opts.seed);
     world.tracer = trace.clone().map(|t| Tracer::new(t, Phase::Train, 0, opts.seed));
-    let rec = train(&mut brain, &mut world, opts.train, |p| on(Event::Train(p)));
+    let rec = train(&mut brain, &mut world, opts.train, stop, |p| on(Event::Train(p)));
     brain.set_plastic(false);
-    if let Some(path) = &opts.save_brain {
-        let meta = serde_json::json!({ "seed": opts.seed, "train_sim_s": rec.sim_s, "config": cfg });
-        BrainFile::of(&brain, meta).save(path)?;
+    if rec.stopped {
+        return Err(interrupted("training", Some(&rec), false, Some(&brain)).into());
     }
-    let after = evaluation("evaluating the trained brain", Phase::EvalAfter, &brain, &mut on);
+    if let Some(path) = &opts.save_brain {
+        brain_file(&brain, opts.seed, rec.sim_s, cfg).save(path)?;
+    }
+    const AFTER: &str = "evaluating the trained brain";
+    let after = evaluation(AFTER, Phase::EvalAfter, &brain, &mut on);
+    if stopped() {
+        return Err(interrupted(AFTER, Some(&rec), true, None).into());
+    }
     let mut control_brain = brain.clone();
     control_brain.shuffle_tcr_to_py(stream_seed(opts.seed, streams::CONTROL));
-    let control = evaluation("evaluating the direction control", Phase::EvalControl, &control_brain, &mut on);
+    const CONTROL: &str = "evaluating the direction control";
+    let control = evaluation(CONTROL, Phase::EvalControl, &control_brain, &mut on);
+    if stopped() {
+        return Err(interrupted(CONTROL, Some(&rec), true, None).into());
+    }
     let report = ExperimentReport::assemble(Parts {
         seed: opts.seed,
         cfg,

@@ -187,8 +187,13 @@ pub fn experiment_part(
                 brain.weights_sha256()
             );
         }
-        let rec =
-            TrainRecord { sim_s: gw.train_sim_s, wall_s: gw.train_wall_s, catches: gw.train_catches.clone(), samples };
+        let rec = TrainRecord {
+            sim_s: gw.train_sim_s,
+            wall_s: gw.train_wall_s,
+            catches: gw.train_catches.clone(),
+            samples,
+            stopped: false,
+        };
         return Ok(RunResult::Experiment(Box::new(ExperimentReport::assemble(Parts {
             seed,
             cfg,

@@ -2,6 +2,7 @@
 
 use crate::closed_loop::ClosedLoop;
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use tct_brain::Brain;
 use tct_brain::series::SeriesRecorder;
@@ -45,20 +46,25 @@ pub struct TrainRecord {
     pub catches: Vec<CatchEvent>,
     /// The sampled time series.
     pub samples: Vec<Sample>,
+    /// Whether `stop` ended it before its length or its catches.
+    #[serde(skip)]
+    pub stopped: bool,
 }
 
 /// Trains `brain` in `world` for `opts.train_s`, calling `progress` about every simulated 10 s.
+/// Ends early, after the cycle in progress, once `stop` is set (the record is of the cycles done).
 pub fn train(
     brain: &mut Brain,
     world: &mut ClosedLoop,
     opts: TrainOptions,
+    stop: Option<&AtomicBool>,
     mut progress: impl FnMut(Progress),
 ) -> TrainRecord {
     brain.set_plastic(true);
     let cycles = (opts.train_s / CYCLE_S).round() as u64;
     let progress_cycles = (10.0 / CYCLE_S) as u64;
     let start = Instant::now();
-    let mut rec = TrainRecord { sim_s: 0.0, wall_s: 0.0, catches: Vec::new(), samples: Vec::new() };
+    let mut rec = TrainRecord { sim_s: 0.0, wall_s: 0.0, catches: Vec::new(), samples: Vec::new(), stopped: false };
     let mut series = SeriesRecorder::new(opts.sample_every_s);
     let mut done = 0u64;
     for k in 1..=cycles {
@@ -77,6 +83,10 @@ pub fn train(
             });
         }
         if opts.until_catches.is_some_and(|n| rec.catches.len() as u64 >= n) {
+            break;
+        }
+        if k < cycles && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            rec.stopped = true;
             break;
         }
     }

@@ -78,7 +78,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     match cli.command {
-        Command::Experiment(a) => done(commands::experiment::run(*a)),
+        Command::Experiment(a) => commands::experiment::run(*a),
         Command::Launch(a) => commands::launch::run(*a),
         Command::Monitor(a) => done(commands::monitor::run(a)),
         Command::TlsCerts(a) => done(commands::tls_certs::run(a)),

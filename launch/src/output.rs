@@ -264,6 +264,11 @@ impl Progress {
         self.print(message);
     }
 
+    /// The phase was stopped (Ctrl-C): it ends without its "done", and its caller says why.
+    pub fn cut_short(&mut self) {
+        self.last = None;
+    }
+
     /// `message` on its own line (unless quiet), above the bar: a result as it comes.
     pub fn say(&mut self, message: &str) {
         if self.plain.is_some() || !self.bar.is_hidden() {

@@ -172,3 +172,194 @@ fn a_run_that_cannot_start_leaves_no_run_directory() {
     let left: Vec<_> = std::fs::read_dir(dir.path().join("runs")).map(|d| d.flatten().collect()).unwrap_or_default();
     assert!(left.is_empty(), "left behind: {left:?}");
 }
+
+/// `tct ARGS` started with stdout and stderr into files of `dir` and run directories under
+/// `dir/runs`; once `when` holds of its stderr so far, `sig` is sent. Returns (exit code, stdout,
+/// stderr).
+fn stop_when(
+    dir: &Path,
+    args: &[&str],
+    when: impl Fn(&str) -> bool,
+    sig: nix::sys::signal::Signal,
+) -> (i32, String, String) {
+    let (out, err) = (dir.join("out.txt"), dir.join("err.txt"));
+    let child = Command::new(bin("tct"))
+        .args(args)
+        .env_remove("TCT_NO_SAVE")
+        .env("TCT_RUNS_DIR", dir.join("runs"))
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out).expect("stdout file"))
+        .stderr(std::fs::File::create(&err).expect("stderr file"))
+        .spawn()
+        .expect("spawn tct");
+    let started = std::time::Instant::now();
+    while !when(&std::fs::read_to_string(&err).unwrap_or_default()) {
+        assert!(started.elapsed() < Duration::from_secs(120), "not yet, after 120 s:\n{}", read(&err));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    tct_tests::signal(child.id() as i32, sig);
+    let status = wait_with_timeout(child, Duration::from_secs(120)).status;
+    (tct_tests::code(status), read(&out), read(&err))
+}
+
+/// The weights hash of a brain file, from a zero-length experiment that loads it.
+fn weights_of(dir: &Path, brain: &Path) -> String {
+    let json = dir.join("w.json");
+    let o = tct_tests::tct(&[
+        "experiment",
+        "-q",
+        "--no-save",
+        "--load-brain",
+        brain.to_str().expect("utf8"),
+        "--train-s",
+        "0",
+        "--eval-trials",
+        "1",
+        "--json",
+        json.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", tct_tests::stderr(&o));
+    read_json(&json)["weights_sha256"].as_str().expect("hash").to_string()
+}
+
+#[test]
+fn an_experiment_stopped_by_ctrl_c_keeps_what_it_trained_and_says_where() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let (run, json, brain) = (d.join("a"), d.join("a.json"), d.join("a.tctbrain"));
+    let p = |x: &Path| x.to_str().expect("utf8").to_string();
+    let args = [
+        "experiment",
+        "--seed",
+        "7",
+        "--train-s",
+        "3000",
+        "--eval-trials",
+        "2",
+        "--progress-every-s",
+        "0.2",
+        "--run-dir",
+        &p(&run),
+        "--json",
+        &p(&json),
+        "--save-brain",
+        &p(&brain),
+    ];
+    // Stopped once it caught the target a few times: the dopamine of a catch is what changes
+    // weights.
+    let caught = |e: &str| training_lines(e).last().is_some_and(|l| l.1 >= 3);
+    let (code, out, err) = stop_when(d, &args, caught, nix::sys::signal::Signal::SIGINT);
+    assert_eq!(code, 130, "exit code of an interrupted experiment\n{out}\n{err}");
+    let said =
+        err.lines().find(|l| l.starts_with("interrupted while training, after ")).unwrap_or_else(|| panic!("{err}"));
+    let trained: f64 = said["interrupted while training, after ".len()..]
+        .split(' ')
+        .next()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    assert!(trained > 0.0 && trained < 3000.0, "stopped in its training: {said}");
+    assert!(said.contains(&format!("{}/brain.partial.tctbrain", run.display())), "{said}");
+    // The cut-short phase does not end "done".
+    let last = training_lines(&err).last().map(|l| l.2.to_string()).unwrap_or_default();
+    assert!(!last.ends_with("; done"), "{err}");
+    let index = read_json(&run.join("run.json"));
+    assert_eq!(index["outcome"], "interrupted", "{index}");
+    assert!(index["result"].as_str().expect("result").contains("after"), "{index}");
+    // No report of an experiment that has none; the part-trained brain is not the --save-brain.
+    for absent in [json.clone(), brain.clone(), run.join("report.json"), run.join("brain.tctbrain")] {
+        assert!(!absent.exists(), "{} written by an interrupted run", absent.display());
+    }
+    // The part-trained brain loads, and it is trained: not the fresh brain of its seed.
+    let partial = weights_of(d, &run.join("brain.partial.tctbrain"));
+    let fresh = d.join("fresh.json");
+    let o = tct_tests::tct(&[
+        "experiment",
+        "-q",
+        "--no-save",
+        "--seed",
+        "7",
+        "--train-s",
+        "0",
+        "--eval-trials",
+        "1",
+        "--json",
+        &p(&fresh),
+    ]);
+    assert!(o.status.success(), "{}", tct_tests::stderr(&o));
+    assert_ne!(
+        partial,
+        read_json(&fresh)["weights_sha256"].as_str().expect("hash"),
+        "the partial brain learned nothing:\n{err}"
+    );
+    let listed = tct_tests::tct(&["runs", "--runs-dir", d.to_str().expect("utf8")]);
+    let table = String::from_utf8_lossy(&listed.stdout);
+    assert!(table.lines().any(|l| l.starts_with("a ") && l.contains("interrupted")), "{table}");
+
+    // SIGTERM in an evaluation after the training: the trained brain stays in the run
+    // directory, still not copied to --save-brain (the run did not finish).
+    let (run, brain) = (d.join("b"), d.join("b.tctbrain"));
+    let args = [
+        "experiment",
+        "--seed",
+        "7",
+        "--train-s",
+        "30",
+        "--eval-trials",
+        "50",
+        "--threads",
+        "1",
+        "--run-dir",
+        &p(&run),
+        "--save-brain",
+        &p(&brain),
+    ];
+    let (code, out, err) =
+        stop_when(d, &args, |e| e.contains("] evaluating the trained brain"), nix::sys::signal::Signal::SIGTERM);
+    assert_eq!(code, 130, "{out}\n{err}");
+    assert!(
+        err.contains(&format!("the training had ended: the trained brain is {}/brain.tctbrain", run.display())),
+        "{err}"
+    );
+    assert!(run.join("brain.tctbrain").is_file() && !brain.exists() && !run.join("report.json").exists());
+    assert_eq!(read_json(&run.join("run.json"))["outcome"], "interrupted");
+}
+
+#[test]
+fn several_seeds_stopped_by_ctrl_c_keep_the_finished_ones_and_their_table() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let study = d.join("study");
+    let args = [
+        "experiment",
+        "--seeds",
+        "4-6",
+        "--jobs",
+        "1",
+        "--train-s",
+        "200",
+        "--eval-trials",
+        "2",
+        "--progress-every-s",
+        "0.2",
+        "--run-dir",
+        study.to_str().expect("utf8"),
+    ];
+    let (code, out, err) = stop_when(d, &args, |e| e.contains("] seed 4: "), nix::sys::signal::Signal::SIGINT);
+    assert_eq!(code, 130, "{out}\n{err}");
+    // The finished seed's row, in the table on stdout and in the study's summary.
+    assert!(out.lines().any(|l| l.starts_with("| 4 |")), "{out}");
+    let summary = read(&study.join("summary.md"));
+    assert!(summary.lines().any(|l| l.starts_with("| 4 |")) && !summary.contains("| 6 |"), "{summary}");
+    assert_eq!(read_json(&study.join("seed4/run.json"))["outcome"], "finished");
+    assert!(study.join("seed4/report.json").is_file());
+    assert!(err.contains("of 3 seeds finished"), "{err}");
+    assert!(err.contains("seed 6: not started") || err.contains("seed 6 interrupted"), "{err}");
+    // Every seed that started and did not finish says so in its run directory.
+    for s in [5, 6] {
+        let index = study.join(format!("seed{s}/run.json"));
+        if index.exists() {
+            let outcome = read_json(&index)["outcome"].clone();
+            assert!(outcome == "interrupted" || outcome == "finished", "seed {s}: {outcome}");
+        }
+    }
+}

@@ -8,8 +8,11 @@ use crate::runs::{RunDir, SaveArgs};
 use anyhow::{Context, bail};
 use clap::Args;
 use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
-use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, Event, ExperimentOptions};
+use tct_experiment::experiment::{self, DEFAULT_EVAL_TRIALS, DEFAULT_TRAIN_S, Event, ExperimentOptions, Interrupted};
 use tct_experiment::report;
 use tct_experiment::training::{Progress as TrainProgress, TrainOptions};
 use tct_interfaces::defaults;
@@ -134,12 +137,58 @@ fn start_recording(
     Ok((rec, Collector::new(tx, &channels, every)))
 }
 
+/// The exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it).
+pub(super) const INTERRUPTED: u8 = 130;
+
+/// SIGINT and SIGTERM set the returned flag, which stops the experiment after the cycle or
+/// trial in progress; a second one while the flag is set quits at once (exit 130, the run lost).
+pub(super) fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Registered first, so it sees the flag as the previous signal left it.
+        signal_hook::flag::register_conditional_shutdown(s, i32::from(INTERRUPTED), Arc::clone(&flag))
+            .context("installing the SIGINT/SIGTERM handlers")?;
+        signal_hook::flag::register(s, Arc::clone(&flag)).context("installing the SIGINT/SIGTERM handlers")?;
+    }
+    Ok(flag)
+}
+
+/// Keeps what an interrupted run leaves: the part-trained brain as the run directory's
+/// `brain.partial.tctbrain`, and the run's index saying how it ended. Returns what to say.
+pub(super) fn keep_interrupted(
+    i: &Interrupted,
+    dir: Option<&RunDir>,
+    save_brain: Option<&std::path::Path>,
+    seed: u64,
+    cfg: &tct_experiment::config::ExperimentConfig,
+) -> anyhow::Result<String> {
+    let brain = match (&i.brain, dir) {
+        (Some(b), Some(d)) => {
+            let path = d.file(RunDir::PARTIAL_BRAIN);
+            experiment::brain_file(b, seed, i.train_sim_s, cfg).save(&path)?;
+            format!("the part-trained brain is {} (--load-brain starts from it)", path.display())
+        }
+        (Some(_), None) => "the part-trained brain is not kept (--no-save)".to_string(),
+        (None, _) if i.trained => match dir.map(|d| d.file(RunDir::BRAIN)).or(save_brain.map(PathBuf::from)) {
+            Some(p) => format!("the training had ended: the trained brain is {}, not evaluated", p.display()),
+            None => "the training had ended; its brain is not kept (--no-save)".to_string(),
+        },
+        (None, _) => "nothing trained yet".to_string(),
+    };
+    let mut line = format!("{i}: no report; {brain}");
+    if let Some(d) = dir {
+        let result = format!("{i}");
+        line = format!("{line}\n{}", d.close("interrupted", &result)?);
+    }
+    Ok(line)
+}
+
 /// Runs `tct experiment`.
-pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
+pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
     let cfg = a.config.load()?;
     if a.print_config {
         print!("{}", cfg.to_toml()?);
-        return Ok(());
+        return Ok(ExitCode::SUCCESS);
     }
     let max = tct_interfaces::defaults::MAX_RUN_S;
     if !(0.0..=max).contains(&a.train_s) {
@@ -160,6 +209,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(seeds) = &a.seeds {
         return super::seeds::run(&a, &cfg, &seeds.0);
     }
+    let stop = stop_on_signals()?;
     let json = JsonOut::check(a.json.clone(), "--json")?;
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
@@ -172,7 +222,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     };
     let dir = start_dir(&a.save, a.seed, &cfg)?;
     let threads = a.threads.unwrap_or_else(crate::cores);
-    let opts = options(&a, a.seed, threads, dir.as_ref(), a.save_brain.as_deref());
+    let opts = options(&a, a.seed, threads, dir.as_ref(), a.save_brain.as_deref(), Some(&stop));
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
     let sink = record.as_ref().map(|(_, c)| c.sink());
     let run = experiment::run_traced(
@@ -181,6 +231,9 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
         |e| show(&mut progress, &e, opts.eval_trials, opts.train.until_catches),
         sink,
     );
+    if run.as_ref().is_err_and(|e| e.is::<Interrupted>()) {
+        progress.cut_short();
+    }
     progress.finish();
     // The recording ends with the report, or where the run failed.
     let recorded = match record {
@@ -197,6 +250,13 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     let (report, _) = match run {
         Ok(r) => r,
         Err(e) => {
+            if let Some(i) = e.downcast_ref::<Interrupted>() {
+                if let Some(r) = &recorded {
+                    eprintln!("{}", r.line());
+                }
+                eprintln!("{}", keep_interrupted(i, dir.as_ref(), a.save_brain.as_deref(), a.seed, &cfg)?);
+                return Ok(ExitCode::from(INTERRUPTED));
+            }
             if let Some(d) = dir {
                 d.abandon(&e);
             }
@@ -210,7 +270,7 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(line) = keep(&report, dir.as_ref(), &json, a.save_brain.as_deref())? {
         println!("{line}");
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 /// A run's directory (none with --no-save), made now, with the configuration in it.
@@ -235,6 +295,7 @@ pub(super) fn options(
     threads: usize,
     dir: Option<&RunDir>,
     save_brain: Option<&std::path::Path>,
+    stop: Option<&Arc<AtomicBool>>,
 ) -> ExperimentOptions {
     ExperimentOptions {
         seed,
@@ -244,6 +305,7 @@ pub(super) fn options(
         load_brain: a.load_brain.clone(),
         save_brain: dir.map(|d| d.file(RunDir::BRAIN)).or(save_brain.map(PathBuf::from)),
         network: a.network.clone(),
+        stop: stop.cloned(),
     }
 }
 

@@ -11,11 +11,12 @@ use crate::runs::SaveArgs;
 use anyhow::{Context, Result, bail};
 use std::collections::HashSet;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, MutexGuard};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tct_experiment::config::ExperimentConfig;
-use tct_experiment::experiment::{self, Event, ExperimentReport};
+use tct_experiment::experiment::{self, Event, ExperimentReport, Interrupted};
 use tct_experiment::report;
 
 /// The seeds of `--seeds`, in the order given, each once.
@@ -154,8 +155,15 @@ fn lock(board: &Mutex<Board>) -> MutexGuard<'_, Board> {
     board.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// How one seed's run ended.
+enum SeedEnd {
+    Finished(Box<ExperimentReport>),
+    /// Stopped by a signal: what it left, said.
+    Interrupted(String),
+}
+
 /// Runs `tct experiment --seeds`.
-pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<()> {
+pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<ExitCode> {
     let json_t = template(&a.json, "--json")?;
     let brain_t = template(&a.save_brain, "--save-brain")?;
     // Every output checked before hours of training.
@@ -173,6 +181,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
         let d = &a.save.runs_dir;
         std::fs::create_dir_all(d).with_context(|| format!("creating the runs directory {}", d.display()))?;
     }
+    let stop = exp::stop_on_signals()?;
     let cores = crate::cores();
     let jobs = a.jobs.map_or(cores, |j| j as usize).min(seeds.len()).max(1);
     let threads = a.threads.unwrap_or((cores / jobs).max(1));
@@ -198,8 +207,9 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
         started: Instant::now(),
         done: 0,
     });
-    let mut results: Vec<Option<Result<ExperimentReport>>> = (0..seeds.len()).map(|_| None).collect();
+    let mut results: Vec<Option<Result<SeedEnd>>> = (0..seeds.len()).map(|_| None).collect();
     let next = AtomicUsize::new(0);
+    let common = Common { a, cfg, threads, json_t: json_t.as_deref(), brain_t: brain_t.as_deref(), stop: &stop };
     std::thread::scope(|scope| {
         // Each thread takes the next seed until none is left, and returns what its seeds gave.
         let workers: Vec<_> = (0..jobs)
@@ -207,22 +217,27 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
                 scope.spawn(|| {
                     let mut done = Vec::new();
                     loop {
+                        // Once stopped, no seed starts.
+                        if stop.load(Ordering::Relaxed) {
+                            break;
+                        }
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(&seed) = seeds.get(i) else { break };
                         let started = Instant::now();
                         let on = |e: Event<'_>| lock(&board).event(i, &e);
-                        let r = one(a, cfg, seed, threads, json_t.as_deref(), brain_t.as_deref(), on);
+                        let r = one(&common, seed, on);
                         let took = output::clock(started.elapsed());
                         let line = match &r {
-                            Ok((rep, kept)) => format!(
+                            Ok((SeedEnd::Finished(rep), kept)) => format!(
                                 "seed {seed}: {} ({took}){}",
                                 report::headline(rep),
                                 kept.as_ref().map(|k| format!("; {k}")).unwrap_or_default()
                             ),
+                            Ok((SeedEnd::Interrupted(what), _)) => format!("seed {seed} {what} ({took})"),
                             Err(e) => format!("seed {seed} failed after {took}: {e:#}"),
                         };
-                        lock(&board).finished(i, &line, r.is_ok());
-                        done.push((i, r.map(|(rep, _)| rep)));
+                        lock(&board).finished(i, &line, matches!(r, Ok((SeedEnd::Finished(_), _))));
+                        done.push((i, r.map(|(end, _)| end)));
                     }
                     done
                 })
@@ -237,14 +252,21 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     });
     let board = board.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut progress = board.progress;
+    if stop.load(Ordering::Relaxed) {
+        progress.cut_short();
+    }
     progress.finish();
     let wall = board.started.elapsed();
     let mut reports = Vec::new();
     let mut failed = Vec::new();
+    let mut stopped = Vec::new();
+    let interrupted = stop.load(Ordering::Relaxed);
     for (&seed, r) in seeds.iter().zip(results) {
         match r {
-            Some(Ok(rep)) => reports.push((format!("seed {seed}"), serde_json::to_value(&rep)?)),
+            Some(Ok(SeedEnd::Finished(rep))) => reports.push((format!("seed {seed}"), serde_json::to_value(&rep)?)),
+            Some(Ok(SeedEnd::Interrupted(what))) => stopped.push(format!("seed {seed}: {what}")),
             Some(Err(e)) => failed.push(format!("seed {seed}: {e:#}")),
+            None if interrupted => stopped.push(format!("seed {seed}: not started")),
             None => failed.push(format!("seed {seed}: did not run")),
         }
     }
@@ -257,30 +279,48 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
             std::fs::write(&path, &table).with_context(|| format!("writing {}", path.display()))?;
         }
     }
-    if !failed.is_empty() {
+    if !failed.is_empty() && !interrupted {
         bail!("{} of {} seeds failed:\n  {}", failed.len(), seeds.len(), failed.join("\n  "));
     }
-    Ok(())
+    if interrupted {
+        eprintln!(
+            "interrupted: {} of {} seeds finished (their runs are kept as they are){}\n  {}",
+            reports.len(),
+            seeds.len(),
+            if failed.is_empty() { String::new() } else { format!(", {} failed", failed.len()) },
+            failed.iter().chain(&stopped).cloned().collect::<Vec<_>>().join("\n  ")
+        );
+        return Ok(ExitCode::from(exp::INTERRUPTED));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
-/// One seed's whole experiment and its outputs; the report and where its run is kept.
-fn one(
-    a: &ExperimentArgs,
-    cfg: &ExperimentConfig,
-    seed: u64,
+/// What every seed's run shares: the options, the `{seed}` paths, the stop flag.
+struct Common<'a> {
+    a: &'a ExperimentArgs,
+    cfg: &'a ExperimentConfig,
     threads: usize,
-    json_t: Option<&str>,
-    brain_t: Option<&str>,
-    on: impl FnMut(Event<'_>),
-) -> Result<(ExperimentReport, Option<String>)> {
+    json_t: Option<&'a str>,
+    brain_t: Option<&'a str>,
+    stop: &'a Arc<AtomicBool>,
+}
+
+/// One seed's whole experiment and its outputs; how it ended and where its run is kept.
+fn one(c: &Common<'_>, seed: u64, on: impl FnMut(Event<'_>)) -> Result<(SeedEnd, Option<String>)> {
+    let Common { a, cfg, threads, json_t, brain_t, stop } = *c;
     let json = JsonOut::check(json_t.map(|t| fill(t, seed)), "--json")?;
     let brain = brain_t.map(|t| fill(t, seed));
     let dir = exp::start_dir(&save_for(&a.save, seed), seed, cfg)?;
-    let opts = exp::options(a, seed, threads, dir.as_ref(), brain.as_deref());
+    let opts = exp::options(a, seed, threads, dir.as_ref(), brain.as_deref(), Some(stop));
     match experiment::run(cfg, &opts, on) {
         Ok((report, _)) => {
             let kept = exp::keep(&report, dir.as_ref(), &json, brain.as_deref())?;
-            Ok((report, kept))
+            Ok((SeedEnd::Finished(Box::new(report)), kept))
+        }
+        Err(e) if e.is::<Interrupted>() => {
+            let i = e.downcast_ref::<Interrupted>().expect("checked");
+            let what = exp::keep_interrupted(i, dir.as_ref(), brain.as_deref(), seed, cfg)?;
+            Ok((SeedEnd::Interrupted(what.replace('\n', "; ")), None))
         }
         Err(e) => {
             if let Some(d) = dir {
