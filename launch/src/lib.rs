@@ -33,10 +33,22 @@ pub mod record;
 pub mod runs;
 pub mod table5;
 
+/// The exit code of a command line that does not parse (sysexits' EX_USAGE).
+pub const USAGE: u8 = 64;
+
 /// Entry point of the `tct` binary.
 pub fn main_entry() -> std::process::ExitCode {
     use clap::Parser;
-    match cli::run(cli::Cli::parse()) {
+    let cli = match cli::Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // Help and version on stdout, exit 0; a command line that does not parse on stderr,
+            // exit 64 (EX_USAGE) rather than clap's 2, which is a `degraded` run's.
+            let _ = e.print();
+            return if e.use_stderr() { std::process::ExitCode::from(USAGE) } else { std::process::ExitCode::SUCCESS };
+        }
+    };
+    match cli::run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");

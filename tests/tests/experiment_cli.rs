@@ -214,6 +214,13 @@ fn help_is_there_for_every_command() {
         assert!(out.status.success());
         assert!(stdout(&out).contains("Usage"));
     }
+    // A mistyped command line exits 64, not 2 (a degraded launch's code), and says what is wrong.
+    for args in [&["launch", "--no-such-option"][..], &["experiment", "--seed", "x"], &["no-such-command"]] {
+        let out = tct(args);
+        assert_eq!(out.status.code(), Some(64), "tct {args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains("error:") && stdout(&out).is_empty(), "{}", stderr(&out));
+    }
+    assert_eq!(tct(&["--version"]).status.code(), Some(0));
 }
 
 #[test]
