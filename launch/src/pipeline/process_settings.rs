@@ -152,7 +152,34 @@ impl BridgeSession {
             security::bind_hosts(&mut cfg, defaults::ROBOT_ID, graph_hosts, &[]).with_context(context)?;
         }
         security::check_exposure(&cfg, insecure).with_context(context)?;
+        for endpoint in &self.listen {
+            check_port_free(endpoint).with_context(context)?;
+        }
         Ok(())
+    }
+}
+
+/// A TCP or TLS listen endpoint at an IP address whose port another socket holds (most often
+/// the bridge of another graph on this machine) is refused before anything starts, with what to
+/// do instead; zenoh's own message names the port only once the graph is half up. Other
+/// endpoints, and other failures to bind, are the bridge's to report.
+fn check_port_free(endpoint: &str) -> Result<()> {
+    let Some(addr) = endpoint
+        .strip_prefix("tcp/")
+        .or_else(|| endpoint.strip_prefix("tls/"))
+        .map(|a| a.split(['?', '#']).next().unwrap_or(a))
+        .and_then(|a| a.parse::<std::net::SocketAddr>().ok())
+    else {
+        return Ok(());
+    };
+    match std::net::TcpListener::bind(addr) {
+        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => anyhow::bail!(
+            "it cannot listen on {endpoint}: the port is taken (another graph's bridge, or a `tct monitor`?); \
+             give this graph another, e.g. --zenoh-listen {}/{}, or run it with --no-bridge",
+            &endpoint[..3],
+            std::net::SocketAddr::new(addr.ip(), addr.port().wrapping_add(1).max(1))
+        ),
+        _ => Ok(()),
     }
 }
 
@@ -475,6 +502,29 @@ mod tests {
     use clap::Parser;
 
     const TWO_HOSTS: &str = include_str!("../../two_hosts.toml");
+
+    #[test]
+    fn a_bridge_whose_listen_port_is_taken_is_refused_before_anything_starts() {
+        let held = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let port = held.local_addr().expect("addr").port();
+        let session = |listen: &str| BridgeSession {
+            listen: vec![listen.to_string()],
+            connect: Vec::new(),
+            config: None,
+            tls_dir: None,
+        };
+        let taken = format!("tcp/127.0.0.1:{port}");
+        let e = format!("{:#}", session(&taken).check("local", &["local".into()], false, false).expect_err("taken"));
+        assert!(
+            e.contains(&taken) && e.contains("port is taken") && e.contains("--zenoh-listen tcp/127.0.0.1:"),
+            "{e}"
+        );
+        // With zenoh's options after the address too.
+        let with_options = format!("{taken}?iface=lo");
+        assert!(session(&with_options).check("local", &["local".into()], false, false).is_err());
+        drop(held);
+        session(&taken).check("local", &["local".into()], false, false).expect("free again");
+    }
 
     /// Options that make the launcher set every flag it has.
     fn every_option() -> LaunchOptions {
