@@ -18,6 +18,10 @@ pub const SEED: u64 = 1;
 /// machine's idle cores wake slowly); the processes themselves block unless told (`0`).
 pub const WALL_PREWAKE_US: u64 = 1000;
 
+/// The longest `--prewake-us`: one 16 ms cycle (a longer pre-wake would poll through the whole
+/// cycle, which is what `--spin` does).
+pub const MAX_PREWAKE_US: u64 = 16_000;
+
 /// The name of the one host of a graph without `[[host]]` (the bridge's `--host`).
 pub const LOCAL_HOST: &str = "local";
 

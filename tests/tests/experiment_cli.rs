@@ -215,7 +215,14 @@ fn help_is_there_for_every_command() {
         assert!(stdout(&out).contains("Usage"));
     }
     // A mistyped command line exits 64, not 2 (a degraded launch's code), and says what is wrong.
-    for args in [&["launch", "--no-such-option"][..], &["experiment", "--seed", "x"], &["no-such-command"]] {
+    for args in [
+        &["launch", "--no-such-option"][..],
+        &["experiment", "--seed", "x"],
+        &["no-such-command"],
+        // Values past their bounds: a pre-wake longer than a cycle, a restart delay past its cap.
+        &["launch", "--prewake-us", "16001"],
+        &["launch", "--restart-delay-ms", "5001"],
+    ] {
         let out = tct(args);
         assert_eq!(out.status.code(), Some(64), "tct {args:?}: {}", stderr(&out));
         assert!(stderr(&out).contains("error:") && stdout(&out).is_empty(), "{}", stderr(&out));

@@ -71,8 +71,10 @@ pub struct LatencyArgs {
     /// Spin instead of blocking, in both parts.
     #[arg(long)]
     spin: bool,
-    /// Pipeline processes wake this long before their next input is due, µs (0: always block).
-    #[arg(long, default_value_t = defaults::WALL_PREWAKE_US)]
+    /// Pipeline processes wake this long before their next input is due, µs (0: always block;
+    /// at most one 16 ms cycle).
+    #[arg(long, default_value_t = defaults::WALL_PREWAKE_US,
+          value_parser = clap::value_parser!(u64).range(0..=defaults::MAX_PREWAKE_US))]
     prewake_us: u64,
     /// Every part under SCHED_FIFO as `tct launch --realtime` runs it (the baselines at the
     /// gateway's priority); refused where the machine does not permit it.
@@ -117,8 +119,9 @@ pub struct CrossHostArgs {
     /// iceoryx2 prefix.
     #[arg(long, default_value = defaults::PREFIX)]
     prefix: String,
-    /// Pre-wake before an expected input, µs.
-    #[arg(long, default_value_t = defaults::WALL_PREWAKE_US)]
+    /// Pre-wake before an expected input, µs (at most one 16 ms cycle).
+    #[arg(long, default_value_t = defaults::WALL_PREWAKE_US,
+          value_parser = clap::value_parser!(u64).range(0..=defaults::MAX_PREWAKE_US))]
     prewake_us: u64,
     /// Poll instead of blocking.
     #[arg(long)]

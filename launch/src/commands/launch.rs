@@ -121,9 +121,11 @@ pub struct LaunchArgs {
         long,
         help = format!(
             "Wall clock: processes wake this long before their next input is due and poll (yielding) until it \
-             arrives, µs; 0: always block [default: {} with the wall clock, 0 with lockstep]",
+             arrives, µs, at most one 16 ms cycle (--spin polls all the time); 0: always block [default: {} with \
+             the wall clock, 0 with lockstep]",
             defaults::WALL_PREWAKE_US
-        )
+        ),
+        value_parser = clap::value_parser!(u64).range(0..=defaults::MAX_PREWAKE_US)
     )]
     prewake_us: Option<u64>,
     /// Sampling period of the training time series, s.
@@ -160,7 +162,8 @@ pub struct LaunchArgs {
     max_restarts: u32,
     /// Wait before a process's first restart, ms; doubled at each further restart of it, at most
     /// 5 s, and back to this once it ran 10 s.
-    #[arg(long, default_value_t = RESTART_DELAY_MS, value_name = "MS")]
+    #[arg(long, default_value_t = RESTART_DELAY_MS, value_name = "MS",
+          value_parser = clap::value_parser!(u64).range(0..=crate::pipeline::options::RESTART_DELAY_CAP.as_millis() as u64))]
     restart_delay_ms: u64,
     /// Continue the run kept in RUN_DIR (its launcher was killed, or the machine rebooted) from
     /// its latest complete checkpoint, with the command line it was started with (run it from the

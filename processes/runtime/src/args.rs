@@ -46,8 +46,8 @@ pub struct CommonArgs {
     #[arg(long)]
     pub spin: bool,
     /// Wall clock: wake this long before the next input is due and spin until it arrives
-    /// (0 = always block).
-    #[arg(long, default_value_t = 0)]
+    /// (0 = always block; at most one cycle, `--spin` polls all the time).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=tct_interfaces::defaults::MAX_PREWAKE_US))]
     pub prewake_us: u64,
     /// Period of the statistics this process publishes, ms.
     #[arg(long, default_value_t = 1000)]
