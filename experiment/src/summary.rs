@@ -74,14 +74,18 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
             (d_r, d_l) = (-d_r, -d_l);
         }
         let p_ctl = get(&["p_value_vs_control"])?;
+        // A seed is a u64, most of which an f64 does not hold exactly.
+        let seed = match v.get("seed").and_then(Value::as_u64) {
+            Some(seed) => seed.to_string(),
+            None => get(&["seed"])?.to_string(),
+        };
         reductions.push(red);
         significant += usize::from(p < 0.01);
         same_side += usize::from(d_r > 0.0 && d_l > 0.0);
         beats_control += usize::from(after < control && p_ctl < 0.01);
         let _ = writeln!(
             s,
-            "| {} | {:.1} ± {:.1} ({}) | {:.1} ± {:.1} ({}) | {:.1} ({}) | {:.1} % | {:.1e} | {:+.2} | {:+.2} | {} | {:.0}× |",
-            get(&["seed"])?,
+            "| {seed} | {:.1} ± {:.1} ({}) | {:.1} ± {:.1} ({}) | {:.1} ({}) | {:.1} % | {:.1e} | {:+.2} | {:+.2} | {} | {:.0}× |",
             before,
             get(&["before", "sd_s"])?,
             get(&["before", "timeouts"])?,
@@ -151,6 +155,13 @@ mod tests {
         assert!(
             table_of(&[report(1, "linear", 1.3, 0.7), old]).expect("table").contains("stronger for both sensors in 2,")
         );
+    }
+
+    #[test]
+    fn every_seed_is_printed_exactly() {
+        let t = table_of(&[report(u64::MAX, "linear", 1.3, 0.7), report(9_007_199_254_740_993, "linear", 1.3, 0.7)])
+            .expect("table");
+        assert!(t.contains("\n| 18446744073709551615 | ") && t.contains("\n| 9007199254740993 | "), "{t}");
     }
 
     #[test]
