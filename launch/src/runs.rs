@@ -43,6 +43,9 @@ pub struct SaveArgs {
     /// are still written).
     #[arg(long, env = "TCT_NO_SAVE", value_parser = clap::builder::FalseyValueParser::new())]
     pub no_save: bool,
+    /// The run continues the one in --run-dir (`tct launch --resume`), which may hold a run.
+    #[arg(skip)]
+    pub resuming: bool,
 }
 
 impl SaveArgs {
@@ -52,6 +55,7 @@ impl SaveArgs {
         if self.no_save && self.run_dir.is_none() {
             return Ok(None);
         }
+        self.check_unused()?;
         let (path, made) = match &self.run_dir {
             Some(d) => {
                 std::fs::create_dir_all(d).with_context(|| format!("creating the run directory {}", d.display()))?;
@@ -71,6 +75,36 @@ impl SaveArgs {
         };
         dir.write_index(&index)?;
         Ok(Some(dir))
+    }
+
+    /// A --run-dir that already holds a run (its `run.json`) is refused, unless this run
+    /// continues it: the two runs' reports, brains and indexes would be mixed, and what the
+    /// directory says of the new run would name the old one's files.
+    pub fn check_unused(&self) -> Result<()> {
+        let Some(d) = self.run_dir.as_ref().filter(|_| !self.resuming) else { return Ok(()) };
+        if !d.join(RunDir::INDEX).exists() {
+            return Ok(());
+        }
+        let what = match read_index(d) {
+            Ok(i) => format!(
+                "`tct {}` seed {}, started {}, {}",
+                i.command,
+                i.seed,
+                i.started,
+                i.outcome.as_deref().unwrap_or(if pid_alive(i.pid) { "running" } else { "did not end" })
+            ),
+            Err(e) => format!("{e:#}"),
+        };
+        let resume = if what.starts_with("`tct launch`") {
+            format!(", or continue a lockstep launch with `tct launch --resume {}`", d.display())
+        } else {
+            String::new()
+        };
+        bail!(
+            "--run-dir {} already holds a run ({what}): this run's files would be mixed with its; give a new \
+             directory, or move that one away{resume}",
+            d.display()
+        )
     }
 }
 
@@ -280,7 +314,7 @@ mod tests {
     #[test]
     fn a_run_directory_is_new_indexed_and_listed() {
         let base = tempfile::tempdir().expect("tempdir");
-        let args = SaveArgs { run_dir: None, runs_dir: base.path().join("runs"), no_save: false };
+        let args = SaveArgs { run_dir: None, runs_dir: base.path().join("runs"), no_save: false, resuming: false };
         let a = args.create("experiment", 7).expect("create").expect("a directory");
         let b = args.create("launch", 7).expect("create").expect("a directory");
         assert_ne!(a.path, b.path, "two runs in the same second get two directories");
@@ -300,6 +334,29 @@ mod tests {
         assert!(!c_path.exists(), "a run that did not start leaves no directory");
         let none = SaveArgs { no_save: true, ..args };
         assert!(none.create("experiment", 1).expect("create").is_none());
+    }
+
+    #[test]
+    fn a_run_directory_given_twice_is_refused_unless_the_run_continues() {
+        let base = tempfile::tempdir().expect("tempdir");
+        let d = base.path().join("mine");
+        let args =
+            SaveArgs { run_dir: Some(d.clone()), runs_dir: base.path().join("runs"), no_save: false, resuming: false };
+        // A directory of other files, or an empty one, is the run's.
+        std::fs::create_dir_all(&d).expect("mkdir");
+        std::fs::write(d.join("notes.txt"), "mine").expect("write");
+        let first = args.create("launch", 3).expect("first").expect("a directory");
+        first.finish("interrupted", "stopped").expect("finish");
+        let e = format!("{:#}", args.create("experiment", 4).expect_err("a second run in it"));
+        assert!(e.contains("already holds a run (`tct launch` seed 3") && e.contains("interrupted"), "{e}");
+        assert!(e.contains(&format!("tct launch --resume {}", d.display())), "{e}");
+        assert_eq!(read_index(&d).expect("index").outcome.as_deref(), Some("interrupted"), "left as it was");
+        // `tct launch --resume` takes it up again.
+        SaveArgs { resuming: true, ..args.clone() }.create("launch", 3).expect("resumed").expect("a directory");
+        // Even an index that does not parse is not overwritten.
+        std::fs::write(d.join(RunDir::INDEX), "{").expect("write");
+        assert!(args.create("experiment", 4).is_err());
+        assert_eq!(std::fs::read_to_string(d.join(RunDir::INDEX)).expect("read"), "{");
     }
 
     #[test]

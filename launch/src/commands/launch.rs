@@ -235,6 +235,7 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     let mut b = crate::cli::launch_args_of(&index.args)
         .map_err(|e| anyhow::anyhow!("--resume {}: its command line does not parse again: {e}", dir.display()))?;
     b.save.run_dir = Some(dir.clone());
+    b.save.resuming = true;
     b.save.no_save = false;
     launch(b, Some(index.args))
 }

@@ -168,6 +168,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     let brain_t = template(&a.save_brain, "--save-brain")?;
     // Every output checked before hours of training.
     for &s in seeds {
+        save_for(&a.save, s).check_unused()?;
         if let Some(t) = &json_t {
             output::check_writable(&fill(t, s), "--json")?;
         }
@@ -366,7 +367,7 @@ mod tests {
         let e = template(&Some(PathBuf::from("out.json")), "--json").expect_err("no placeholder").to_string();
         assert!(e.contains("{seed}"), "{e}");
         assert!(template(&None, "--json").expect("none").is_none());
-        let save = SaveArgs { run_dir: Some("d".into()), runs_dir: "runs".into(), no_save: false };
+        let save = SaveArgs { run_dir: Some("d".into()), runs_dir: "runs".into(), no_save: false, resuming: false };
         assert_eq!(save_for(&save, 4).run_dir, Some(PathBuf::from("d/seed4")));
     }
 }
