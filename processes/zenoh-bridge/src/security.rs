@@ -98,6 +98,24 @@ pub fn host_private_key(dir: &Path, host: &str) -> PathBuf {
 /// a session connecting to `tls/HOST:PORT` checks that HOST is among them. Private keys are
 /// written with mode 0600. Existing files are an error unless `force`. Returns the paths written.
 pub fn generate(dir: &Path, sans: &[String], hosts: &[String], force: bool) -> Result<Vec<PathBuf>> {
+    generate_valid(dir, sans, hosts, force, (-(CLOCK_SKEW.as_secs() as i64), VALIDITY.as_secs() as i64))
+}
+
+/// [`generate`] with every certificate valid from `valid.0` to `valid.1` seconds from now.
+fn generate_valid(
+    dir: &Path,
+    sans: &[String],
+    hosts: &[String],
+    force: bool,
+    valid: (i64, i64),
+) -> Result<Vec<PathBuf>> {
+    let now = rcgen::date_time_ymd(1970, 1, 1)
+        + SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).context("the system clock is before 1970")?;
+    let at = |s: i64| {
+        let d = Duration::from_secs(s.unsigned_abs());
+        if s < 0 { now - d } else { now + d }
+    };
+    let valid = (at(valid.0), at(valid.1));
     let sans = subject_alt_names(sans)?;
     let mut hosts_once: Vec<&String> = Vec::new();
     for h in hosts {
@@ -129,15 +147,12 @@ pub fn generate(dir: &Path, sans: &[String], hosts: &[String], force: bool) -> R
     );
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
 
-    let now = rcgen::date_time_ymd(1970, 1, 1)
-        + SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).context("the system clock is before 1970")?;
     let params = |cn: &str| {
         let mut p = CertificateParams::default();
         p.distinguished_name = DistinguishedName::new();
         p.distinguished_name.push(DnType::OrganizationName, ORGANISATION);
         p.distinguished_name.push(DnType::CommonName, cn);
-        p.not_before = now - CLOCK_SKEW;
-        p.not_after = now + VALIDITY;
+        (p.not_before, p.not_after) = valid;
         p.use_authority_key_identifier_extension = true;
         p
     };
@@ -295,6 +310,85 @@ pub fn ca_key_warning(dir: &Path) -> Option<String> {
 }
 
 /// Points `cfg`'s TLS links at `cert` and `key`, trusting `dir`'s CA, with mutual TLS on.
+/// Checks, before a session opens, what would otherwise fail only in the TLS handshake with a
+/// peer, where zenoh retries in silence: that the CA's certificate and `cert` are within their
+/// validity window by this machine's clock, and that `cert` is signed by the directory's CA (a
+/// CA made by another `tct tls-certs` run is the common mistake). Signatures of algorithms it
+/// does not know (other than ECDSA and Ed25519) are left to the handshake.
+fn check_certificate(dir: &Path, cert: &Path) -> Result<()> {
+    use x509_parser::prelude::*;
+    let ca_path = dir.join(CA_CERTIFICATE);
+    // A missing file is named by the caller.
+    if !(cert.is_file() && ca_path.is_file()) {
+        return Ok(());
+    }
+    fn der_of(path: &Path) -> Result<Vec<u8>> {
+        let text = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        let (_, pem) =
+            parse_x509_pem(&text).map_err(|e| anyhow::anyhow!("{}: not a PEM certificate ({e})", path.display()))?;
+        Ok(pem.contents)
+    }
+    fn parsed<'a>(path: &Path, der: &'a [u8]) -> Result<X509Certificate<'a>> {
+        let (_, c) = parse_x509_certificate(der)
+            .map_err(|e| anyhow::anyhow!("{}: not an X.509 certificate ({e})", path.display()))?;
+        Ok(c)
+    }
+    let remake =
+        || format!("make new ones with `tct tls-certs --out {} --force` (docs/zenoh-security.md)", dir.display());
+    let (ca_der, der) = (der_of(&ca_path)?, der_of(cert)?);
+    let (ca, c) = (parsed(&ca_path, &ca_der)?, parsed(cert, &der)?);
+    let now = ASN1Time::now();
+    for (path, x) in [(ca_path.as_path(), &ca), (cert, &c)] {
+        let v = x.validity();
+        anyhow::ensure!(
+            now >= v.not_before,
+            "{}: not valid before {} and this machine's clock says {now}: set the clock, or {}",
+            path.display(),
+            v.not_before,
+            remake()
+        );
+        anyhow::ensure!(now <= v.not_after, "{}: expired on {}: {}", path.display(), v.not_after, remake());
+    }
+    anyhow::ensure!(
+        signed_by(&c, &ca) != Some(false),
+        "{}: not signed by {} (the CA of another `tct tls-certs` run?): each machine needs the ca.pem of the run \
+         that made its certificate; copy that one, or {}",
+        cert.display(),
+        ca_path.display(),
+        remake()
+    );
+    Ok(())
+}
+
+/// Whether `ca`'s key made `c`'s signature; `None` for an algorithm not checked here.
+fn signed_by(
+    c: &x509_parser::certificate::X509Certificate<'_>,
+    ca: &x509_parser::certificate::X509Certificate<'_>,
+) -> Option<bool> {
+    use ring::signature;
+    use x509_parser::oid_registry::{
+        OID_EC_P256, OID_NIST_EC_P384, OID_SIG_ECDSA_WITH_SHA256, OID_SIG_ECDSA_WITH_SHA384, OID_SIG_ED25519,
+    };
+    let key = ca.public_key();
+    let curve = key.algorithm.parameters.as_ref().and_then(|p| p.as_oid().ok());
+    let alg = &c.signature_algorithm.algorithm;
+    let verify: &dyn signature::VerificationAlgorithm = if *alg == OID_SIG_ED25519 {
+        &signature::ED25519
+    } else if *alg == OID_SIG_ECDSA_WITH_SHA256 && curve == Some(OID_EC_P256) {
+        &signature::ECDSA_P256_SHA256_ASN1
+    } else if *alg == OID_SIG_ECDSA_WITH_SHA384 && curve == Some(OID_NIST_EC_P384) {
+        &signature::ECDSA_P384_SHA384_ASN1
+    } else {
+        return None;
+    };
+    let tbs: &[u8] = c.tbs_certificate.as_ref();
+    Some(
+        signature::UnparsedPublicKey::new(verify, &key.subject_public_key.data)
+            .verify(tbs, &c.signature_value.data)
+            .is_ok(),
+    )
+}
+
 fn apply_tls_files(cfg: &mut zenoh::Config, dir: &Path, cert: &Path, key: &Path) -> Result<()> {
     let file = |path: PathBuf| -> Result<String> {
         anyhow::ensure!(
@@ -308,6 +402,7 @@ fn apply_tls_files(cfg: &mut zenoh::Config, dir: &Path, cert: &Path, key: &Path)
         let path = path.to_str().with_context(|| format!("{}: not UTF-8", path.display()))?;
         Ok(serde_json::to_string(path)?)
     };
+    check_certificate(dir, cert)?;
     let ca = file(dir.join(CA_CERTIFICATE))?;
     let cert = file(cert.to_path_buf())?;
     let key = file(key.to_path_buf())?;
@@ -643,6 +738,33 @@ mod tests {
         assert!(get("connect_private_key").ends_with("bridge-key.pem\""), "{}", get("connect_private_key"));
         assert!(get("root_ca_certificate").ends_with("ca.pem\""), "{}", get("root_ca_certificate"));
         assert_eq!(get("enable_mtls"), "true");
+    }
+
+    #[test]
+    fn certificates_out_of_date_or_of_another_ca_are_refused_by_name() {
+        let (a, b) = (tempdir(), tempdir());
+        let mut cfg = zenoh::Config::default();
+        generate(a.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        generate(b.path(), &[], &[], false).unwrap_or_else(|e| panic!("{e:#}"));
+        apply_tls(&mut cfg, a.path(), Role::Bridge).unwrap_or_else(|e| panic!("{e:#}"));
+        // b's CA beside a's certificates: the classic mix-up of two `tct tls-certs` runs.
+        std::fs::copy(b.path().join(CA_CERTIFICATE), a.path().join(CA_CERTIFICATE)).unwrap_or_else(|e| panic!("{e}"));
+        for role in [Role::Bridge, Role::Monitor] {
+            let e = format!("{:#}", apply_tls(&mut cfg, a.path(), role).expect_err("another CA"));
+            assert!(e.contains(&format!("{}.pem: not signed by", role.name())) && e.contains("ca.pem"), "{e}");
+        }
+        // Expired, and not yet valid.
+        let day: i64 = 24 * 3600;
+        for (window, said) in [((-30 * day, -day), "expired on"), ((day, 30 * day), "not valid before")] {
+            let d = tempdir();
+            generate_valid(d.path(), &[], &[], false, window).unwrap_or_else(|e| panic!("{e:#}"));
+            let e = format!("{:#}", apply_tls(&mut cfg, d.path(), Role::Bridge).expect_err("out of date"));
+            assert!(e.contains(said) && e.contains("ca.pem") && e.contains("tct tls-certs --out"), "{e}");
+        }
+        // Not a certificate at all.
+        std::fs::write(a.path().join("bridge.pem"), "hello").unwrap_or_else(|e| panic!("{e}"));
+        let e = format!("{:#}", apply_tls(&mut cfg, a.path(), Role::Bridge).expect_err("garbage"));
+        assert!(e.contains("bridge.pem: not a PEM certificate"), "{e}");
     }
 
     #[test]
