@@ -15,8 +15,16 @@ fn num(v: &Value, path: &[&str]) -> anyhow::Result<f64> {
     x.as_f64().with_context(|| format!("field {} missing or not a number", path.join(".")))
 }
 
-/// Renders the Markdown table of `files`.
-pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
+/// Renders the Markdown table of `files`: reports of one experiment, each seed once (see
+/// [`check_comparable`]; `mixed` skips that check). A file named twice is refused.
+pub fn table(files: &[PathBuf], mixed: bool) -> anyhow::Result<String> {
+    let mut seen = std::collections::HashMap::new();
+    for f in files {
+        let id = std::fs::canonicalize(f).with_context(|| format!("reading {}", f.display()))?;
+        if let Some(first) = seen.insert(id, f) {
+            anyhow::bail!("{} and {} are the same file: each report once", first.display(), f.display());
+        }
+    }
     let reports = files
         .iter()
         .map(|f| {
@@ -25,7 +33,47 @@ pub fn table(files: &[PathBuf]) -> anyhow::Result<String> {
             Ok((f.display().to_string(), v))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
+    if !mixed {
+        check_comparable(&reports)?;
+    }
     table_of(&reports)
+}
+
+/// The table's closing line counts runs of one experiment over seeds, so the reports must be
+/// that: every one the same configuration (regime, world, every parameter) and number of trials
+/// as the first, each seed once, and none of a run that did not finish (a `tct launch` report's
+/// `outcome`). Each refusal names the two files.
+pub fn check_comparable(reports: &[(String, Value)]) -> anyhow::Result<()> {
+    let Some((first, f)) = reports.first() else { return Ok(()) };
+    let mut seeds: std::collections::HashMap<String, &str> = std::collections::HashMap::new();
+    for (name, v) in reports {
+        if let Some(o) = v.get("outcome").and_then(Value::as_str).filter(|o| *o != "finished") {
+            anyhow::bail!("{name}: a run that ended {o}, not one to summarise (--allow-mixed takes it anyway)");
+        }
+        let seed = v.get("seed").map(Value::to_string).unwrap_or_default();
+        if let Some(other) = seeds.insert(seed.clone(), name) {
+            anyhow::bail!("{other} and {name} are both seed {seed}: each seed once (--allow-mixed takes them anyway)");
+        }
+        for (what, key) in [("configuration", "config"), ("number of trials", "before")] {
+            let (a, b) =
+                if key == "before" { (&f["before"]["trials"], &v["before"]["trials"]) } else { (&f[key], &v[key]) };
+            if a != b {
+                let regime = |x: &Value| x["regime"].as_str().unwrap_or("?").to_string();
+                let detail = if key == "config" && regime(f) != regime(v) {
+                    format!(" (regime {} and {})", regime(f), regime(v))
+                } else if key == "before" {
+                    format!(" ({a} and {b})")
+                } else {
+                    String::new()
+                };
+                anyhow::bail!(
+                    "{first} and {name} differ in their {what}{detail}: the table summarises one experiment over \
+                     seeds; summarise each on its own, or pass --allow-mixed"
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The world a report was run in (`config.world_kind`; reports from before the field: linear).
@@ -127,14 +175,15 @@ mod tests {
     /// A report whose right sensor's TCR drives PY_R by `same` and PY_L by `crossed` mV (the
     /// left sensor's the same, mirrored).
     fn report(seed: u64, world: &str, same: f64, crossed: f64) -> (String, Value) {
-        let phase = |mean: f64| json!({"mean_s": mean, "sd_s": 1.0, "timeouts": 0});
+        let phase = |mean: f64| json!({"mean_s": mean, "sd_s": 1.0, "timeouts": 0, "trials": 50});
         let v = json!({
             "seed": seed,
             "before": phase(60.0), "after": phase(20.0), "control": phase(58.0),
             "reduction": 0.66, "p_value": 1e-5, "p_value_vs_control": 1e-4,
             "weights_mv": {"TCR_R->PY_R": same, "TCR_R->PY_L": crossed, "TCR_L->PY_L": same, "TCR_L->PY_R": crossed},
             "catches_during_training": 700, "realtime_factor": 90.0,
-            "config": {"world_kind": world},
+            "regime": "tuned",
+            "config": {"world_kind": world, "regime": "tuned"},
         });
         (format!("{seed}.json"), v)
     }
@@ -155,6 +204,27 @@ mod tests {
         assert!(
             table_of(&[report(1, "linear", 1.3, 0.7), old]).expect("table").contains("stronger for both sensors in 2,")
         );
+    }
+
+    #[test]
+    fn only_reports_of_one_experiment_each_seed_once_are_summarised() {
+        let (a, b) = (report(1, "linear", 1.3, 0.7), report(2, "linear", 1.2, 0.8));
+        check_comparable(&[a.clone(), b.clone()]).expect("one experiment");
+        let e = check_comparable(&[a.clone(), report(1, "linear", 1.0, 1.0)]).expect_err("seed twice").to_string();
+        assert!(e.contains("1.json and 1.json are both seed 1"), "{e}");
+        let mut paper = b.clone();
+        paper.1["config"]["regime"] = "paper".into();
+        paper.1["regime"] = "paper".into();
+        let e = check_comparable(&[a.clone(), paper]).expect_err("another regime").to_string();
+        assert!(e.contains("differ in their configuration (regime tuned and paper)"), "{e}");
+        let mut fewer = b.clone();
+        fewer.1["before"]["trials"] = 10.into();
+        let e = check_comparable(&[a.clone(), fewer]).expect_err("other trials").to_string();
+        assert!(e.contains("number of trials (50 and 10)"), "{e}");
+        let mut stopped = b;
+        stopped.1["outcome"] = "interrupted".into();
+        let e = check_comparable(&[a, stopped]).expect_err("unfinished").to_string();
+        assert!(e.contains("ended interrupted"), "{e}");
     }
 
     #[test]

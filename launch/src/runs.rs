@@ -58,12 +58,14 @@ impl SaveArgs {
         self.check_unused()?;
         let (path, made) = match &self.run_dir {
             Some(d) => {
+                let existed = d.exists();
                 std::fs::create_dir_all(d).with_context(|| format!("creating the run directory {}", d.display()))?;
-                (d.clone(), false)
+                (d.clone(), !existed)
             }
             None => (new_dir(&self.runs_dir, seed)?, true),
         };
-        let dir = RunDir { path, made };
+        let before = if made { Vec::new() } else { entries(&path) };
+        let dir = RunDir { path, made, before };
         let index = RunIndex {
             command: command.into(),
             seed,
@@ -83,6 +85,25 @@ impl SaveArgs {
     pub fn check_unused(&self) -> Result<()> {
         let Some(d) = self.run_dir.as_ref().filter(|_| !self.resuming) else { return Ok(()) };
         if !d.join(RunDir::INDEX).exists() {
+            // Files by the names a run writes would be replaced or removed (a brain given as
+            // --load-brain DIR/brain.tctbrain among them).
+            let taken: Vec<&str> = [
+                RunDir::REPORT,
+                RunDir::BRAIN,
+                RunDir::PARTIAL_BRAIN,
+                RunDir::CONFIG,
+                crate::pipeline::recovery::CHECKPOINT_DIR,
+            ]
+            .into_iter()
+            .filter(|f| d.join(f).symlink_metadata().is_ok())
+            .collect();
+            if !taken.is_empty() {
+                bail!(
+                    "--run-dir {} holds {}, which a run writes there: give a new directory, or move them away",
+                    d.display(),
+                    taken.join(", ")
+                );
+            }
             return Ok(());
         }
         let what = match read_index(d) {
@@ -134,6 +155,13 @@ pub struct RunDir {
     pub path: PathBuf,
     /// Made for this run (not a --run-dir).
     made: bool,
+    /// What a --run-dir held before the run (left alone whatever happens).
+    before: Vec<std::ffi::OsString>,
+}
+
+/// The names in `dir`.
+fn entries(dir: &Path) -> Vec<std::ffi::OsString> {
+    std::fs::read_dir(dir).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default()
 }
 
 impl RunDir {
@@ -186,11 +214,24 @@ impl RunDir {
 }
 
 impl RunDir {
-    /// The run did not start (`why`): a directory made for it goes, so a mistyped option leaves
-    /// nothing behind; a --run-dir keeps its files and says why in its index.
+    /// The run failed (`why`). If it produced nothing worth keeping (no brain, report or
+    /// checkpoint: a mistyped option, a missing file, a process that could not start), what it
+    /// wrote goes: a directory made for it, or in a --run-dir what was not there before, so the
+    /// directory is as it was. A run that produced something keeps it all, and its index says
+    /// it failed and why.
     pub fn abandon(self, why: &anyhow::Error) {
-        if self.made {
-            let _ = std::fs::remove_dir_all(&self.path);
+        let checkpoints = self.file(crate::pipeline::recovery::CHECKPOINT_DIR);
+        let produced = [Self::BRAIN, Self::PARTIAL_BRAIN, Self::REPORT].iter().any(|f| self.file(f).exists())
+            || std::fs::read_dir(&checkpoints).is_ok_and(|mut d| d.next().is_some());
+        if !produced {
+            if self.made {
+                let _ = std::fs::remove_dir_all(&self.path);
+            } else {
+                for n in entries(&self.path).into_iter().filter(|n| !self.before.contains(n)) {
+                    let p = self.path.join(n);
+                    let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+                }
+            }
         } else if let Ok(mut index) = read_index(&self.path) {
             index.outcome = Some("failed".into());
             index.result = Some(format!("{why:#}"));
@@ -357,6 +398,53 @@ mod tests {
         std::fs::write(d.join(RunDir::INDEX), "{").expect("write");
         assert!(args.create("experiment", 4).is_err());
         assert_eq!(std::fs::read_to_string(d.join(RunDir::INDEX)).expect("read"), "{");
+    }
+
+    #[test]
+    fn a_run_that_failed_keeps_what_it_produced_and_one_that_never_started_leaves_nothing() {
+        let base = tempfile::tempdir().expect("tempdir");
+        let d = base.path().join("mine");
+        std::fs::create_dir_all(&d).expect("mkdir");
+        std::fs::write(d.join("notes.txt"), "mine").expect("write");
+        let args =
+            SaveArgs { run_dir: Some(d.clone()), runs_dir: base.path().join("runs"), no_save: false, resuming: false };
+        let why = anyhow::anyhow!("it went wrong");
+        // Refused at its start: the --run-dir is as it was, and can be used again.
+        let run = args.create("launch", 1).expect("create").expect("a directory");
+        std::fs::write(run.file(RunDir::CONFIG), "x").expect("write");
+        std::fs::write(run.file("motor-command.json"), "{}").expect("write");
+        std::fs::create_dir(run.file("checkpoints")).expect("mkdir");
+        run.abandon(&why);
+        assert_eq!(entries(&d), vec![std::ffi::OsString::from("notes.txt")]);
+        // Failed late, after it made a brain and checkpoints: all kept, the index says why.
+        let run = args.create("launch", 1).expect("the directory is free again").expect("a directory");
+        std::fs::write(run.file(RunDir::BRAIN), "brain").expect("write");
+        std::fs::create_dir(run.file("checkpoints")).expect("mkdir");
+        run.abandon(&why);
+        assert!(d.join(RunDir::BRAIN).is_file() && d.join("checkpoints").is_dir() && d.join("notes.txt").is_file());
+        let i = read_index(&d).expect("index");
+        assert_eq!((i.outcome.as_deref(), i.result.as_deref()), (Some("failed"), Some("it went wrong")));
+        // A new run directory that failed late is kept too, and one that never started goes.
+        let fresh = SaveArgs { run_dir: None, ..args.clone() };
+        let run = fresh.create("experiment", 2).expect("create").expect("a directory");
+        let path = run.path.clone();
+        std::fs::write(run.file(RunDir::PARTIAL_BRAIN), "b").expect("write");
+        run.abandon(&why);
+        assert!(path.join(RunDir::PARTIAL_BRAIN).is_file());
+        let run = fresh.create("experiment", 3).expect("create").expect("a directory");
+        let path = run.path.clone();
+        run.abandon(&why);
+        assert!(!path.exists());
+        // A directory holding a brain (but no run) would have it replaced: refused.
+        let other = base.path().join("other");
+        std::fs::create_dir_all(&other).expect("mkdir");
+        std::fs::write(other.join(RunDir::BRAIN), "mine").expect("write");
+        let e = format!(
+            "{:#}",
+            SaveArgs { run_dir: Some(other.clone()), ..args }.create("launch", 1).expect_err("refused")
+        );
+        assert!(e.contains("holds brain.tctbrain, which a run writes there"), "{e}");
+        assert_eq!(std::fs::read_to_string(other.join(RunDir::BRAIN)).expect("read"), "mine");
     }
 
     #[test]

@@ -207,6 +207,12 @@ fn an_interrupted_temporary_run_promises_no_checkpoints_and_absurd_lengths_are_r
         vec!["launch", "--no-bridge", "--prefix", &p, "--train-s", "1e30"],
         vec!["launch", "--no-bridge", "--prefix", &p, "--duration-s", "1e12", "--clock", "wall"],
         vec!["experiment", "--no-save", "--train-s", "1e30"],
+        // Every time that becomes a `Duration` (these panicked, one after the graph had started).
+        vec!["launch", "--no-bridge", "--prefix", &p, "--ready-timeout-s", "1e20"],
+        vec!["launch", "--no-bridge", "--prefix", &p, "--progress-every-s", "1e20"],
+        vec!["launch", "--no-bridge", "--prefix", &p, "--stall-timeout-s", "1e20"],
+        vec!["launch", "--no-bridge", "--prefix", &p, "--idle-timeout-s", "1e20"],
+        vec!["experiment", "--no-save", "--progress-every-s", "1e20"],
     ] {
         let out = tct_timeout(&cmd, LIMIT);
         assert_eq!(code(out.status), 1, "{cmd:?}: {}", stderr(&out));

@@ -363,3 +363,41 @@ fn several_seeds_stopped_by_ctrl_c_keep_the_finished_ones_and_their_table() {
         }
     }
 }
+
+/// A launch that fails after its run (here: the `--save-brain` directory was removed meanwhile,
+/// so the copy fails) keeps its run directory with the trained brain, its index saying why; it
+/// used to remove the whole directory as if the run had never started.
+#[test]
+fn a_launch_that_fails_after_its_run_keeps_its_run_directory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gone = dir.path().join("gone");
+    std::fs::create_dir(&gone).expect("mkdir");
+    let err = dir.path().join("err.txt");
+    let child = Command::new(bin("tct"))
+        .args(["launch", "--no-bridge", "--prefix", &prefix("runslate"), "--train-s", "120", "--eval-trials", "2"])
+        .args(["--progress-every-s", "0.2", "--save-brain", gone.join("b.tctbrain").to_str().expect("utf8")])
+        .env_remove("TCT_NO_SAVE")
+        .env("TCT_RUNS_DIR", dir.path().join("runs"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err).expect("stderr file"))
+        .spawn()
+        .expect("spawn tct");
+    let started = std::time::Instant::now();
+    while !read(&err).contains("] training: ") {
+        assert!(started.elapsed() < Duration::from_secs(120), "{}", read(&err));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::fs::remove_dir(&gone).expect("rmdir");
+    let status = wait_with_timeout(child, Duration::from_secs(240)).status;
+    let e = read(&err);
+    assert_eq!(tct_tests::code(status), 1, "{e}");
+    assert!(e.contains("--save-brain"), "{e}");
+    let runs: Vec<PathBuf> =
+        std::fs::read_dir(dir.path().join("runs")).expect("runs").flatten().map(|d| d.path()).collect();
+    assert_eq!(runs.len(), 1, "{runs:?}\n{e}");
+    assert!(std::fs::metadata(runs[0].join("brain.tctbrain")).expect("the trained brain").len() > 100_000);
+    let index = read_json(&runs[0].join("run.json"));
+    assert_eq!(index["outcome"], "failed", "{index}");
+    assert!(index["result"].as_str().expect("why").contains("--save-brain"), "{index}");
+}

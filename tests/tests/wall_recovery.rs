@@ -222,3 +222,43 @@ fn each_stage_killed_on_the_wall_clock_restarts_alone() {
     eprintln!("recoveries (ms): {:?}", rs.iter().map(|e| e["recovery_ms"].clone()).collect::<Vec<_>>());
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
 }
+
+/// Two stages killed at the same moment on the wall clock (both deaths seen by one look of the
+/// launcher): each restarts, and the run finishes. The second used to be neither restarted nor
+/// reported, and the run waited out its idle timeout.
+#[test]
+fn two_stages_killed_together_on_the_wall_clock_both_restart() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wallpair");
+    let report = dir.path().join("r.json");
+    let launcher = spawn_tct(&[
+        "launch",
+        "--no-bridge",
+        "--clock",
+        "wall",
+        "--train-s",
+        "12",
+        "--checkpoint-every-s",
+        "1",
+        "--prefix",
+        &p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ]);
+    std::thread::sleep(Duration::from_millis(3000));
+    let (brain, motor) = (pid_of("tct-brain", &p, None), pid_of("motor-command", &p, None));
+    signal(brain, Signal::SIGKILL);
+    signal(motor, Signal::SIGKILL);
+    pid_of("tct-brain", &p, Some(brain));
+    pid_of("motor-command", &p, Some(motor));
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "finished", "{r}");
+    assert_eq!(r["train_sim_s"].as_f64(), Some(12.0), "{r}");
+    let mut names: Vec<&str> = restarts(&r).iter().map(|e| e["process"].as_str().expect("process")).collect();
+    names.sort_unstable();
+    assert_eq!(names, ["motor-command", "tct-brain"], "{r}");
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}

@@ -200,8 +200,8 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
     if !(a.sample_every_s > 0.0) {
         bail!("--sample-every-s must be > 0");
     }
-    if !(a.progress_every_s > 0.0 && a.progress_every_s.is_finite()) {
-        bail!("--progress-every-s must be > 0");
+    if !(a.progress_every_s > 0.0 && a.progress_every_s <= max) {
+        bail!("--progress-every-s must be in (0, {max:e}] s, got {}", a.progress_every_s);
     }
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");

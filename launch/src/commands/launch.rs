@@ -258,11 +258,17 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
     }
-    if !(a.progress_every_s > 0.0 && a.progress_every_s.is_finite()) {
-        bail!("--progress-every-s must be > 0");
-    }
-    if !(a.ready_timeout_s > 0.0 && a.ready_timeout_s.is_finite()) {
-        bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
+    // Bounded as a run's length is: each becomes a `Duration`, which holds no 1e20 s.
+    let max = defaults::MAX_RUN_S;
+    for (name, v, zero) in [
+        ("--progress-every-s", a.progress_every_s, false),
+        ("--ready-timeout-s", a.ready_timeout_s, false),
+        ("--idle-timeout-s", a.idle_timeout_s, true),
+        ("--stall-timeout-s", a.stall_timeout_s, true),
+    ] {
+        if !(v <= max && (v > 0.0 || zero && v == 0.0)) {
+            bail!("{name} must be in {}(0, {max:e}] s, got {v}", if zero { "{0} or " } else { "" });
+        }
     }
     // (Before the run directory exists: a bad address leaves no run behind.)
     let foxglove = match &a.foxglove {

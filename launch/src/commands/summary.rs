@@ -17,11 +17,16 @@ pub struct SummaryArgs {
     /// directory (summary.png, summary.svg).
     #[arg(long, value_name = "DIR")]
     figures: Option<PathBuf>,
+    /// Take reports of different configurations or trial counts, a seed more than once, and
+    /// runs that did not finish (refused otherwise: the closing line counts one experiment over
+    /// seeds).
+    #[arg(long)]
+    allow_mixed: bool,
 }
 
 /// Runs `tct summary`.
 pub fn run(a: SummaryArgs) -> Result<()> {
-    print!("{}", tct_experiment::summary::table(&a.files)?);
+    print!("{}", tct_experiment::summary::table(&a.files, a.allow_mixed)?);
     if let Some(dir) = &a.figures {
         let rows = a.files.iter().map(|f| seed_row(f)).collect::<Result<Vec<_>>>()?;
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

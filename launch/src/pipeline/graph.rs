@@ -254,6 +254,13 @@ impl Graph {
         Graph::parse(&text).with_context(|| format!("graph {source}")).map(|mut g| {
             g.source = source;
             g.dir = path.and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default();
+            // A `binary =` is relative to the graph file, as its other paths are, not to
+            // wherever the launch is run from.
+            for n in &mut g.nodes {
+                if let Some(b) = n.decl.binary.as_mut().filter(|b| b.is_relative()) {
+                    *b = g.dir.join(&*b);
+                }
+            }
             g
         })
     }
@@ -266,7 +273,8 @@ impl Graph {
 
     /// Checks the graph against the interfaces' contract.
     pub fn check(self) -> Result<CheckedGraph> {
-        let cores = core_affinity::get_core_ids().map_or(0, |c| c.len());
+        // The cores this process may run on, by id (under `taskset -c 1` that is [1], not [0]).
+        let cores: Vec<usize> = core_affinity::get_core_ids().map_or(Vec::new(), |c| c.iter().map(|c| c.id).collect());
         let mut declared = BTreeSet::new();
         for s in &self.services {
             let Some(spec) = services::by_key(&s.key) else {
@@ -317,9 +325,13 @@ impl Graph {
                 );
             }
             if let Some(core) = p.core
-                && core >= cores
+                && !cores.contains(&core)
             {
-                bail!("process {}: core {core} does not exist (this machine has {cores})", p.name);
+                bail!(
+                    "process {}: core {core} is not one this launch may run on (cores {})",
+                    p.name,
+                    cores.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")
+                );
             }
             if let Some(prio) = p.priority
                 && prio > tct_runtime::realtime::MAX_PRIORITY
@@ -438,6 +450,9 @@ pub const LAUNCHER_OWNED: &[&str] = &[
     "--backend",
     "--robot",
     "--stop-at-target",
+    "--record-window",
+    "--replay-input",
+    "--replay-speed",
     // The brain.
     "--save-brain",
     "--load-brain",
@@ -508,6 +523,29 @@ mod tests {
         assert!(broken("type = \"tct::MotorFrame\"", "type = \"tct::Motor\"").contains("carries tct::MotorFrame"));
         assert!(broken("subscribes = [\"spikes\"]", "subscribes = [\"reward\"]").contains("exactly [spikes]"));
         assert!(broken("[[process]]", "[[proces]]").contains("unknown field"));
+    }
+
+    #[test]
+    fn a_core_is_checked_against_the_cores_this_launch_may_use_by_id() {
+        let with_core = |core: usize| {
+            DEFAULT_GRAPH.replacen("name = \"dopamine\"", &format!("name = \"dopamine\"\ncore = {core}"), 1)
+        };
+        // On a thread held to its last core only (as under `taskset -c N`): that id is
+        // accepted, core 0 refused, although "one core" counts as 1.
+        let last = core_affinity::get_core_ids().and_then(|c| c.last().copied()).expect("cores");
+        let check = std::thread::spawn(move || {
+            assert!(core_affinity::set_for_current(last), "pinning the test thread");
+            let ok = Graph::parse(&with_core(last.id)).map(|_| ()).map_err(|e| format!("{e:#}"));
+            let zero = Graph::parse(&with_core(0)).map(|_| ()).map_err(|e| format!("{e:#}"));
+            (ok, zero)
+        });
+        let (ok, zero) = check.join().expect("thread");
+        ok.unwrap_or_else(|e| panic!("core {} refused: {e}", last.id));
+        if last.id != 0 {
+            let e = zero.expect_err("core 0 accepted on a thread that may not use it");
+            assert!(e.contains(&format!("core 0 is not one this launch may run on (cores {})", last.id)), "{e}");
+        }
+        assert!(broken("name = \"dopamine\"", "name = \"dopamine\"\ncore = 4096").contains("core 4096 is not one"));
     }
 
     const TWO_HOSTS: &str = include_str!("../../two_hosts.toml");

@@ -547,6 +547,11 @@ mod tests {
 
     /// Every process's settings on every host of `graph`.
     fn settings(graph: &CheckedGraph, o: &LaunchOptions) -> Vec<ProcessSettings> {
+        settings_replaying(graph, o, None)
+    }
+
+    /// [`settings`], the gateway replaying `replay`.
+    fn settings_replaying(graph: &CheckedGraph, o: &LaunchOptions, replay: Option<&Path>) -> Vec<ProcessSettings> {
         let mut out = Vec::new();
         for host in &graph.hosts {
             let plan = graph.plan(host);
@@ -560,7 +565,7 @@ mod tests {
                 brain: Path::new("b"),
                 run_options: "x",
                 checkpoint: Some(&checkpoint),
-                replay_input: None,
+                replay_input: replay,
             };
             for node in &plan.nodes {
                 out.push(ProcessSettings::of(node, &r, PathBuf::from("s")));
@@ -581,6 +586,22 @@ mod tests {
         for mut s in settings(&graph, &every_option()) {
             s.common.core = Some(0);
             flags.extend(s.argv());
+        }
+        // A lockstep recording of a replay: the gateway's recorder window and replay flags.
+        let replaying = LaunchOptions {
+            gateway: GatewayBackend::Replay,
+            robot: None,
+            clock: Clock::Lockstep,
+            replay_speed: 2.0,
+            record: Some(crate::pipeline::options::RecordChoice { path: "r.mcap".into(), channels: vec![0], every: 1 }),
+            ..every_option()
+        };
+        let default = Graph::parse(crate::pipeline::graph::DEFAULT_GRAPH).unwrap_or_else(|e| panic!("{e:#}"));
+        for s in settings_replaying(&default, &replaying, Some(Path::new("in.postcard"))) {
+            flags.extend(s.argv());
+        }
+        for f in ["--record-window", "--replay-input", "--replay-speed"] {
+            assert!(flags.iter().any(|x| x == f), "the options covered {f}");
         }
         for f in flags.iter().filter(|f| f.starts_with("--")) {
             assert!(launcher_owned(f).is_some(), "{f} is set by the launcher but not in LAUNCHER_OWNED");

@@ -43,6 +43,9 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         BridgeSession::of(o, &plan).check(&plan.host.name, &hosts, o.insecure, o.shared_bridge_certificate)?;
     }
     o.check()?;
+    for node in &plan.nodes {
+        supervisor::binary_of(node)?;
+    }
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;
     let (mut resolved, scheduling) = super::realtime::resolve(o)?;
     // A replay plays the recording's schedule: its lengths, for the progress.
@@ -409,7 +412,9 @@ fn supervise(
             progress.phase("stopping", Extent::Open);
             stop_graph(&mut procs, &mut stopping_since);
         }
-        let mut crashed = None;
+        // Every process of this tick that died and may be restarted: on the wall clock each is
+        // restarted; in lockstep the first restarts the whole graph (the others usually died of it).
+        let mut crashed = Vec::new();
         for (kind, status) in supervisor::reap(&mut procs)? {
             // Auxiliary processes (the bridge) are stopped by the launcher itself once the
             // pipeline is done, so for them a clean exit is enough.
@@ -422,11 +427,15 @@ fn supervise(
                 && outcome == Outcome::Finished
                 && failure.is_none()
                 && stopping_since.is_none()
-                && crashed.is_none()
+                && (crashed.is_empty() || rec.mode == Mode::Alone)
                 && rec.may_restart(kind)
             {
-                crashed = Some((kind, status));
-            } else if !finished_ok && outcome != Outcome::Interrupted && failure.is_none() && crashed.is_none() {
+                crashed.push((kind, status));
+            } else if !finished_ok
+                && outcome != Outcome::Interrupted
+                && failure.is_none()
+                && (crashed.is_empty() || rec.mode == Mode::Alone)
+            {
                 let mut why = format!("{} stopped unexpectedly ({})", kind.name(), describe(status));
                 if let Some(spent) = rec.spent(kind) {
                     why = format!("{why}; {spent}");
@@ -441,37 +450,40 @@ fn supervise(
                 stop_graph(&mut procs, &mut stopping_since);
             }
         }
-        if let Some((kind, status)) = crashed
-            && rec.mode == Mode::Alone
-        {
-            // Wall clock: the dead process alone, into the running graph, once its dead node's
+        if !crashed.is_empty() && rec.mode == Mode::Alone {
+            // Wall clock: each dead process alone, into the running graph, once its dead node's
             // resources are gone; the gateway holds the robot stopped meanwhile.
-            let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
-            rec.prepare(kind, status, gateway_cycle, &mut progress);
-            let ck = rec.checkpoint.clone();
-            let again = RunContext { checkpoint: ck.as_ref(), ..context };
-            match restart_one(o, plan, &again, kind, files.dir) {
-                Ok(Some(p)) => {
-                    if let Some(slot) = procs.iter_mut().find(|p| p.kind == kind) {
-                        *slot = p;
+            for (kind, status) in crashed {
+                if failure.is_some() || outcome == Outcome::Interrupted {
+                    break;
+                }
+                let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
+                rec.prepare(kind, status, gateway_cycle, &mut progress);
+                let ck = rec.checkpoint.clone();
+                let again = RunContext { checkpoint: ck.as_ref(), ..context };
+                match restart_one(o, plan, &again, kind, files.dir) {
+                    Ok(Some(p)) => {
+                        if let Some(slot) = procs.iter_mut().find(|p| p.kind == kind) {
+                            *slot = p;
+                        }
+                        rec.started();
+                        seen.remove(&kind);
+                        last_phase = u8::MAX;
                     }
-                    rec.started();
-                    seen.remove(&kind);
-                    last_phase = u8::MAX;
-                }
-                Ok(None) => {
-                    outcome = Outcome::Interrupted;
-                    stop_graph(&mut procs, &mut stopping_since);
-                }
-                Err(e) => {
-                    failure = Some(format!("{} stopped unexpectedly ({}); {e:#}", kind.name(), describe(status)));
-                    outcome = Outcome::Failed;
-                    stop_graph(&mut procs, &mut stopping_since);
+                    Ok(None) => {
+                        outcome = Outcome::Interrupted;
+                        stop_graph(&mut procs, &mut stopping_since);
+                    }
+                    Err(e) => {
+                        failure = Some(format!("{} stopped unexpectedly ({}); {e:#}", kind.name(), describe(status)));
+                        outcome = Outcome::Failed;
+                        stop_graph(&mut procs, &mut stopping_since);
+                    }
                 }
             }
             continue;
         }
-        if let Some((kind, status)) = crashed {
+        if let Some(&(kind, status)) = crashed.first() {
             // Back to the latest complete checkpoint: everything stops, the prefix is cleaned as
             // for a new launch, and every process starts again from that checkpoint.
             let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);

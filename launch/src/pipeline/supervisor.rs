@@ -67,19 +67,30 @@ fn die_with_launcher(cmd: &mut Command, hold_signals: bool) {
     }
 }
 
-/// Starts one process and waits until it reports ready.
-pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Duration) -> Result<Running> {
+/// The executable of `node`: the graph's `binary =` (relative to the graph file), or ours next
+/// to `tct`; an error naming it if it is not there. `tct launch` checks every process's before
+/// it starts any.
+pub fn binary_of(node: &Node) -> Result<PathBuf> {
     let bin = match &node.decl.binary {
         Some(b) => b.clone(),
         None => binary_dir()?.join(node.kind.name()),
     };
     if !bin.is_file() {
-        bail!(
-            "the {} binary is not at {} (build it with `cargo build --release --workspace --bins`)",
-            node.kind.name(),
-            bin.display()
-        );
+        match &node.decl.binary {
+            Some(_) => bail!("the graph's binary for {} is not a file: {}", node.kind.name(), bin.display()),
+            None => bail!(
+                "the {} binary is not at {} (build it with `cargo build --release --workspace --bins`)",
+                node.kind.name(),
+                bin.display()
+            ),
+        }
     }
+    Ok(bin)
+}
+
+/// Starts one process and waits until it reports ready.
+pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Duration) -> Result<Running> {
+    let bin = binary_of(node)?;
     let mut cmd = Command::new(&bin);
     cmd.args(&args).args(&node.decl.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit());
     // Our own binaries unblock the signals once their handlers exist; another executable named
@@ -114,6 +125,12 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
                     let _ = running.child.kill();
                     let _ = running.child.wait();
                     bail!("{} was not ready after {:.0} s", name, ready_timeout.as_secs_f64());
+                }
+                // Ctrl-C or SIGTERM while it starts: no waiting out the ready timeout.
+                if tct_runtime::signals::requested() {
+                    let _ = running.child.kill();
+                    let _ = running.child.wait();
+                    bail!("interrupted while {name} was starting");
                 }
             }
         }
