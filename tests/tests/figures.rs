@@ -146,8 +146,13 @@ fn every_figure_of_a_recorded_run_is_drawn_and_missing_series_are_refused() {
 
     // The seeds' summary with its intervals; a report without per-trial times is refused.
     let sum = dir.path().join("sum");
+    // (The two are one run, seed 9 twice: refused unless --allow-mixed.)
+    let out = tct(&["summary", report.to_str().expect("utf8"), bare.to_str().expect("utf8")]);
+    assert_eq!(code(out.status), 1);
+    assert!(stderr(&out).contains("are both seed 9"), "{}", stderr(&out));
     let out = tct(&[
         "summary",
+        "--allow-mixed",
         report.to_str().expect("utf8"),
         bare.to_str().expect("utf8"),
         "--figures",

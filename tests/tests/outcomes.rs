@@ -220,3 +220,55 @@ fn an_interrupted_temporary_run_promises_no_checkpoints_and_absurd_lengths_are_r
         assert!(process_pids("tct-brain", &p).is_empty());
     }
 }
+
+/// A graph file beside which the gateway's `binary =` is `rel`, in a directory of its own.
+fn graph_with_gateway_binary(dir: &std::path::Path, rel: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/graph.toml")).expect("graph");
+    let text = text.replacen("name = \"robot-gateway\"", &format!("name = \"robot-gateway\"\nbinary = \"{rel}\""), 1);
+    let path = dir.join("g.toml");
+    std::fs::write(&path, text).expect("write graph");
+    path
+}
+
+/// A graph's `binary =` is relative to the graph file, and one that is not there is refused
+/// before any process starts (it used to be looked for in the working directory, when the four
+/// processes before the gateway were already up).
+#[test]
+fn a_graph_binary_is_found_beside_the_graph_and_a_missing_one_starts_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("binmiss");
+    let graph = graph_with_gateway_binary(dir.path(), "bin/robot-gateway");
+    let out =
+        tct_timeout(&["launch", graph.to_str().expect("utf8"), "--no-bridge", "--no-save", "--prefix", &p], LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let e = stderr(&out);
+    let expected = dir.path().join("bin/robot-gateway");
+    assert!(e.contains(&format!("the graph's binary for robot-gateway is not a file: {}", expected.display())), "{e}");
+    assert!(!e.contains("[sensor-ingest]") && !e.contains("starting"), "a process started: {e}");
+    assert!(tct_tests::shm_files(&p).is_empty(), "{:?}", tct_tests::shm_files(&p));
+
+    // There, it is the one that runs: a gateway that never says it is ready, and a SIGTERM while
+    // the launcher waits for it ends the launch at once (not after --ready-timeout-s).
+    std::fs::create_dir(dir.path().join("bin")).expect("mkdir");
+    std::fs::write(&expected, "#!/bin/sh\nexec sleep 600\n").expect("script");
+    std::fs::set_permissions(&expected, std::os::unix::fs::PermissionsExt::from_mode(0o755)).expect("chmod");
+    let launcher = spawn_tct(&[
+        "launch",
+        graph.to_str().expect("utf8"),
+        "--no-bridge",
+        "--no-save",
+        "--prefix",
+        &p,
+        "--ready-timeout-s",
+        "3600",
+    ]);
+    let started = Instant::now();
+    while pids_with(&["sleep 600"]).is_empty() {
+        assert!(started.elapsed() < Duration::from_secs(60), "the graph's gateway did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal(launcher.id() as i32, Signal::SIGTERM);
+    let out = wait_with_timeout(launcher, Duration::from_secs(60));
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    assert!(process_pids("sensor-ingest", &p).is_empty() && tct_tests::shm_files(&p).is_empty());
+}

@@ -119,7 +119,7 @@ fn start_recording(
     let run = std::collections::BTreeMap::from([
         ("command".to_string(), std::env::args().collect::<Vec<_>>().join(" ")),
         ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
-        ("clock".to_string(), "in-process".to_string()),
+        ("clock".to_string(), crate::record::read::IN_PROCESS_CLOCK.to_string()),
         ("seed".to_string(), seed.to_string()),
         ("train_s".to_string(), train_s.to_string()),
         ("eval_trials".to_string(), eval_trials.to_string()),

@@ -32,7 +32,8 @@ pub enum Formats {
 #[derive(Debug, Args)]
 pub struct FiguresArgs {
     /// A report (`tct experiment --json`, `tct launch --report`), a run directory (its
-    /// report.json), or a recording (FILE.mcap of `tct launch --record`).
+    /// report.json), or a recording (FILE.mcap of `tct launch --record`; known by its MCAP
+    /// magic bytes under any name).
     input: PathBuf,
     /// Where to write the figures (made if missing).
     #[arg(long, value_name = "DIR")]
@@ -70,6 +71,21 @@ fn read_report(path: &Path) -> Result<Value> {
     serde_json::from_str(&text).with_context(|| format!("{} is not a JSON report", path.display()))
 }
 
+/// Whether `path` is an MCAP file: named `.mcap`, or starting with the MCAP magic bytes (a
+/// recording copied under another name is still one, and read as JSON it would only fail with
+/// "stream did not contain valid UTF-8").
+fn is_mcap(path: &Path) -> Result<bool> {
+    use std::io::Read as _;
+    if path.extension().is_some_and(|e| e == "mcap") {
+        return Ok(true);
+    }
+    let mut head = Vec::with_capacity(mcap::MAGIC.len());
+    std::fs::File::open(path)
+        .and_then(|f| f.take(mcap::MAGIC.len() as u64).read_to_end(&mut head))
+        .with_context(|| format!("reading {}", path.display()))?;
+    Ok(head == mcap::MAGIC)
+}
+
 fn read_input(path: &Path) -> Result<Input> {
     if path.is_dir() {
         let r = path.join("report.json");
@@ -78,7 +94,7 @@ fn read_input(path: &Path) -> Result<Input> {
         }
         return Ok(Input::Report(read_report(&r)?));
     }
-    if path.extension().is_some_and(|e| e == "mcap") {
+    if is_mcap(path)? {
         let rec = Recording::open(path)?;
         let report = match rec.attachment(crate::record::REPORT_ATTACHMENT)? {
             Some(bytes) => Some(
@@ -102,6 +118,7 @@ fn raster(path: &Path, report: &Value) -> Result<Figure> {
     let trials = report["after"]["trials"].as_u64().unwrap_or(50) as usize;
     let file = tct_brain::brain_file::BrainFile::load(path, cfg.brain.plasticity.w_max_mv)?;
     let brain = tct_brain::Brain::from_parts(cfg.brain, file.params, file.synapses, seed)?;
+    check_brain_is_reports(path, &brain, report)?;
     let trial = [true, false]
         .into_iter()
         .find_map(|right| tct_experiment::evaluation::raster_trial(&brain, &cfg, seed, trials, right))
@@ -116,17 +133,52 @@ fn raster(path: &Path, report: &Value) -> Result<Figure> {
     }))
 }
 
+/// Refuses a brain whose weights are not those the report's run ended with: the raster would
+/// show another run's brain under this run's title. A report without `weights_sha256` (an
+/// older one) cannot be checked and is taken at its word.
+fn check_brain_is_reports(path: &Path, brain: &tct_brain::Brain, report: &Value) -> Result<()> {
+    let Some(want) = report["weights_sha256"].as_str() else { return Ok(()) };
+    let got = brain.weights_sha256();
+    if got != want {
+        bail!(
+            "{} is not the brain of this report's run: its weights hash to {got}, the report's run ended with \
+             {want} (pass the --save-brain file of the same run as --brain)",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 /// The sensors' range of the run's world (what a sensor that sees nothing reads in Fig. 10):
-/// the linear world's or the differential drive's; 100 cm without a configuration.
-fn sensor_range_cm(report: Option<&Value>) -> f64 {
-    report
-        .and_then(|r| {
-            let c = &r["config"];
-            let diff_drive = c["world_kind"].as_str() == Some(robot_gateway::WorldKind::DiffDrive.name());
-            let world = if diff_drive { &c["diff_drive"] } else { &c["world"] };
-            world["sensor_range_cm"].as_f64()
-        })
-        .unwrap_or(100.0)
+/// the linear world's or the differential drive's, from the report's configuration, else (a
+/// recording whose run did not end) from the recording's attached config.toml; 100 cm with
+/// neither. An attached config.toml that does not parse is an error, not a silent 100 cm.
+fn sensor_range_cm(report: Option<&Value>, config_toml: Option<&[u8]>, file: &Path) -> Result<f64> {
+    let from_report = report.and_then(|r| {
+        let c = &r["config"];
+        let diff_drive = c["world_kind"].as_str() == Some(robot_gateway::WorldKind::DiffDrive.name());
+        let world = if diff_drive { &c["diff_drive"] } else { &c["world"] };
+        world["sensor_range_cm"].as_f64()
+    });
+    if let Some(r) = from_report {
+        return Ok(r);
+    }
+    let Some(bytes) = config_toml else { return Ok(100.0) };
+    let why = || {
+        format!(
+            "{}: its attached {} is not an experiment configuration (see `tct record info --config {}`)",
+            file.display(),
+            crate::record::CONFIG_ATTACHMENT,
+            file.display()
+        )
+    };
+    let text = std::str::from_utf8(bytes).with_context(why)?;
+    let cfg: tct_experiment::config::ExperimentConfig = toml::from_str(text).with_context(why)?;
+    let range = match cfg.world_kind {
+        robot_gateway::WorldKind::DiffDrive => cfg.diff_drive.sensor_range_cm,
+        robot_gateway::WorldKind::Linear => cfg.world.sensor_range_cm,
+    };
+    Ok(f64::from(range))
 }
 
 /// What every title says of the run: its seed, regime and, when not the line, its world.
@@ -140,8 +192,29 @@ fn run_label(r: &Value) -> Option<String> {
     ))
 }
 
+/// What `tct figures` drew, and what it passed over with why.
+struct Drawn {
+    rendered: Vec<tct_figures::Rendered>,
+    skipped: Vec<(String, String)>,
+}
+
 /// Runs `tct figures`.
 pub fn run(a: FiguresArgs) -> Result<()> {
+    let Drawn { rendered, skipped } = draw(&a)?;
+    for r in &rendered {
+        println!("{}  {}", r.path.display(), r.what);
+    }
+    for (name, why) in &skipped {
+        eprintln!("skipped {name}: {why}");
+    }
+    if rendered.is_empty() {
+        bail!("{}: no figure could be drawn", a.input.display());
+    }
+    Ok(())
+}
+
+/// Draws the figures `a` asks for (all the input has the data for, without `--only`).
+fn draw(a: &FiguresArgs) -> Result<Drawn> {
     let names: Vec<&str> = REPORT_FIGURES.iter().copied().chain(RECORDING_FIGURES).chain([BRAIN_FIGURE]).collect();
     if let Some(only) = &a.only
         && let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str()))
@@ -193,36 +266,41 @@ pub fn run(a: FiguresArgs) -> Result<()> {
             {
                 bail!("{n}: {why}");
             }
-            skipped.extend(REPORT_FIGURES.iter().map(|n| (n.to_string(), why.clone())));
+            // Only the figures asked for: `--only fig10_sensors` lists no report figure.
+            skipped.extend(REPORT_FIGURES.iter().filter(|n| asked(n)).map(|n| (n.to_string(), why.clone())));
         }
     }
     match recording {
         Some(rec) => {
             let catches = traces::trained_catches(rec)?;
             let [left, right] = traces::one_per_side(&catches);
-            let range = sensor_range_cm(report);
+            let config = rec.attachment(crate::record::CONFIG_ATTACHMENT)?;
+            let range = sensor_range_cm(report, config.as_deref(), &a.input).map_err(|e| format!("{e:#}"));
             let every =
                 rec.info.channels.iter().find(|c| c.topic == "/tct/spikes").and_then(|c| c.metadata.get("every"));
             for name in RECORDING_FIGURES.iter().filter(|n| asked(n)) {
                 let figure = match *name {
-                    "fig10_sensors" if left.is_some() || right.is_some() => {
-                        let mut t = Vec::new();
-                        if let Some(c) = left {
-                            t.push(traces::sensor_trace(
-                                c,
-                                &format!("(a) target on the left (trial {})", c.trial),
-                                range,
-                            ));
+                    "fig10_sensors" if left.is_some() || right.is_some() => match range.clone() {
+                        Err(why) => Err(why),
+                        Ok(range) => {
+                            let mut t = Vec::new();
+                            if let Some(c) = left {
+                                t.push(traces::sensor_trace(
+                                    c,
+                                    &format!("(a) target on the left (trial {})", c.trial),
+                                    range,
+                                ));
+                            }
+                            if let Some(c) = right {
+                                t.push(traces::sensor_trace(
+                                    c,
+                                    &format!("(b) target on the right (trial {})", c.trial),
+                                    range,
+                                ));
+                            }
+                            Ok(Figure::Sensors(SensorTraces { traces: t, range_cm: Some(range) }))
                         }
-                        if let Some(c) = right {
-                            t.push(traces::sensor_trace(
-                                c,
-                                &format!("(b) target on the right (trial {})", c.trial),
-                                range,
-                            ));
-                        }
-                        Ok(Figure::Sensors(SensorTraces { traces: t, range_cm: Some(range) }))
-                    }
+                    },
                     "fig8a_population" if every.is_some_and(|e| e != "1") => Err(format!(
                         "the recording has every {}th cycle of /tct/spikes; it needs every cycle",
                         every.map_or("", |e| e)
@@ -270,29 +348,135 @@ pub fn run(a: FiguresArgs) -> Result<()> {
             }
         }
     }
-    for r in &rendered {
-        println!("{}  {}", r.path.display(), r.what);
-    }
-    for (name, why) in &skipped {
-        eprintln!("skipped {name}: {why}");
-    }
-    if rendered.is_empty() {
-        bail!("{shown}: no figure could be drawn");
-    }
-    Ok(())
+    Ok(Drawn { rendered, skipped })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use serde_json::json;
+    use tct_experiment::config::{ExperimentConfig, Regime};
+    use tct_interfaces::msg::{Phase, RobotState};
 
     #[test]
     fn fig10_reads_the_range_of_the_runs_world() {
+        let file = Path::new("run.mcap");
         let config = |kind: &str| json!({"config": {"world_kind": kind, "world": {"sensor_range_cm": 100.0}, "diff_drive": {"sensor_range_cm": 80.0}}});
-        assert_eq!(sensor_range_cm(Some(&config("linear"))), 100.0);
-        assert_eq!(sensor_range_cm(Some(&config("diff-drive"))), 80.0);
-        assert_eq!(sensor_range_cm(Some(&json!({}))), 100.0);
-        assert_eq!(sensor_range_cm(None), 100.0);
+        let range = |r: Option<&Value>, c: Option<&[u8]>| sensor_range_cm(r, c, file).expect("a range");
+        assert_eq!(range(Some(&config("linear")), None), 100.0);
+        assert_eq!(range(Some(&config("diff-drive")), None), 80.0);
+        assert_eq!(range(Some(&json!({})), None), 100.0);
+        assert_eq!(range(None, None), 100.0);
+        // A recording whose run did not end has no report, but its config.toml says the world.
+        let diff_drive = Regime::Tuned.config().for_world(robot_gateway::WorldKind::DiffDrive);
+        let toml = diff_drive.to_toml().expect("toml");
+        assert_eq!(range(None, Some(toml.as_bytes())), f64::from(diff_drive.diff_drive.sensor_range_cm));
+        assert_eq!(range(None, Some(toml.as_bytes())), 80.0);
+        let linear = Regime::Tuned.config();
+        let toml = linear.to_toml().expect("toml");
+        assert_eq!(range(None, Some(toml.as_bytes())), f64::from(linear.world.sensor_range_cm));
+        // The report, when there is one, says it first.
+        assert_eq!(range(Some(&config("linear")), Some(diff_drive.to_toml().expect("toml").as_bytes())), 100.0);
+        // A config.toml that does not parse is not taken as 100 cm.
+        let err = format!("{:#}", sensor_range_cm(None, Some(b"world_kind = 3"), file).expect_err("refused"));
+        assert!(err.contains("run.mcap") && err.contains("config.toml"), "{err}");
+    }
+
+    /// An untrained brain of the tuned regime, saved at `path`.
+    fn saved_brain(path: &Path, seed: u64) -> tct_brain::Brain {
+        let cfg = Regime::Tuned.config();
+        let brain = tct_brain::Brain::new(cfg.brain, &tct_brain::NetworkSpec::default_spec(), seed).expect("a brain");
+        tct_brain::brain_file::BrainFile::of(&brain, json!({})).save(path).expect("saved");
+        brain
+    }
+
+    #[test]
+    fn a_brain_that_is_not_the_reports_is_refused_naming_both_hashes() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("other.tctbrain");
+        let brain = saved_brain(&path, 3);
+        let other = "ab".repeat(32);
+        let report = json!({"config": Regime::Tuned.config(), "seed": 3, "weights_sha256": other});
+        let err = format!("{:#}", raster(&path, &report).expect_err("another run's brain"));
+        assert!(err.contains("other.tctbrain") && err.contains("not the brain of this report's run"), "{err}");
+        assert!(err.contains(&other) && err.contains(&brain.weights_sha256()), "{err}");
+        // The brain loaded back hashes as saved, so the run's own brain passes; a report
+        // without the hash cannot be checked.
+        let loaded = tct_brain::brain_file::BrainFile::load(&path, Regime::Tuned.config().brain.plasticity.w_max_mv)
+            .expect("loads")
+            .into_brain(Regime::Tuned.config().brain, 3)
+            .expect("a brain");
+        let own = json!({"weights_sha256": brain.weights_sha256()});
+        check_brain_is_reports(&path, &loaded, &own).expect("the run's own brain");
+        check_brain_is_reports(&path, &loaded, &json!({})).expect("no hash to check");
+    }
+
+    /// A recording without a report: one trained catch with the target on the right (in the
+    /// world of `cfg`) and `cfg` attached as config.toml.
+    fn recording_without_report(path: &Path, cfg: &ExperimentConfig) {
+        let file = std::fs::File::create(path).expect("create");
+        let mut w = mcap::WriteOptions::new().create(std::io::BufWriter::new(file)).expect("writer");
+        let sid = w.add_schema("tct::RobotState", "jsonschema", b"{}").expect("schema");
+        let id = w.add_channel(sid, "/tct/robot_state", "json", &std::collections::BTreeMap::new()).expect("channel");
+        for cycle in 1..=60u64 {
+            let mut s = RobotState::default();
+            s.header.cycle = cycle;
+            s.episode.phase = Phase::EvalAfter as u8;
+            s.set_reading(tct_interfaces::SensorReading { right_cm: Some(70.0 - cycle as f32), left_cm: None });
+            let header = mcap::records::MessageHeader {
+                channel_id: id,
+                sequence: cycle as u32,
+                log_time: cycle,
+                publish_time: cycle,
+            };
+            w.write_to_known_channel(&header, &serde_json::to_vec(&s).expect("json")).expect("write");
+        }
+        let toml = cfg.to_toml().expect("toml");
+        w.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: crate::record::CONFIG_ATTACHMENT.into(),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Borrowed(toml.as_bytes()),
+        })
+        .expect("attach");
+        w.finish().expect("finish");
+    }
+
+    fn args(input: &Path, out: &Path, only: &[&str]) -> FiguresArgs {
+        FiguresArgs {
+            input: input.to_path_buf(),
+            out: out.to_path_buf(),
+            only: Some(only.iter().map(|s| s.to_string()).collect()),
+            brain: None,
+            format: Formats::Svg,
+            width: 800,
+            height: 600,
+        }
+    }
+
+    /// A recording not named .mcap is still read as one (by its magic bytes); its Fig. 10 takes
+    /// the range from the attached config.toml; and `--only fig10_sensors` lists no report
+    /// figure as skipped.
+    #[test]
+    fn fig10_of_a_recording_without_report_under_another_name() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let input = dir.path().join("run-copy.bin");
+        let cfg = Regime::Tuned.config().for_world(robot_gateway::WorldKind::DiffDrive);
+        recording_without_report(&input, &cfg);
+        let out = dir.path().join("figs");
+        let drawn = draw(&args(&input, &out, &["fig10_sensors"])).expect("fig10 drawn");
+        assert_eq!(drawn.rendered.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(), ["fig10_sensors"]);
+        assert!(drawn.skipped.is_empty(), "nothing else was asked for: {:?}", drawn.skipped);
+        let svg = std::fs::read_to_string(out.join("fig10_sensors.svg")).expect("svg");
+        assert!(svg.contains("range 80 cm"), "the diff-drive world's range in the legend");
+        // Without --only, the report's figures are the ones skipped, each by name.
+        let all = draw(&FiguresArgs { only: None, ..args(&input, &out, &[]) }).expect("drawn");
+        assert!(all.skipped.iter().any(|(n, _)| n == "fig6_weights"), "{:?}", all.skipped);
+        // A file that is neither is still read as a report, and refused as one.
+        let text = dir.path().join("notes.bin");
+        std::fs::write(&text, "not json").expect("write");
+        let err = format!("{:#}", draw(&args(&text, &out, &["fig6_weights"])).err().expect("refused"));
+        assert!(err.contains("is not a JSON report"), "{err}");
     }
 }

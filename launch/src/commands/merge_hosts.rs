@@ -4,7 +4,7 @@
 use crate::output::JsonOut;
 use anyhow::Context;
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tct_experiment::pipeline_result::{self, HostFields, RunResult};
 use tct_experiment::report;
 
@@ -24,6 +24,9 @@ pub struct MergeHostsArgs {
 
 /// Runs `tct merge-hosts`.
 pub fn run(a: MergeHostsArgs) -> anyhow::Result<()> {
+    if let Some(out) = &a.json {
+        refuse_overwriting_an_input(out, a.reports.iter().chain(&a.brain))?;
+    }
     let json = JsonOut::check(a.json, "--json")?;
     let mut reports = Vec::new();
     for p in a.reports {
@@ -47,4 +50,50 @@ pub fn run(a: MergeHostsArgs) -> anyhow::Result<()> {
         ),
     }
     Ok(())
+}
+
+/// Refuses an output that is one of the inputs, under any spelling of its path (`./a.json`, a
+/// symbolic link): the merged report would replace the host's report it was made from.
+fn refuse_overwriting_an_input<'a>(out: &Path, inputs: impl IntoIterator<Item = &'a PathBuf>) -> anyhow::Result<()> {
+    // An output that does not exist yet is no input (an input that does not exist is refused
+    // when it is read).
+    let Ok(out_real) = out.canonicalize() else { return Ok(()) };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|i| i == out_real) {
+            anyhow::bail!(
+                "--json {} is the input {}: the merged report would overwrite it; write it to another file",
+                out.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_merged_report_never_overwrites_an_input() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let a = dir.path().join("a.json");
+        let b = dir.path().join("b.json");
+        std::fs::write(&a, "{\"host\": \"a\"}").expect("write");
+        std::fs::write(&b, "{\"host\": \"b\"}").expect("write");
+        // The same file under another spelling of its path.
+        let again = dir.path().join(".").join("b.json");
+        let args = MergeHostsArgs { reports: vec![a.clone(), b.clone()], brain: None, json: Some(again.clone()) };
+        let err = format!("{:#}", run(args).expect_err("refused"));
+        assert!(err.contains(&again.display().to_string()) && err.contains(&b.display().to_string()), "{err}");
+        assert!(err.contains("would overwrite it"), "{err}");
+        assert_eq!(std::fs::read_to_string(&b).expect("read"), "{\"host\": \"b\"}", "the input is untouched");
+        // Nor the brain it names.
+        let brain = dir.path().join("brain.tctbrain");
+        std::fs::write(&brain, "brain").expect("write");
+        let args = MergeHostsArgs { reports: vec![a.clone()], brain: Some(brain.clone()), json: Some(brain.clone()) };
+        assert!(format!("{:#}", run(args).expect_err("refused")).contains("would overwrite it"));
+        // A new file is fine as far as this check goes (the reports are then read and refused).
+        refuse_overwriting_an_input(&dir.path().join("merged.json"), [&a, &b]).expect("a new file");
+    }
 }

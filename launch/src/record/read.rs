@@ -39,7 +39,9 @@ pub struct Info {
     pub messages: u64,
     /// Chunks.
     pub chunks: u64,
-    /// First and last log time, ns since the Unix epoch.
+    /// First and last log time, ns: since the Unix epoch, or of simulated time since the run
+    /// started in a recording of the in-process experiment (run metadata `clock` =
+    /// [`IN_PROCESS_CLOCK`]).
     pub time_ns: Option<(u64, u64)>,
     /// The channels, by topic.
     pub channels: Vec<ChannelInfo>,
@@ -47,6 +49,18 @@ pub struct Info {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// The attachments: name and size, bytes.
     pub attachments: Vec<(String, u64)>,
+}
+
+/// The run metadata's `clock` in a recording of `tct experiment --record`: its log times are
+/// simulated time (cycles of 16 ms from the run's start), not the wall clock.
+pub const IN_PROCESS_CLOCK: &str = "in-process";
+
+impl Info {
+    /// Whether the log times are simulated time (the in-process experiment's) rather than ns
+    /// since the Unix epoch (a pipeline run's sample times).
+    pub fn simulated_time(&self) -> bool {
+        self.metadata.get(super::RUN_METADATA).and_then(|m| m.get("clock")).is_some_and(|c| c == IN_PROCESS_CLOCK)
+    }
 }
 
 /// A recording in memory, whole and checked.
@@ -279,7 +293,12 @@ pub fn describe(i: &Info) -> String {
         i.library
     );
     if let Some((a, b)) = i.time_ns {
-        let _ = writeln!(s, "time span: {:.3} s (log times {a} .. {b} ns since the Unix epoch)", (b - a) as f64 / 1e9);
+        let clock = if i.simulated_time() {
+            "of simulated time since the run started (`tct experiment --record`)"
+        } else {
+            "since the Unix epoch"
+        };
+        let _ = writeln!(s, "time span: {:.3} s (log times {a} .. {b} ns {clock})", (b - a) as f64 / 1e9);
     }
     let _ = writeln!(s, "{:<20} {:<20} {:>10} {:>19}  every", "topic", "type", "messages", "cycles");
     for c in &i.channels {
@@ -345,6 +364,28 @@ mod tests {
         let messages =
             after.split(" chunk(s) with ").nth(1).and_then(|m| m.split(' ').next()).and_then(|m| m.parse().ok());
         (chunks, messages.unwrap_or_else(|| panic!("{err}")))
+    }
+
+    /// The log times of the in-process experiment are simulated time and say so; a pipeline
+    /// run's are the wall clock's.
+    #[test]
+    fn info_names_the_clock_of_the_log_times() {
+        let run = |clock: &str| {
+            BTreeMap::from([(
+                crate::record::RUN_METADATA.to_string(),
+                BTreeMap::from([("clock".to_string(), clock.to_string())]),
+            )])
+        };
+        let info =
+            |clock: &str| Info { time_ns: Some((16_000_000, 32_000_000)), metadata: run(clock), ..Info::default() };
+        let text = describe(&info(IN_PROCESS_CLOCK));
+        assert!(text.contains("ns of simulated time since the run started"), "{text}");
+        assert!(!text.contains("Unix epoch"), "{text}");
+        for clock in ["lockstep", "wall"] {
+            let text = describe(&info(clock));
+            assert!(text.contains("ns since the Unix epoch") && !text.contains("simulated"), "{text}");
+        }
+        assert!(describe(&Info { time_ns: Some((1, 2)), ..Info::default() }).contains("Unix epoch"));
     }
 
     /// Cut anywhere inside a chunk, the file is refused, and what it calls readable is exactly

@@ -93,11 +93,21 @@ pub fn render(figure: &Figure, name: &str, out_dir: &Path, opts: &Options) -> Re
     let mut out = Vec::new();
     for &format in &opts.formats {
         let path = out_dir.join(format!("{name}.{}", format.extension()));
+        // Drawn beside it and renamed over it once whole: a drawing that fails (plotters writes
+        // its canvas out even then) leaves the figure that was there, not a blank one. The
+        // temporary name keeps the extension, by which the bitmap backend picks its encoder.
+        let temp = out_dir.join(format!(".{name}.partial-{}.{}", std::process::id(), format.extension()));
         let drawn = match format {
-            Format::Png => draw_on(&BitMapBackend::new(&path, size).into_drawing_area(), figure, &th),
-            Format::Svg => draw_on(&SVGBackend::new(&path, size).into_drawing_area(), figure, &th),
+            Format::Png => draw_on(&BitMapBackend::new(&temp, size).into_drawing_area(), figure, &th),
+            Format::Svg => draw_on(&SVGBackend::new(&temp, size).into_drawing_area(), figure, &th),
         };
-        drawn.with_context(|| format!("drawing {name} into {}", path.display()))?;
+        let kept = drawn.and_then(|()| {
+            std::fs::rename(&temp, &path).with_context(|| format!("renaming {} to {}", temp.display(), path.display()))
+        });
+        if kept.is_err() {
+            let _ = std::fs::remove_file(&temp);
+        }
+        kept.with_context(|| format!("drawing {name} into {}", path.display()))?;
         out.push(Rendered { name: name.to_string(), path, what: figure.what() });
     }
     Ok(out)

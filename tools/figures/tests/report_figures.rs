@@ -34,6 +34,25 @@ fn every_figure_of_the_real_report_renders_at_the_configured_size() {
 }
 
 #[test]
+fn a_drawing_that_fails_leaves_the_figure_that_was_there() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let only = vec!["fig7_weight_distribution".to_string()];
+    let opts = Options { formats: vec![Format::Png, Format::Svg], ..Options::default() };
+    render_report(&fixture(), dir.path(), &opts, Some(&only)).expect("renders");
+    let (png, svg) = (dir.path().join("fig7_weight_distribution.png"), dir.path().join("fig7_weight_distribution.svg"));
+    let before = (std::fs::read(&png).expect("png"), std::fs::read(&svg).expect("svg"));
+    // Bin edges that do not go up: refused while drawing, after the canvas was made.
+    let mut bad = fixture();
+    let edges = bad["weight_histogram"]["edges_mv"].as_array_mut().expect("edges");
+    edges[3] = edges[2].clone();
+    let Err(e) = render_report(&bad, dir.path(), &opts, Some(&only)) else { panic!("refused") };
+    assert!(format!("{e:#}").contains("not increasing"), "{e:#}");
+    assert_eq!((std::fs::read(&png).expect("png"), std::fs::read(&svg).expect("svg")), before, "figure replaced");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("dir").flatten().map(|e| e.file_name()).collect();
+    assert_eq!(left.len(), 2, "no temporary file left: {left:?}");
+}
+
+#[test]
 fn default_size_is_1200_by_800_and_only_renders_the_named_figures() {
     let dir = tempfile::tempdir().expect("tempdir");
     let only = vec!["fig7_weight_distribution".to_string()];

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{assert_png, assert_svg};
+use common::{assert_png, assert_svg, coloured_pixels};
 use tct_figures::{
     Figure, Options, PopulationActivity, Raster, SeedRow, SensorTrace, SensorTraces, Summary, reduction_ci, render,
 };
@@ -54,6 +54,39 @@ fn sensor_traces_render_with_gaps() {
     };
     let dir = draw(&Figure::Sensors(traces), "fig10_sensors", 1200, 800);
     assert_svg(&dir.path().join("fig10_sensors.svg"), "target on the right");
+}
+
+/// Noisy readings (a sensor flickering between near and nothing seen, every cycle) reverse the
+/// line sharply at every sample; drawn as one thick polyline, plotters' miter joins shoot
+/// spikes out of the plot, through the panel captions and the figure's title.
+#[test]
+fn noisy_sensor_traces_stay_inside_their_plots() {
+    let t_s: Vec<f64> = (0..400).map(|k| k as f64 * 0.016).collect();
+    let mut x = 0x2545_f491_4f6c_dd1du64;
+    let mut noisy = |near: f64| -> Vec<f64> {
+        t_s.iter()
+            .enumerate()
+            .map(|(k, _)| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if k % 2 == 0 { 80.0 } else { near + (x % 1000) as f64 / 100.0 }
+            })
+            .collect()
+    };
+    let (right, left) = (noisy(5.0), noisy(20.0));
+    let traces = SensorTraces {
+        traces: vec![
+            SensorTrace { title: "(a) left".into(), t_s: t_s.clone(), right_cm: right.clone(), left_cm: left.clone() },
+            SensorTrace { title: "(b) right".into(), t_s, right_cm: left, left_cm: right },
+        ],
+        range_cm: Some(80.0),
+    };
+    let (w, h) = (1200, 800);
+    let dir = draw(&Figure::Sensors(traces), "fig10_sensors", w, h);
+    // The title and the panels' captions take the top 80 px at 800 px high; all of it black.
+    let ink = coloured_pixels(&dir.path().join("fig10_sensors.png"), 0..80);
+    assert!(ink.is_empty(), "{} coloured pixels above the plots, e.g. {:?}", ink.len(), &ink[..ink.len().min(5)]);
 }
 
 #[test]

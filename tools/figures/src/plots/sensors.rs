@@ -1,7 +1,7 @@
 //! Fig. 10: the right and left sensor readings during catches, one panel per trace (the paper's
 //! (a) target on the left, (b) target on the right).
 
-use crate::theme::{Entry, Swatch, Theme, color, draw_legend, finite_range, finite_runs, fmt_num, padded};
+use crate::theme::{Entry, Swatch, Theme, color, draw_legend, finite_range, finite_runs, fmt_num, padded, segments};
 use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -77,8 +77,11 @@ impl SensorTraces {
             }
             for (k, ys) in [&t.right_cm, &t.left_cm].into_iter().enumerate() {
                 let style = ShapeStyle::from(&color(k)).stroke_width(th.px(3.0));
+                // Segment by segment: a sensor that flickers between near and nothing seen
+                // reverses the line at every sample, and a thick polyline's miter joins there
+                // would shoot spikes through the captions and the title.
                 for run in finite_runs(&t.t_s, ys) {
-                    chart.draw_series(LineSeries::new(run, style))?;
+                    chart.draw_series(segments(&run, style))?;
                 }
             }
         }

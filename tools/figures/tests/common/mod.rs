@@ -42,3 +42,32 @@ pub fn assert_svg(path: &Path, text: &str) {
     assert!(svg.trim_end().ends_with("</svg>"), "{} does not end with </svg>", path.display());
     assert!(svg.contains(text), "{} does not contain {text:?}", path.display());
 }
+
+/// Decodes a PNG to `(width, height, RGB of every pixel, row by row)`.
+pub fn png_rgb(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let file = std::fs::File::open(path).expect("png exists");
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("png frame");
+    let channels = info.color_type.samples();
+    let pixels = buf[..info.buffer_size()].chunks(channels).map(|p| [p[0], p[1], p[2]]).collect();
+    (info.width, info.height, pixels)
+}
+
+/// The pixels of rows `rows` that are coloured (not white, grey or black: the titles and axes
+/// are drawn in black, the data in the palette's colours), as `(x, y)`.
+pub fn coloured_pixels(path: &Path, rows: std::ops::Range<u32>) -> Vec<(u32, u32)> {
+    let (w, _, pixels) = png_rgb(path);
+    let mut out = Vec::new();
+    for y in rows {
+        for x in 0..w {
+            let [r, g, b] = pixels[(y * w + x) as usize];
+            if r.max(g).max(b) - r.min(g).min(b) > 60 {
+                out.push((x, y));
+            }
+        }
+    }
+    out
+}
