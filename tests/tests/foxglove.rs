@@ -190,6 +190,29 @@ fn a_live_view_beyond_loopback_or_on_a_taken_port_is_refused() {
     let (c, e) = run(&format!("127.0.0.1:{port}"));
     assert_eq!(c, 1, "{e}");
     assert!(e.contains("cannot listen"), "{e}");
+    // With --record too: the refused live view leaves no recording that a retry would find in
+    // its way ("the file exists").
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mcap = dir.path().join("r.mcap");
+    let out = wait_with_timeout(
+        spawn_tct(&[
+            "launch",
+            "--clock",
+            "wall",
+            "--duration-s",
+            "2",
+            "--no-bridge",
+            "--prefix",
+            &p,
+            "--foxglove",
+            &format!("127.0.0.1:{port}"),
+            "--record",
+            mcap.to_str().expect("utf8"),
+        ]),
+        LIMIT,
+    );
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    assert!(!mcap.exists(), "a refused launch left {}", mcap.display());
     drop(taken);
     assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
     // Nor a temporary run directory (`tct-run-<pid>-<prefix>`) of the refused launches.

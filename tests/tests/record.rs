@@ -490,3 +490,25 @@ fn a_wall_clock_replay_at_twice_real_time_plays_every_state() {
     assert!(stderr(&out).contains("--replay-speed is for --gateway replay"), "{}", stderr(&out));
     assert!(shm_files(&p).is_empty());
 }
+
+/// An experiment refused after its recording was asked for (here its --run-dir is a file)
+/// leaves no recording file, which the retry would find in its way.
+#[test]
+fn a_refused_experiment_leaves_no_recording_behind() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (mcap, file) = (dir.path().join("r.mcap"), dir.path().join("a-file"));
+    std::fs::write(&file, "x").expect("write");
+    let out = tct_tests::tct(&[
+        "experiment",
+        "--train-s",
+        "1",
+        "--eval-trials",
+        "1",
+        "--record",
+        mcap.to_str().expect("utf8"),
+        "--run-dir",
+        file.to_str().expect("utf8"),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", tct_tests::stderr(&out));
+    assert!(!mcap.exists(), "left {}", mcap.display());
+}

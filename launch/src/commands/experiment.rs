@@ -214,13 +214,22 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
     }
+    let dir = start_dir(&a.save, a.seed, &cfg)?;
+    // After the run directory: a directory that cannot be made leaves no recording file behind.
     let record = match &a.record {
         Some(path) => {
-            Some(start_recording(path, &a.record_topics, a.record_every, &cfg, a.seed, a.train_s, a.eval_trials)?)
+            match start_recording(path, &a.record_topics, a.record_every, &cfg, a.seed, a.train_s, a.eval_trials) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    if let Some(d) = dir {
+                        d.abandon(&e);
+                    }
+                    return Err(e);
+                }
+            }
         }
         None => None,
     };
-    let dir = start_dir(&a.save, a.seed, &cfg)?;
     let threads = a.threads.unwrap_or_else(crate::cores);
     let opts = options(&a, a.seed, threads, dir.as_ref(), a.save_brain.as_deref(), Some(&stop));
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));

@@ -147,23 +147,7 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         options: run_options(o, &config),
         replay_input: replayed.as_ref().map(|(_, f)| f.clone()),
     };
-    let recorder = match &o.record {
-        Some(r) => {
-            if graph.multi_host() {
-                bail!("--record records a graph on one host; {} spans hosts", graph.name);
-            }
-            Some(Recorder::start(RecordOptions {
-                path: r.path.clone(),
-                channels: r.channels.clone(),
-                every: r.every,
-                lockstep: o.clock == tct_runtime::Clock::Lockstep,
-                prefix: o.prefix.clone(),
-                run: run_metadata(o, &graph, &files.options),
-                config_toml: config.clone(),
-            })?)
-        }
-        None => None,
-    };
+    // The live view first: a refused one leaves no recording file behind.
     let live = match o.foxglove {
         Some(addr) => {
             if graph.multi_host() {
@@ -183,6 +167,23 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
                 );
             }
             Some(view)
+        }
+        None => None,
+    };
+    let recorder = match &o.record {
+        Some(r) => {
+            if graph.multi_host() {
+                bail!("--record records a graph on one host; {} spans hosts", graph.name);
+            }
+            Some(Recorder::start(RecordOptions {
+                path: r.path.clone(),
+                channels: r.channels.clone(),
+                every: r.every,
+                lockstep: o.clock == tct_runtime::Clock::Lockstep,
+                prefix: o.prefix.clone(),
+                run: run_metadata(o, &graph, &files.options),
+                config_toml: config.clone(),
+            })?)
         }
         None => None,
     };
