@@ -129,6 +129,26 @@ fn every_figure_of_a_recorded_run_is_drawn_and_missing_series_are_refused() {
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     assert!(other.join("catch_times.png").is_file() && !other.join("fig6_weights.png").exists());
     assert!(stderr(&out).contains("skipped fig6_weights"), "{}", stderr(&out));
+    // Drawn into again from another input: figures.json says which file is whose, and the
+    // drawing warns that the directory now holds both runs' figures.
+    let out = tct(&[
+        "figures",
+        report.to_str().expect("utf8"),
+        "--out",
+        other.to_str().expect("utf8"),
+        "--only",
+        "fig6_weights",
+    ]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let e = stderr(&out);
+    assert!(e.contains("drawn earlier from") && e.contains("bare.json") && e.contains("catch_times.png"), "{e}");
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(other.join("figures.json")).expect("manifest")).expect("json");
+    let whose = |file: &str| {
+        manifest["figures"].as_array().expect("figures").iter().find(|f| f["file"] == file).map(|f| f["input"].clone())
+    };
+    assert_eq!(whose("fig6_weights.png"), Some(json!(report.to_str().expect("utf8"))), "{manifest}");
+    assert_eq!(whose("catch_times.png"), Some(json!(bare.to_str().expect("utf8"))), "{manifest}");
     let out = tct(&[
         "figures",
         bare.to_str().expect("utf8"),

@@ -272,3 +272,33 @@ fn a_graph_binary_is_found_beside_the_graph_and_a_missing_one_starts_nothing() {
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     assert!(process_pids("sensor-ingest", &p).is_empty() && tct_tests::shm_files(&p).is_empty());
 }
+
+/// A graph's `binary` that is a script starting the process without `exec`: Ctrl-C (here
+/// SIGINT to the launcher) stops the process it started too, and nothing of it is left
+/// running when the launcher exits (the launcher used to signal the script alone, whose child
+/// went on without its graph).
+#[test]
+fn what_a_graph_binary_starts_is_stopped_with_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("binwrap");
+    let graph = graph_with_gateway_binary(dir.path(), "bin/robot-gateway");
+    std::fs::create_dir(dir.path().join("bin")).expect("mkdir");
+    let script = dir.path().join("bin/robot-gateway");
+    let gateway = tct_tests::bin("robot-gateway");
+    std::fs::write(&script, format!("#!/bin/sh\n\"{}\" \"$@\"\necho the gateway ended\n", gateway.display()))
+        .expect("script");
+    std::fs::set_permissions(&script, std::os::unix::fs::PermissionsExt::from_mode(0o755)).expect("chmod");
+    let mut args = long_training(&p);
+    args.insert(1, graph.to_str().expect("utf8"));
+    let mut launcher = spawn_tct(&args);
+    wait_until_running(&p, &mut [&mut launcher], SETTLE);
+    // The script and the gateway it started: two processes, the gateway a child of the script.
+    let real = one_pid("robot-gateway", &p);
+    assert!(std::fs::read_to_string(format!("/proc/{real}/stat")).is_ok_and(|s| !s.contains("(sh)")));
+    signal(launcher.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 130, "{}", stderr(&out));
+    assert!(process_pids("robot-gateway", &p).is_empty(), "the script's gateway is left running: {}", stderr(&out));
+    assert!(!tct_tests::is_running(real), "{}", stderr(&out));
+    assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+}

@@ -364,20 +364,25 @@ fn several_seeds_stopped_by_ctrl_c_keep_the_finished_ones_and_their_table() {
     }
 }
 
-/// A launch that fails after its run (here: the `--save-brain` directory was removed meanwhile,
-/// so the copy fails) keeps its run directory with the trained brain, its index saying why; it
-/// used to remove the whole directory as if the run had never started.
-#[test]
-fn a_launch_that_fails_after_its_run_keeps_its_run_directory() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let gone = dir.path().join("gone");
+/// Runs a launch with `--save-brain` into a directory that is removed once training started, so
+/// that the copy at the end fails; `extra` are more arguments, `env` its environment. Returns the
+/// exit code, the stderr and the `--report`.
+fn launch_whose_brain_copy_fails(
+    dir: &std::path::Path,
+    extra: &[&str],
+    env: &[(&str, &std::path::Path)],
+) -> (i32, String, serde_json::Value) {
+    let gone = dir.join("gone");
     std::fs::create_dir(&gone).expect("mkdir");
-    let err = dir.path().join("err.txt");
+    let err = dir.join("err.txt");
+    let report = dir.join("r.json");
     let child = Command::new(bin("tct"))
         .args(["launch", "--no-bridge", "--prefix", &prefix("runslate"), "--train-s", "120", "--eval-trials", "2"])
         .args(["--progress-every-s", "0.2", "--save-brain", gone.join("b.tctbrain").to_str().expect("utf8")])
+        .args(["--report", report.to_str().expect("utf8")])
+        .args(extra)
         .env_remove("TCT_NO_SAVE")
-        .env("TCT_RUNS_DIR", dir.path().join("runs"))
+        .envs(env.iter().copied())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&err).expect("stderr file"))
@@ -391,13 +396,48 @@ fn a_launch_that_fails_after_its_run_keeps_its_run_directory() {
     std::fs::remove_dir(&gone).expect("rmdir");
     let status = wait_with_timeout(child, Duration::from_secs(240)).status;
     let e = read(&err);
+    // The run itself finished and its report is written, saying where the brain is instead;
+    // the launch exits non-zero.
     assert_eq!(tct_tests::code(status), 1, "{e}");
-    assert!(e.contains("--save-brain"), "{e}");
-    let runs: Vec<PathBuf> =
-        std::fs::read_dir(dir.path().join("runs")).expect("runs").flatten().map(|d| d.path()).collect();
+    assert!(e.contains("the brain was not saved to --save-brain"), "{e}");
+    let r = read_json(&report);
+    assert_eq!(r["outcome"], "finished", "{r}");
+    assert!(r["brain_save"]["error"].as_str().is_some_and(|m| m.contains("--save-brain")), "{r}");
+    (tct_tests::code(status), e, r)
+}
+
+/// A launch that fails after its run (here: the `--save-brain` directory was removed meanwhile,
+/// so the copy fails) keeps its run directory with the trained brain, its index saying why; it
+/// used to remove the whole directory as if the run had never started, and then to write no
+/// report.
+#[test]
+fn a_launch_that_fails_after_its_run_keeps_its_run_directory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let runs_dir = dir.path().join("runs");
+    let (_, e, r) = launch_whose_brain_copy_fails(dir.path(), &[], &[("TCT_RUNS_DIR", &runs_dir)]);
+    let runs: Vec<PathBuf> = std::fs::read_dir(&runs_dir).expect("runs").flatten().map(|d| d.path()).collect();
     assert_eq!(runs.len(), 1, "{runs:?}\n{e}");
-    assert!(std::fs::metadata(runs[0].join("brain.tctbrain")).expect("the trained brain").len() > 100_000);
+    let brain = runs[0].join("brain.tctbrain");
+    assert!(std::fs::metadata(&brain).expect("the trained brain").len() > 100_000);
+    assert_eq!(r["brain_save"]["kept"].as_str(), brain.to_str(), "{r}");
     let index = read_json(&runs[0].join("run.json"));
     assert_eq!(index["outcome"], "failed", "{index}");
     assert!(index["result"].as_str().expect("why").contains("--save-brain"), "{index}");
+}
+
+/// The same without a run directory: the brain, trained in a temporary directory that goes at
+/// the end, is moved beside it rather than lost.
+#[test]
+fn a_brain_that_cannot_be_saved_is_kept_without_a_run_directory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tmp = dir.path().join("tmp");
+    std::fs::create_dir(&tmp).expect("mkdir");
+    let (_, e, r) = launch_whose_brain_copy_fails(dir.path(), &["--no-save"], &[("TMPDIR", &tmp)]);
+    let kept = PathBuf::from(r["brain_save"]["kept"].as_str().unwrap_or_else(|| panic!("kept: {r}\n{e}")));
+    assert_eq!(kept.parent(), Some(tmp.as_path()), "{r}");
+    assert!(std::fs::metadata(&kept).expect("the trained brain").len() > 100_000, "{e}");
+    assert!(e.contains(&kept.display().to_string()), "{e}");
+    // Nothing else is left in the temporary directory: the run's own went.
+    let left: Vec<PathBuf> = std::fs::read_dir(&tmp).expect("tmp").flatten().map(|d| d.path()).collect();
+    assert_eq!(left, vec![kept.clone()], "{e}");
 }

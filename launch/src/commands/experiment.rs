@@ -364,8 +364,15 @@ pub(super) fn keep(
     json.write(report)?;
     let Some(d) = dir else { return Ok(None) };
     output::write_json(&d.file(RunDir::REPORT), report)?;
-    if let Some(dest) = save_brain {
-        output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")?;
+    // The run and its reports stand when the copy fails; its index says so, and the brain is
+    // still in the run directory.
+    if let Some(dest) = save_brain
+        && let Err(e) = output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")
+    {
+        let why =
+            format!("{}; the brain was not saved to --save-brain ({e:#}), it is kept here", report::headline(report));
+        let _ = d.close("failed", &why);
+        return Err(e.context(format!("the trained brain is kept in {}", d.file(RunDir::BRAIN).display())));
     }
     Ok(Some(d.close("finished", &report::headline(report))?))
 }

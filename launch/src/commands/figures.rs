@@ -198,6 +198,65 @@ struct Drawn {
     skipped: Vec<(String, String)>,
 }
 
+/// The file in `--out` that says which input each of its figures was drawn from.
+pub const MANIFEST: &str = "figures.json";
+
+/// `--out`'s [`MANIFEST`]: every figure `tct figures` drew there, newest drawing first kept.
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+struct Manifest {
+    /// One entry a file.
+    figures: Vec<ManifestEntry>,
+}
+
+/// A figure file of `--out` and what it was drawn from.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct ManifestEntry {
+    /// Its file name in `--out`.
+    file: String,
+    /// The input it was drawn from, absolute.
+    input: PathBuf,
+    /// What it shows.
+    what: String,
+}
+
+impl Manifest {
+    /// `out`'s manifest: none (empty) when there is no such file; one that cannot be read is
+    /// replaced, with a warning.
+    fn read(out: &Path) -> Manifest {
+        let path = out.join(MANIFEST);
+        match std::fs::read_to_string(&path) {
+            Err(_) => Manifest::default(),
+            Ok(text) => serde_json::from_str(&text).unwrap_or_else(|e| {
+                eprintln!("warning: {} is not a figures manifest ({e}); it is replaced", path.display());
+                Manifest::default()
+            }),
+        }
+    }
+
+    /// This drawing's figures from `input`, and the earlier ones still in `out` that it did
+    /// not draw again; returns those of the earlier ones that came from another input.
+    fn update(&mut self, out: &Path, input: &Path, rendered: &[tct_figures::Rendered]) -> Vec<ManifestEntry> {
+        let mut now: Vec<ManifestEntry> = rendered
+            .iter()
+            .filter_map(|r| {
+                Some(ManifestEntry {
+                    file: r.path.file_name()?.to_string_lossy().into_owned(),
+                    input: input.to_path_buf(),
+                    what: r.what.clone(),
+                })
+            })
+            .collect();
+        let kept: Vec<ManifestEntry> = std::mem::take(&mut self.figures)
+            .into_iter()
+            .filter(|e| !now.iter().any(|n| n.file == e.file) && out.join(&e.file).is_file())
+            .collect();
+        let other = kept.iter().filter(|e| e.input != input).cloned().collect();
+        now.extend(kept);
+        self.figures = now;
+        other
+    }
+}
+
 /// Runs `tct figures`.
 pub fn run(a: FiguresArgs) -> Result<()> {
     let Drawn { rendered, skipped } = draw(&a)?;
@@ -209,6 +268,23 @@ pub fn run(a: FiguresArgs) -> Result<()> {
     }
     if rendered.is_empty() {
         bail!("{}: no figure could be drawn", a.input.display());
+    }
+    // Which input each figure in --out is from: a directory drawn into twice from two runs
+    // holds figures of both, and says so.
+    let input = std::path::absolute(&a.input).unwrap_or_else(|_| a.input.clone());
+    let mut manifest = Manifest::read(&a.out);
+    let other = manifest.update(&a.out, &input, &rendered);
+    crate::output::write_json(&a.out.join(MANIFEST), &manifest)?;
+    if !other.is_empty() {
+        let inputs: std::collections::BTreeSet<String> = other.iter().map(|e| e.input.display().to_string()).collect();
+        eprintln!(
+            "warning: {} also holds {} figure file(s) drawn earlier from {} ({}); {} says which is whose",
+            a.out.display(),
+            other.len(),
+            inputs.into_iter().collect::<Vec<_>>().join(", "),
+            other.iter().map(|e| e.file.as_str()).collect::<Vec<_>>().join(", "),
+            MANIFEST
+        );
     }
     Ok(())
 }

@@ -343,6 +343,15 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     if let Some(d) = &dir {
         keep(d, report.as_ref(), outcome)?;
     }
+    // The run and its report stand; the brain it trained is not where it was asked to go.
+    if let Some(f) = report.as_ref().and_then(|r| r.brain_save.as_ref()) {
+        eprintln!(
+            "error: the brain was not saved to --save-brain ({}){}",
+            f.error,
+            f.kept.as_ref().map(|p| format!("; it is in {}", p.display())).unwrap_or_default()
+        );
+        return Ok(ExitCode::FAILURE);
+    }
     Ok(match outcome {
         Outcome::Finished => ExitCode::SUCCESS,
         Outcome::Degraded => {
@@ -382,6 +391,13 @@ fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::
         Some(RunPart::Host(h)) => format!("host {} ({})", h.host, h.processes.join(", ")),
         Some(RunPart::Failed(_)) | None => report.and_then(|r| r.failure.clone()).unwrap_or_default(),
     };
+    // The run finished, the launch did not: its brain is here, not at --save-brain.
+    if let Some(f) = report.and_then(|r| r.brain_save.as_ref()) {
+        return d.finish(
+            Outcome::Failed.name(),
+            &format!("{result}; the brain was not saved to --save-brain ({}), it is kept here", f.error),
+        );
+    }
     d.finish(outcome.name(), &result)
 }
 

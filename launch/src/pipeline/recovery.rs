@@ -424,7 +424,7 @@ impl Recoverer {
         chaos.next = None;
         chaos.after = newest;
         self.chaos_victim = Some(victim.kind);
-        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(victim.child.id() as i32), Signal::SIGKILL);
+        super::supervisor::signal(victim, Signal::SIGKILL);
     }
 
     /// The run is over: its report; a finished run's checkpoints are removed (nothing can resume

@@ -126,6 +126,19 @@ pub struct LaunchReport {
     /// The live view (`--foxglove`): its clients and what it sent and refused.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub live: Option<crate::live::LiveReport>,
+    /// `--save-brain` failed after the run: why, and where the brain is instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brain_save: Option<BrainSaveFailure>,
+}
+
+/// A brain the run trained but could not copy to `--save-brain`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BrainSaveFailure {
+    /// What the copy said.
+    pub error: String,
+    /// Where the brain is instead (the run directory's, or beside the temporary one); `None`
+    /// when it could not be kept.
+    pub kept: Option<std::path::PathBuf>,
 }
 
 impl LaunchReport {
@@ -148,6 +161,7 @@ impl LaunchReport {
             record: None,
             replay: None,
             live: None,
+            brain_save: None,
         }
     }
 }

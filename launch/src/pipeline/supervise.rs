@@ -6,7 +6,7 @@ use super::options::GatewayBackend;
 use super::options::LaunchOptions;
 use super::process_settings::{BridgeSession, ProcessSettings, RunContext, run_options};
 use super::recovery::{Mode, Recoverer};
-use super::report::{FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
+use super::report::{BrainSaveFailure, FailedFields, Finished, LaunchReport, Outcome, RunPart, result_of};
 use super::supervisor::{self, Running, describe};
 use super::timing::TimingReport;
 use crate::live::{LiveOptions, LiveView};
@@ -18,7 +18,7 @@ use anyhow::{Context, Result, bail};
 use nix::sys::signal::Signal;
 use robot_gateway::process::GatewayResult;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tct_experiment::config::ExperimentConfig;
 use tct_interfaces::msg::{Phase, ProcessKind, ProcessStats};
@@ -203,8 +203,24 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         {
             h.brain_file = None;
         }
-        if let Err(e) = saved {
-            result = Err(e);
+        match (saved, report) {
+            (Err(e), Some(r)) => {
+                // The run is done and its report stands: the brain stays where the launcher can
+                // keep it (the run directory, or beside the temporary one, which goes), the
+                // report says where, and the launch exits non-zero.
+                let kept = if temp { unsaved_brain(&brain_path) } else { Some(brain_path.clone()) };
+                let e = format!("{e:#}");
+                eprintln!(
+                    "error: {e}; {}",
+                    match &kept {
+                        Some(p) => format!("the brain is kept in {}", p.display()),
+                        None => "the brain could not be kept anywhere".into(),
+                    }
+                );
+                r.brain_save = Some(BrainSaveFailure { error: e, kept });
+            }
+            (Err(e), None) => result = Err(e),
+            (Ok(_), _) => {}
         }
     }
     let cleaned = clean_prefix(&o.prefix);
@@ -334,6 +350,14 @@ fn keep_brain(saved: &Path, dest: &Path, outcome: Outcome, partial: bool) -> Res
     Ok(true)
 }
 
+/// Moves the brain a run saved into its temporary directory, which is removed at the end of
+/// the run, to `tct-unsaved-brain-<pid>.tctbrain` beside it (a rename: no space needed); `None`
+/// when that fails too.
+fn unsaved_brain(saved: &Path) -> Option<PathBuf> {
+    let dest = saved.parent()?.parent()?.join(format!("tct-unsaved-brain-{}.tctbrain", std::process::id()));
+    std::fs::rename(saved, &dest).ok().map(|()| dest)
+}
+
 /// Where a launch keeps its files, and the run options every host of the graph must share.
 pub(super) struct RunFiles<'a> {
     /// The run directory.
@@ -404,8 +428,8 @@ fn supervise(
         if !aux_stopped && procs.iter().filter(|p| ProcessKind::PIPELINE.contains(&p.kind)).all(|p| p.status.is_some())
         {
             aux_stopped = true;
-            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
-                let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(p.child.id() as i32), Signal::SIGINT);
+            for p in procs.iter().filter(|p| p.status.is_none()) {
+                supervisor::signal(p, Signal::SIGINT);
             }
         }
         if stop() && outcome == Outcome::Finished {
@@ -459,6 +483,10 @@ fn supervise(
                     break;
                 }
                 let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
+                // What the dead process started goes with it (a graph `binary` script's child).
+                if let Some(dead) = procs.iter().find(|p| p.kind == kind) {
+                    supervisor::signal(dead, Signal::SIGKILL);
+                }
                 rec.prepare(kind, status, gateway_cycle, &mut progress);
                 let ck = rec.checkpoint.clone();
                 let again = RunContext { checkpoint: ck.as_ref(), ..context };
@@ -490,7 +518,10 @@ fn supervise(
             let gateway_cycle = last_gateway.as_ref().map(|g| g.cycles);
             drop(listener);
             observers.pause()?;
-            supervisor::signal_all(&mut procs, Signal::SIGKILL);
+            // Every group, the dead process's too: what it started goes with it.
+            for p in &procs {
+                supervisor::signal(p, Signal::SIGKILL);
+            }
             for p in procs.iter_mut().filter(|p| p.status.is_none()) {
                 p.status = Some(p.child.wait()?);
             }
@@ -555,6 +586,8 @@ fn supervise(
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    // What the processes started and left behind (a graph `binary` script's child) goes too.
+    supervisor::drain_groups(&procs, STOP_GRACE);
     progress.finish();
     drop(listener);
     let recovery = rec.finish(outcome == Outcome::Finished && failure.is_none());

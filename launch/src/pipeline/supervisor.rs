@@ -33,7 +33,8 @@ pub fn binary_dir() -> Result<PathBuf> {
 
 /// Makes the child die with the launcher: the kernel sends it SIGTERM when the launcher dies
 /// (even by SIGKILL), and every process stops on SIGTERM as on Ctrl-C, the gateway telling the
-/// robot to stop. `hold_signals` starts the child with SIGINT and SIGTERM blocked, so that a
+/// robot to stop (what the child started itself is not told, so a graph's `binary` should `exec`
+/// the process it wraps). `hold_signals` starts the child with SIGINT and SIGTERM blocked, so that a
 /// signal before its handlers exist waits for them (`tct_runtime::signals`) instead of killing it
 /// halfway through creating its iceoryx2 files.
 ///
@@ -47,11 +48,16 @@ fn die_with_launcher(cmd: &mut Command, hold_signals: bool) {
     let blocked = tct_runtime::signals::termination_set();
     let errno = |e: nix::errno::Errno| std::io::Error::from_raw_os_error(e as i32);
     // SAFETY: the closure runs in the forked child before `exec`, where only async-signal-safe
-    // calls are allowed. It makes three plain system calls (prctl, getppid, sigprocmask) on
+    // calls are allowed. It makes four plain system calls (setsid, prctl, getppid, sigprocmask) on
     // values prepared before the fork, and builds its errors from raw errno values, without
     // allocating or taking a lock.
     unsafe {
         cmd.pre_exec(move || {
+            // A session and process group of its own, so that what it starts in turn (a graph's
+            // `binary` may be a script that does not `exec`) is signalled and stopped with it;
+            // without a controlling terminal, its writes to the launcher's terminal never stop it
+            // (`stty tostop`). Ctrl-C reaches the launcher, which stops every group.
+            nix::unistd::setsid().map_err(errno)?;
             nix::sys::prctl::set_pdeathsig(Signal::SIGTERM).map_err(errno)?;
             // The launcher may have died between the fork and the prctl: the child has then been
             // re-parented and the death signal will never come, so it must not run at all.
@@ -122,13 +128,13 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
                     bail!("{} exited before it was ready ({})", name, describe(status));
                 }
                 if start.elapsed() > ready_timeout {
-                    let _ = running.child.kill();
+                    signal(&running, Signal::SIGKILL);
                     let _ = running.child.wait();
                     bail!("{} was not ready after {:.0} s", name, ready_timeout.as_secs_f64());
                 }
                 // Ctrl-C or SIGTERM while it starts: no waiting out the ready timeout.
                 if tct_runtime::signals::requested() {
-                    let _ = running.child.kill();
+                    signal(&running, Signal::SIGKILL);
                     let _ = running.child.wait();
                     bail!("interrupted while {name} was starting");
                 }
@@ -157,11 +163,42 @@ pub fn proc_state(pid: u32) -> Option<char> {
     stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next())
 }
 
-/// Sends `sig` to every process still running.
+/// Sends `sig` to `p` and to whatever it started (its process group; see `die_with_launcher`).
+pub fn signal(p: &Running, sig: Signal) {
+    let _ = kill(Pid::from_raw(-(p.child.id() as i32)), sig);
+}
+
+/// Whether `p`'s process group still has a process: `p` itself until it is reaped, then what
+/// it started and left running.
+pub fn group_alive(p: &Running) -> bool {
+    kill(Pid::from_raw(-(p.child.id() as i32)), None).is_ok()
+}
+
+/// Sends `sig` to every process still running, with what each started.
 pub fn signal_all(procs: &mut [Running], sig: Signal) {
-    for p in procs.iter_mut().filter(|p| p.status.is_none()) {
-        let _ = kill(Pid::from_raw(p.child.id() as i32), sig);
+    for p in procs.iter().filter(|p| p.status.is_none()) {
+        signal(p, sig);
     }
+}
+
+/// Once every process has exited: waits up to `grace` for what they started and left running
+/// (a graph `binary` script's child still stopping), then kills it, saying so. Returns the
+/// processes whose groups had to be killed.
+pub fn drain_groups(procs: &[Running], grace: Duration) -> Vec<ProcessKind> {
+    let start = Instant::now();
+    while procs.iter().any(group_alive) && start.elapsed() < grace {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let left: Vec<ProcessKind> = procs.iter().filter(|p| group_alive(p)).map(|p| p.kind).collect();
+    for p in procs.iter().filter(|p| group_alive(p)) {
+        eprintln!(
+            "warning: {} exited and left processes it started running for {:.0} s: killed",
+            p.kind.name(),
+            grace.as_secs_f64()
+        );
+        signal(p, Signal::SIGKILL);
+    }
+    left
 }
 
 /// Reaps exited processes; returns the ones that exited now.
@@ -176,7 +213,7 @@ pub fn reap(procs: &mut [Running]) -> Result<Vec<(ProcessKind, ExitStatus)>> {
     Ok(out)
 }
 
-/// Stops everything still running: SIGINT, then SIGKILL after `grace`.
+/// Stops everything still running, with what each started: SIGINT, then SIGKILL after `grace`.
 pub fn stop_all(procs: &mut [Running], grace: Duration) -> Result<()> {
     signal_all(procs, Signal::SIGINT);
     let start = Instant::now();
@@ -190,5 +227,6 @@ pub fn stop_all(procs: &mut [Running], grace: Duration) -> Result<()> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+    drain_groups(procs, grace.saturating_sub(start.elapsed()));
     Ok(())
 }
