@@ -204,8 +204,14 @@ impl ExperimentConfig {
         self.motor.validate().map_err(anyhow::Error::msg)?;
         self.world.validate().map_err(anyhow::Error::msg)?;
         self.diff_drive.validate().map_err(anyhow::Error::msg)?;
-        if !(self.eval.timeout_s > 0.0 && self.eval.timeout_s.is_finite()) {
-            anyhow::bail!("eval.timeout_s must be > 0");
+        // At least one cycle (a shorter trial would end before it starts: every reduction NaN),
+        // at most a run's longest.
+        let (cycle, max) = (tct_interfaces::CYCLE_S, tct_interfaces::defaults::MAX_RUN_S);
+        if !(self.eval.timeout_s >= cycle && self.eval.timeout_s <= max) {
+            anyhow::bail!(
+                "eval.timeout_s must be in [{cycle}, {max:e}] s (one 16 ms cycle at least), got {}",
+                self.eval.timeout_s
+            );
         }
         Ok(())
     }
@@ -216,6 +222,20 @@ mod tests {
     use super::*;
     use clap::ValueEnum;
     use tct_brain::PlasticityConfig;
+
+    #[test]
+    fn an_evaluation_timeout_is_at_least_one_cycle_and_bounded() {
+        let mut c = Regime::Tuned.config();
+        for bad in [0.005, 0.0, -1.0, f64::NAN, f64::INFINITY, 1e300] {
+            c.eval.timeout_s = bad;
+            let e = c.validate().expect_err("refused").to_string();
+            assert!(e.contains("eval.timeout_s must be in"), "{bad}: {e}");
+        }
+        for good in [tct_interfaces::CYCLE_S, 120.0] {
+            c.eval.timeout_s = good;
+            c.validate().expect("taken");
+        }
+    }
 
     #[test]
     fn each_regime_carries_the_name_it_is_chosen_by() {

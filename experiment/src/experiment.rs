@@ -10,7 +10,7 @@ use crate::training::{CatchEvent, Progress, Sample, TrainOptions, TrainRecord, p
 use anyhow::Context;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -99,6 +99,41 @@ pub struct Series {
     pub samples: Vec<Sample>,
 }
 
+/// How an experiment was run beyond its configuration: what it trained for and what it started
+/// from. `tct summary` compares it as it compares the configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct Protocol {
+    /// The training asked for, simulated s (at most; see `until_catches`).
+    pub train_s: f64,
+    /// The training stops after this many catches (`--until-catches`).
+    pub until_catches: Option<u64>,
+    /// The brain it started from (`--load-brain`): the file's SHA-256; none: a fresh brain
+    /// wired from the seed.
+    pub loaded_brain_sha256: Option<String>,
+    /// The network description (`--network`): the file's SHA-256; none: the shipped one.
+    pub network_sha256: Option<String>,
+}
+
+impl Protocol {
+    /// The protocol of a training of `train` from the brain file `load_brain` (or a fresh
+    /// brain of the network file `network`, or of the shipped network).
+    pub fn of(train: &TrainOptions, load_brain: Option<&Path>, network: Option<&Path>) -> anyhow::Result<Protocol> {
+        let sha = |p: Option<&Path>| -> anyhow::Result<Option<String>> {
+            use sha2::Digest;
+            let Some(p) = p else { return Ok(None) };
+            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+            Ok(Some(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect()))
+        };
+        Ok(Protocol {
+            train_s: train.train_s,
+            until_catches: train.until_catches,
+            loaded_brain_sha256: sha(load_brain)?,
+            // A loaded brain brings its own wiring: --network is not read then.
+            network_sha256: if load_brain.is_some() { None } else { sha(network)? },
+        })
+    }
+}
+
 /// Everything an experiment reports (the `--json` file).
 #[derive(Debug, Clone, Serialize)]
 pub struct ExperimentReport {
@@ -144,6 +179,10 @@ pub struct ExperimentReport {
     pub series: Series,
     /// The full configuration used.
     pub config: ExperimentConfig,
+    /// The training asked for and the brain it started from (none: a run across hosts whose
+    /// brain host's report predates the field).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub protocol: Option<Protocol>,
 }
 
 /// Builds the starting brain: loaded from a file or freshly wired from the seed.
@@ -212,6 +251,7 @@ pub fn run_traced(
         trained,
         brain: brain.map(|b| Box::new(b.clone())),
     };
+    let protocol = Protocol::of(&opts.train, opts.load_brain.as_deref(), opts.network.as_deref())?;
     let mut brain = initial_brain(cfg, opts)?;
     let set = TrialSet::new(&cfg.world, opts.seed, opts.eval_trials);
     let evaluation = |name: &str, phase: Phase, brain: &Brain, on: &mut dyn FnMut(Event<'_>)| {
@@ -258,6 +298,7 @@ pub fn run_traced(
         weights_before,
         brain: &brain,
         wall_s: start.elapsed().as_secs_f64(),
+        protocol: Some(protocol),
     });
     Ok((report, brain))
 }
@@ -283,12 +324,15 @@ pub struct Parts<'a> {
     pub brain: &'a Brain,
     /// Whole wall time, s.
     pub wall_s: f64,
+    /// The training asked for and the brain it started from (none: a run across hosts whose
+    /// brain host's report predates the field).
+    pub protocol: Option<Protocol>,
 }
 
 impl ExperimentReport {
     /// Assembles the report and its derived figures.
     pub fn assemble(p: Parts<'_>) -> ExperimentReport {
-        let Parts { seed, cfg, rec, before, after, control, weights_before, brain, wall_s } = p;
+        let Parts { seed, cfg, rec, before, after, control, weights_before, brain, wall_s, protocol } = p;
         ExperimentReport {
             seed,
             regime: cfg.regime.clone(),
@@ -316,6 +360,7 @@ impl ExperimentReport {
                 samples: rec.samples,
             },
             config: cfg.clone(),
+            protocol,
         }
     }
 }

@@ -96,6 +96,9 @@ pub struct HostFields {
     pub gateway_result: Option<GatewayResult>,
     /// The brain's own end-of-run result (the brain's host).
     pub brain_result: Option<BrainResult>,
+    /// The training asked for and the brain it started from (what this host knows of it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub protocol: Option<crate::experiment::Protocol>,
 }
 
 /// The host of a graph across hosts that ran `processes` (the ones whose results are given).
@@ -115,6 +118,8 @@ pub struct HostRun<'a> {
     pub brain_file: Option<PathBuf>,
     /// Whole wall time, s.
     pub wall_s: f64,
+    /// The training asked for and the brain it started from.
+    pub protocol: Option<crate::experiment::Protocol>,
 }
 
 impl HostFields {
@@ -144,6 +149,7 @@ impl HostFields {
             brain_file: run.brain_file.filter(|_| brain.is_some()),
             gateway_result: gw,
             brain_result: brain,
+            protocol: run.protocol,
         }
     }
 }
@@ -156,10 +162,12 @@ fn evaluation(times_s: &[f64], timed_out: &[bool]) -> Evaluation {
 /// The experiment's report from the gateway's and the brain's results: the experiment table's
 /// fields when every evaluation is complete (the trained weights checked against the brain file
 /// the brain process saved at `brain_path`), else the run's fields.
+#[allow(clippy::too_many_arguments)]
 pub fn experiment_part(
     cfg: &ExperimentConfig,
     seed: u64,
     eval_trials: usize,
+    protocol: Option<crate::experiment::Protocol>,
     gw: GatewayResult,
     brain_result: BrainResult,
     brain_path: &Path,
@@ -204,6 +212,7 @@ pub fn experiment_part(
             weights_before: weights_to_static(weights_before_mv),
             brain: &brain,
             wall_s,
+            protocol,
         }))));
     }
     Ok(RunResult::Run(Box::new(RunFields {
@@ -264,5 +273,7 @@ pub fn merge_hosts(reports: &[(PathBuf, HostFields)], brain: Option<&Path>) -> R
     let gw = gw_host.gateway_result.clone().context("the gateway's report has no gateway_result")?;
     let brain_result = brain_host.brain_result.clone().context("the brain's report has no brain_result")?;
     let wall_s = reports.iter().map(|(_, r)| r.wall_s).fold(0.0, f64::max);
-    experiment_part(&gw_host.config, gw_host.seed, gw_host.eval_trials, gw, brain_result, &brain_path, wall_s)
+    // The brain's host knows the brain it started from.
+    let protocol = brain_host.protocol.clone();
+    experiment_part(&gw_host.config, gw_host.seed, gw_host.eval_trials, protocol, gw, brain_result, &brain_path, wall_s)
 }

@@ -11,8 +11,9 @@ const PAPER_AFTER: (f64, f64) = (14.3, 13.4);
 /// The result in one line (`tct runs`).
 pub fn headline(r: &ExperimentReport) -> String {
     format!(
-        "{:.1} % faster (p {:.1e}), {:.1} % vs control; {} catches in {:.0} s",
-        100.0 * r.reduction,
+        "{:.1} % {} (p {:.1e}), {:.1} % vs control; {} catches in {:.0} s",
+        100.0 * r.reduction.abs(),
+        if r.reduction < 0.0 { "slower" } else { "faster" },
         r.p_value,
         100.0 * r.reduction_vs_control,
         r.catches_during_training,

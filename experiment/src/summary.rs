@@ -54,15 +54,27 @@ pub fn check_comparable(reports: &[(String, Value)]) -> anyhow::Result<()> {
         if let Some(other) = seeds.insert(seed.clone(), name) {
             anyhow::bail!("{other} and {name} are both seed {seed}: each seed once (--allow-mixed takes them anyway)");
         }
-        for (what, key) in [("configuration", "config"), ("number of trials", "before")] {
+        for (what, key) in [
+            ("configuration", "config"),
+            ("number of trials", "before"),
+            ("training or starting brain (protocol: --train-s, --until-catches, --load-brain, --network)", "protocol"),
+        ] {
             let (a, b) =
                 if key == "before" { (&f["before"]["trials"], &v["before"]["trials"]) } else { (&f[key], &v[key]) };
-            if a != b {
+            // (Reports from before the protocol was recorded have none: nothing to compare.)
+            if a != b && !(key == "protocol" && (a.is_null() || b.is_null())) {
                 let regime = |x: &Value| x["regime"].as_str().unwrap_or("?").to_string();
                 let detail = if key == "config" && regime(f) != regime(v) {
                     format!(" (regime {} and {})", regime(f), regime(v))
                 } else if key == "before" {
                     format!(" ({a} and {b})")
+                } else if key == "protocol" {
+                    let diff: Vec<String> = ["train_s", "until_catches", "loaded_brain_sha256", "network_sha256"]
+                        .iter()
+                        .filter(|k| a[**k] != b[**k])
+                        .map(|k| format!("{k} {} and {}", a[*k], b[*k]))
+                        .collect();
+                    format!(" ({})", diff.join(", "))
                 } else {
                     String::new()
                 };
@@ -128,7 +140,8 @@ pub fn table_of(reports: &[(String, Value)]) -> anyhow::Result<String> {
             None => get(&["seed"])?.to_string(),
         };
         reductions.push(red);
-        significant += usize::from(p < 0.01);
+        // Significantly faster: a significant slowing is not a success.
+        significant += usize::from(p < 0.01 && red > 0.0);
         same_side += usize::from(d_r > 0.0 && d_l > 0.0);
         beats_control += usize::from(after < control && p_ctl < 0.01);
         let _ = writeln!(
@@ -225,6 +238,35 @@ mod tests {
         stopped.1["outcome"] = "interrupted".into();
         let e = check_comparable(&[a, stopped]).expect_err("unfinished").to_string();
         assert!(e.contains("ended interrupted"), "{e}");
+    }
+
+    #[test]
+    fn reports_of_another_training_or_starting_brain_are_refused() {
+        let protocol = |train_s: f64, loaded: Option<&str>| json!({"train_s": train_s, "until_catches": null, "loaded_brain_sha256": loaded, "network_sha256": null});
+        let (mut a, mut b) = (report(1, "linear", 1.3, 0.7), report(2, "linear", 1.2, 0.8));
+        a.1["protocol"] = protocol(12000.0, None);
+        b.1["protocol"] = protocol(12000.0, None);
+        check_comparable(&[a.clone(), b.clone()]).expect("one protocol");
+        let mut short = b.clone();
+        short.1["protocol"] = protocol(2.0, None);
+        let e = check_comparable(&[a.clone(), short]).expect_err("other training").to_string();
+        assert!(e.contains("protocol") && e.contains("train_s 12000.0 and 2.0"), "{e}");
+        let mut loaded = b.clone();
+        loaded.1["protocol"] = protocol(12000.0, Some("ab12"));
+        let e = check_comparable(&[a.clone(), loaded]).expect_err("a loaded brain").to_string();
+        assert!(e.contains("loaded_brain_sha256 null and \"ab12\""), "{e}");
+        // A report from before the field is not compared on it.
+        let mut old = b;
+        old.1.as_object_mut().expect("object").remove("protocol");
+        check_comparable(&[a, old]).expect("no protocol to compare");
+    }
+
+    #[test]
+    fn a_significant_slowing_is_not_counted_as_significant() {
+        let mut slower = report(2, "linear", 1.3, 0.7);
+        slower.1["reduction"] = (-1.0).into();
+        let t = table_of(&[report(1, "linear", 1.3, 0.7), slower]).expect("table");
+        assert!(t.contains("p < 0.01 in 1,"), "{t}");
     }
 
     #[test]

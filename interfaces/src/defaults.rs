@@ -48,3 +48,7 @@ pub const ROBOT_RANGE_CM: f32 = 80.0;
 /// The longest run `--train-s` and `--duration-s` accept, simulated s (about three years; the
 /// paper trains 12 000 s): beyond it a number is a typo, and time estimates overflow.
 pub const MAX_RUN_S: f64 = 1.0e8;
+
+/// The most evaluation trials per condition a run takes (`--eval-trials`): each is stored, so
+/// a mistyped count fails at once rather than allocating without bound.
+pub const MAX_EVAL_TRIALS: usize = 100_000;

@@ -20,6 +20,23 @@
 
 #![warn(missing_docs)]
 
+// `print!` and `println!` for the whole crate (defined before its modules, so they shadow std's
+// there): a closed stdout (`tct experiment ... | head`) drops the text instead of panicking, so
+// a command still keeps its results and exits as it would.
+macro_rules! print {
+    ($($arg:tt)*) => {
+        $crate::output::stdout(format_args!($($arg)*))
+    };
+}
+macro_rules! println {
+    () => {
+        $crate::output::stdout(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::output::stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 pub mod bench;
 pub mod bench_cross;
 pub mod bench_floor;

@@ -37,6 +37,49 @@ pub fn check_writable(path: &Path, what: &str) -> Result<()> {
     Ok(())
 }
 
+/// Writes `args` to stdout; a stdout that is gone (a closed pipe) drops them (the crate's
+/// `print!` and `println!`).
+pub fn stdout(args: std::fmt::Arguments<'_>) {
+    let _ = std::io::stdout().lock().write_fmt(args);
+}
+
+/// Refuses two outputs given the same path (`--json` and `--save-brain` both `out`, say: one
+/// would overwrite the other at the end of the run), and an output that is one of the run's
+/// `inputs` (`--json` the `--load-brain` file would destroy the brain). Each is an (option,
+/// path) pair.
+pub fn distinct_io(outputs: &[(&str, Option<&Path>)], inputs: &[(&str, Option<&Path>)]) -> Result<()> {
+    distinct(outputs)?;
+    let key = |p: &Path| std::fs::canonicalize(p).ok();
+    for (wi, pi) in inputs.iter().filter_map(|(w, p)| p.map(|p| (*w, p))) {
+        let Some(ki) = key(pi) else { continue };
+        if let Some((wo, po)) =
+            outputs.iter().filter_map(|(w, p)| p.map(|p| (*w, p))).find(|(_, po)| key(po).as_ref() == Some(&ki))
+        {
+            bail!("{wo} {} is the {wi} file {}: the run would overwrite its own input", po.display(), pi.display());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses two outputs given the same path (see [`distinct_io`]).
+pub fn distinct(outputs: &[(&str, Option<&Path>)]) -> Result<()> {
+    let key = |p: &Path| {
+        // The file need not exist: its directory's real path and its name.
+        let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        match (abs.parent().and_then(|d| std::fs::canonicalize(d).ok()), abs.file_name()) {
+            (Some(d), Some(n)) => d.join(n),
+            _ => abs,
+        }
+    };
+    let given: Vec<(&str, &Path, PathBuf)> = outputs.iter().filter_map(|(w, p)| p.map(|p| (*w, p, key(p)))).collect();
+    for (i, (w1, p1, k1)) in given.iter().enumerate() {
+        if let Some((w2, p2, _)) = given[i + 1..].iter().find(|(_, _, k2)| k2 == k1) {
+            bail!("{w1} {} and {w2} {} are the same file: one would overwrite the other", p1.display(), p2.display());
+        }
+    }
+    Ok(())
+}
+
 /// Writes `path` with `write` through a temporary file beside it and a rename, so a reader sees
 /// the old file or the whole new one, never half of one. A device or a pipe (`/dev/stdout`,
 /// `/dev/null`) is written as it is, never replaced.
@@ -303,6 +346,24 @@ pub fn clock(d: Duration) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn outputs_are_distinct_from_each_other_and_from_the_inputs() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (a, b, input) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("in"));
+        std::fs::write(&input, "x").expect("write");
+        let o = |p: &Path| Some(p.to_path_buf());
+        let (pa, pb, pi) = (o(&a), o(&b), o(&input));
+        distinct_io(&[("--json", pa.as_deref()), ("--save-brain", pb.as_deref())], &[("--load-brain", pi.as_deref())])
+            .expect("three files");
+        let e = distinct(&[("--json", pa.as_deref()), ("--save-brain", Some(&dir.path().join(".").join("a")))])
+            .expect_err("one file");
+        assert!(e.to_string().contains("are the same file"), "{e}");
+        let e = distinct_io(&[("--json", pi.as_deref())], &[("--load-brain", pi.as_deref())]).expect_err("input");
+        assert!(e.to_string().contains("is the --load-brain file"), "{e}");
+        // Nothing given, nothing refused.
+        distinct_io(&[("--json", None), ("--record", None)], &[("--config", None)]).expect("none");
+    }
 
     #[test]
     fn clock_reads_as_hours_minutes_seconds() {

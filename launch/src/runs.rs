@@ -87,14 +87,18 @@ impl SaveArgs {
         if !d.join(RunDir::INDEX).exists() {
             // Files by the names a run writes would be replaced or removed (a brain given as
             // --load-brain DIR/brain.tctbrain among them).
+            // (And each process's summary, `<process>.json`, and a replay's input.)
+            let summaries = tct_interfaces::msg::ProcessKind::ALL.map(|k| format!("{}.json", k.name()));
             let taken: Vec<&str> = [
                 RunDir::REPORT,
                 RunDir::BRAIN,
                 RunDir::PARTIAL_BRAIN,
                 RunDir::CONFIG,
                 crate::pipeline::recovery::CHECKPOINT_DIR,
+                "replay-input.bin",
             ]
             .into_iter()
+            .chain(summaries.iter().map(String::as_str))
             .filter(|f| d.join(f).symlink_metadata().is_ok())
             .collect();
             if !taken.is_empty() {

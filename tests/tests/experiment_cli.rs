@@ -167,6 +167,68 @@ fn outputs_that_cannot_be_written_fail_before_training() {
     assert_eq!(out.status.code(), Some(1));
     let out = tct(&["experiment", "--train-s", "-5"]);
     assert_ne!(out.status.code(), Some(0));
+    // Bounds that used to pass: a count that allocates without bound, a training that ends
+    // at once, a sampling period past any run.
+    for (args, says) in [
+        (vec!["--eval-trials", "100000000000"], "--eval-trials must be in [1, 100000]"),
+        (vec!["--until-catches", "0"], "--until-catches must be at least 1"),
+        (vec!["--sample-every-s", "inf"], "--sample-every-s must be in"),
+    ] {
+        let out = tct(&[&["experiment", "-q"][..], &args].concat());
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(says), "{args:?}: {}", stderr(&out));
+    }
+}
+
+/// Two outputs that are one file, or an output that is an input, are refused before anything
+/// runs, and the input is left as it was (`--json` the `--load-brain` file replaced the brain).
+#[test]
+fn an_output_that_is_another_or_an_input_is_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let brain = dir.path().join("in.tctbrain");
+    std::fs::write(&brain, b"a brain, as far as this test goes").expect("write");
+    let b = brain.to_str().expect("utf8");
+    let same = dir.path().join("same.out");
+    let s = same.to_str().expect("utf8");
+    // The same file under another spelling is the same file.
+    let dotted = format!("{}/./in.tctbrain", dir.path().display());
+    for (args, says) in [
+        (vec!["--load-brain", b, "--json", &dotted], "is the --load-brain file"),
+        (vec!["--json", s, "--save-brain", s], "are the same file"),
+        (vec!["--json", s, "--record", s], "are the same file"),
+        (vec!["--seeds", "1-2", "--json", "x{seed}", "--save-brain", "x{seed}"], "are the same file"),
+    ] {
+        let out =
+            tct(&[&["experiment", "-q", "--no-save", "--train-s", "1", "--eval-trials", "1"][..], &args].concat());
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(says), "{args:?}: {}", stderr(&out));
+    }
+    assert_eq!(std::fs::read(&brain).expect("brain"), b"a brain, as far as this test goes");
+    assert!(!same.exists());
+    let out =
+        tct(&["launch", "--no-bridge", "--prefix", &tct_tests::prefix("sameio"), "--report", s, "--save-brain", s]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("are the same file"), "{}", stderr(&out));
+}
+
+/// A closed stdout (`tct experiment ... | head`) costs the printing only: the run's outputs
+/// are written and it exits 0 (it used to panic on the first line of its table, before them).
+#[test]
+fn a_closed_stdout_loses_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("r.json");
+    let mut child = tct_tests::tct_command()
+        .args(["experiment", "-q", "--no-save", "--train-s", "2", "--eval-trials", "1"])
+        .args(["--json", json.to_str().expect("utf8")])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn tct");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(read_json(&json)["seed"], 1);
 }
 
 #[test]

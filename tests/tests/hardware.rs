@@ -24,6 +24,7 @@ fn hardware_run_with(p: &str, addr: &str, seconds: &str, report: &std::path::Pat
         "hardware",
         "--robot",
         addr,
+        "--untrained-brain",
         "--clock",
         "wall",
         "--duration-s",
@@ -224,4 +225,21 @@ fn corrupted_and_lost_frames_are_counted_and_skipped() {
     assert_eq!(answered + misses, sent, "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
     emu.stop();
+}
+
+/// The robot is driven by a trained brain: without `--load-brain` a hardware launch is refused
+/// before anything starts, unless `--untrained-brain` says a fresh one is meant.
+#[test]
+fn a_hardware_launch_without_a_brain_is_refused() {
+    let p = prefix("hwnobrain");
+    let out = tct_tests::tct_timeout(
+        &["launch", "--no-bridge", "--gateway", "hardware", "--robot", "127.0.0.1:9", "--clock", "wall"]
+            .into_iter()
+            .chain(["--duration-s", "5", "--prefix", &p])
+            .collect::<Vec<_>>(),
+        Duration::from_secs(60),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", tct_tests::stderr(&out));
+    assert!(tct_tests::stderr(&out).contains("give --load-brain FILE"), "{}", tct_tests::stderr(&out));
+    assert!(tct_tests::shm_files(&p).is_empty());
 }

@@ -72,6 +72,7 @@ fn killing_the_launcher_stops_every_process_and_the_robot() {
         "hardware",
         "--robot",
         &emu.addr,
+        "--untrained-brain",
         "--clock",
         "wall",
         "--duration-s",
@@ -116,8 +117,12 @@ fn killing_the_launcher_stops_every_process_and_the_robot() {
 fn a_failed_start_leaves_the_prefix_usable() {
     let p = prefix("bad");
     let ep = endpoint();
+    // A brain file that is there but is not one: the brain process fails as it starts.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("brain.tctbrain");
+    std::fs::write(&bad, b"not a brain").expect("write");
     let mut args = lockstep(&p, &ep, "2");
-    args.extend(["--load-brain", "/nonexistent/brain.tctbrain"]);
+    args.extend(["--load-brain", bad.to_str().expect("utf8")]);
     let out = tct_timeout(&args, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     assert!(stderr(&out).contains("tct-brain exited before it was ready"), "{}", stderr(&out));

@@ -162,15 +162,25 @@ fn a_launch_into_a_file_reports_progress_and_keeps_its_run() {
 #[test]
 fn a_run_that_cannot_start_leaves_no_run_directory() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = Command::new(bin("tct"))
-        .args(["launch", "--no-bridge", "--load-brain", "/nonexistent/brain.tctbrain", "--prefix", &prefix("runsbad")])
-        .env_remove("TCT_NO_SAVE")
-        .env("TCT_RUNS_DIR", dir.path().join("runs"))
-        .output()
-        .expect("spawn tct");
-    assert!(!out.status.success());
-    let left: Vec<_> = std::fs::read_dir(dir.path().join("runs")).map(|d| d.flatten().collect()).unwrap_or_default();
-    assert!(left.is_empty(), "left behind: {left:?}");
+    // One refused before anything starts, one whose brain process fails as it starts.
+    let bad = dir.path().join("bad.tctbrain");
+    std::fs::write(&bad, b"not a brain").expect("write");
+    for (brain, says) in [
+        ("/nonexistent/brain.tctbrain", "--load-brain /nonexistent/brain.tctbrain: no such file"),
+        (bad.to_str().expect("utf8"), "tct-brain exited before it was ready"),
+    ] {
+        let out = Command::new(bin("tct"))
+            .args(["launch", "--no-bridge", "--load-brain", brain, "--prefix", &prefix("runsbad")])
+            .env_remove("TCT_NO_SAVE")
+            .env("TCT_RUNS_DIR", dir.path().join("runs"))
+            .output()
+            .expect("spawn tct");
+        assert!(!out.status.success());
+        assert!(String::from_utf8_lossy(&out.stderr).contains(says), "{}", String::from_utf8_lossy(&out.stderr));
+        let left: Vec<_> =
+            std::fs::read_dir(dir.path().join("runs")).map(|d| d.flatten().collect()).unwrap_or_default();
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
 }
 
 /// `tct ARGS` started with stdout and stderr into files of `dir` and run directories under

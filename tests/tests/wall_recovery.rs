@@ -52,6 +52,7 @@ fn hardware_run(p: &str, addr: &str, report: &Path) -> std::process::Child {
         "hardware",
         "--robot",
         addr,
+        "--untrained-brain",
         "--clock",
         "wall",
         "--duration-s",

@@ -194,11 +194,15 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
     if !(0.0..=max).contains(&a.train_s) {
         bail!("--train-s must be in [0, {max:e}] s, got {}", a.train_s);
     }
-    if a.eval_trials == 0 {
-        bail!("--eval-trials must be at least 1");
+    let most = tct_interfaces::defaults::MAX_EVAL_TRIALS;
+    if !(1..=most).contains(&a.eval_trials) {
+        bail!("--eval-trials must be in [1, {most}], got {}", a.eval_trials);
     }
-    if !(a.sample_every_s > 0.0) {
-        bail!("--sample-every-s must be > 0");
+    if a.until_catches == Some(0) {
+        bail!("--until-catches must be at least 1 (--train-s 0 evaluates without training)");
+    }
+    if !(a.sample_every_s > 0.0 && a.sample_every_s <= max) {
+        bail!("--sample-every-s must be in (0, {max:e}] s, got {}", a.sample_every_s);
     }
     if !(a.progress_every_s > 0.0 && a.progress_every_s <= max) {
         bail!("--progress-every-s must be in (0, {max:e}] s, got {}", a.progress_every_s);
@@ -210,6 +214,14 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
         return super::seeds::run(&a, &cfg, &seeds.0);
     }
     let stop = stop_on_signals()?;
+    output::distinct_io(
+        &[("--json", a.json.as_deref()), ("--save-brain", a.save_brain.as_deref()), ("--record", a.record.as_deref())],
+        &[
+            ("--load-brain", a.load_brain.as_deref()),
+            ("--config", a.config.config.as_deref()),
+            ("--network", a.network.as_deref()),
+        ],
+    )?;
     let json = JsonOut::check(a.json.clone(), "--json")?;
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
@@ -245,17 +257,38 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
     }
     progress.finish();
     // The recording ends with the report, or where the run failed.
+    // A recording that failed (the disk full) costs the recording only: the run's results are
+    // kept, and the command exits 1 after them.
+    let mut record_failed = None;
     let recorded = match record {
         Some((mut rec, collector)) => {
             let (decimated, lost) = collector.finish();
-            let counts = rec.stop()?;
-            let json = serde_json::to_vec_pretty(&run.as_ref().ok().map(|(r, _)| r))?;
-            let counts = RecordReport { decimated, dropped_write_failed: counts.dropped_write_failed + lost, ..counts };
-            let bytes = rec.finish(&counts, &json)?;
-            Some(RecordReport { bytes, ..counts })
+            let path = a.record.clone().unwrap_or_default();
+            let finished = rec.stop().and_then(|counts| {
+                let json = serde_json::to_vec_pretty(&run.as_ref().ok().map(|(r, _)| r))?;
+                let counts =
+                    RecordReport { decimated, dropped_write_failed: counts.dropped_write_failed + lost, ..counts };
+                let bytes = rec.finish(&counts, &json)?;
+                Ok(RecordReport { bytes, ..counts })
+            });
+            match finished {
+                Ok(r) => {
+                    if let Some(e) = &r.error {
+                        record_failed = Some(format!("the recording {} failed: {e}", path.display()));
+                    }
+                    Some(r)
+                }
+                Err(e) => {
+                    record_failed = Some(format!("the recording {} failed: {e:#}", path.display()));
+                    None
+                }
+            }
         }
         None => None,
     };
+    if let Some(e) = &record_failed {
+        eprintln!("warning: {e}");
+    }
     let (report, _) = match run {
         Ok(r) => r,
         Err(e) => {
@@ -272,12 +305,18 @@ pub fn run(a: ExperimentArgs) -> anyhow::Result<ExitCode> {
             return Err(e);
         }
     };
+    // Kept before anything is printed: a closed stdout (`| head`) costs the printing only.
+    let kept = keep(&report, dir.as_ref(), &json, a.save_brain.as_deref())?;
     print!("{}", report::table(&report));
     if let Some(r) = &recorded {
         println!("{}", r.line());
     }
-    if let Some(line) = keep(&report, dir.as_ref(), &json, a.save_brain.as_deref())? {
+    if let Some(line) = kept {
         println!("{line}");
+    }
+    if let Some(e) = record_failed {
+        eprintln!("error: {e}; the run's results are kept");
+        return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -327,7 +366,7 @@ fn show(progress: &mut Progress, e: &Event<'_>, eval_trials: usize, until: Optio
             let rtf = if p.wall_s > 0.0 { p.sim_s / p.wall_s } else { 0.0 };
             let what = match until {
                 None => format!("{} catches, {rtf:.0}x real time", p.catches),
-                Some(_) => format!("{:.0} s simulated, {rtf:.0}x real time", p.sim_s),
+                Some(_) => format!("{:.0} of at most {:.0} s simulated, {rtf:.0}x real time", p.sim_s, p.train_s),
             };
             progress.update(training_done(p, until), &what);
         }
@@ -341,14 +380,11 @@ pub(super) fn training_extent(train_s: f64, until: Option<u64>) -> Extent {
 }
 
 /// How far a training is in the unit of [`training_extent`]: with `--until-catches` its
-/// catches, or the share of `--train-s` gone if that limit is nearer.
+/// catches (a training that `--train-s` ends first ends short of them, as the bar says).
 pub(super) fn training_done(p: &TrainProgress, until: Option<u64>) -> f64 {
     match until {
         None => p.sim_s,
-        Some(n) => {
-            let by_time = if p.train_s > 0.0 { p.sim_s / p.train_s * n as f64 } else { 0.0 };
-            (p.catches as f64).max(by_time).min(n as f64)
-        }
+        Some(n) => (p.catches as f64).min(n as f64),
     }
 }
 
@@ -361,18 +397,27 @@ pub(super) fn keep(
     json: &JsonOut,
     save_brain: Option<&std::path::Path>,
 ) -> anyhow::Result<Option<String>> {
-    json.write(report)?;
-    let Some(d) = dir else { return Ok(None) };
-    output::write_json(&d.file(RunDir::REPORT), report)?;
-    // The run and its reports stand when the copy fails; its index says so, and the brain is
-    // still in the run directory.
+    let Some(d) = dir else {
+        json.write(report)?;
+        return Ok(None);
+    };
+    // The run directory's report first: an output elsewhere that cannot be written (its
+    // directory removed, the disk full) leaves the run kept, its index saying what is missing.
+    let headline = report::headline(report);
+    let failed = |e: anyhow::Error, what: &str| {
+        let _ = d.close("failed", &format!("{headline}; {what} ({e:#})"));
+        Err(e.context(format!("the run is kept in {}", d.path.display())))
+    };
+    if let Err(e) = output::write_json(&d.file(RunDir::REPORT), report) {
+        return failed(e, "its report.json could not be written");
+    }
+    if let Err(e) = json.write(report) {
+        return failed(e, "the --json report could not be written; it is report.json here");
+    }
     if let Some(dest) = save_brain
         && let Err(e) = output::copy_file(&d.file(RunDir::BRAIN), dest).context("saving the brain (--save-brain)")
     {
-        let why =
-            format!("{}; the brain was not saved to --save-brain ({e:#}), it is kept here", report::headline(report));
-        let _ = d.close("failed", &why);
-        return Err(e.context(format!("the trained brain is kept in {}", d.file(RunDir::BRAIN).display())));
+        return failed(e, "the brain was not saved to --save-brain; it is kept here");
     }
-    Ok(Some(d.close("finished", &report::headline(report))?))
+    Ok(Some(d.close("finished", &headline)?))
 }

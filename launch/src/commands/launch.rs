@@ -71,6 +71,10 @@ pub struct LaunchArgs {
     /// With --save-brain: save the brain also when the run fails or is interrupted.
     #[arg(long, requires = "save_brain")]
     save_partial_brain: bool,
+    /// With --gateway hardware and no --load-brain: drive the robot with a freshly wired,
+    /// untrained brain (refused without this).
+    #[arg(long, conflicts_with = "load_brain")]
+    untrained_brain: bool,
     /// Write the report (experiment fields and latency percentiles) as JSON here; a failed run
     /// writes one too, with its outcome and what is known.
     #[arg(long, value_name = "PATH")]
@@ -254,6 +258,29 @@ fn resumed_record_path(first: &std::path::Path) -> PathBuf {
 fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCode> {
     let cfg = a.config.load()?;
     let wall = a.clock == Clock::Wall;
+    crate::output::distinct_io(
+        &[
+            ("--report", a.report.as_deref()),
+            ("--save-brain", a.save_brain.as_deref()),
+            ("--record", a.record.as_deref()),
+        ],
+        &[
+            ("--load-brain", a.load_brain.as_deref()),
+            ("--config", a.config.config.as_deref()),
+            ("--network", a.network.as_deref()),
+            ("--replay", a.replay.as_deref()),
+        ],
+    )?;
+    // Inputs read by the processes once they start: a missing one is said before anything runs
+    // (on one host; across hosts the file is the brain's host's).
+    for (what, p) in [("--load-brain", &a.load_brain), ("--network", &a.network)] {
+        if let Some(p) = p
+            && a.host.is_none()
+            && !p.is_file()
+        {
+            bail!("{what} {}: no such file", p.display());
+        }
+    }
     let report_out = JsonOut::check(a.report, "--report")?;
     if let Some(p) = &a.save_brain {
         output::check_writable(p, "--save-brain")?;
@@ -305,6 +332,7 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
         idle_timeout_s: a.idle_timeout_s,
         stall_timeout_s: a.stall_timeout_s,
         save_partial_brain: a.save_partial_brain,
+        untrained_brain: a.untrained_brain,
         recovery: Recovery {
             checkpoint_every_s: a.checkpoint_every_s,
             restart: a.restart,
@@ -338,18 +366,20 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     };
     if let Some(r) = &report {
         report_out.write(r)?;
-        print_report(r);
     }
     if let Some(d) = &dir {
         keep(d, report.as_ref(), outcome)?;
     }
-    // The run and its report stand; the brain it trained is not where it was asked to go.
-    if let Some(f) = report.as_ref().and_then(|r| r.brain_save.as_ref()) {
-        eprintln!(
-            "error: the brain was not saved to --save-brain ({}){}",
-            f.error,
-            f.kept.as_ref().map(|p| format!("; it is in {}", p.display())).unwrap_or_default()
-        );
+    // Printed once everything is kept.
+    if let Some(r) = &report {
+        print_report(r);
+    }
+    // The run and its report stand; what it was asked to keep besides is not all there.
+    let lost = report.as_ref().map(after_run_failures).unwrap_or_default();
+    for what in &lost {
+        eprintln!("error: {what}");
+    }
+    if !lost.is_empty() {
         return Ok(ExitCode::FAILURE);
     }
     Ok(match outcome {
@@ -391,14 +421,29 @@ fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::
         Some(RunPart::Host(h)) => format!("host {} ({})", h.host, h.processes.join(", ")),
         Some(RunPart::Failed(_)) | None => report.and_then(|r| r.failure.clone()).unwrap_or_default(),
     };
-    // The run finished, the launch did not: its brain is here, not at --save-brain.
-    if let Some(f) = report.and_then(|r| r.brain_save.as_ref()) {
-        return d.finish(
-            Outcome::Failed.name(),
-            &format!("{result}; the brain was not saved to --save-brain ({}), it is kept here", f.error),
-        );
+    // The run finished, the launch did not: what it could not keep, said.
+    let lost = report.map(after_run_failures).unwrap_or_default();
+    if !lost.is_empty() {
+        return d.finish(Outcome::Failed.name(), &format!("{result}; {}", lost.join("; ")));
     }
     d.finish(outcome.name(), &result)
+}
+
+/// What a run that ended could not keep: the recording that failed, the brain that could not be
+/// copied to `--save-brain` (and where it is instead).
+fn after_run_failures(r: &LaunchReport) -> Vec<String> {
+    let mut lost = Vec::new();
+    if let Some(e) = &r.record_error {
+        lost.push(format!("the recording failed ({e}); the run's report is complete"));
+    }
+    if let Some(f) = &r.brain_save {
+        lost.push(format!(
+            "the brain was not saved to --save-brain ({}){}",
+            f.error,
+            f.kept.as_ref().map(|p| format!("; it is in {}", p.display())).unwrap_or_default()
+        ));
+    }
+    lost
 }
 
 /// The scheduling `--realtime` and `--allow-normal-priority` ask for.

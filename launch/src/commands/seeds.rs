@@ -169,6 +169,15 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     // Every output checked before hours of training.
     for &s in seeds {
         save_for(&a.save, s).check_unused()?;
+        let (json, brain) = (json_t.as_ref().map(|t| fill(t, s)), brain_t.as_ref().map(|t| fill(t, s)));
+        output::distinct_io(
+            &[("--json", json.as_deref()), ("--save-brain", brain.as_deref())],
+            &[
+                ("--load-brain", a.load_brain.as_deref()),
+                ("--config", a.config.config.as_deref()),
+                ("--network", a.network.as_deref()),
+            ],
+        )?;
         if let Some(t) = &json_t {
             output::check_writable(&fill(t, s), "--json")?;
         }
@@ -226,7 +235,16 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
                         let Some(&seed) = seeds.get(i) else { break };
                         let started = Instant::now();
                         let on = |e: Event<'_>| lock(&board).event(i, &e);
-                        let r = one(&common, seed, on);
+                        // A seed that panics fails alone: the seeds this thread finished stay.
+                        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| one(&common, seed, on)))
+                            .unwrap_or_else(|p| {
+                                let why = p
+                                    .downcast_ref::<&str>()
+                                    .map(|s| s.to_string())
+                                    .or_else(|| p.downcast_ref::<String>().cloned())
+                                    .unwrap_or_else(|| "a panic".into());
+                                Err(anyhow::anyhow!("panicked: {why}"))
+                            });
                         let took = output::clock(started.elapsed());
                         let line = match &r {
                             Ok((SeedEnd::Finished(rep), kept)) => format!(

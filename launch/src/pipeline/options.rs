@@ -167,6 +167,9 @@ pub struct LaunchOptions {
     pub stall_timeout_s: f64,
     /// Copy the brain to `save_brain` also when the run did not finish.
     pub save_partial_brain: bool,
+    /// `--gateway hardware` may drive the robot with a freshly wired, untrained brain (no
+    /// `load_brain`).
+    pub untrained_brain: bool,
     /// Checkpoints and restarts.
     pub recovery: Recovery,
     /// Record the services into an MCAP file (`--record`).
@@ -234,6 +237,7 @@ impl LaunchOptions {
             idle_timeout_s: IDLE_TIMEOUT_S,
             stall_timeout_s: STALL_TIMEOUT_S,
             save_partial_brain: false,
+            untrained_brain: false,
             recovery: Recovery::default(),
             record: None,
             replay: None,
@@ -251,8 +255,15 @@ impl LaunchOptions {
         if !((0.0..=max).contains(&self.train_s) && (0.0..=max).contains(&self.duration_s)) {
             bail!("--train-s and --duration-s must be in [0, {max:e}] s, got {} and {}", self.train_s, self.duration_s);
         }
-        if !(self.sample_every_s > 0.0) {
-            bail!("--sample-every-s must be > 0");
+        if !(self.sample_every_s > 0.0 && self.sample_every_s <= max) {
+            bail!("--sample-every-s must be in (0, {max:e}] s, got {}", self.sample_every_s);
+        }
+        let most = tct_interfaces::defaults::MAX_EVAL_TRIALS;
+        if self.eval_trials > most {
+            bail!("--eval-trials must be at most {most}, got {}", self.eval_trials);
+        }
+        if self.until_catches == Some(0) {
+            bail!("--until-catches must be at least 1 (--train-s 0 evaluates without training)");
         }
         if !(self.ready_timeout > Duration::ZERO && self.idle_timeout_s >= 0.0 && self.stall_timeout_s >= 0.0) {
             bail!("--ready-timeout-s must be > 0, --idle-timeout-s and --stall-timeout-s >= 0");
@@ -310,6 +321,13 @@ impl LaunchOptions {
             }
             if self.train_s > 0.0 || self.eval_trials > 0 || self.duration_s == 0.0 {
                 bail!("--gateway hardware drives a trained brain for --duration-s; it does not train or evaluate");
+            }
+            if self.load_brain.is_none() && !self.untrained_brain {
+                bail!(
+                    "--gateway hardware drives a trained brain: give --load-brain FILE (`tct experiment --save-brain` \
+                     or `bash launch/train.sh --save-brain` makes one); --untrained-brain drives the robot with a \
+                     freshly wired one"
+                );
             }
         } else if self.robot.is_some() {
             bail!("--robot is for --gateway hardware");

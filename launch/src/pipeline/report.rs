@@ -126,6 +126,9 @@ pub struct LaunchReport {
     /// The live view (`--foxglove`): its clients and what it sent and refused.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub live: Option<crate::live::LiveReport>,
+    /// The recording (`--record`) failed: why (the run and this report stand).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_error: Option<String>,
     /// `--save-brain` failed after the run: why, and where the brain is instead.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub brain_save: Option<BrainSaveFailure>,
@@ -162,6 +165,7 @@ impl LaunchReport {
             replay: None,
             live: None,
             brain_save: None,
+            record_error: None,
         }
     }
 }
@@ -205,11 +209,36 @@ impl Finished<'_> {
         let o = self.options;
         let gw: Option<GatewayResult> = result_of(self.summaries, ProcessKind::RobotGateway)?;
         let brain: Option<BrainResult> = result_of(self.summaries, ProcessKind::TctBrain)?;
-        Ok(match (gw, brain) {
-            (Some(gw), Some(brain)) => {
-                pipeline_result::experiment_part(self.cfg, o.seed, o.eval_trials, gw, brain, self.brain, self.wall_s)?
-                    .into()
+        // What was trained for and from what brain: the brain's host knows its brain file.
+        let train = tct_experiment::training::TrainOptions {
+            train_s: o.train_s,
+            until_catches: o.until_catches,
+            sample_every_s: o.sample_every_s,
+        };
+        let protocol = match brain {
+            Some(_) => {
+                match tct_experiment::experiment::Protocol::of(&train, o.load_brain.as_deref(), o.network.as_deref()) {
+                    Ok(p) => Some(p),
+                    Err(e) => {
+                        eprintln!("warning: the report says nothing of the brain the run started from: {e:#}");
+                        None
+                    }
+                }
             }
+            None => None,
+        };
+        Ok(match (gw, brain) {
+            (Some(gw), Some(brain)) => pipeline_result::experiment_part(
+                self.cfg,
+                o.seed,
+                o.eval_trials,
+                protocol,
+                gw,
+                brain,
+                self.brain,
+                self.wall_s,
+            )?
+            .into(),
             (gw, brain) => RunPart::Host(Box::new(HostFields::new(
                 self.cfg,
                 HostRun {
@@ -220,6 +249,7 @@ impl Finished<'_> {
                     run_options: self.run_options,
                     brain_file: o.save_brain.clone(),
                     wall_s: self.wall_s,
+                    protocol,
                 },
                 gw,
                 brain,

@@ -244,16 +244,37 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
         Some(Err(e)) => eprintln!("warning: the live view failed: {e:#}"),
         None => {}
     }
+    // A recording that failed (the disk full) costs the recording only: the run's report stands
+    // and says so (`record.error`), and the launch exits non-zero.
     if let (Some(rec), Some(counts)) = (observers.recorder.take(), recorded) {
-        let counts = counts?;
-        if let Some(e) = &counts.error {
-            eprintln!("warning: the recording {} failed: {e}", counts.file.display());
-        }
-        let report = result.as_ref().ok().and_then(|(r, _)| r.as_ref());
-        let json = serde_json::to_vec_pretty(&report)?;
-        let bytes = rec.finish(&counts, &json)?;
-        if let Ok((Some(r), _)) = &mut result {
-            r.record = Some(RecordReport { bytes, ..counts });
+        match counts {
+            Err(e) => {
+                let file = o.record.as_ref().map(|r| r.path.display().to_string()).unwrap_or_default();
+                eprintln!("warning: the recording {file} failed: {e:#}");
+                if let Ok((Some(r), _)) = &mut result {
+                    r.record_error = Some(format!("{e:#}"));
+                }
+            }
+            Ok(counts) => {
+                if let Some(e) = &counts.error {
+                    eprintln!("warning: the recording {} failed: {e}", counts.file.display());
+                }
+                let report = result.as_ref().ok().and_then(|(r, _)| r.as_ref());
+                let json = serde_json::to_vec_pretty(&report)?;
+                let file = counts.file.clone();
+                let (bytes, error) = match rec.finish(&counts, &json) {
+                    Ok(bytes) => (bytes, counts.error.clone()),
+                    Err(e) => {
+                        eprintln!("warning: the recording {} could not be finished: {e:#}", file.display());
+                        let bytes = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
+                        (bytes, Some(counts.error.clone().unwrap_or_else(|| format!("{e:#}"))))
+                    }
+                };
+                if let Ok((Some(r), _)) = &mut result {
+                    r.record_error = error.clone();
+                    r.record = Some(RecordReport { bytes, error, ..counts });
+                }
+            }
         }
     }
     let (report, outcome) = result?;

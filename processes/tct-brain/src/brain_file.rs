@@ -135,9 +135,17 @@ impl BrainFile {
             path: path.display().to_string(),
             problem: BrainFileProblem::Io(e.to_string()),
         };
-        let tmp = path.with_extension("tmp-brain");
-        std::fs::write(&tmp, self.to_bytes()).map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
+        // Beside the file, named after the whole file name and this process and save, so two
+        // saves at once (`brain.1` and `brain.2`, two seeds' threads) never share it.
+        static SAVES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = SAVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let name = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+        let tmp = path.with_file_name(format!(".{name}.{}-{n}.tmp-brain", std::process::id()));
+        let written = std::fs::write(&tmp, self.to_bytes()).and_then(|()| std::fs::rename(&tmp, path));
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        written.map_err(err)
     }
 
     /// The file of `brain`, with the provenance `meta` (a JSON object) and the brain's plastic
