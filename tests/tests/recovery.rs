@@ -209,6 +209,10 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     std::fs::write(&victim, bytes).expect("damaging it");
     let index = read_json(&run_dir.join("run.json"));
     assert_eq!(index["outcome"], Value::Null, "the killed run has no outcome: {index}");
+    // The brain, stopped by its launcher's death, saved what it had under the part-trained name
+    // (it used to take the trained one's, brain.tctbrain, with nobody left to rename it).
+    assert!(run_dir.join("brain.partial.tctbrain").is_file(), "{:?}", std::fs::read_dir(&run_dir).map(|d| d.count()));
+    assert!(!run_dir.join("brain.tctbrain").exists());
     let listed = tct_tests::tct(&["runs", "--runs-dir", dir.path().to_str().expect("utf8")]);
     // (The header line starts with "run" too.)
     let line = tct_tests::stdout(&listed).lines().skip(1).find(|l| l.starts_with("run ")).map(str::to_string);
@@ -226,6 +230,8 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     let index = read_json(&run_dir.join("run.json"));
     assert_eq!(index["outcome"], "finished", "{index}");
     assert!(index["args"].as_array().is_some_and(|a| !a.iter().any(|x| x == "--resume")), "{index}");
+    // Finished: the trained brain, and no stale part-trained one beside it.
+    assert!(run_dir.join("brain.tctbrain").is_file() && !run_dir.join("brain.partial.tctbrain").exists());
     // A finished run cannot be resumed again.
     let again = tct_tests::tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]);
     assert_eq!(code(again.status), 1);

@@ -408,6 +408,9 @@ fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::
     let brain = d.file(RunDir::BRAIN);
     if !matches!(outcome, Outcome::Finished | Outcome::Degraded) && brain.is_file() {
         std::fs::rename(&brain, d.file(RunDir::PARTIAL_BRAIN))?;
+    } else if brain.is_file() {
+        // A resumed run that finished: the part-trained brain its first launch left is stale.
+        let _ = std::fs::remove_file(d.file(RunDir::PARTIAL_BRAIN));
     }
     let result = match report.map(|r| &r.run) {
         Some(RunPart::Experiment(e)) => report::headline(e),

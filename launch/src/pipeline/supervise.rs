@@ -353,6 +353,9 @@ fn run_metadata(o: &LaunchOptions, graph: &CheckedGraph, run_options: &str) -> B
 /// asks for it; says what it did. Returns whether it copied.
 fn keep_brain(saved: &Path, dest: &Path, outcome: Outcome, partial: bool) -> Result<bool> {
     let done = matches!(outcome, Outcome::Finished | Outcome::Degraded);
+    // A brain process stopped by a signal saved its brain as `brain.partial.tctbrain`.
+    let stopped = tct_brain::process::partial_path(saved);
+    let saved = if !done && !saved.is_file() && stopped.is_file() { stopped.as_path() } else { saved };
     if !saved.is_file() {
         eprintln!("no brain saved to {}: the brain process wrote none", dest.display());
         return Ok(false);

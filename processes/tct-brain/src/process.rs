@@ -18,7 +18,7 @@ use tct_interfaces::msg::{
     BrainStats, Message, Metric, ProcessKind, RewardSignal, RunState, SensorFrame, SpikeCounts, now_ns,
 };
 use tct_interfaces::{CYCLE_S, Pathway, services};
-use tct_runtime::event_loop::Flow;
+use tct_runtime::event_loop::{Ended, Flow};
 use tct_runtime::stage::{IdleGuard, count_processed, event_loop};
 use tct_runtime::stats::summary;
 use tct_runtime::{CommonArgs, Counters, Ipc, Metrics, StatsPublisher, config_section};
@@ -41,7 +41,9 @@ pub struct Args {
     /// Start from a saved brain instead of a freshly wired one.
     #[arg(long)]
     pub load_brain: Option<PathBuf>,
-    /// Save the brain here when the run ends.
+    /// Save the brain here when the run ends; a run stopped by a signal (Ctrl-C, SIGTERM, its
+    /// launcher's death) saves it beside, as NAME.partial.EXT (`brain.partial.tctbrain`), so a
+    /// part-trained brain never takes the trained one's name.
     #[arg(long)]
     pub save_brain: Option<PathBuf>,
     /// Network description instead of the shipped Table III file.
@@ -197,7 +199,11 @@ pub fn run(args: &Args) -> Result<()> {
             "config": config,
             "ended": ended.name(),
         });
-        BrainFile::of(main, meta).save(path)?;
+        let path = match ended {
+            Ended::Finished => path.clone(),
+            Ended::Interrupted => partial_path(path),
+        };
+        BrainFile::of(main, meta).save(&path)?;
     }
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &common.summary {
@@ -214,4 +220,15 @@ pub fn run(args: &Args) -> Result<()> {
         tct_runtime::Summary { checkpoints, ..summary(kind, ended.name(), &c, &metrics, result) }.write(path)?;
     }
     Ok(())
+}
+
+/// Where a run stopped by a signal saves the brain asked for at `path`: `NAME.partial.EXT`
+/// beside it (`brain.tctbrain` → `brain.partial.tctbrain`).
+pub fn partial_path(path: &std::path::Path) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}.partial.{}", ext.to_string_lossy()),
+        None => format!("{stem}.partial"),
+    };
+    path.with_file_name(name)
 }
