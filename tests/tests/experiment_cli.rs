@@ -284,6 +284,9 @@ fn help_is_there_for_every_command() {
         // Values past their bounds: a pre-wake longer than a cycle, a restart delay past its cap.
         &["launch", "--prewake-us", "16001"],
         &["launch", "--restart-delay-ms", "5001"],
+        // A prefix that another's file names could start with.
+        &["launch", "--prefix", "rvC"],
+        &["table5", "--prefix", "a/b_"],
     ] {
         let out = tct(args);
         assert_eq!(out.status.code(), Some(64), "tct {args:?}: {}", stderr(&out));

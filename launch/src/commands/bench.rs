@@ -117,7 +117,7 @@ pub struct CrossHostArgs {
     #[command(flatten)]
     bridge: BridgeArgs,
     /// iceoryx2 prefix.
-    #[arg(long, default_value = defaults::PREFIX)]
+    #[arg(long, value_parser = super::common::prefix_arg, default_value = defaults::PREFIX)]
     prefix: String,
     /// Pre-wake before an expected input, µs (at most one 16 ms cycle).
     #[arg(long, default_value_t = defaults::WALL_PREWAKE_US,

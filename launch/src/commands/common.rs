@@ -84,3 +84,11 @@ impl BridgeArgs {
         }
     }
 }
+
+/// `--prefix`'s parser: a prefix that can be told apart from every other
+/// (`tct_runtime::prefix_files::check_prefix`), refused as a usage error (exit 64) like any
+/// other value that does not parse.
+pub fn prefix_arg(s: &str) -> Result<String, String> {
+    tct_runtime::prefix_files::check_prefix(s).map_err(|e| format!("{e:#}"))?;
+    Ok(s.to_string())
+}

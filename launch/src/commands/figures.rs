@@ -397,19 +397,23 @@ fn draw(a: &FiguresArgs) -> Result<Drawn> {
             }
         }
         None => {
+            let why = "needs a recording (FILE.mcap of `tct launch --record` with a trained evaluation), not a report";
             if let Some(n) = a.only.iter().flatten().find(|n| RECORDING_FIGURES.contains(&n.as_str())) {
-                bail!(
-                    "{n} needs a recording (FILE.mcap of `tct launch --record` with a trained evaluation), not a report"
-                );
+                bail!("{n} {why}");
             }
+            skipped.extend(RECORDING_FIGURES.iter().filter(|n| asked(n)).map(|n| (n.to_string(), why.to_string())));
         }
     }
     if asked(BRAIN_FIGURE) {
         let brain = a.brain.clone().or_else(|| Some(a.input.join("brain.tctbrain")).filter(|p| p.is_file()));
         match (brain, report) {
             (Some(path), Some(r)) => {
-                let f = raster(&path, r).with_context(|| format!("{BRAIN_FIGURE} from {}", path.display()))?;
-                rendered.extend(tct_figures::render(&f, BRAIN_FIGURE, &a.out, &opts)?);
+                match raster(&path, r).with_context(|| format!("{BRAIN_FIGURE} from {}", path.display())) {
+                    Ok(f) => rendered.extend(tct_figures::render(&f, BRAIN_FIGURE, &a.out, &opts)?),
+                    // Without --only the other figures stand (and are listed in figures.json).
+                    Err(e) if a.only.is_none() => skipped.push((BRAIN_FIGURE.to_string(), format!("{e:#}"))),
+                    Err(e) => return Err(e),
+                }
             }
             (b, _) => {
                 let why = if b.is_none() {

@@ -95,7 +95,7 @@ pub struct LaunchArgs {
     #[arg(long)]
     no_bridge: bool,
     /// iceoryx2 prefix of the run: graphs under different prefixes never see each other.
-    #[arg(long, default_value = defaults::PREFIX)]
+    #[arg(long, value_parser = super::common::prefix_arg, default_value = defaults::PREFIX)]
     prefix: String,
     /// Where the run's files are kept: the report, the trained brain, the configuration, the
     /// processes' summaries.

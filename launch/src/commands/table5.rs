@@ -30,7 +30,7 @@ pub struct Table5Args {
     #[arg(long, value_enum, default_value_t = Regime::Tuned)]
     regime: Regime,
     /// iceoryx2 prefix.
-    #[arg(long, default_value = "tcttable5_")]
+    #[arg(long, value_parser = super::common::prefix_arg, default_value = "tcttable5_")]
     prefix: String,
     /// Write the result as JSON here.
     #[arg(long, value_name = "PATH")]
