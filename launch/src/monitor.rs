@@ -90,8 +90,8 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
     let robot_sub = s.declare_subscriber(zenoh_keys::topic(robot, "robot_state")).wait().map_err(err)?;
     let start = Instant::now();
     let mut brain: Option<BrainStats> = None;
-    let mut first: Option<(u64, Instant)> = None;
-    let mut last: Option<(RobotState, Instant)> = None;
+    let mut rate = CycleRate::default();
+    let mut last: Option<RobotState> = None;
     let mut undecodable = 0;
     while start.elapsed() < window {
         if let Ok(Some(sample)) = brain_sub.recv_timeout(Duration::from_millis(5)) {
@@ -103,8 +103,8 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
         while let Ok(Some(sample)) = robot_sub.try_recv() {
             match decode::<RobotState>(&sample.payload().to_bytes()) {
                 Ok(r) => {
-                    first.get_or_insert((r.header.cycle, Instant::now()));
-                    last = Some((r, Instant::now()));
+                    rate.saw(r.header.cycle, Instant::now());
+                    last = Some(r);
                 }
                 Err(_) => undecodable += 1,
             }
@@ -137,10 +137,7 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
             bridges.insert(b.host.clone(), b);
         }
     }
-    let cycle_rate_hz = match (first, &last) {
-        (Some((c0, t0)), Some((r, t1))) if *t1 > t0 => Some((r.header.cycle - c0) as f64 / (*t1 - t0).as_secs_f64()),
-        _ => None,
-    };
+    let cycle_rate_hz = rate.hz();
     Ok(Snapshot {
         robot: robot.into(),
         alive,
@@ -153,7 +150,7 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
             rates_hz: GROUPS.iter().map(|g| g.name()).zip(b.rates_hz).collect(),
             dopamine: b.dopamine,
         }),
-        robot_state: last.map(|(r, _)| {
+        robot_state: last.map(|r| {
             let reading = r.reading();
             RobotView {
                 cycle: r.header.cycle,
@@ -167,6 +164,39 @@ pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Sna
         undecodable,
         bridges,
     })
+}
+
+/// The cycle rate seen on the robot state: cycles from the first seen to the last, over the
+/// time between. A cycle that goes back (a restarted gateway counting again) starts the window
+/// again there.
+#[derive(Debug, Clone, Copy, Default)]
+struct CycleRate {
+    /// The window's first cycle and when it came.
+    first: Option<(u64, Instant)>,
+    /// The last cycle and when it came.
+    last: Option<(u64, Instant)>,
+}
+
+impl CycleRate {
+    fn saw(&mut self, cycle: u64, at: Instant) {
+        if self.last.is_none_or(|(c, _)| cycle < c) {
+            self.first = Some((cycle, at));
+        }
+        self.last = Some((cycle, at));
+    }
+
+    /// Cycles per second, once two have come at different times.
+    fn hz(&self) -> Option<f64> {
+        let ((c0, t0), (c1, t1)) = (self.first?, self.last?);
+        let cycles = c1.checked_sub(c0)?;
+        let s = t1.checked_duration_since(t0)?.as_secs_f64();
+        (s > 0.0).then(|| cycles as f64 / s)
+    }
+}
+
+/// A reading for the terminal: its distance, or `-` (nothing in range).
+fn reading(cm: Option<f32>) -> String {
+    cm.map_or("-".to_string(), |v| format!("{v:.1} cm"))
 }
 
 /// Renders a snapshot for the terminal.
@@ -210,8 +240,13 @@ pub fn render(s: &Snapshot) -> String {
     if let Some(r) = &s.robot_state {
         let _ = writeln!(
             o,
-            "robot  cycle {}  at {:.1} cm, target {:.1} cm, right {:?}, left {:?}, {} catches",
-            r.cycle, r.robot_cm, r.target_cm, r.right_cm, r.left_cm, r.catches
+            "robot  cycle {}  at {:.1} cm, target {:.1} cm, right {}, left {}, {} catches",
+            r.cycle,
+            r.robot_cm,
+            r.target_cm,
+            reading(r.right_cm),
+            reading(r.left_cm),
+            r.catches
         );
     }
     for (host, b) in &s.bridges {
@@ -226,4 +261,54 @@ pub fn render(s: &Snapshot) -> String {
         );
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rate counts the cycles since the first seen; a cycle that goes back (a restarted
+    /// gateway) starts the window again rather than wrap to an absurd rate.
+    #[test]
+    fn the_cycle_rate_starts_again_when_the_cycle_goes_back() {
+        let t0 = Instant::now();
+        let at = |ms: u64| t0 + Duration::from_millis(ms);
+        let mut r = CycleRate::default();
+        assert_eq!(r.hz(), None);
+        r.saw(100, at(0));
+        assert_eq!(r.hz(), None, "one cycle is no rate");
+        r.saw(150, at(1000));
+        assert_eq!(r.hz(), Some(50.0));
+        // The gateway restarted: cycles from 1 again.
+        r.saw(1, at(1100));
+        assert_eq!(r.hz(), None);
+        r.saw(31, at(1600));
+        let hz = r.hz().expect("a rate");
+        assert!((hz - 60.0).abs() < 1e-9, "{hz}");
+    }
+
+    /// Readings print as distances or `-`, never as Rust's debug text.
+    #[test]
+    fn the_robot_line_is_plain_text() {
+        let s = Snapshot {
+            robot: "r".into(),
+            alive: vec![],
+            processes: BTreeMap::new(),
+            cycle_rate_hz: None,
+            brain: None,
+            robot_state: Some(RobotView {
+                cycle: 7,
+                robot_cm: 1.0,
+                target_cm: 2.0,
+                right_cm: None,
+                left_cm: Some(16.351_915),
+                catches: 3,
+            }),
+            undecodable: 0,
+            bridges: BTreeMap::new(),
+        };
+        let text = render(&s);
+        assert!(text.contains("right -, left 16.4 cm, 3 catches"), "{text}");
+        assert!(!text.contains("Some") && !text.contains("None"), "{text}");
+    }
 }

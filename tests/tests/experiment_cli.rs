@@ -352,3 +352,32 @@ fn several_seeds_refuse_bad_lists_and_shared_outputs_before_training() {
     let out = tct(&["experiment", "--jobs", "2", "--no-save"]);
     assert!(!out.status.success() && stderr(&out).contains("--seeds"), "{}", stderr(&out));
 }
+
+/// A study directory grown by a second `--seeds` run: its summary.md holds the seeds of both
+/// (it used to hold the last run's only), and a run of another experiment into it keeps its own
+/// table, with a warning.
+#[test]
+fn a_study_directory_summarises_every_finished_seed_of_one_experiment() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let study = dir.path().join("study");
+    let s = study.to_str().expect("utf8");
+    let run = |seeds: &str, extra: &[&str]| {
+        let out = tct(&[
+            &["experiment", "-q", "--seeds", seeds, "--train-s", "2", "--eval-trials", "2", "--run-dir", s][..],
+            extra,
+        ]
+        .concat());
+        assert!(out.status.success(), "{}", stderr(&out));
+        (std::fs::read_to_string(study.join("summary.md")).expect("summary.md"), stderr(&out))
+    };
+    let rows = |t: &str| t.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| seed")).count();
+    let (first, _) = run("1", &[]);
+    assert_eq!(rows(&first), 1, "{first}");
+    let (both, err) = run("2", &[]);
+    assert_eq!(rows(&both), 2, "{both}");
+    assert!(both.contains("\n| 1 | ") && both.contains("\n| 2 | "), "{both}");
+    assert!(err.contains("holds 2 seeds"), "{err}");
+    let (other, err) = run("3", &["--regime", "paper"]);
+    assert_eq!(rows(&other), 1, "{other}");
+    assert!(err.contains("holds this run's seeds only"), "{err}");
+}

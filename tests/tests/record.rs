@@ -512,3 +512,173 @@ fn a_refused_experiment_leaves_no_recording_behind() {
     assert_eq!(out.status.code(), Some(1), "{}", tct_tests::stderr(&out));
     assert!(!mcap.exists(), "left {}", mcap.display());
 }
+
+/// The newest checkpoint under `run_dir` that every process of the pipeline completed.
+fn newest_checkpoint(run_dir: &Path) -> Option<u64> {
+    use tct_interfaces::msg::ProcessKind;
+    use tct_runtime::checkpoint;
+    let dir = run_dir.join("checkpoints");
+    checkpoint::cycles(&dir).into_iter().find(|&c| checkpoint::present(&dir, c, &ProcessKind::PIPELINE))
+}
+
+/// The chain's channels of `file` as `tct record info --json` sees them: topic, messages, first
+/// and last cycle.
+fn chain_of(file: &Path) -> Vec<(String, u64, Value)> {
+    let out = tct(&["record", "info", file.to_str().expect("utf8"), "--json"]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let info: Value = serde_json::from_str(&stdout(&out)).expect("info JSON");
+    let channels = info["channels"].as_array().expect("channels").clone();
+    channels
+        .into_iter()
+        .filter(|c| CHAIN.contains(&c["topic"].as_str().unwrap_or("")))
+        .map(|c| {
+            (c["topic"].as_str().unwrap_or("").to_string(), c["messages"].as_u64().expect("n"), c["cycles"].clone())
+        })
+        .collect()
+}
+
+/// A recorded lockstep run whose launcher is killed (SIGKILL) once a checkpoint exists:
+/// `tct launch --resume` starts a fresh recorder (into NAME.resumed-1.mcap) whose progress must
+/// not hold the gateway, resumed at the checkpoint's cycle (far beyond its window of 32), back:
+/// the resumed run finishes and records every cycle from the checkpoint's on.
+#[test]
+fn a_resumed_lockstep_recording_finishes_and_records_from_its_checkpoint() {
+    let p = prefix("rec_resumed");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (file, run_dir, report) = (dir.path().join("run.mcap"), dir.path().join("run"), dir.path().join("r.json"));
+    let (f, d, r) = (file.to_str().expect("utf8"), run_dir.to_str().expect("utf8"), report.to_str().expect("utf8"));
+    let args = [
+        "launch",
+        "--no-bridge",
+        "--prefix",
+        &p,
+        "--seed",
+        "5",
+        "--train-s",
+        "300",
+        "--eval-trials",
+        "0",
+        "--checkpoint-every-s",
+        "10",
+        "--record",
+        f,
+        "--run-dir",
+        d,
+        "--report",
+        r,
+        "-q",
+    ];
+    let mut launcher = spawn_tct(&args);
+    let start = std::time::Instant::now();
+    let checkpoint = loop {
+        assert!(launcher.try_wait().expect("try_wait").is_none(), "the run ended before a checkpoint was taken");
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint under {p}");
+        if let Some(c) = newest_checkpoint(&run_dir) {
+            break c;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(checkpoint > 1 + 32, "checkpoint of cycle {checkpoint}: within the gateway's window");
+    tct_tests::signal(launcher.id() as i32, nix::sys::signal::Signal::SIGKILL);
+    let _ = launcher.wait();
+    while !tct_tests::pids_with(&["--prefix", &p]).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(150), "orphans of the killed launcher are still running");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Stalled, the resumed graph gives up after a minute without input (and restarts).
+    let out = wait_with_timeout(spawn_tct(&["launch", "--resume", d]), Duration::from_secs(100));
+    let err = stderr(&out);
+    assert_eq!(code(out.status), 0, "{err}");
+    let from = err
+        .lines()
+        .find_map(|l| l.strip_prefix("resuming from the checkpoint of cycle "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|c| c.parse::<u64>().ok())
+        .unwrap_or_else(|| panic!("no resuming line: {err}"));
+    assert!(from > 1 + 32, "resumed from cycle {from}");
+    let rec = &read_json(&report)["record"];
+    assert_eq!(rec["dropped_queue_full"], 0, "{rec}");
+    assert_eq!(rec["duplicates"], 0, "{rec}");
+    let resumed = dir.path().join("run.resumed-1.mcap");
+    // 300 s of 16 ms cycles, and the stop message.
+    let last = 300 * 1000 / 16 + 1;
+    for (topic, messages, cycles) in chain_of(&resumed) {
+        assert_eq!(cycles, serde_json::json!([from, last]), "{topic}");
+        assert_eq!(messages, last - from + 1, "{topic}: every cycle from the checkpoint's");
+        assert_eq!(rec["missing_cycles"][&topic], 0, "{topic}: {rec}");
+    }
+    assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+}
+
+/// A wall-clock run whose gateway is killed and restarted without a checkpoint counts its cycles
+/// from 1 again: the recording keeps both histories (nothing dropped as a duplicate, which only
+/// a restarted lockstep graph sends), and counts the restart.
+#[test]
+fn a_wall_clock_recording_keeps_both_histories_of_a_restarted_gateway() {
+    let p = prefix("rec_wallrestart");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (file, report) = (dir.path().join("wall.mcap"), dir.path().join("r.json"));
+    let (f, r) = (file.to_str().expect("utf8"), report.to_str().expect("utf8"));
+    let mut launcher = spawn_tct(&[
+        "launch",
+        "--no-bridge",
+        "--prefix",
+        &p,
+        "--clock",
+        "wall",
+        "--duration-s",
+        "6",
+        "--eval-trials",
+        "0",
+        "--checkpoint-every-s",
+        "0",
+        "--restart-delay-ms",
+        "20",
+        "--record",
+        f,
+        "--report",
+        r,
+        "-q",
+    ]);
+    tct_tests::wait_until_running(&p, &mut [&mut launcher], Duration::from_secs(2));
+    let gateway = tct_tests::process_pids("robot-gateway", &p);
+    assert_eq!(gateway.len(), 1, "{gateway:?}");
+    tct_tests::signal(gateway[0], nix::sys::signal::Signal::SIGKILL);
+    let out = wait_with_timeout(launcher, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let report = read_json(&report);
+    assert_eq!(report["recovery"]["restarts"].as_array().map(Vec::len), Some(1), "{}", report["recovery"]);
+    let rec = &report["record"];
+    assert_eq!(rec["duplicates"], 0, "{rec}");
+    assert_eq!(rec["cycle_restarts"], 1, "{rec}");
+    for (topic, messages, cycles) in chain_of(&file) {
+        let last = cycles[1].as_u64().expect("last");
+        assert_eq!(cycles[0], 1, "{topic}");
+        // Over a second of the first gateway's cycles, and the second's.
+        assert!(messages > last + 30, "{topic}: {messages} messages, cycles up to {last}: a history lost");
+        assert_eq!(rec["messages"][&topic].as_u64(), Some(messages), "{topic}: {rec}");
+    }
+    let info = tct(&["record", "info", f]);
+    assert!(stdout(&info).contains("cycle_restarts = 1"), "{}", stdout(&info));
+    assert!(!stdout(&info).contains("bytes = "), "{}", stdout(&info));
+    assert!(shm_files(&p).is_empty(), "left in /dev/shm: {:?}", shm_files(&p));
+}
+
+/// `--record DIR` says it is a directory; a `tct monitor --window-s` no duration holds is
+/// refused with a message (no panic).
+#[test]
+fn a_record_directory_or_an_endless_monitor_window_is_refused_by_name() {
+    let p = prefix("rec_dir");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path().to_str().expect("utf8");
+    let out =
+        tct(&["launch", "--no-bridge", "--prefix", &p, "--train-s", "1", "--eval-trials", "0", "--record", d, "-q"]);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("a directory") && !stderr(&out).contains("the file exists"), "{}", stderr(&out));
+    for w in ["inf", "1e300", "NaN", "0"] {
+        let out = tct(&["monitor", "--connect", "tcp/127.0.0.1:1", "--once", "--window-s", w]);
+        assert_eq!(code(out.status), 1, "--window-s {w}: {}", stderr(&out));
+        assert!(stderr(&out).contains("--window-s must be in (0, 1e8] s"), "{w}: {}", stderr(&out));
+    }
+    assert!(shm_files(&p).is_empty());
+}

@@ -34,15 +34,22 @@ pub struct MonitorArgs {
     tls_dir: Option<PathBuf>,
 }
 
+/// `--window-s`: finite, in (0, [`defaults::MAX_RUN_S`]] s like the CLI's other durations
+/// (beyond, a number is a typo, and no `Duration` holds infinity).
+fn window(s: f64) -> anyhow::Result<std::time::Duration> {
+    let max = defaults::MAX_RUN_S;
+    if !(s > 0.0 && s <= max) {
+        bail!("--window-s must be in (0, {max:e}] s, got {s}");
+    }
+    Ok(std::time::Duration::from_secs_f64(s))
+}
+
 /// Runs `tct monitor`: a snapshot at a time until Ctrl-C (or one, `--once`).
 pub fn run(a: MonitorArgs) -> anyhow::Result<()> {
     if !tct_interfaces::zenoh_keys::valid_robot(&a.robot) {
         bail!("--robot {:?}: letters, digits, '-' and '_' only", a.robot);
     }
-    if !(a.window_s > 0.0) {
-        bail!("--window-s must be > 0");
-    }
-    let window = std::time::Duration::from_secs_f64(a.window_s);
+    let window = window(a.window_s)?;
     let session = crate::monitor::session(&a.connect, a.zenoh_config.as_deref(), a.tls_dir.as_deref())?;
     tct_runtime::signals::install()?;
     loop {
@@ -58,6 +65,21 @@ pub fn run(a: MonitorArgs) -> anyhow::Result<()> {
         std::io::stdout().flush()?;
         if a.once || tct_runtime::signals::requested() {
             return Ok(());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// --window-s is bounded: 0, negative, NaN, infinite and absurd values are refused with a
+    /// message, never a panic.
+    #[test]
+    fn the_window_is_bounded() {
+        assert_eq!(super::window(1.5).expect("valid"), std::time::Duration::from_millis(1500));
+        assert!(super::window(1e8).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, 1.0e8 + 1.0] {
+            let e = super::window(bad).expect_err("refused").to_string();
+            assert!(e.contains("--window-s must be in (0, 1e8] s"), "{bad}: {e}");
         }
     }
 }

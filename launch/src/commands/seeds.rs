@@ -7,8 +7,9 @@
 
 use super::experiment::{self as exp, ExperimentArgs, training_done, training_extent};
 use crate::output::{self, Extent, JsonOut, Progress};
-use crate::runs::SaveArgs;
+use crate::runs::{RunDir, SaveArgs};
 use anyhow::{Context, Result, bail};
+use serde_json::Value;
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -282,7 +283,11 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     let interrupted = stop.load(Ordering::Relaxed);
     for (&seed, r) in seeds.iter().zip(results) {
         match r {
-            Some(Ok(SeedEnd::Finished(rep))) => reports.push((format!("seed {seed}"), serde_json::to_value(&rep)?)),
+            // As its report.json reads back (an f32 through its shortest decimal), so that it
+            // compares equal to the reports of earlier runs read from their files.
+            Some(Ok(SeedEnd::Finished(rep))) => {
+                reports.push((format!("seed {seed}"), serde_json::from_str(&serde_json::to_string(&rep)?)?))
+            }
             Some(Ok(SeedEnd::Interrupted(what))) => stopped.push(format!("seed {seed}: {what}")),
             Some(Err(e)) => failed.push(format!("seed {seed}: {e:#}")),
             None if interrupted => stopped.push(format!("seed {seed}: not started")),
@@ -295,7 +300,35 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
         println!("{} seeds in {} wall, {jobs} at a time on {cores} cores", reports.len(), output::clock(wall));
         if let Some(d) = &a.save.run_dir {
             let path = d.join("summary.md");
-            std::fs::write(&path, &table).with_context(|| format!("writing {}", path.display()))?;
+            let all = with_earlier_seeds(d, seeds, &reports);
+            let kept = if all.len() > reports.len() {
+                match tct_experiment::summary::check_comparable(&all)
+                    .and_then(|()| tct_experiment::summary::table_of(&all))
+                {
+                    Ok(t) => {
+                        eprintln!(
+                            "{} holds {} seeds: these {} and {} finished earlier in {}",
+                            path.display(),
+                            all.len(),
+                            reports.len(),
+                            all.len() - reports.len(),
+                            d.display()
+                        );
+                        t
+                    }
+                    Err(e) => {
+                        eprintln!(
+                            "warning: {} holds this run's seeds only: {} also has seeds of another experiment ({e:#})",
+                            path.display(),
+                            d.display()
+                        );
+                        table.clone()
+                    }
+                }
+            } else {
+                table.clone()
+            };
+            std::fs::write(&path, &kept).with_context(|| format!("writing {}", path.display()))?;
         }
     }
     if !failed.is_empty() && !interrupted {
@@ -312,6 +345,31 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
         return Ok(ExitCode::from(exp::INTERRUPTED));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The reports of this study directory `dir`: the seeds just run (`reports`, of `seeds`), then
+/// those of earlier runs into it (`dir/seed<S>/report.json` of a finished run), in seed order.
+fn with_earlier_seeds(dir: &std::path::Path, seeds: &[u64], reports: &[(String, Value)]) -> Vec<(String, Value)> {
+    let mut earlier: Vec<(u64, String, Value)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let seed: u64 = e.file_name().to_str()?.strip_prefix("seed")?.parse().ok()?;
+            if seeds.contains(&seed) {
+                return None;
+            }
+            let index = crate::runs::read_index(&e.path()).ok()?;
+            if index.outcome.as_deref() != Some("finished") {
+                return None;
+            }
+            let path = e.path().join(RunDir::REPORT);
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).ok()?).ok()?;
+            Some((seed, path.display().to_string(), v))
+        })
+        .collect();
+    earlier.sort_by_key(|(s, _, _)| *s);
+    reports.iter().cloned().chain(earlier.into_iter().map(|(_, n, v)| (n, v))).collect()
 }
 
 /// What every seed's run shares: the options, the `{seed}` paths, the stop flag.
@@ -362,8 +420,9 @@ mod tests {
         assert_eq!(training_extent(12_000.0, Some(100)), Extent::Catches(100));
         assert_eq!(training_done(&p(600.0, 30), None), 600.0);
         assert_eq!(training_done(&p(600.0, 30), Some(100)), 30.0);
-        // Few catches near the time limit: the limit is what ends it.
-        assert_eq!(training_done(&p(9_000.0, 30), Some(100)), 75.0);
+        // Few catches near the time limit: still the catches there are (the limit ends the
+        // training short of them; the bar used to count the time as catches).
+        assert_eq!(training_done(&p(9_000.0, 30), Some(100)), 30.0);
         assert_eq!(training_done(&p(12_000.0, 130), Some(100)), 100.0);
     }
 

@@ -198,7 +198,12 @@ fn check(path: &Path, buf: &[u8]) -> Result<Info> {
         );
     }
     for idx in &summary.metadata_indexes {
-        let m = mcap::read::metadata(buf, idx).with_context(|| format!("{shown}: metadata {}", idx.name))?;
+        let mut m = mcap::read::metadata(buf, idx).with_context(|| format!("{shown}: metadata {}", idx.name))?;
+        if m.name == super::RECORD_METADATA {
+            // Older recordings wrote `bytes = 0` there: the size was not known yet (it is
+            // `bytes` of the info).
+            m.metadata.remove("bytes");
+        }
         info.metadata.insert(m.name, m.metadata);
     }
     for idx in &summary.attachment_indexes {
@@ -261,19 +266,36 @@ fn check_crcs(buf: &[u8]) -> std::result::Result<(), String> {
     let len = buf.len();
     // The footer record: opcode, length, summary start, summary offset start, summary CRC; then
     // the magic bytes.
-    let footer_start = len - mcap::MAGIC.len() - (1 + 8 + 8 + 8 + 4);
-    let summary_start = if footer.summary_start == 0 { footer_start } else { footer.summary_start as usize };
-    // The data end record (opcode, length, CRC) ends the data section, just before the summary.
-    let data_end = summary_start.checked_sub(1 + 8 + 4).filter(|&d| buf.get(d) == Some(&0x0F));
-    let data_end = data_end.ok_or("its data section does not end with a data end record")?;
-    let stored =
-        u32::from_le_bytes(buf[data_end + 9..data_end + 13].try_into().map_err(|_| "a short data end record")?);
+    let footer_start = len
+        .checked_sub(mcap::MAGIC.len() + (1 + 8 + 8 + 8 + 4))
+        .filter(|&f| f >= mcap::MAGIC.len())
+        .ok_or("it is too short to hold a header and a footer")?;
+    let summary_start = match usize::try_from(footer.summary_start) {
+        Ok(0) => footer_start,
+        Ok(s) if s <= footer_start => s,
+        _ => {
+            return Err(format!(
+                "its footer says the summary starts at byte {}, beyond the footer (byte {footer_start})",
+                footer.summary_start
+            ));
+        }
+    };
+    // The data end record (opcode, length, CRC) ends the data section, just before the summary
+    // (and after the header's magic bytes).
+    const DATA_END: usize = 1 + 8 + 4;
+    let data_end = summary_start
+        .checked_sub(DATA_END)
+        .filter(|&d| d >= mcap::MAGIC.len() && buf.get(d) == Some(&0x0F))
+        .ok_or("its data section does not end with a data end record where its footer says the summary starts")?;
+    let crc = buf.get(data_end + 9..data_end + DATA_END).ok_or("a short data end record")?;
+    let stored = u32::from_le_bytes(crc.try_into().map_err(|_| "a short data end record")?);
     if stored != 0 && crc32fast::hash(&buf[..data_end]) != stored {
         return Err("the CRC of its data section does not match: bytes were changed".into());
     }
-    if footer.summary_crc != 0
-        && crc32fast::hash(&buf[summary_start..len - mcap::MAGIC.len() - 4]) != footer.summary_crc
-    {
+    // The summary CRC covers the summary and the footer up to the CRC itself.
+    let summary =
+        buf.get(summary_start..len - mcap::MAGIC.len() - 4).ok_or("its summary section ends before it starts")?;
+    if footer.summary_crc != 0 && crc32fast::hash(summary) != footer.summary_crc {
         return Err("the CRC of its summary section does not match: bytes were changed".into());
     }
     Ok(())
@@ -409,6 +431,56 @@ mod tests {
             }
             before += summary.stream_chunk(&buf, c).expect("chunk").count() as u64;
         }
+    }
+
+    /// A footer whose summary start (or summary offset start) points anywhere (beyond the
+    /// footer, into it, before the data end record, past the file's end) is refused, saying
+    /// what is wrong, and reading never goes out of the file.
+    #[test]
+    fn a_crafted_footer_is_refused_without_a_panic() {
+        let buf = file(50, 4096);
+        check(Path::new("t.mcap"), &buf).expect("the whole file reads");
+        let len = buf.len();
+        let footer = len - mcap::MAGIC.len() - 29;
+        assert_eq!(buf[footer], 0x02, "the footer record's opcode");
+        let real = u64::from_le_bytes(buf[footer + 9..footer + 17].try_into().expect("8 bytes"));
+        let lens = len as u64;
+        // Around the footer, where the bytes before a summary start (its data end record) may be
+        // the footer's own (a CRC byte of 0x0F looks like a data end opcode), and far off.
+        let starts = (lens - 45..=lens + 13).chain([real - 1, real + 1, 13, 12, 1, u64::MAX, u64::MAX - 8]);
+        let mut refused = 0;
+        for start in starts {
+            for crc in [None, Some(0u32), Some(0x0F), Some(0x0F0F_0F0F), Some(0x0F00_0000)] {
+                for offsets in [None, Some(0u64), Some(0x0F0F_0F0F_0F0F_0F0F)] {
+                    let mut bad = buf.clone();
+                    bad[footer + 9..footer + 17].copy_from_slice(&start.to_le_bytes());
+                    if let Some(o) = offsets {
+                        bad[footer + 17..footer + 25].copy_from_slice(&o.to_le_bytes());
+                    }
+                    if let Some(c) = crc {
+                        bad[footer + 25..footer + 29].copy_from_slice(&c.to_le_bytes());
+                    }
+                    let _ = check_crcs(&bad);
+                    if let Err(e) = check(Path::new("t.mcap"), &bad) {
+                        let err = format!("{e:#}");
+                        assert!(err.contains("corrupt"), "summary start {start}, crc {crc:?}: {err}");
+                        refused += 1;
+                    }
+                }
+            }
+        }
+        assert!(refused > 800, "{refused} refused");
+        // Summary start beyond the footer: said so.
+        let mut bad = buf.clone();
+        bad[footer + 9..footer + 17].copy_from_slice(&(lens - 5).to_le_bytes());
+        bad[footer + 25..footer + 29].copy_from_slice(&0u32.to_le_bytes());
+        let why = check_crcs(&bad).expect_err("refused");
+        assert!(why.contains("beyond the footer"), "{why}");
+        // Too short for a footer: refused before anything is read.
+        let mut tiny = mcap::MAGIC.to_vec();
+        tiny.extend_from_slice(&buf[footer..]);
+        assert!(check_crcs(&tiny).is_err());
+        assert!(check(Path::new("t.mcap"), &tiny).is_err());
     }
 
     /// A byte changed inside a chunk's compressed data: that chunk and every later one are

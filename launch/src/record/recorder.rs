@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver as QueueRx, RecvTimeoutError, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use tct_interfaces::msg::{Header, RecordProgress, now_ns};
+use tct_interfaces::msg::{Header, ProcessKind, RecordProgress, now_ns};
 use tct_interfaces::services;
 use tct_runtime::{Ipc, Sender};
 
@@ -71,10 +71,16 @@ impl RecordOptions {
 }
 
 /// The channels the recorder of `channels` subscribes to: those and, in lockstep, the whole
-/// chain (its progress is the chain's). The gateway waits for one more subscriber of the robot
-/// state when they include it.
+/// chain (its progress is the chain's) and the processes' statistics (the gateway's say at which
+/// cycle a resumed run starts, before its first cycle). The gateway waits for one more subscriber
+/// of the robot state when they include it.
 pub fn subscribed(channels: &[usize], lockstep: bool) -> Vec<usize> {
-    (0..CHANNELS.len()).filter(|i| channels.contains(i) || lockstep && CHANNELS[*i].per_cycle).collect()
+    (0..CHANNELS.len())
+        .filter(|i| {
+            channels.contains(i)
+                || lockstep && (CHANNELS[*i].per_cycle || CHANNELS[*i].spec.key == services::PROCESS_STATS.key)
+        })
+        .collect()
 }
 
 /// What a recording holds and lost (the report's `record`).
@@ -94,8 +100,12 @@ pub struct RecordReport {
     pub received: u64,
     /// Left out by `--record-every`.
     pub decimated: u64,
-    /// Sent again by a graph restarted from a checkpoint, already recorded: skipped.
+    /// Sent again by a graph restarted from a checkpoint, already recorded: skipped (lockstep).
     pub duplicates: u64,
+    /// On the wall clock, how often the cycles of the chain started again at a lower number (a
+    /// gateway restarted without its checkpoint counts from 1 again): the recording holds both
+    /// histories, its MCAP sequences going back at each.
+    pub cycle_restarts: u64,
     /// Per per-cycle topic, cycles that never came (on the wall clock: a deadline miss, an
     /// outage, a restart; in lockstep, nothing).
     pub missing_cycles: BTreeMap<String, u64>,
@@ -113,13 +123,17 @@ impl RecordReport {
     /// The line `tct launch` and `tct experiment` print after a recording.
     pub fn line(&self) -> String {
         format!(
-            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}), {} dropped{}",
+            "recorded {} messages of {} topic(s) into {} ({:.1} MB{}), {} dropped{}{}",
             self.messages.values().sum::<u64>(),
             self.topics.len(),
             self.file.display(),
             self.bytes as f64 / 1e6,
             if self.every > 1 { format!(", every {}th cycle", self.every) } else { String::new() },
             self.dropped_queue_full + self.dropped_write_failed,
+            match self.cycle_restarts {
+                0 => String::new(),
+                n => format!(", the cycles started again {n} time(s) (a restarted gateway)"),
+            },
             self.error.as_ref().map(|e| format!("; writing failed: {e}")).unwrap_or_default()
         )
     }
@@ -132,30 +146,38 @@ struct Tally {
     received: u64,
     decimated: u64,
     duplicates: u64,
+    /// Per channel, how often its cycles started again (wall clock).
+    restarts: [u64; CHANNELS.len()],
     missing: [u64; CHANNELS.len()],
     dropped_full: u64,
     dropped_failed: u64,
 }
 
 impl Tally {
-    /// Takes one message: counts it, and queues it unless it is left out. `wait`: when the
-    /// queue is full, wait for the writer (lockstep: the graph then waits for the recorder)
-    /// rather than drop the message.
-    fn take(&mut self, p: Payload, record: &[bool], every: u64, queue: &SyncSender<Payload>, wait: bool) {
+    /// Takes one message: counts it, and queues it unless it is left out. `lockstep`: when the
+    /// queue is full, wait for the writer (the graph then waits for the recorder) rather than
+    /// drop the message.
+    fn take(&mut self, p: Payload, record: &[bool], every: u64, queue: &SyncSender<Payload>, lockstep: bool) {
         let ch = p.channel();
         let cycle = p.header().cycle;
         self.received += 1;
-        // The chain's and the brain's statistics come in cycle order: one that is not newer was
-        // sent again by a graph restarted from a checkpoint.
-        // (The brain's statistics may come twice for a cycle, at the end of a phase.)
+        // The chain's and the brain's statistics come in cycle order: one that is not newer
+        // (the brain's statistics may come twice for a cycle, at the end of a phase) was, in
+        // lockstep, sent again by a graph restarted from a checkpoint, identical to the one
+        // recorded. On the wall clock nothing is sent again: a cycle going back is a gateway
+        // that started counting again (restarted without its checkpoint), whose messages are
+        // another history, recorded, and the gaps are counted from its first cycle.
         let per_cycle = CHANNELS[ch].per_cycle;
         if per_cycle || CHANNELS[ch].spec.key == services::BRAIN_STATS.key {
             if let Some(last) = self.last[ch] {
-                if cycle < last || per_cycle && cycle == last {
+                let back = cycle < last || per_cycle && cycle == last;
+                if back && lockstep {
                     self.duplicates += 1;
                     return;
                 }
-                if per_cycle {
+                if back {
+                    self.restarts[ch] += u64::from(per_cycle);
+                } else if per_cycle {
                     self.missing[ch] += cycle - last - 1;
                 }
             }
@@ -169,7 +191,7 @@ impl Tally {
             self.decimated += 1;
             return;
         }
-        if wait {
+        if lockstep {
             if queue.send(p).is_err() {
                 self.dropped_failed += 1;
             }
@@ -182,9 +204,57 @@ impl Tally {
         }
     }
 
-    /// The last cycle of which every channel of the chain has come (lockstep's progress).
-    fn progress(&self) -> u64 {
-        (0..CHANNELS.len()).filter(|i| CHANNELS[*i].per_cycle).map(|i| self.last[i].unwrap_or(0)).min().unwrap_or(0)
+    /// The last cycle of which every channel of the chain has come (lockstep's progress): at
+    /// least `start`, the cycle before the first this graph sends ([`Start::floor`]), of which
+    /// nothing can come.
+    fn progress(&self, start: u64) -> u64 {
+        let chain = (0..CHANNELS.len()).filter(|i| CHANNELS[*i].per_cycle);
+        chain.map(|i| self.last[i].unwrap_or(0)).min().unwrap_or(0).max(start)
+    }
+
+    /// The restarts of the cycles (wall clock): each channel of the chain sees each restart.
+    fn cycle_restarts(&self) -> u64 {
+        (0..CHANNELS.len()).filter(|i| CHANNELS[*i].per_cycle).map(|i| self.restarts[i]).max().unwrap_or(0)
+    }
+}
+
+/// Where the graph a drain records (lockstep) starts: a run resumed from a checkpoint of cycle
+/// K (`tct launch --resume`, whose recorder starts afresh) starts at K, and its gateway waits
+/// for the recorder's progress to come within its window of K before it sends anything; so the
+/// progress starts at the cycle before the first the gateway sends. That is what the gateway's
+/// statistics say it did last until its first cycle comes (they are taken before the chain's
+/// messages in each pass, so every state they count has come by the end of the pass), and the
+/// cycle before the first message of the chain.
+#[derive(Debug, Clone, Copy, Default)]
+struct Start {
+    /// The cycle the gateway's statistics said it did last, before any message of the chain.
+    gateway: Option<u64>,
+    /// The lowest cycle of the chain's messages so far.
+    first: Option<u64>,
+}
+
+impl Start {
+    /// Takes in one message, before the tally does.
+    fn take(&mut self, p: &Payload) {
+        match p {
+            Payload::ProcessStats(s) if s.process == ProcessKind::RobotGateway as u8 && self.first.is_none() => {
+                self.gateway = Some(s.header.cycle);
+            }
+            _ if CHANNELS[p.channel()].per_cycle => {
+                let c = p.header().cycle;
+                self.first = Some(self.first.map_or(c, |f| f.min(c)));
+            }
+            _ => {}
+        }
+    }
+
+    /// The cycle before the first the graph sends, as far as the drain knows (0: from the start).
+    fn floor(&self) -> u64 {
+        let first = self.first.map(|f| f.saturating_sub(1));
+        match (self.gateway, first) {
+            (Some(g), Some(f)) => g.min(f),
+            (g, f) => g.or(f).unwrap_or(0),
+        }
     }
 }
 
@@ -269,19 +339,22 @@ fn drain(
     stop: &AtomicBool,
     mut tally: Tally,
 ) -> Result<Tally> {
-    let wait = progress.is_some();
-    let poll = if wait { POLL_LOCKSTEP } else { POLL_WALL };
+    let lockstep = progress.is_some();
+    let poll = if lockstep { POLL_LOCKSTEP } else { POLL_WALL };
     let mut sent: Option<(u64, Instant)> = None;
+    let mut start = Start::default();
     loop {
         // Read before the pass: a stop asked for during the pass gets one more pass.
         let stopping = stop.load(Ordering::Acquire);
-        for t in taps {
+        // The statistics first (the taps are in channel order, the chain first): see [`Start`].
+        for t in taps.iter().rev() {
             while let Some(p) = t.next()? {
-                tally.take(p, record, every, queue, wait);
+                start.take(&p);
+                tally.take(p, record, every, queue, lockstep);
             }
         }
         if let Some(tx) = progress.as_deref_mut() {
-            let at = tally.progress();
+            let at = tally.progress(start.floor());
             if sent.is_none_or(|(c, t)| {
                 at >= c + PROGRESS_STEP
                     || at != c && t.elapsed() >= PROGRESS_REPEAT / 10
@@ -378,8 +451,28 @@ impl Recorder {
     /// graph starts (so that nothing of its first cycle is missed).
     pub fn start(o: RecordOptions) -> Result<Recorder> {
         let (mut r, tx) = Recorder::create(o)?;
-        r.drain = Some(start_drain(&r.options, tx, Tally::default())?);
-        Ok(r)
+        match start_drain(&r.options, tx, Tally::default()) {
+            Ok(d) => {
+                r.drain = Some(d);
+                Ok(r)
+            }
+            Err(e) => {
+                r.abandon();
+                Err(e)
+            }
+        }
+    }
+
+    /// Ends the writer and removes the file it created: a recording refused before anything
+    /// was recorded leaves no headers-only file behind, which a retry would find in its way.
+    fn abandon(mut self) {
+        let _ = self.stop_drain();
+        self.queue = None;
+        if let Some(w) = self.writer.take() {
+            // The writer ends once every sender of its queue is gone, and closes the file.
+            let _ = w.join();
+        }
+        let _ = std::fs::remove_file(&self.options.path);
     }
 
     /// Creates the file as [`Recorder::start`] does, but takes no messages off iceoryx2: they
@@ -480,6 +573,7 @@ impl Recorder {
             received: t.received,
             decimated: t.decimated,
             duplicates: t.duplicates,
+            cycle_restarts: t.cycle_restarts(),
             missing_cycles: self
                 .options
                 .channels
@@ -504,8 +598,11 @@ impl Recorder {
             })?;
         attach(&mut w, super::REPORT_ATTACHMENT, "application/json", report_json)?;
         let counts = serde_json::to_value(report)?;
-        let metadata =
-            counts.as_object().map(|m| m.iter().map(|(k, v)| (k.clone(), v.to_string())).collect()).unwrap_or_default();
+        // Not the file's size, which is known only once it is finished (after this record).
+        let metadata = counts
+            .as_object()
+            .map(|m| m.iter().filter(|(k, _)| *k != "bytes").map(|(k, v)| (k.clone(), v.to_string())).collect())
+            .unwrap_or_default();
         w.write_metadata(&mcap::records::Metadata { name: super::RECORD_METADATA.into(), metadata })?;
         w.finish().with_context(|| format!("finishing {}", path.display()))?;
         let mut file = w.into_inner();
@@ -537,7 +634,9 @@ fn attach(w: &mut McapWriter, name: &str, media_type: &str, data: &[u8]) -> Resu
 /// Creates `path` for writing; refused if it exists, so that no recording is overwritten.
 fn create_new(path: &Path) -> Result<std::fs::File> {
     std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::AlreadyExists {
+        if path.is_dir() {
+            anyhow::anyhow!("--record {}: a directory; give the path of a file to create (FILE.mcap)", path.display())
+        } else if e.kind() == std::io::ErrorKind::AlreadyExists {
             anyhow::anyhow!("--record {}: the file exists; remove it or choose another name", path.display())
         } else {
             anyhow::anyhow!("--record {}: {e}", path.display())
@@ -548,23 +647,24 @@ fn create_new(path: &Path) -> Result<std::fs::File> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tct_interfaces::msg::{Episode, MotorFrame};
+    use tct_interfaces::msg::{Episode, MotorFrame, ProcessStats, RewardSignal, RobotState, SensorFrame, SpikeCounts};
 
     fn motor(cycle: u64) -> Payload {
         Payload::Motor(MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() })
     }
 
-    /// Duplicates after a restart are skipped, gaps counted, decimation keeps every Nth cycle
-    /// and the stop message, and a full queue drops and counts instead of waiting.
+    /// Duplicates after a restart are skipped (lockstep), gaps counted, decimation keeps every
+    /// Nth cycle and the stop message, and a full queue drops and counts instead of waiting
+    /// (wall clock).
     #[test]
     fn the_tally_skips_counts_and_never_blocks() {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Payload>(4);
         let mut t = Tally::default();
         let record = [true; CHANNELS.len()];
         for c in [1, 2, 3, 2, 3, 6] {
-            t.take(motor(c), &record, 1, &tx, false);
+            t.take(motor(c), &record, 1, &tx, true);
         }
-        assert_eq!((t.duplicates, t.missing[4], t.dropped_full), (2, 2, 0));
+        assert_eq!((t.duplicates, t.missing[4], t.dropped_full, t.cycle_restarts()), (2, 2, 0, 0));
         let got: Vec<u64> = rx.try_iter().map(|p| p.header().cycle).collect();
         assert_eq!(got, [1, 2, 3, 6]);
         let mut t = Tally::default();
@@ -590,6 +690,166 @@ mod tests {
             t.take(motor(c), &record, 1, &tx, false);
         }
         assert_eq!(t.dropped_full, 5);
-        assert_eq!(t.progress(), 0, "only the motor channel came");
+        assert_eq!(t.progress(0), 0, "only the motor channel came");
+    }
+
+    /// On the wall clock a cycle going back is a restarted gateway counting again: its
+    /// messages are recorded (not skipped as duplicates), the restart counted once per restart
+    /// (each channel sees it), and the gaps counted within each history.
+    #[test]
+    fn a_wall_clock_restart_is_recorded_and_counted() {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Payload>(64);
+        let mut t = Tally::default();
+        let record = [true; CHANNELS.len()];
+        let state = |cycle| {
+            Payload::RobotState(RobotState { header: Header { cycle, ..Header::default() }, ..RobotState::default() })
+        };
+        for c in [1, 2, 3, 5, 1, 2, 4, 4, 2] {
+            t.take(motor(c), &record, 1, &tx, false);
+            t.take(state(c), &record, 1, &tx, false);
+        }
+        assert_eq!(t.duplicates, 0);
+        assert_eq!(t.restarts[4], 3, "5 -> 1, 4 -> 4, 4 -> 2");
+        assert_eq!(t.cycle_restarts(), 3, "each restart once, though two channels saw it");
+        // 4 after 3, 3 after 2: one each.
+        assert_eq!(t.missing[4], 2);
+        let got: Vec<u64> = rx.try_iter().filter(|p| p.channel() == 4).map(|p| p.header().cycle).collect();
+        assert_eq!(got, [1, 2, 3, 5, 1, 2, 4, 4, 2], "every message recorded");
+        let report = RecordReport { cycle_restarts: 3, ..RecordReport::default() };
+        assert!(report.line().contains("started again 3 time(s)"), "{}", report.line());
+        // In lockstep the same cycles are duplicates, skipped.
+        let mut t = Tally::default();
+        for c in [1, 2, 3, 5, 1, 2, 4] {
+            t.take(motor(c), &record, 1, &tx, true);
+        }
+        assert_eq!((t.duplicates, t.cycle_restarts()), (3, 0));
+    }
+
+    fn gateway_stats(cycle: u64) -> Payload {
+        Payload::ProcessStats(ProcessStats {
+            header: Header { cycle, ..Header::default() },
+            process: ProcessKind::RobotGateway as u8,
+            ..ProcessStats::default()
+        })
+    }
+
+    /// A graph resumed from a checkpoint of cycle K (a fresh recorder) starts its progress at
+    /// K - 1, what the gateway's statistics say it did last before its first cycle, so that the
+    /// gateway, waiting for the recorder's progress to come within its window, starts; the
+    /// progress then follows the chain. A fresh run's starts at 0.
+    #[test]
+    fn the_progress_of_a_resumed_run_starts_at_its_checkpoint() {
+        let (tx, _rx) = std::sync::mpsc::sync_channel::<Payload>(1024);
+        let record = [true; CHANNELS.len()];
+        let mut t = Tally::default();
+        let mut start = Start::default();
+        assert_eq!(t.progress(start.floor()), 0);
+        // Another process's statistics say nothing of the gateway's start.
+        let brain = Payload::ProcessStats(ProcessStats {
+            header: Header { cycle: 9_000, ..Header::default() },
+            process: ProcessKind::TctBrain as u8,
+            ..ProcessStats::default()
+        });
+        start.take(&brain);
+        assert_eq!(t.progress(start.floor()), 0);
+        let k = 7_501;
+        start.take(&gateway_stats(k - 1));
+        let at = t.progress(start.floor());
+        assert_eq!(at, k - 1);
+        assert!(k <= at + LOCKSTEP_WINDOW, "the gateway may start cycle {k}");
+        // Its first cycles come, the motor commands behind.
+        for c in k..k + 10 {
+            let s = Payload::RobotState(RobotState {
+                header: Header { cycle: c, ..Header::default() },
+                ..RobotState::default()
+            });
+            start.take(&s);
+            t.take(s, &record, 1, &tx, true);
+        }
+        // Statistics of later cycles do not move the start any more.
+        start.take(&gateway_stats(k + 9));
+        assert_eq!(t.progress(start.floor()), k - 1);
+        for c in k..k + 10 {
+            for ch in 1..5 {
+                let h = Header { cycle: c, ..Header::default() };
+                let p = match ch {
+                    1 => Payload::SensorFrame(SensorFrame { header: h, ..SensorFrame::default() }),
+                    2 => Payload::Reward(RewardSignal { header: h, ..RewardSignal::default() }),
+                    3 => Payload::Spikes(SpikeCounts { header: h, ..SpikeCounts::default() }),
+                    _ => motor(c),
+                };
+                start.take(&p);
+                t.take(p, &record, 1, &tx, true);
+            }
+        }
+        assert_eq!(t.progress(start.floor()), k + 9);
+        // Statistics that came late (the gateway ran before the recorder saw a message): the
+        // start is the cycle before the first message.
+        let mut late = Start::default();
+        late.take(&motor(40));
+        late.take(&gateway_stats(45));
+        assert_eq!(late.floor(), 39);
+        let mut late = Start::default();
+        late.take(&gateway_stats(45));
+        late.take(&motor(40));
+        assert_eq!(late.floor(), 39);
+        // A fresh run: the first cycle is 1.
+        let mut fresh = Start::default();
+        fresh.take(&gateway_stats(0));
+        fresh.take(&motor(1));
+        assert_eq!(fresh.floor(), 0);
+        // In lockstep the recorder subscribes to the statistics whatever it records.
+        assert!(subscribed(&[4], true).contains(&6));
+        assert!(!subscribed(&[4], false).contains(&6));
+    }
+
+    fn options(path: &Path, prefix: &str) -> RecordOptions {
+        RecordOptions {
+            path: path.to_path_buf(),
+            channels: vec![0, 4],
+            every: 1,
+            lockstep: true,
+            prefix: prefix.into(),
+            run: BTreeMap::new(),
+            config_toml: String::new(),
+        }
+    }
+
+    /// A directory given to --record is said to be one; a recorder whose drain cannot start
+    /// leaves no file behind.
+    #[test]
+    fn a_refused_recorder_says_why_and_leaves_no_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let e = format!("{:#}", Recorder::start(options(dir.path(), "tct_unit_rec_dir_")).err().expect("refused"));
+        assert!(e.contains("a directory") && !e.contains("exists"), "{e}");
+        let file = dir.path().join("r.mcap");
+        // A prefix iceoryx2 refuses: the drain's node fails after the file was created.
+        let e = format!("{:#}", Recorder::start(options(&file, "no/such/prefix_")).err().expect("refused"));
+        assert!(e.contains("prefix"), "{e}");
+        assert!(!file.exists(), "a headers-only file was left behind");
+        std::fs::write(&file, "x").expect("write");
+        let e = format!("{:#}", Recorder::start(options(&file, "tct_unit_rec_exists_")).err().expect("refused"));
+        assert!(e.contains("the file exists"), "{e}");
+    }
+
+    /// The recorder's counts in the file say nothing of its size (not known when they are
+    /// written); `tct record info` names the size itself.
+    #[test]
+    fn the_in_file_counts_have_no_size() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = dir.path().join("r.mcap");
+        let (mut r, tx) = Recorder::start_direct(options(&file, "tct_unit_rec_direct_")).expect("recorder");
+        for c in 1..=3 {
+            tx.send(motor(c)).expect("send");
+        }
+        drop(tx);
+        let counts = r.stop().expect("stop");
+        let bytes = r.finish(&counts, b"{}").expect("finish");
+        let rec = super::super::read::Recording::open(&file).expect("reads");
+        assert_eq!(rec.info.bytes, bytes);
+        let m = &rec.info.metadata[super::super::RECORD_METADATA];
+        assert!(!m.contains_key("bytes"), "{m:?}");
+        assert_eq!(m.get("cycle_restarts").map(String::as_str), Some("0"), "{m:?}");
+        assert!(!super::super::read::describe(&rec.info).contains("bytes = "));
     }
 }

@@ -10,7 +10,9 @@ use std::path::PathBuf;
 use tct_interfaces::msg::{MotorFrame, RobotState};
 
 /// The robot states and motor commands of `rec`, checked for a replay: every cycle of the robot
-/// state (a recording made with `--record-every 1`).
+/// state (a recording made with `--record-every 1`). The motor commands are looked up by cycle
+/// in one unbroken run: where they have gaps (a wall-clock run whose brain missed cycles), the
+/// longest such run is compared, with a warning, rather than the replay refused.
 pub fn input(rec: &Recording) -> Result<ReplayInput> {
     let shown = rec.path.display();
     let every = |topic: &str| {
@@ -44,8 +46,36 @@ pub fn input(rec: &Recording) -> Result<ReplayInput> {
         }
     }
     // Messages are in the order they were written, which is cycle order per channel.
+    let recorded = input.motors.len();
+    input.motors = longest_run(std::mem::take(&mut input.motors));
+    if let (Some(a), Some(b)) = (input.motors.first(), input.motors.last())
+        && input.motors.len() < recorded
+    {
+        eprintln!(
+            "warning: {shown}: the recorded motor commands have gaps; only the {} of cycles {}..{} (their longest \
+             unbroken run, of {recorded}) are compared",
+            input.motors.len(),
+            a.header.cycle,
+            b.header.cycle
+        );
+    }
     input.check().with_context(|| format!("{shown} cannot be replayed"))?;
     Ok(input)
+}
+
+/// The longest run of `motors` in consecutive cycles (the first of equally long ones): what the
+/// replay compares, looking a command up by its cycle.
+fn longest_run(motors: Vec<MotorFrame>) -> Vec<MotorFrame> {
+    let (mut best, mut start) = (0..0, 0);
+    for i in 1..=motors.len() {
+        if i == motors.len() || motors[i].header.cycle != motors[i - 1].header.cycle.wrapping_add(1) {
+            if i - start > best.len() {
+                best = start..i;
+            }
+            start = i;
+        }
+    }
+    if best.len() == motors.len() { motors } else { motors[best].to_vec() }
 }
 
 /// What the recorded run's report (attached to the recording) says its weights were.
@@ -129,5 +159,36 @@ impl ReplayReport {
                 m.first_difference.map(|c| format!(", the first difference at recorded cycle {c}")).unwrap_or_default()
             )
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tct_interfaces::msg::Header;
+
+    fn motors(cycles: &[u64]) -> Vec<MotorFrame> {
+        cycles
+            .iter()
+            .map(|&cycle| MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() })
+            .collect()
+    }
+
+    fn cycles(m: &[MotorFrame]) -> Vec<u64> {
+        m.iter().map(|m| m.header.cycle).collect()
+    }
+
+    /// Motor commands with gaps (or a restart's cycles going back) keep their longest unbroken
+    /// run, which the gateway's check takes; unbroken ones are kept whole.
+    #[test]
+    fn motor_commands_with_gaps_keep_their_longest_run() {
+        assert_eq!(cycles(&longest_run(motors(&[]))), Vec::<u64>::new());
+        assert_eq!(cycles(&longest_run(motors(&[5, 6, 7]))), [5, 6, 7]);
+        assert_eq!(cycles(&longest_run(motors(&[1, 2, 4, 5, 6, 8]))), [4, 5, 6]);
+        assert_eq!(cycles(&longest_run(motors(&[1, 2, 3, 1, 2]))), [1, 2, 3]);
+        assert_eq!(cycles(&longest_run(motors(&[1, 3, 4, 5, 5, 6]))), [3, 4, 5]);
+        let input =
+            ReplayInput { states: vec![RobotState::default()], motors: longest_run(motors(&[1, 2, 4, 5, 6, 8])) };
+        input.check().expect("a replayable input");
     }
 }
