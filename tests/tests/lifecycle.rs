@@ -138,9 +138,8 @@ fn ctrl_c_early_in_a_start_leaves_the_prefix_usable() {
     for (i, delay_ms) in [100u64, 300, 1000].into_iter().enumerate() {
         let p = prefix(&format!("int{i}"));
         let ep = endpoint();
-        // Its own process group, which Ctrl-C signals as a whole: the launcher gets the SIGINT
-        // wherever it is in its start-up (its children have sessions of their own, and it stops
-        // them).
+        // Its own process group, which Ctrl-C signals as a whole: the children get the SIGINT
+        // too, wherever they are in their start-up.
         let launcher = tct_tests::tct_command()
             .args(lockstep(&p, &ep, "100000"))
             .process_group(0)

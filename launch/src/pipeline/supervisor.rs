@@ -23,6 +23,9 @@ pub struct Running {
     pub status: Option<ExitStatus>,
     /// Where it writes its summary.
     pub summary: PathBuf,
+    /// It runs in a session and process group of its own (a graph's `binary`, which may be a
+    /// script that starts the process it wraps): signalled as a group.
+    pub grouped: bool,
 }
 
 /// Where the process binaries are: next to the running `tct`.
@@ -42,22 +45,26 @@ pub fn binary_dir() -> Result<PathBuf> {
 /// [`start`] must outlive the children, which [`stop_all`] and the launch loop guarantee by
 /// waiting for every child before they return.
 #[allow(unsafe_code)]
-fn die_with_launcher(cmd: &mut Command, hold_signals: bool) {
+fn die_with_launcher(cmd: &mut Command, hold_signals: bool, own_group: bool) {
     use std::os::unix::process::CommandExt;
     let launcher = nix::unistd::getpid();
     let blocked = tct_runtime::signals::termination_set();
     let errno = |e: nix::errno::Errno| std::io::Error::from_raw_os_error(e as i32);
     // SAFETY: the closure runs in the forked child before `exec`, where only async-signal-safe
-    // calls are allowed. It makes four plain system calls (setsid, prctl, getppid, sigprocmask) on
+    // calls are allowed. It makes at most four plain system calls (setsid, prctl, getppid,
+    // sigprocmask) on
     // values prepared before the fork, and builds its errors from raw errno values, without
     // allocating or taking a lock.
     unsafe {
         cmd.pre_exec(move || {
-            // A session and process group of its own, so that what it starts in turn (a graph's
-            // `binary` may be a script that does not `exec`) is signalled and stopped with it;
-            // without a controlling terminal, its writes to the launcher's terminal never stop it
-            // (`stty tostop`). Ctrl-C reaches the launcher, which stops every group.
-            nix::unistd::setsid().map_err(errno)?;
+            // A graph's `binary` gets a session and process group of its own, so that what it
+            // starts in turn (a script that does not `exec`) is signalled and stopped with it;
+            // without a controlling terminal, its writes to the launcher's terminal never stop
+            // it (`stty tostop`), and Ctrl-C reaches the launcher, which stops it. Our own
+            // binaries stay in the launcher's group, where Ctrl-C reaches them directly too.
+            if own_group {
+                nix::unistd::setsid().map_err(errno)?;
+            }
             nix::sys::prctl::set_pdeathsig(Signal::SIGTERM).map_err(errno)?;
             // The launcher may have died between the fork and the prctl: the child has then been
             // re-parented and the death signal will never come, so it must not run at all.
@@ -101,7 +108,8 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
     cmd.args(&args).args(&node.decl.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit());
     // Our own binaries unblock the signals once their handlers exist; another executable named
     // by the graph would keep them blocked for good.
-    die_with_launcher(&mut cmd, node.decl.binary.is_none());
+    let grouped = node.decl.binary.is_some();
+    die_with_launcher(&mut cmd, !grouped, grouped);
     let mut child = cmd.spawn().with_context(|| format!("starting {}", bin.display()))?;
     let stdout = child.stdout.take().context("child stdout")?;
     let (tx, rx) = mpsc::channel();
@@ -119,7 +127,7 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
         }
     });
     let start = Instant::now();
-    let mut running = Running { kind: node.kind, child, status: None, summary };
+    let mut running = Running { kind: node.kind, child, status: None, summary, grouped };
     loop {
         match rx.recv_timeout(Duration::from_millis(20)) {
             Ok(()) => return Ok(running),
@@ -163,15 +171,22 @@ pub fn proc_state(pid: u32) -> Option<char> {
     stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next())
 }
 
-/// Sends `sig` to `p` and to whatever it started (its process group; see `die_with_launcher`).
+/// Sends `sig` to `p`, and when it runs in a group of its own to whatever it started (see
+/// `die_with_launcher`).
 pub fn signal(p: &Running, sig: Signal) {
-    let _ = kill(Pid::from_raw(-(p.child.id() as i32)), sig);
+    // A reaped process's id may be another's by now; its own group's id is not while the group
+    // has a process.
+    if !p.grouped && p.status.is_some() {
+        return;
+    }
+    let pid = p.child.id() as i32;
+    let _ = kill(Pid::from_raw(if p.grouped { -pid } else { pid }), sig);
 }
 
-/// Whether `p`'s process group still has a process: `p` itself until it is reaped, then what
-/// it started and left running.
+/// Whether `p`'s own process group still has a process: `p` itself until it is reaped, then
+/// what it started and left running (false for a process in the launcher's group).
 pub fn group_alive(p: &Running) -> bool {
-    kill(Pid::from_raw(-(p.child.id() as i32)), None).is_ok()
+    p.grouped && kill(Pid::from_raw(-(p.child.id() as i32)), None).is_ok()
 }
 
 /// Sends `sig` to every process still running, with what each started.
