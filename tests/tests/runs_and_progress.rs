@@ -451,3 +451,39 @@ fn a_brain_that_cannot_be_saved_is_kept_without_a_run_directory() {
     let left: Vec<PathBuf> = std::fs::read_dir(&tmp).expect("tmp").flatten().map(|d| d.path()).collect();
     assert_eq!(left, vec![kept.clone()], "{e}");
 }
+
+/// A `--report` whose directory went during the run: the run directory keeps the report, its
+/// index says failed and why (it used to stay "did not end").
+#[test]
+fn a_report_that_cannot_be_written_leaves_the_run_kept_and_failed() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gone = dir.path().join("gone");
+    std::fs::create_dir(&gone).expect("mkdir");
+    let err = dir.path().join("err.txt");
+    let runs_dir = dir.path().join("runs");
+    let child = Command::new(bin("tct"))
+        .args(["launch", "--no-bridge", "--prefix", &prefix("repgone"), "--train-s", "120", "--eval-trials", "2"])
+        .args(["--progress-every-s", "0.2", "--report", gone.join("r.json").to_str().expect("utf8")])
+        .env_remove("TCT_NO_SAVE")
+        .env("TCT_RUNS_DIR", &runs_dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&err).expect("stderr file"))
+        .spawn()
+        .expect("spawn tct");
+    let started = std::time::Instant::now();
+    while !read(&err).contains("] training: ") {
+        assert!(started.elapsed() < Duration::from_secs(120), "{}", read(&err));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::fs::remove_dir(&gone).expect("rmdir");
+    let status = wait_with_timeout(child, Duration::from_secs(240)).status;
+    let e = read(&err);
+    assert_eq!(tct_tests::code(status), 1, "{e}");
+    let runs: Vec<PathBuf> = std::fs::read_dir(&runs_dir).expect("runs").flatten().map(|d| d.path()).collect();
+    assert_eq!(runs.len(), 1, "{runs:?}\n{e}");
+    assert_eq!(read_json(&runs[0].join("report.json"))["outcome"], "finished");
+    let index = read_json(&runs[0].join("run.json"));
+    assert_eq!(index["outcome"], "failed", "{index}");
+    assert!(index["result"].as_str().expect("why").contains("--report"), "{index}");
+}

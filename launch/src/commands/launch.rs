@@ -364,11 +364,22 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
             return Err(e);
         }
     };
-    if let Some(r) = &report {
-        report_out.write(r)?;
-    }
+    // The run directory first: a --report that cannot be written (its directory removed, the
+    // disk full) leaves the run kept, its index saying so.
     if let Some(d) = &dir {
         keep(d, report.as_ref(), outcome)?;
+    }
+    if let Some(r) = &report
+        && let Err(e) = report_out.write(r)
+    {
+        if let Some(d) = &dir {
+            let _ = d.close(
+                Outcome::Failed.name(),
+                &format!("the --report could not be written ({e:#}); it is report.json here"),
+            );
+            return Err(e.context(format!("the run is kept in {}", d.path.display())));
+        }
+        return Err(e);
     }
     // Printed once everything is kept.
     if let Some(r) = &report {
