@@ -366,9 +366,10 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
     };
     // The run directory first: a --report that cannot be written (its directory removed, the
     // disk full) leaves the run kept, its index saying so.
-    if let Some(d) = &dir {
-        keep(d, report.as_ref(), outcome)?;
-    }
+    let kept = match &dir {
+        Some(d) => Some(keep(d, report.as_ref(), outcome)?),
+        None => None,
+    };
     if let Some(r) = &report
         && let Err(e) = report_out.write(r)
     {
@@ -381,9 +382,12 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
         }
         return Err(e);
     }
-    // Printed once everything is kept.
+    // Printed once everything is kept; where the run is kept comes last.
     if let Some(r) = &report {
         print_report(r);
+    }
+    if let Some(line) = kept {
+        println!("{line}");
     }
     // The run and its report stand; what it was asked to keep besides is not all there.
     let lost = report.as_ref().map(after_run_failures).unwrap_or_default();
@@ -411,8 +415,8 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
 }
 
 /// Completes the run directory: the report, the brain marked partial when the run did not
-/// finish, the index's outcome and result.
-fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::Result<()> {
+/// finish, the index's outcome and result; returns the line saying where the run is kept.
+fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::Result<String> {
     if let Some(r) = report {
         output::write_json(&d.file(RunDir::REPORT), r)?;
     }
@@ -438,9 +442,9 @@ fn keep(d: &RunDir, report: Option<&LaunchReport>, outcome: Outcome) -> anyhow::
     // The run finished, the launch did not: what it could not keep, said.
     let lost = report.map(after_run_failures).unwrap_or_default();
     if !lost.is_empty() {
-        return d.finish(Outcome::Failed.name(), &format!("{result}; {}", lost.join("; ")));
+        return d.close(Outcome::Failed.name(), &format!("{result}; {}", lost.join("; ")));
     }
-    d.finish(outcome.name(), &result)
+    d.close(outcome.name(), &result)
 }
 
 /// What a run that ended could not keep: the recording that failed, the brain that could not be
