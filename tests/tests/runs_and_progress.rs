@@ -374,23 +374,22 @@ fn several_seeds_stopped_by_ctrl_c_keep_the_finished_ones_and_their_table() {
     }
 }
 
-/// Runs a launch with `--save-brain` into a directory that is removed once training started, so
-/// that the copy at the end fails; `extra` are more arguments, `env` its environment. Returns the
-/// exit code, the stderr and the `--report`.
-fn launch_whose_brain_copy_fails(
+/// Runs a short launch (prefix tag `tag`) with `args(gone)`, outputs into the directory `gone`
+/// of `dir`, and the environment `env`; removes `gone` once the training started, so that the
+/// outputs into it fail at the end. Returns the exit code and the stderr.
+fn launch_whose_output_dir_goes(
     dir: &std::path::Path,
-    extra: &[&str],
+    tag: &str,
+    args: impl Fn(&std::path::Path) -> Vec<String>,
     env: &[(&str, &std::path::Path)],
-) -> (i32, String, serde_json::Value) {
+) -> (i32, String) {
     let gone = dir.join("gone");
     std::fs::create_dir(&gone).expect("mkdir");
     let err = dir.join("err.txt");
-    let report = dir.join("r.json");
     let child = Command::new(bin("tct"))
-        .args(["launch", "--no-bridge", "--prefix", &prefix("runslate"), "--train-s", "120", "--eval-trials", "2"])
-        .args(["--progress-every-s", "0.2", "--save-brain", gone.join("b.tctbrain").to_str().expect("utf8")])
-        .args(["--report", report.to_str().expect("utf8")])
-        .args(extra)
+        .args(["launch", "--no-bridge", "--prefix", &prefix(tag), "--train-s", "120", "--eval-trials", "2"])
+        .args(["--progress-every-s", "0.2"])
+        .args(args(&gone))
         .env_remove("TCT_NO_SAVE")
         .envs(env.iter().copied())
         .stdin(Stdio::null())
@@ -405,15 +404,33 @@ fn launch_whose_brain_copy_fails(
     }
     std::fs::remove_dir(&gone).expect("rmdir");
     let status = wait_with_timeout(child, Duration::from_secs(240)).status;
-    let e = read(&err);
+    (tct_tests::code(status), read(&err))
+}
+
+/// Runs a launch with `--save-brain` into a directory that is removed once training started, so
+/// that the copy at the end fails; `extra` are more arguments, `env` its environment. Returns the
+/// exit code, the stderr and the `--report`.
+fn launch_whose_brain_copy_fails(
+    dir: &std::path::Path,
+    extra: &[&str],
+    env: &[(&str, &std::path::Path)],
+) -> (i32, String, serde_json::Value) {
+    let report = dir.join("r.json");
+    let args = |gone: &std::path::Path| {
+        let brain = gone.join("b.tctbrain").display().to_string();
+        let mut a = vec!["--save-brain".to_string(), brain, "--report".to_string(), report.display().to_string()];
+        a.extend(extra.iter().map(|x| x.to_string()));
+        a
+    };
+    let (code, e) = launch_whose_output_dir_goes(dir, "runslate", args, env);
     // The run itself finished and its report is written, saying where the brain is instead;
     // the launch exits non-zero.
-    assert_eq!(tct_tests::code(status), 1, "{e}");
+    assert_eq!(code, 1, "{e}");
     assert!(e.contains("the brain was not saved to --save-brain"), "{e}");
     let r = read_json(&report);
     assert_eq!(r["outcome"], "finished", "{r}");
     assert!(r["brain_save"]["error"].as_str().is_some_and(|m| m.contains("--save-brain")), "{r}");
-    (tct_tests::code(status), e, r)
+    (code, e, r)
 }
 
 /// A launch that fails after its run (here: the `--save-brain` directory was removed meanwhile,
@@ -457,29 +474,10 @@ fn a_brain_that_cannot_be_saved_is_kept_without_a_run_directory() {
 #[test]
 fn a_report_that_cannot_be_written_leaves_the_run_kept_and_failed() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let gone = dir.path().join("gone");
-    std::fs::create_dir(&gone).expect("mkdir");
-    let err = dir.path().join("err.txt");
     let runs_dir = dir.path().join("runs");
-    let child = Command::new(bin("tct"))
-        .args(["launch", "--no-bridge", "--prefix", &prefix("repgone"), "--train-s", "120", "--eval-trials", "2"])
-        .args(["--progress-every-s", "0.2", "--report", gone.join("r.json").to_str().expect("utf8")])
-        .env_remove("TCT_NO_SAVE")
-        .env("TCT_RUNS_DIR", &runs_dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(&err).expect("stderr file"))
-        .spawn()
-        .expect("spawn tct");
-    let started = std::time::Instant::now();
-    while !read(&err).contains("] training: ") {
-        assert!(started.elapsed() < Duration::from_secs(120), "{}", read(&err));
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::fs::remove_dir(&gone).expect("rmdir");
-    let status = wait_with_timeout(child, Duration::from_secs(240)).status;
-    let e = read(&err);
-    assert_eq!(tct_tests::code(status), 1, "{e}");
+    let report = |gone: &std::path::Path| vec!["--report".to_string(), gone.join("r.json").display().to_string()];
+    let (code, e) = launch_whose_output_dir_goes(dir.path(), "repgone", report, &[("TCT_RUNS_DIR", &runs_dir)]);
+    assert_eq!(code, 1, "{e}");
     let runs: Vec<PathBuf> = std::fs::read_dir(&runs_dir).expect("runs").flatten().map(|d| d.path()).collect();
     assert_eq!(runs.len(), 1, "{runs:?}\n{e}");
     assert_eq!(read_json(&runs[0].join("report.json"))["outcome"], "finished");
