@@ -19,6 +19,7 @@
 //! - [`wire`]: the zenoh wire format: a bridged payload (version byte + postcard) and the
 //!   status documents the bridge answers with.
 //! - [`seeds`]: `stream_seed` and the named generator streams.
+//! - [`ranges`]: range checks of configuration values whose errors name the value.
 
 #![warn(missing_docs)]
 
@@ -26,6 +27,7 @@ pub mod catch;
 pub mod defaults;
 pub mod groups;
 pub mod msg;
+pub mod ranges;
 pub mod robot_link;
 pub mod seeds;
 pub mod services;

@@ -37,6 +37,18 @@ macro_rules! println {
     };
 }
 
+// The same for `eprintln!`: progress and messages go to stderr, which is the
+// same closed pipe under `tct experiment ... 2>&1 | head`; a write that fails there must not
+// end a run that still has results to keep.
+macro_rules! eprintln {
+    () => {
+        $crate::output::stderr(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::output::stderr(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 pub mod bench;
 pub mod bench_cross;
 pub mod bench_floor;

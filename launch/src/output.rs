@@ -43,6 +43,12 @@ pub fn stdout(args: std::fmt::Arguments<'_>) {
     let _ = std::io::stdout().lock().write_fmt(args);
 }
 
+/// Writes `args` to stderr; a stderr that is gone drops them (the crate's `eprint!` and
+/// `eprintln!`).
+pub fn stderr(args: std::fmt::Arguments<'_>) {
+    let _ = std::io::stderr().lock().write_fmt(args);
+}
+
 /// Refuses two outputs given the same path (`--json` and `--save-brain` both `out`, say: one
 /// would overwrite the other at the end of the run), and an output that is one of the run's
 /// `inputs` (`--json` the `--load-brain` file would destroy the brain). Each is an (option,

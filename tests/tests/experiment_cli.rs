@@ -213,22 +213,38 @@ fn an_output_that_is_another_or_an_input_is_refused() {
 
 /// A closed stdout (`tct experiment ... | head`) costs the printing only: the run's outputs
 /// are written and it exits 0 (it used to panic on the first line of its table, before them).
+/// The same with stderr closed too (`2>&1 | head`), where the progress lines go: it used to
+/// panic at the first one after the pipe went, leaving its run directory marked as never ended.
 #[test]
-fn a_closed_stdout_loses_nothing() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let json = dir.path().join("r.json");
-    let mut child = tct_tests::tct_command()
-        .args(["experiment", "-q", "--no-save", "--train-s", "2", "--eval-trials", "1"])
-        .args(["--json", json.to_str().expect("utf8")])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("spawn tct");
-    drop(child.stdout.take());
-    let out = child.wait_with_output().expect("wait");
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert_eq!(read_json(&json)["seed"], 1);
+fn a_closed_stdout_or_stderr_loses_nothing() {
+    for close_stderr in [false, true] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (json, run) = (dir.path().join("r.json"), dir.path().join("run"));
+        let mut cmd = tct_tests::tct_command();
+        cmd.args(["experiment", "--train-s", "2", "--eval-trials", "1"]).args([
+            "--json",
+            json.to_str().expect("utf8"),
+            "--run-dir",
+            run.to_str().expect("utf8"),
+        ]);
+        if !close_stderr {
+            cmd.arg("-q");
+        }
+        let mut child = cmd
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn tct");
+        drop(child.stdout.take());
+        if close_stderr {
+            drop(child.stderr.take());
+        }
+        let out = child.wait_with_output().expect("wait");
+        assert_eq!(out.status.code(), Some(0), "stderr closed {close_stderr}: {}", stderr(&out));
+        assert_eq!(read_json(&json)["seed"], 1);
+        assert_eq!(read_json(&run.join("run.json"))["outcome"], "finished", "stderr closed {close_stderr}");
+    }
 }
 
 #[test]
@@ -249,6 +265,33 @@ fn config_round_trips_through_print_config() {
     let out = tct(&["experiment", "--config", bad.to_str().expect("utf8")]);
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("a_minus"), "{}", stderr(&out));
+    // Each value out of range is named, with what it must be (these were taken: an infinite
+    // reward, a negative tonic level; or refused with the whole section printed).
+    let good = stdout(&tct(&["experiment", "--print-config"]));
+    for (from, to, says) in [
+        ("gamma = 625.0", "gamma = inf", "[dopamine] gamma must be a finite number >= 0, got inf"),
+        ("max_release = 2.0", "max_release = 1e39", "[dopamine] max_release must be a finite number >= 0, got inf"),
+        ("tonic_dopamine = 0.0", "tonic_dopamine = -0.5", "tonic_dopamine must be a finite number >= 0, got -0.5"),
+        (
+            "max_speed_cm_s = 20.0",
+            "max_speed_cm_s = -3.0",
+            "[motor] max_speed_cm_s must be a finite number >= 0, got -3",
+        ),
+        ("k_in = 2000.0", "k_in = nan", "[sensor] k_in must be a finite number >= 0, got NaN"),
+        (
+            "track_cm = 100.0",
+            "track_cm = 3.0",
+            "[world] track_cm must be a finite number above twice min_distance_cm (4)",
+        ),
+        ("sd = 3.0", "sd = inf", "babbling sd must be a finite number >= 0, got inf"),
+    ] {
+        assert!(good.contains(from), "{from}");
+        std::fs::write(&bad, good.replace(from, to)).expect("write");
+        let out = tct(&["experiment", "--config", bad.to_str().expect("utf8"), "--train-s", "1"]);
+        assert_eq!(out.status.code(), Some(1), "{to}: {}", stderr(&out));
+        assert!(stderr(&out).contains(says), "{to}: {}", stderr(&out));
+        assert!(!stderr(&out).contains("Config {"), "{to}: no dump of the section: {}", stderr(&out));
+    }
 }
 
 #[test]

@@ -62,15 +62,11 @@ impl DopamineConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.gamma >= 0.0
-            && self.max_release >= 0.0
-            && self.baseline_tau_s >= 0.0
-            && self.approach_per_cm >= 0.0
-            && self.approach_per_cm.is_finite())
-        {
-            return Err(format!("dopamine config out of range: {self:?}"));
-        }
-        Ok(())
+        use tct_interfaces::ranges::at_least;
+        at_least("[dopamine] gamma", self.gamma, 0.0)?;
+        at_least("[dopamine] max_release", self.max_release, 0.0)?;
+        at_least("[dopamine] baseline_tau_s", self.baseline_tau_s, 0.0)?;
+        at_least("[dopamine] approach_per_cm", self.approach_per_cm, 0.0)
     }
 
     /// The burst for a catch `cycles` cycles after the target appeared.

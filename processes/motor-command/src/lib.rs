@@ -55,17 +55,12 @@ impl MotorConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.gain_cm_s_per_spike >= 0.0
-            && self.max_speed_cm_s >= 0.0
-            && self.max_speed_cm_s.is_finite()
-            && self.wheel_gain_cm_s_per_spike >= 0.0
-            && self.max_wheel_cm_s >= 0.0
-            && self.max_wheel_cm_s.is_finite()
-            && self.wheel_offset_spikes.is_finite())
-        {
-            return Err(format!("motor config out of range: {self:?}"));
-        }
-        Ok(())
+        use tct_interfaces::ranges::{at_least, finite};
+        at_least("[motor] gain_cm_s_per_spike", self.gain_cm_s_per_spike, 0.0)?;
+        at_least("[motor] max_speed_cm_s", self.max_speed_cm_s, 0.0)?;
+        at_least("[motor] wheel_gain_cm_s_per_spike", self.wheel_gain_cm_s_per_spike, 0.0)?;
+        at_least("[motor] max_wheel_cm_s", self.max_wheel_cm_s, 0.0)?;
+        finite("[motor] wheel_offset_spikes", self.wheel_offset_spikes)
     }
 
     /// The command for one cycle's spikes; positive moves right.

@@ -50,16 +50,13 @@ impl DiffDriveConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.wheel_base_cm > 0.0
-            && self.sensor_range_cm > self.min_distance_cm
-            && self.max_distance_cm > self.min_distance_cm
-            && self.min_distance_cm > self.catch_radius_cm
-            && self.catch_radius_cm > 0.0
-            && self.lost_after_s >= 0.0)
-        {
-            return Err(format!("diff-drive config out of range: {self:?}"));
-        }
-        Ok(())
+        use tct_interfaces::ranges::{above, above_other, at_least};
+        above("[diff_drive] wheel_base_cm", self.wheel_base_cm, 0.0)?;
+        above("[diff_drive] catch_radius_cm", self.catch_radius_cm, 0.0)?;
+        above_other("[diff_drive] min_distance_cm", self.min_distance_cm, "catch_radius_cm", self.catch_radius_cm)?;
+        above_other("[diff_drive] max_distance_cm", self.max_distance_cm, "min_distance_cm", self.min_distance_cm)?;
+        above_other("[diff_drive] sensor_range_cm", self.sensor_range_cm, "min_distance_cm", self.min_distance_cm)?;
+        at_least("[diff_drive] lost_after_s", self.lost_after_s, 0.0)
     }
 }
 

@@ -32,14 +32,11 @@ impl WorldConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.track_cm > 2.0 * self.min_distance_cm
-            && self.min_distance_cm > self.catch_radius_cm
-            && self.catch_radius_cm > 0.0
-            && self.sensor_range_cm > 0.0)
-        {
-            return Err(format!("world config out of range: {self:?}"));
-        }
-        Ok(())
+        use tct_interfaces::ranges::{above, above_other};
+        above("[world] catch_radius_cm", self.catch_radius_cm, 0.0)?;
+        above_other("[world] min_distance_cm", self.min_distance_cm, "catch_radius_cm", self.catch_radius_cm)?;
+        above_other("[world] track_cm", self.track_cm, "twice min_distance_cm", 2.0 * self.min_distance_cm)?;
+        above("[world] sensor_range_cm", self.sensor_range_cm, 0.0)
     }
 }
 

@@ -37,10 +37,10 @@ impl SensorConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.range_cm > 0.0 && self.k_in >= 0.0 && self.alpha_max >= 0.0 && self.alpha_max.is_finite()) {
-            return Err(format!("sensor config out of range: {self:?}"));
-        }
-        Ok(())
+        use tct_interfaces::ranges::{above, at_least};
+        above("[sensor] range_cm", self.range_cm, 0.0)?;
+        at_least("[sensor] k_in", self.k_in, 0.0)?;
+        at_least("[sensor] alpha_max", self.alpha_max, 0.0)
     }
 
     /// Mean current `α` for a reading at `distance_cm`, or `None` when out of range.

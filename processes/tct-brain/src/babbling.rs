@@ -34,15 +34,14 @@ impl BabblingConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.sd >= 0.0 && self.mean.is_finite() && self.side_bias.is_finite()) {
-            return Err("babbling mean/sd/side_bias must be finite, sd >= 0".into());
-        }
+        use tct_interfaces::ranges::{at_least, finite};
+        finite("babbling mean", self.mean)?;
+        at_least("babbling sd", self.sd, 0.0)?;
+        finite("babbling side_bias", self.side_bias)?;
         if !(self.noise_ms >= DT_MS && self.noise_ms <= 16.0) {
             return Err(format!("babbling noise_ms must be in [{DT_MS}, 16], got {}", self.noise_ms));
         }
-        if !(self.bias_switch_s > 0.0) {
-            return Err("babbling bias_switch_s must be > 0".into());
-        }
+        tct_interfaces::ranges::above("babbling bias_switch_s", self.bias_switch_s, 0.0)?;
         Ok(())
     }
 }

@@ -150,8 +150,10 @@ impl PlasticityConfig {
                 return Err(format!("{name} must be >= 0, got {x}"));
             }
         }
-        if !self.tonic_dopamine.is_finite() {
-            return Err("tonic_dopamine must be finite".into());
+        // A concentration: never below zero (the tuned regimes' dopamine goes below zero by the
+        // reward baseline, not by the tonic level).
+        if !(self.tonic_dopamine.is_finite() && self.tonic_dopamine >= 0.0) {
+            return Err(format!("tonic_dopamine must be a finite number >= 0, got {}", self.tonic_dopamine));
         }
         if !(1..=16).contains(&self.period_cycles) {
             return Err(format!("period_cycles must be in [1, 16], got {}", self.period_cycles));
