@@ -330,6 +330,21 @@ fn help_is_there_for_every_command() {
         // A prefix that another's file names could start with.
         &["launch", "--prefix", "rvC"],
         &["table5", "--prefix", "a/b_"],
+        // A robot id that is not one zenoh key chunk (the bridge used to refuse it after the
+        // other processes had started), a robot address that does not resolve or has no port.
+        &["launch", "--robot-id", "a/*", "--train-s", "1"],
+        &["monitor", "--robot", "x y", "--once"],
+        &["launch", "--gateway", "hardware", "--clock", "wall", "--untrained-brain", "--robot", "127.0.0.1"],
+        &[
+            "launch",
+            "--gateway",
+            "hardware",
+            "--clock",
+            "wall",
+            "--untrained-brain",
+            "--robot",
+            "no-such-host.invalid:7878",
+        ],
     ] {
         let out = tct(args);
         assert_eq!(out.status.code(), Some(64), "tct {args:?}: {}", stderr(&out));

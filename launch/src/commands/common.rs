@@ -33,7 +33,7 @@ impl ConfigArgs {
 #[derive(Debug, Clone, Args)]
 pub struct BridgeArgs {
     /// Robot id of the zenoh keys (`tct/<ID>/...`), what `tct monitor --robot` asks for.
-    #[arg(long, default_value = defaults::ROBOT_ID)]
+    #[arg(long, default_value = defaults::ROBOT_ID, value_parser = robot_id_arg)]
     pub robot_id: String,
     /// Where the zenoh bridge listens (repeatable) [default: the graph's host entry; on one
     /// host tcp/127.0.0.1:7447, this machine only].
@@ -82,6 +82,29 @@ impl BridgeArgs {
             shared_bridge_certificate: self.shared_bridge_certificate,
             ..opts
         }
+    }
+}
+
+/// A robot id's parser (`--robot-id`, `tct monitor --robot`): one key chunk of the zenoh keys
+/// (`tct/<ID>/...`), refused as a usage error before anything starts (the bridge used to find it
+/// after the other processes had).
+pub fn robot_id_arg(s: &str) -> Result<String, String> {
+    if tct_interfaces::zenoh_keys::valid_robot(s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!("{s:?}: letters, digits, '-' and '_' only"))
+    }
+}
+
+/// A robot's address's parser (`--robot HOST:PORT`): it must resolve, as the gateway will
+/// resolve it, so that a typo is refused before any process starts rather than by the gateway
+/// after the rest of the graph has.
+pub fn robot_address_arg(s: &str) -> Result<String, String> {
+    use std::net::ToSocketAddrs;
+    match s.to_socket_addrs().map(|mut a| a.next()) {
+        Ok(Some(_)) => Ok(s.to_string()),
+        Ok(None) => Err(format!("{s}: no address")),
+        Err(e) => Err(format!("{s}: {e} (HOST:PORT, e.g. 127.0.0.1:7878)")),
     }
 }
 

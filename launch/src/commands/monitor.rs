@@ -14,7 +14,7 @@ pub struct MonitorArgs {
     #[arg(long, value_name = "ENDPOINT", default_value = LOCAL_ZENOH_ENDPOINT)]
     connect: Vec<String>,
     /// Robot id (`tct launch --robot-id`).
-    #[arg(long, default_value = defaults::ROBOT_ID)]
+    #[arg(long, default_value = defaults::ROBOT_ID, value_parser = crate::commands::common::robot_id_arg)]
     robot: String,
     /// One snapshot, then exit.
     #[arg(long)]
@@ -46,9 +46,6 @@ fn window(s: f64) -> anyhow::Result<std::time::Duration> {
 
 /// Runs `tct monitor`: a snapshot at a time until Ctrl-C (or one, `--once`).
 pub fn run(a: MonitorArgs) -> anyhow::Result<()> {
-    if !tct_interfaces::zenoh_keys::valid_robot(&a.robot) {
-        bail!("--robot {:?}: letters, digits, '-' and '_' only", a.robot);
-    }
     let window = window(a.window_s)?;
     let session = crate::monitor::session(&a.connect, a.zenoh_config.as_deref(), a.tls_dir.as_deref())?;
     tct_runtime::signals::install()?;
