@@ -86,6 +86,18 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
     if o.trials == 0 || o.distances.is_empty() || !(o.timeout_s > 0.0) {
         bail!("--trials, --distances and --timeout-s must be non-empty and > 0");
     }
+    // A target the robot starts at, or one its sensors never see, gives a trial that measures
+    // nothing (0 s, or every trial a timeout).
+    let (near, far) = (o.emulator.target_radius_cm, o.emulator.range_cm);
+    if let Some(d) = o.distances.iter().find(|&&d| !(d > near && d <= far)) {
+        bail!(
+            "--distances {d}: each must be beyond the target radius ({near} cm) and within the sensors' range ({far} cm)"
+        );
+    }
+    let max = tct_interfaces::defaults::MAX_RUN_S;
+    if !(o.timeout_s <= max) || o.trials > 10_000 {
+        bail!("--timeout-s must be at most {max:e} s and --trials at most 10000");
+    }
     if !o.brain.is_file() {
         bail!("--load-brain {}: no such file", o.brain.display());
     }

@@ -310,6 +310,23 @@ fn neuron_prints_spike_times_of_the_classic_types() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("unknown neuron type"));
     assert!(tct(&["neuron", "--type", "RS", "--current", "0"]).stdout.is_empty());
+    // A reset at or above the peak fires at every step: refused, not printed as spike times.
+    let out = tct(&["neuron", "--c", "30"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("the reset must lie below the 30 mV spike peak"), "{}", stderr(&out));
+}
+
+/// `tct table5` refuses a target distance that measures nothing (the robot already at it, or
+/// beyond the sensors), before it starts an emulator or a pipeline.
+#[test]
+fn table5_refuses_a_distance_the_robot_starts_at_or_never_senses() {
+    for d in ["0", "500", "20,nan"] {
+        let out = tct(&["table5", "--load-brain", "no-such.tctbrain", "--distances", d]);
+        assert_eq!(out.status.code(), Some(1), "{d}: {}", stderr(&out));
+        assert!(stderr(&out).contains("each must be beyond the target radius"), "{d}: {}", stderr(&out));
+    }
+    let out = tct(&["table5", "--load-brain", "no-such.tctbrain", "--distances", "20"]);
+    assert!(stderr(&out).contains("no-such.tctbrain: no such file"), "{}", stderr(&out));
 }
 
 #[test]

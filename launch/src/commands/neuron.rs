@@ -52,6 +52,13 @@ pub fn run(a: NeuronArgs) -> anyhow::Result<()> {
     if ![p.a, p.b, p.c, p.d, a.current].iter().all(|x| x.is_finite()) {
         bail!("parameters and current must be finite");
     }
+    if p.c >= tct_brain::neuron::V_PEAK_MV {
+        bail!(
+            "--c {}: the reset must lie below the {} mV spike peak (or the neuron fires at every step)",
+            p.c,
+            tct_brain::neuron::V_PEAK_MV
+        );
+    }
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for t in tct_brain::neuron::spike_times(&p, a.current, a.ms, tct_interfaces::DT_MS) {
         writeln!(out, "{t}")?;
