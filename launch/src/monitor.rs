@@ -80,12 +80,19 @@ pub fn session(
     if let Some(dir) = tls_dir {
         zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Monitor)?;
     }
-    zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+    zenoh::open(cfg).wait().map_err(|e| {
+        anyhow::anyhow!(
+            "opening the zenoh session: {} (is a graph's bridge listening at {}? `tct launch` listens at {} by default)",
+            zenoh_bridge::session::zenoh_message(&e),
+            connect.join(", "),
+            crate::pipeline::graph::LOCAL_ZENOH_ENDPOINT
+        )
+    })
 }
 
 /// Takes one snapshot, watching the data keys for `window`.
 pub fn snapshot(s: &zenoh::Session, robot: &str, window: Duration) -> Result<Snapshot> {
-    let err = |e: zenoh::Error| anyhow::anyhow!("zenoh: {e}");
+    let err = |e: zenoh::Error| anyhow::anyhow!("zenoh: {}", zenoh_bridge::session::zenoh_message(&e));
     let brain_sub = s.declare_subscriber(zenoh_keys::topic(robot, "brain_stats")).wait().map_err(err)?;
     let robot_sub = s.declare_subscriber(zenoh_keys::topic(robot, "robot_state")).wait().map_err(err)?;
     let start = Instant::now();

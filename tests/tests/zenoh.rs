@@ -43,8 +43,22 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
     assert_eq!(snap["brain"]["weights_mv"].as_object().map(|o| o.len()), Some(4));
     assert!(snap["robot_state"]["cycle"].as_u64().is_some_and(|c| c > 0));
     assert_eq!(snap["undecodable"].as_u64(), Some(0));
-    // Another robot id sees nothing.
-    assert!(alive(&monitor(&endpoint, "other")).is_empty());
+    // Watched into a pipe, the snapshots follow one another with no terminal control codes
+    // (clear screen, cursor home), and Ctrl-C ends it with exit 0.
+    let watch = spawn_tct(&["monitor", "--connect", &endpoint, "--robot", "bot7", "--window-s", "0.3"]);
+    std::thread::sleep(Duration::from_millis(2500));
+    signal(watch.id() as i32, Signal::SIGINT);
+    let out = wait_with_timeout(watch, LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let text = tct_tests::stdout(&out);
+    assert!(text.matches("tct monitor  robot bot7  alive: ").count() >= 2, "{text}");
+    assert!(!text.contains('\x1b'), "control codes in a pipe: {text:?}");
+    // Another robot id sees nothing, and says so by its exit code (the snapshot still printed).
+    let out = tct_timeout(&tct_tests::monitor_once(&endpoint, "other"), LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    assert!(stderr(&out).contains("nothing of robot \"other\" answered"), "{}", stderr(&out));
+    let empty: Value = serde_json::from_str(&tct_tests::stdout(&out)).expect("the snapshot, as JSON");
+    assert!(alive(&empty).is_empty());
     // Hold the launcher so it cannot react, kill one process, look again.
     signal(launcher.id() as i32, Signal::SIGSTOP);
     let motor = process_pids("motor-command", &p);

@@ -3,7 +3,7 @@
 use crate::pipeline::graph::LOCAL_ZENOH_ENDPOINT;
 use anyhow::bail;
 use clap::Args;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use tct_interfaces::defaults;
 
@@ -49,21 +49,47 @@ pub fn run(a: MonitorArgs) -> anyhow::Result<()> {
     let window = window(a.window_s)?;
     let session = crate::monitor::session(&a.connect, a.zenoh_config.as_deref(), a.tls_dir.as_deref())?;
     tct_runtime::signals::install()?;
+    // The screen is cleared between snapshots on a terminal only; into a file or a pipe they
+    // follow one another, a blank line apart, with no control codes.
+    let terminal = std::io::stdout().is_terminal();
+    let mut first = true;
     loop {
         let snap = crate::monitor::snapshot(&session, &a.robot, window)?;
         if a.json {
             println!("{}", serde_json::to_string_pretty(&snap)?);
         } else {
-            if !a.once {
+            if !a.once && terminal {
                 print!("\x1b[2J\x1b[H");
+            } else if !first {
+                println!();
             }
             print!("{}", crate::monitor::render(&snap));
         }
+        first = false;
         std::io::stdout().flush()?;
-        if a.once || tct_runtime::signals::requested() {
+        if a.once {
+            // A snapshot of nothing says so by its exit code too: a wrong --robot or --connect
+            // is not a graph that runs.
+            if nothing_answered(&snap) {
+                bail!(
+                    "nothing of robot {:?} answered within {} s at {}: is `tct launch --robot-id {}` running there?",
+                    a.robot,
+                    a.window_s,
+                    if a.connect.is_empty() { LOCAL_ZENOH_ENDPOINT.to_string() } else { a.connect.join(", ") },
+                    a.robot
+                );
+            }
+            return Ok(());
+        }
+        if tct_runtime::signals::requested() {
             return Ok(());
         }
     }
+}
+
+/// No process, bridge or robot state of the robot was seen.
+fn nothing_answered(s: &crate::monitor::Snapshot) -> bool {
+    s.alive.is_empty() && s.processes.is_empty() && s.bridges.is_empty() && s.robot_state.is_none() && s.brain.is_none()
 }
 
 #[cfg(test)]

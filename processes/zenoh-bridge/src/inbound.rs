@@ -134,7 +134,7 @@ impl Thread {
                         .liveliness()
                         .declare_token(&self.ready_key)
                         .wait()
-                        .map_err(|e| anyhow::anyhow!("zenoh ready token: {e}"))?,
+                        .map_err(|e| anyhow::anyhow!("zenoh ready token: {}", crate::session::zenoh_message(&e)))?,
                 );
                 update(&self.status, |s| s.ready = true);
             }

@@ -151,7 +151,10 @@ impl<T: Bridgeable> Outbound for Out<T> {
                 continue;
             }
             statuses.extend(m.status());
-            self.publisher.put(encode(&m)?).wait().map_err(|e| anyhow::anyhow!("zenoh put on {}: {e}", self.key))?;
+            self.publisher
+                .put(encode(&m)?)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("zenoh put on {}: {}", self.key, crate::session::zenoh_message(&e)))?;
             cx.count(|s| {
                 *s.exported.entry(self.key.into()).or_default() += 1;
                 if m.stops() {
@@ -184,7 +187,7 @@ pub fn outbound(
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .express(true)
             .wait()
-            .map_err(|e| anyhow::anyhow!("zenoh publisher {}: {e}", spec.key))?;
+            .map_err(|e| anyhow::anyhow!("zenoh publisher {}: {}", spec.key, crate::session::zenoh_message(&e)))?;
         // As deep as the polled lanes: the lane that wakes the bridge (the motor command) must
         // not be the first to overflow when the bridge falls behind a fast lockstep graph.
         let rx = if wakes { Rx::Woken(Box::new(ipc.deep_receiver(spec)?)) } else { Rx::Polled(ipc.poller(spec)?) };

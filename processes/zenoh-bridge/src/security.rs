@@ -415,7 +415,8 @@ fn apply_tls_files(cfg: &mut zenoh::Config, dir: &Path, cert: &Path, key: &Path)
         ("enable_mtls", &"true".to_string()),
     ] {
         let k = format!("transport/link/tls/{k}");
-        cfg.insert_json5(&k, v).map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {e}"))?;
+        cfg.insert_json5(&k, v)
+            .map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {}", crate::session::zenoh_message(&e)))?;
     }
     Ok(())
 }
@@ -441,7 +442,9 @@ pub fn bind_hosts(
     imports: &[(String, String)],
 ) -> Result<()> {
     use serde_json::{Value, json};
-    let acl_json = cfg.get_json("access_control").map_err(|e| anyhow::anyhow!("zenoh config access_control: {e}"))?;
+    let acl_json = cfg
+        .get_json("access_control")
+        .map_err(|e| anyhow::anyhow!("zenoh config access_control: {}", crate::session::zenoh_message(&e)))?;
     let mut acl: Value = serde_json::from_str(&acl_json).context("zenoh config access_control")?;
     anyhow::ensure!(
         acl["enabled"] == json!(true) && acl["default_permission"] == json!("deny"),
@@ -541,7 +544,8 @@ pub fn bind_hosts(
         }
     }
     let text = serde_json::to_string(&acl)?;
-    cfg.insert_json5("access_control", &text).map_err(|e| anyhow::anyhow!("zenoh config access_control: {e}"))?;
+    cfg.insert_json5("access_control", &text)
+        .map_err(|e| anyhow::anyhow!("zenoh config access_control: {}", crate::session::zenoh_message(&e)))?;
     Ok(())
 }
 

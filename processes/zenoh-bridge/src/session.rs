@@ -9,7 +9,24 @@ use zenoh::Wait;
 
 /// An error of zenoh, with what the bridge was doing.
 pub fn zenoh_err(what: &'static str) -> impl Fn(zenoh::Error) -> anyhow::Error {
-    move |e| anyhow::anyhow!("zenoh {what}: {e}")
+    move |e| anyhow::anyhow!("zenoh {what}: {}", zenoh_message(&e))
+}
+
+/// A zenoh error's text without the source location zenoh appends to it (` at
+/// /root/.cargo/registry/src/.../orchestrator.rs:447.`), which says nothing to a user and names
+/// the build machine's paths.
+pub fn zenoh_message(e: &dyn std::fmt::Display) -> String {
+    let text = e.to_string();
+    let cut = text.rfind(" at ").filter(|&i| {
+        let tail = text[i + 4..].trim_end_matches('.');
+        tail.rsplit_once(':').is_some_and(|(file, line)| {
+            file.ends_with(".rs") && !line.is_empty() && line.bytes().all(|b| b.is_ascii_digit())
+        })
+    });
+    match cut {
+        Some(i) => text[..i].trim_end().to_string(),
+        None => text,
+    }
 }
 
 /// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
@@ -21,11 +38,13 @@ pub fn zenoh_config(
     connect: &[String],
 ) -> Result<zenoh::Config> {
     let mut cfg = match file {
-        Some(p) => zenoh::Config::from_file(p).map_err(|e| anyhow::anyhow!("zenoh config {}: {e}", p.display()))?,
+        Some(p) => zenoh::Config::from_file(p)
+            .map_err(|e| anyhow::anyhow!("zenoh config {}: {}", p.display(), crate::session::zenoh_message(&e)))?,
         None => zenoh::Config::default(),
     };
     let set = |cfg: &mut zenoh::Config, k: &str, v: String| {
-        cfg.insert_json5(k, &v).map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {e}"))
+        cfg.insert_json5(k, &v)
+            .map_err(|e| anyhow::anyhow!("zenoh config {k} = {v}: {}", crate::session::zenoh_message(&e)))
     };
     // A file that names its mode (launch/zenoh/monitor.json5: client) keeps it.
     if file.is_none() || cfg.get_json("mode").map_or(true, |m| m == "null") {
@@ -59,8 +78,9 @@ pub const GOSSIP_FROM_HOSTS: usize = 3;
 /// Turns zenoh's gossip scouting off in `cfg` (multicast scouting is off in every
 /// [`zenoh_config`]).
 pub fn without_gossip(cfg: &mut zenoh::Config) -> Result<()> {
-    cfg.insert_json5("scouting/gossip/enabled", "false")
-        .map_err(|e| anyhow::anyhow!("zenoh config scouting/gossip/enabled = false: {e}"))
+    cfg.insert_json5("scouting/gossip/enabled", "false").map_err(|e| {
+        anyhow::anyhow!("zenoh config scouting/gossip/enabled = false: {}", crate::session::zenoh_message(&e))
+    })
 }
 
 /// The bridge's session configuration, checked before anything else exists: a bridge reachable
@@ -92,12 +112,28 @@ pub fn bridge_config(args: &Args, plan: &Plan) -> Result<zenoh::Config> {
 
 /// Opens a session.
 pub fn open(cfg: zenoh::Config) -> Result<zenoh::Session> {
-    zenoh::open(cfg).wait().map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+    zenoh::open(cfg)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("opening the zenoh session: {}", crate::session::zenoh_message(&e)))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_zenoh_error_loses_its_source_location_and_nothing_else() {
+        let with = "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!  at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/zenoh-1.10.2/src/net/runtime/orchestrator.rs:447.";
+        assert_eq!(zenoh_message(&with), "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!");
+        // Text that only looks a little like a location is kept whole.
+        for keep in ["listen at tcp/0.0.0.0:7447", "no route at all", "bad value at x.rs:12a", "plain"] {
+            assert_eq!(zenoh_message(&keep), keep);
+        }
+        // A real error of zenoh, from a configuration it refuses.
+        let e = zenoh::Config::default().insert_json5("mode", "\"no-such-mode\"").expect_err("refused");
+        let m = zenoh_message(&e);
+        assert!(!m.contains(".rs:") && !m.contains("/.cargo/"), "{m}");
+    }
     use clap::Parser;
 
     fn args(argv: &[&str]) -> Args {
