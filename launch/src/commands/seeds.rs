@@ -238,14 +238,7 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
                         let on = |e: Event<'_>| lock(&board).event(i, &e);
                         // A seed that panics fails alone: the seeds this thread finished stay.
                         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| one(&common, seed, on)))
-                            .unwrap_or_else(|p| {
-                                let why = p
-                                    .downcast_ref::<&str>()
-                                    .map(|s| s.to_string())
-                                    .or_else(|| p.downcast_ref::<String>().cloned())
-                                    .unwrap_or_else(|| "a panic".into());
-                                Err(anyhow::anyhow!("panicked: {why}"))
-                            });
+                            .unwrap_or_else(|p| Err(panicked(p.as_ref())));
                         let took = output::clock(started.elapsed());
                         let line = match &r {
                             Ok((SeedEnd::Finished(rep), kept)) => format!(
@@ -389,7 +382,11 @@ fn one(c: &Common<'_>, seed: u64, on: impl FnMut(Event<'_>)) -> Result<(SeedEnd,
     let brain = brain_t.map(|t| fill(t, seed));
     let dir = exp::start_dir(&save_for(&a.save, seed), seed, cfg)?;
     let opts = exp::options(a, seed, threads, dir.as_ref(), brain.as_deref(), Some(stop));
-    match experiment::run(cfg, &opts, on) {
+    // A panic of the run is its failure: its directory says so (`tct runs`: failed, and why)
+    // rather than "did not end" while the other seeds go on.
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| experiment::run(cfg, &opts, on)))
+        .unwrap_or_else(|p| Err(panicked(p.as_ref())));
+    match run {
         Ok((report, _)) => {
             let kept = exp::keep(&report, dir.as_ref(), &json, brain.as_deref())?;
             Ok((SeedEnd::Finished(Box::new(report)), kept))
@@ -408,9 +405,29 @@ fn one(c: &Common<'_>, seed: u64, on: impl FnMut(Event<'_>)) -> Result<(SeedEnd,
     }
 }
 
+/// The error of a seed whose run panicked, with the panic's message.
+fn panicked(p: &(dyn std::any::Any + Send)) -> anyhow::Error {
+    let why = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic".into());
+    anyhow::anyhow!("panicked: {why}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_panic_becomes_the_seed_s_error_with_its_message() {
+        let p = std::panic::catch_unwind(|| panic!("boom {}", 3)).expect_err("panics");
+        assert_eq!(panicked(p.as_ref()).to_string(), "panicked: boom 3");
+        let p = std::panic::catch_unwind(|| panic!("static")).expect_err("panics");
+        assert_eq!(panicked(p.as_ref()).to_string(), "panicked: static");
+        let p = std::panic::catch_unwind(|| std::panic::panic_any(7u8)).expect_err("panics");
+        assert_eq!(panicked(p.as_ref()).to_string(), "panicked: a panic");
+    }
 
     #[test]
     fn a_training_until_catches_is_counted_in_catches_or_by_its_time_limit() {
