@@ -264,28 +264,27 @@ pub fn list(base: &Path) -> Result<String> {
     let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
     dirs.sort();
     let mut s = String::new();
-    let _ = writeln!(s, "{:<40} {:<10} {:>5} {:<12} result", "run", "command", "seed", "outcome");
+    let _ = writeln!(s, "{:<40} {:<10} {:>5} {:<23} result", "run", "command", "seed", "outcome");
     let mut n = 0;
     for d in &dirs {
         let name = d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         match read_index(d) {
             Ok(i) => {
+                // A lockstep launch that stopped short (killed, interrupted, failed) with
+                // checkpoints on disk can go on (`tct launch --resume`); a wall-clock one cannot.
+                let resumable = d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir()
+                    && i.command == "launch"
+                    && !on_the_wall_clock(&i.args);
                 let outcome = match &i.outcome {
+                    Some(o) if resumable && o != "finished" => format!("{o}, resumable"),
                     Some(o) => o.clone(),
                     None if pid_alive(i.pid) => "running".into(),
-                    // A lockstep launch killed with checkpoints on disk can go on (`tct launch
-                    // --resume`); a wall-clock one cannot.
-                    None if d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir()
-                        && i.command == "launch"
-                        && !on_the_wall_clock(&i.args) =>
-                    {
-                        "resumable".into()
-                    }
+                    None if resumable => "resumable".into(),
                     None => "did not end".into(),
                 };
                 let _ = writeln!(
                     s,
-                    "{name:<40} {:<10} {:>5} {outcome:<12} {}",
+                    "{name:<40} {:<10} {:>5} {outcome:<23} {}",
                     i.command,
                     i.seed,
                     i.result.as_deref().unwrap_or("")
@@ -346,6 +345,36 @@ mod tests {
         assert!(on_the_wall_clock(&args(&["tct", "launch", "--clock=wall"])));
         assert!(!on_the_wall_clock(&args(&["tct", "launch", "--clock", "lockstep", "--train-s", "60"])));
         assert!(!on_the_wall_clock(&args(&["tct", "launch", "--train-s", "60"])));
+    }
+
+    #[test]
+    fn a_lockstep_launch_that_stopped_short_with_checkpoints_is_listed_as_resumable() {
+        let base = tempfile::tempdir().expect("tempdir");
+        let runs = base.path().join("runs");
+        let args = SaveArgs { run_dir: None, runs_dir: runs.clone(), no_save: false, resuming: false };
+        let index = |cmd: &str, seed: u64, outcome: &str, line: &[&str], checkpoints: bool| {
+            let d = args.create(cmd, seed).expect("create").expect("a directory");
+            d.keep_args(line.iter().map(|s| s.to_string()).collect()).expect("args");
+            if checkpoints {
+                std::fs::create_dir(d.file(crate::pipeline::recovery::CHECKPOINT_DIR)).expect("mkdir");
+            }
+            d.finish(outcome, "r").expect("finish");
+        };
+        index("launch", 1, "interrupted", &["tct", "launch"], true);
+        index("launch", 2, "failed", &["tct", "launch", "--train-s", "60"], true);
+        index("launch", 3, "interrupted", &["tct", "launch", "--clock", "wall"], true);
+        index("launch", 4, "interrupted", &["tct", "launch"], false);
+        index("experiment", 5, "interrupted", &["tct", "experiment"], true);
+        let table = list(&runs).expect("list");
+        let row = |seed: u64| {
+            let line = table.lines().find(|l| l.split_whitespace().nth(2) == Some(&seed.to_string()));
+            line.unwrap_or_else(|| panic!("seed {seed}: {table}")).to_string()
+        };
+        assert!(row(1).contains("interrupted, resumable"), "{table}");
+        assert!(row(2).contains("failed, resumable"), "{table}");
+        for seed in [3, 4, 5] {
+            assert!(!row(seed).contains("resumable") && row(seed).contains("interrupted"), "{table}");
+        }
     }
 
     #[test]
