@@ -56,7 +56,8 @@ pub struct RestartEvent {
     pub chaos: bool,
     /// When, s since the launch.
     pub wall_s: f64,
-    /// The gateway's last reported cycle count before the crash.
+    /// The gateway's cycle count in its last statistics before the crash (they come once a
+    /// second: in lockstep it may lie up to a second's cycles below `restored_cycle`).
     pub at_cycle: Option<u64>,
     /// What restarted: `graph` (lockstep: every process, from a complete checkpoint) or
     /// `process` (wall clock: the dead one alone, from its own checkpoint).

@@ -37,9 +37,16 @@ pub struct SimRobot {
     current: Option<EpisodeSpec>,
     world: World,
     ep_cycle: u64,
-    /// Not in a checkpoint: a restored episode times its wall clock from the restart.
+    /// Not in a checkpoint: a restored episode times its wall clock from the restart, on top of
+    /// `ep_wall_s`.
     #[serde(skip, default = "Instant::now")]
     ep_start: Instant,
+    /// Wall-clock seconds the episode ran before `ep_start` (in the launches before a restore:
+    /// the checkpoint carries them beside the robot, [`Robot::state`]), so that a resumed
+    /// training's `train_wall_s` is all of its training and its real-time factor an honest one
+    /// (it used to divide the whole training's simulated time by the last launch's wall time).
+    #[serde(skip)]
+    ep_wall_s: f64,
     start_flag: bool,
     caught_prev: Option<u32>,
     last_cmd: MotorCommand,
@@ -65,6 +72,7 @@ impl SimRobot {
             world: SimRobot::world(worlds, seed),
             ep_cycle: 0,
             ep_start: Instant::now(),
+            ep_wall_s: 0.0,
             start_flag: true,
             caught_prev: None,
             last_cmd: MotorCommand::default(),
@@ -91,11 +99,17 @@ impl SimRobot {
         &self.result
     }
 
+    /// Wall-clock seconds of the episode so far, over every launch it ran in.
+    fn ep_wall(&self) -> f64 {
+        self.ep_wall_s + self.ep_start.elapsed().as_secs_f64()
+    }
+
     fn begin_next_episode(&mut self) {
         self.current = self.episodes.get(self.next_episode).copied();
         self.next_episode += 1;
         self.ep_cycle = 0;
         self.ep_start = Instant::now();
+        self.ep_wall_s = 0.0;
         self.start_flag = true;
         self.caught_prev = None;
         self.last_cmd = MotorCommand::default();
@@ -151,7 +165,7 @@ impl SimRobot {
                 let enough = until_catches.is_some_and(|n| self.result.train_catches.len() as u64 >= n);
                 if k >= cycles || enough {
                     self.result.train_sim_s = k as f64 * CYCLE_S;
-                    self.result.train_wall_s = self.ep_start.elapsed().as_secs_f64();
+                    self.result.train_wall_s = self.ep_wall();
                     return true;
                 }
                 false
@@ -172,7 +186,7 @@ impl SimRobot {
                 }
                 self.result.run_cycles = k;
                 if k >= cycles {
-                    self.result.run_wall_s = self.ep_start.elapsed().as_secs_f64();
+                    self.result.run_wall_s = self.ep_wall();
                     return true;
                 }
                 false
@@ -186,11 +200,13 @@ impl Robot for SimRobot {
     const SIMULATED: bool = true;
 
     fn state(&self) -> anyhow::Result<Vec<u8>> {
-        Ok(postcard::to_allocvec(self)?)
+        Ok(postcard::to_allocvec(&(self, self.ep_wall()))?)
     }
 
     fn restore(&mut self, state: &[u8]) -> anyhow::Result<()> {
-        *self = postcard::from_bytes(state)?;
+        let (robot, wall_s): (SimRobot, f64) = postcard::from_bytes(state)?;
+        *self = robot;
+        self.ep_wall_s = wall_s;
         Ok(())
     }
 
@@ -228,7 +244,7 @@ impl Robot for SimRobot {
             // Stopped during training (a signal, a failure elsewhere): what was trained so far,
             // so the time matches the catches counted.
             self.result.train_sim_s = self.ep_cycle as f64 * CYCLE_S;
-            self.result.train_wall_s = self.ep_start.elapsed().as_secs_f64();
+            self.result.train_wall_s = self.ep_wall();
         }
         self.result
     }

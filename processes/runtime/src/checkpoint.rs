@@ -43,7 +43,7 @@ use tct_interfaces::msg::ProcessKind;
 /// The first bytes of a checkpoint file.
 pub const MAGIC: &[u8; 8] = b"TCTCKPT1";
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 5; // 2: the brain's delay ring in power-of-two slots; 3: the plastic training clock; 4: the dopamine stage's last distance (shaping); 5: the brain's incoming synapses packed in one word
+pub const VERSION: u32 = 6; // 2: the brain's delay ring in power-of-two slots; 3: the plastic training clock; 4: the dopamine stage's last distance (shaping); 5: the brain's incoming synapses packed in one word; 6: the simulated robot's episode wall time
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 32 + 8 + 32;
 /// The extension of a process's checkpoint file.

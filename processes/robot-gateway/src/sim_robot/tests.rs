@@ -99,3 +99,23 @@ fn on_a_missed_deadline_the_world_moves_with_the_last_command() {
     assert!((s3.robot_cm - (10.0 + 2.0 * step)).abs() < 1e-4, "kept its velocity: {s3:?}");
     assert_eq!((clock.counters.cycles, clock.counters.cycle_misses), (2, 1));
 }
+
+/// A training restored from a checkpoint times its wall clock over every launch it ran in, so
+/// the real-time factor of a resumed run divides all of its training by all of its wall time
+/// (it used to be the last launch's wall time alone), and the time between the launches is not
+/// counted.
+#[test]
+fn a_restored_training_keeps_the_wall_time_it_ran_before() {
+    let episodes = vec![EpisodeSpec::Train { cycles: 5000, until_catches: None }];
+    let first = SimRobot::new(worlds(), 3, episodes.clone(), "lockstep");
+    std::thread::sleep(Duration::from_millis(60));
+    let state = first.state().expect("state");
+    // The gap between the kill and the resume.
+    std::thread::sleep(Duration::from_millis(120));
+    let mut second = SimRobot::new(worlds(), 3, episodes, "lockstep");
+    second.restore(&state).expect("restore");
+    std::thread::sleep(Duration::from_millis(30));
+    let r = second.finish(false, &mut Counters::default(), &mut Metrics::default());
+    assert!(r.train_wall_s >= 0.09, "60 ms before and 30 ms after the restore: {}", r.train_wall_s);
+    assert!(r.train_wall_s < 0.21, "the 120 ms between the launches counted: {}", r.train_wall_s);
+}
