@@ -301,4 +301,25 @@ fn what_a_graph_binary_starts_is_stopped_with_it() {
     assert!(process_pids("robot-gateway", &p).is_empty(), "the script's gateway is left running: {}", stderr(&out));
     assert!(!tct_tests::is_running(real), "{}", stderr(&out));
     assert!(pids_with(&["--prefix", &p]).is_empty(), "processes left running");
+
+    // The launcher killed outright, which can stop nothing: the script dies of its death signal,
+    // and the gateway it started, re-parented, is stopped by a signal too, and cleanly, with its
+    // summary (it used to run on until its inputs' idle timeout failed it, with none).
+    let p = prefix("binwrapk");
+    let run = dir.path().join("run");
+    let mut args = long_training(&p);
+    args.insert(1, graph.to_str().expect("utf8"));
+    args.extend(["--run-dir", run.to_str().expect("utf8")]);
+    let mut launcher = spawn_tct(&args);
+    wait_until_running(&p, &mut [&mut launcher], SETTLE);
+    let real = one_pid("robot-gateway", &p);
+    signal(launcher.id() as i32, Signal::SIGKILL);
+    let _ = wait_with_timeout(launcher, LIMIT);
+    let started = Instant::now();
+    while tct_tests::is_running(real) || !pids_with(&["--prefix", &p]).is_empty() {
+        assert!(started.elapsed() < Duration::from_secs(120), "left running after the launcher's death: {real}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let summary = read_json(&run.join("robot-gateway.json"));
+    assert_eq!(summary["ended"], "interrupted", "{summary}");
 }

@@ -31,6 +31,12 @@ pub fn input(rec: &Recording) -> Result<ReplayInput> {
     }
     let mut input = ReplayInput::default();
     let compare = every("/tct/motor").is_some_and(|e| e == "1");
+    if !compare {
+        eprintln!(
+            "warning: {shown} has no /tct/motor channel of every cycle: the replay plays its robot states but \
+             compares no motor command"
+        );
+    }
     for m in mcap::MessageStream::new(&rec.buf)? {
         let m = m.with_context(|| format!("reading {shown}"))?;
         match m.channel.topic.as_str() {
@@ -142,6 +148,17 @@ impl ReplayReport {
             Some(false) => ", the trained weights differ".to_string(),
             None => String::new(),
         };
+        if m.compared == 0 {
+            // Nothing to compare is not a difference: it says what was played, and why no
+            // command was compared.
+            return format!(
+                "replay of {}: {} of {} recorded states played; no recorded motor command to compare with \
+                 (the recording has no /tct/motor channel of every cycle){weights}",
+                self.file.display(),
+                m.played,
+                m.states
+            );
+        }
         if self.motor_identical {
             format!(
                 "replay of {}: all {} recorded motor commands reproduced bit for bit{weights}",
@@ -150,12 +167,13 @@ impl ReplayReport {
             )
         } else {
             format!(
-                "replay of {}: {} of {} motor commands identical ({} of {} states played){}{weights}",
+                "replay of {}: {} of {} motor commands identical ({} of {} states played{}){}{weights}",
                 self.file.display(),
                 m.identical,
                 m.compared,
                 m.played,
                 m.states,
+                if m.missed > 0 { format!(", {} of them never answered in time", m.missed) } else { String::new() },
                 m.first_difference.map(|c| format!(", the first difference at recorded cycle {c}")).unwrap_or_default()
             )
         }
@@ -176,6 +194,29 @@ mod tests {
 
     fn cycles(m: &[MotorFrame]) -> Vec<u64> {
         m.iter().map(|m| m.header.cycle).collect()
+    }
+
+    /// A replay that had no recorded command to compare says so, not "0 of 0 identical".
+    #[test]
+    fn a_replay_with_nothing_to_compare_says_so() {
+        let motor = ReplayResult { states: 50, played: 50, ..ReplayResult::default() };
+        let r = ReplayReport::new(PathBuf::from("run.mcap"), motor);
+        assert!(!r.motor_identical);
+        let line = r.line();
+        assert!(line.contains("50 of 50 recorded states played; no recorded motor command to compare"), "{line}");
+        assert!(!line.contains("0 of 0"), "{line}");
+        let motor = ReplayResult { states: 50, played: 50, compared: 49, identical: 49, ..ReplayResult::default() };
+        assert!(ReplayReport::new(PathBuf::from("run.mcap"), motor).line().contains("all 49 recorded motor commands"));
+        // On the wall clock, states whose command never came back are named.
+        let motor =
+            ReplayResult { states: 50, played: 50, compared: 40, identical: 40, missed: 9, ..Default::default() };
+        let line = ReplayReport::new(PathBuf::from("run.mcap"), motor).line();
+        assert!(
+            line.contains(
+                "40 of 40 motor commands identical (50 of 50 states played, 9 of them never answered in time)"
+            ),
+            "{line}"
+        );
     }
 
     /// Motor commands with gaps (or a restart's cycles going back) keep their longest unbroken

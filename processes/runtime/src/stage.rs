@@ -165,17 +165,28 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     Ok(())
 }
 
-/// `main` of a process: installs the SIGINT/SIGTERM handlers ([`crate::signals`]), then runs `f`
-/// (which parses the arguments too, so that nothing runs before the handlers exist), prints an
-/// error chain and exits 1 on failure.
+/// `main` of a process: installs the SIGINT/SIGTERM handlers ([`crate::signals`]), asks for
+/// SIGTERM when its parent dies ([`die_with_parent`]), then runs `f` (which parses the
+/// arguments too, so that nothing runs before the handlers exist), prints an error chain and
+/// exits 1 on failure.
 pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::process::ExitCode {
-    match crate::signals::install().and_then(|()| f()) {
+    match crate::signals::install().and_then(|()| die_with_parent()).and_then(|()| f()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{}: error: {e:#}", kind.name());
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// Asks the kernel for SIGTERM when this process's parent dies, which the handlers turn into a
+/// clean stop (the gateway stops the robot first). `tct launch` asks the same for each process
+/// it starts; this covers one started through a graph `binary` script that does not `exec`: when
+/// the launcher is killed, the script gets its death signal and dies, and the process it started
+/// would otherwise go on, re-parented, with nobody watching it (a gateway driving a robot).
+pub fn die_with_parent() -> Result<()> {
+    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM)
+        .map_err(|e| anyhow::anyhow!("PR_SET_PDEATHSIG: {e}"))
 }
 
 #[cfg(test)]
