@@ -236,6 +236,10 @@ fn a_killed_launcher_resumes_from_its_checkpoints_and_a_damaged_one_is_refused_b
     let again = tct_tests::tct(&["launch", "--resume", run_dir.to_str().expect("utf8")]);
     assert_eq!(code(again.status), 1);
     assert!(stderr(&again).contains("nothing to continue"), "{}", stderr(&again));
+    // A directory that holds no run is named as such.
+    let none = tct_tests::tct(&["launch", "--resume", dir.path().to_str().expect("utf8")]);
+    assert_eq!(code(none.status), 1);
+    assert!(stderr(&none).contains("not a run directory (it has no run.json"), "{}", stderr(&none));
     assert_nothing_left(&p);
 }
 

@@ -10,7 +10,7 @@ use crate::pipeline::options::{
 };
 use crate::pipeline::{self, GatewayBackend, LaunchOptions, LaunchReport, Outcome, Realtime, RunPart};
 use crate::runs::{RunDir, SaveArgs};
-use anyhow::bail;
+use anyhow::{Context, bail};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -229,7 +229,14 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<ExitCode> {
     if !(given.len() == 2 && given[0] == "--resume" || given.len() == 1 && given[0].starts_with("--resume=")) {
         bail!("--resume takes no other option or graph: the run continues with the command line it was started with");
     }
-    let index = crate::runs::read_index(dir)?;
+    if !dir.join(crate::runs::RunDir::INDEX).is_file() {
+        bail!(
+            "--resume {}: not a run directory (it has no {}; `tct runs` lists the runs)",
+            dir.display(),
+            crate::runs::RunDir::INDEX
+        );
+    }
+    let index = crate::runs::read_index(dir).with_context(|| format!("--resume {}", dir.display()))?;
     if index.command != "launch" {
         bail!("--resume {}: a run of `tct {}`, not of `tct launch`", dir.display(), index.command);
     }
