@@ -81,12 +81,19 @@ pub fn session(
         zenoh_bridge::security::apply_tls(&mut cfg, dir, zenoh_bridge::security::Role::Monitor)?;
     }
     zenoh::open(cfg).wait().map_err(|e| {
-        anyhow::anyhow!(
-            "opening the zenoh session: {} (is a graph's bridge listening at {}? `tct launch` listens at {} by default)",
-            zenoh_bridge::session::zenoh_message(&e),
-            connect.join(", "),
-            crate::pipeline::graph::LOCAL_ZENOH_ENDPOINT
-        )
+        let m = zenoh_bridge::session::zenoh_message(&e);
+        // Nothing at the endpoint: say where a graph would be (not for a TLS or configuration
+        // error, which has its own reason).
+        let hint = if m.contains("Unable to connect") {
+            format!(
+                " (is a graph's bridge listening at {}? `tct launch` listens at {} by default)",
+                connect.join(", "),
+                crate::pipeline::graph::LOCAL_ZENOH_ENDPOINT
+            )
+        } else {
+            String::new()
+        };
+        anyhow::anyhow!("opening the zenoh session: {m}{hint}")
     })
 }
 

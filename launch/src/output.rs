@@ -43,8 +43,7 @@ pub fn stdout(args: std::fmt::Arguments<'_>) {
     let _ = std::io::stdout().lock().write_fmt(args);
 }
 
-/// Writes `args` to stderr; a stderr that is gone drops them (the crate's `eprint!` and
-/// `eprintln!`).
+/// Writes `args` to stderr; a stderr that is gone drops them (the crate's `eprintln!`).
 pub fn stderr(args: std::fmt::Arguments<'_>) {
     let _ = std::io::stderr().lock().write_fmt(args);
 }

@@ -272,7 +272,9 @@ pub fn list(base: &Path) -> Result<String> {
             Ok(i) => {
                 // A lockstep launch that stopped short (killed, interrupted, failed) with
                 // checkpoints on disk can go on (`tct launch --resume`); a wall-clock one cannot.
-                let resumable = d.join(crate::pipeline::recovery::CHECKPOINT_DIR).is_dir()
+                // (A checkpoint directory with nothing in it has nothing to resume from.)
+                let resumable = std::fs::read_dir(d.join(crate::pipeline::recovery::CHECKPOINT_DIR))
+                    .is_ok_and(|mut e| e.next().is_some())
                     && i.command == "launch"
                     && !on_the_wall_clock(&i.args);
                 let outcome = match &i.outcome {
@@ -355,8 +357,10 @@ mod tests {
         let index = |cmd: &str, seed: u64, outcome: &str, line: &[&str], checkpoints: bool| {
             let d = args.create(cmd, seed).expect("create").expect("a directory");
             d.keep_args(line.iter().map(|s| s.to_string()).collect()).expect("args");
+            let ck = d.file(crate::pipeline::recovery::CHECKPOINT_DIR);
+            std::fs::create_dir(&ck).expect("mkdir");
             if checkpoints {
-                std::fs::create_dir(d.file(crate::pipeline::recovery::CHECKPOINT_DIR)).expect("mkdir");
+                std::fs::write(ck.join("cycle-00000100.tct-brain.ckpt"), "x").expect("a checkpoint");
             }
             d.finish(outcome, "r").expect("finish");
         };

@@ -87,11 +87,14 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
         bail!("--trials, --distances and --timeout-s must be non-empty and > 0");
     }
     // A target the robot starts at, or one its sensors never see, gives a trial that measures
-    // nothing (0 s, or every trial a timeout).
-    let (near, far) = (o.emulator.target_radius_cm, o.emulator.range_cm);
-    if let Some(d) = o.distances.iter().find(|&&d| !(d > near && d <= far)) {
+    // nothing (0 s, or every trial a timeout). The gateway reads what lies at its own range
+    // (`robot-gateway --robot-range-cm`, 80 cm) or beyond as nothing in range, whatever the
+    // emulator's.
+    let near = o.emulator.target_radius_cm;
+    let far = o.emulator.range_cm.min(tct_interfaces::defaults::ROBOT_RANGE_CM);
+    if let Some(d) = o.distances.iter().find(|&&d| !(d > near && d < far)) {
         bail!(
-            "--distances {d}: each must be beyond the target radius ({near} cm) and within the sensors' range ({far} cm)"
+            "--distances {d}: each must be beyond the target radius ({near} cm) and nearer than the sensors' range ({far} cm)"
         );
     }
     let max = tct_interfaces::defaults::MAX_RUN_S;

@@ -320,8 +320,10 @@ fn neuron_prints_spike_times_of_the_classic_types() {
 /// beyond the sensors), before it starts an emulator or a pipeline.
 #[test]
 fn table5_refuses_a_distance_the_robot_starts_at_or_never_senses() {
-    for d in ["0", "500", "20,nan"] {
-        let out = tct(&["table5", "--load-brain", "no-such.tctbrain", "--distances", d]);
+    // (80: at the range itself the gateway reads nothing; 100 with a longer-range emulator: the
+    // gateway's range is still 80 cm.)
+    for (d, range) in [("0", "80"), ("500", "80"), ("20,nan", "80"), ("80", "80"), ("100", "120")] {
+        let out = tct(&["table5", "--load-brain", "no-such.tctbrain", "--distances", d, "--range-cm", range]);
         assert_eq!(out.status.code(), Some(1), "{d}: {}", stderr(&out));
         assert!(stderr(&out).contains("each must be beyond the target radius"), "{d}: {}", stderr(&out));
     }
@@ -348,26 +350,26 @@ fn help_is_there_for_every_command() {
         &["launch", "--prefix", "rvC"],
         &["table5", "--prefix", "a/b_"],
         // A robot id that is not one zenoh key chunk (the bridge used to refuse it after the
-        // other processes had started), a robot address that does not resolve or has no port.
+        // other processes had started).
         &["launch", "--robot-id", "a/*", "--train-s", "1"],
         &["monitor", "--robot", "x y", "--once"],
-        &["launch", "--gateway", "hardware", "--clock", "wall", "--untrained-brain", "--robot", "127.0.0.1"],
-        &[
-            "launch",
-            "--gateway",
-            "hardware",
-            "--clock",
-            "wall",
-            "--untrained-brain",
-            "--robot",
-            "no-such-host.invalid:7878",
-        ],
     ] {
         let out = tct(args);
         assert_eq!(out.status.code(), Some(64), "tct {args:?}: {}", stderr(&out));
         assert!(stderr(&out).contains("error:") && stdout(&out).is_empty(), "{}", stderr(&out));
     }
     assert_eq!(tct(&["--version"]).status.code(), Some(0));
+    // A robot address without a port, or that does not resolve, is refused before any process
+    // starts (the gateway used to find it once the rest of the graph was up).
+    for robot in ["127.0.0.1", "no-such-host.invalid:7878"] {
+        let p = tct_tests::prefix("badrobot");
+        let args = ["launch", "--no-bridge", "--no-save", "--prefix", &p, "--gateway", "hardware", "--clock", "wall"];
+        let out = tct(&[&args[..], &["--untrained-brain", "--duration-s", "5", "--robot", robot]].concat());
+        assert_eq!(out.status.code(), Some(1), "{robot}: {}", stderr(&out));
+        assert!(stderr(&out).contains(&format!("--robot {robot}: ")), "{robot}: {}", stderr(&out));
+        assert!(!stderr(&out).contains("starting"), "a process started: {}", stderr(&out));
+        assert!(tct_tests::shm_files(&p).is_empty());
+    }
 }
 
 #[test]

@@ -96,18 +96,6 @@ pub fn robot_id_arg(s: &str) -> Result<String, String> {
     }
 }
 
-/// A robot's address's parser (`--robot HOST:PORT`): it must resolve, as the gateway will
-/// resolve it, so that a typo is refused before any process starts rather than by the gateway
-/// after the rest of the graph has.
-pub fn robot_address_arg(s: &str) -> Result<String, String> {
-    use std::net::ToSocketAddrs;
-    match s.to_socket_addrs().map(|mut a| a.next()) {
-        Ok(Some(_)) => Ok(s.to_string()),
-        Ok(None) => Err(format!("{s}: no address")),
-        Err(e) => Err(format!("{s}: {e} (HOST:PORT, e.g. 127.0.0.1:7878)")),
-    }
-}
-
 /// `--prefix`'s parser: a prefix that can be told apart from every other
 /// (`tct_runtime::prefix_files::check_prefix`), refused as a usage error (exit 64) like any
 /// other value that does not parse.

@@ -30,7 +30,7 @@ pub struct LaunchArgs {
     #[arg(long, value_enum, default_value_t = GatewayBackend::Sim)]
     gateway: GatewayBackend,
     /// The robot's address for `--gateway hardware` (the Tabrizbot, or `tct robot-emulator`).
-    #[arg(long, value_name = "HOST:PORT", value_parser = crate::commands::common::robot_address_arg)]
+    #[arg(long, value_name = "HOST:PORT")]
     robot: Option<String>,
     /// lockstep: the world advances when the cycle's motor command arrives (fast, exactly
     /// reproducible); wall: a 16 ms cycle in real time, late messages counted.

@@ -382,11 +382,10 @@ fn one(c: &Common<'_>, seed: u64, on: impl FnMut(Event<'_>)) -> Result<(SeedEnd,
     let brain = brain_t.map(|t| fill(t, seed));
     let dir = exp::start_dir(&save_for(&a.save, seed), seed, cfg)?;
     let opts = exp::options(a, seed, threads, dir.as_ref(), brain.as_deref(), Some(stop));
-    // A panic of the run is its failure: its directory says so (`tct runs`: failed, and why)
-    // rather than "did not end" while the other seeds go on.
-    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| experiment::run(cfg, &opts, on)))
-        .unwrap_or_else(|p| Err(panicked(p.as_ref())));
-    match run {
+    // A panic of the run, or of keeping its results, is its failure: its directory says so
+    // (`tct runs`: failed, and why) rather than "did not end" while the other seeds go on.
+    let mut abandon = false;
+    let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match experiment::run(cfg, &opts, on) {
         Ok((report, _)) => {
             let kept = exp::keep(&report, dir.as_ref(), &json, brain.as_deref())?;
             Ok((SeedEnd::Finished(Box::new(report)), kept))
@@ -397,12 +396,18 @@ fn one(c: &Common<'_>, seed: u64, on: impl FnMut(Event<'_>)) -> Result<(SeedEnd,
             Ok((SeedEnd::Interrupted(what.replace('\n', "; ")), None))
         }
         Err(e) => {
-            if let Some(d) = dir {
-                d.abandon(&e);
-            }
+            abandon = true;
             Err(e)
         }
+    }))
+    .unwrap_or_else(|p| {
+        abandon = true;
+        Err(panicked(p.as_ref()))
+    });
+    if let (true, Err(e), Some(d)) = (abandon, &ended, dir) {
+        d.abandon(e);
     }
+    ended
 }
 
 /// The error of a seed whose run panicked, with the panic's message.

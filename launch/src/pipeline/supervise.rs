@@ -26,6 +26,17 @@ use tct_interfaces::services;
 use tct_runtime::summary::Summary;
 use tct_runtime::{Ipc, ipc, prefix_files};
 
+/// Checks that the robot's address `robot` (`HOST:PORT`) resolves, as the gateway will resolve
+/// it.
+fn resolve_robot(robot: &str) -> Result<()> {
+    use std::net::ToSocketAddrs;
+    match robot.to_socket_addrs().map(|mut a| a.next()) {
+        Ok(Some(_)) => Ok(()),
+        Ok(None) => bail!("--robot {robot}: no address"),
+        Err(e) => bail!("--robot {robot}: {e} (HOST:PORT, e.g. 127.0.0.1:7878)"),
+    }
+}
+
 /// Runs the graph. Returns the report (when the processes got far enough to write one) and
 /// how the run ended.
 pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
@@ -45,6 +56,14 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
     o.check()?;
     for node in &plan.nodes {
         supervisor::binary_of(node)?;
+        // The robot's address resolves on the host whose gateway will use it, before anything
+        // starts (the gateway used to find a typo once the rest of the graph was up).
+        if node.kind == ProcessKind::RobotGateway
+            && o.gateway == GatewayBackend::Hardware
+            && let Some(robot) = &o.robot
+        {
+            resolve_robot(robot)?;
+        }
     }
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;
     let (mut resolved, scheduling) = super::realtime::resolve(o)?;

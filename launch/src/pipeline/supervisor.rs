@@ -106,6 +106,7 @@ pub fn start(node: &Node, args: Vec<String>, summary: PathBuf, ready_timeout: Du
     let bin = binary_of(node)?;
     let mut cmd = Command::new(&bin);
     cmd.args(&args).args(&node.decl.args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit());
+    cmd.env(tct_runtime::stage::LAUNCHER_PID_ENV, std::process::id().to_string());
     // Our own binaries unblock the signals once their handlers exist; another executable named
     // by the graph would keep them blocked for good.
     let grouped = node.decl.binary.is_some();

@@ -108,6 +108,9 @@ pub struct ReplayReport {
     pub recorded_weights_sha256: Option<String>,
     /// Whether the replayed brain ended with the same weights.
     pub weights_identical: Option<bool>,
+    /// Whether the recording has the motor commands of every cycle to compare with (`None`
+    /// before [`ReplayReport::against`]).
+    pub motor_recorded: Option<bool>,
 }
 
 impl ReplayReport {
@@ -126,6 +129,7 @@ impl ReplayReport {
             motor_identical,
             recorded_weights_sha256: None,
             weights_identical: None,
+            motor_recorded: None,
         }
     }
 
@@ -136,6 +140,10 @@ impl ReplayReport {
         self.recorded_seed = meta.and_then(|m| m.get("seed").cloned());
         self.recorded_clock = meta.and_then(|m| m.get("clock").cloned());
         self.recorded_weights_sha256 = recorded_weights(rec)?;
+        self.motor_recorded =
+            Some(rec.info.channels.iter().any(|c| {
+                c.topic == "/tct/motor" && c.metadata.get("every").is_some_and(|e| e == "1") && c.messages > 0
+            }));
         self.weights_identical = self.recorded_weights_sha256.as_deref().zip(weights_sha256).map(|(a, b)| a == b);
         Ok(())
     }
@@ -148,9 +156,9 @@ impl ReplayReport {
             Some(false) => ", the trained weights differ".to_string(),
             None => String::new(),
         };
-        if m.compared == 0 {
-            // Nothing to compare is not a difference: it says what was played, and why no
-            // command was compared.
+        if m.compared == 0 && self.motor_recorded == Some(false) {
+            // Nothing recorded to compare is not a difference: it says what was played, and why
+            // no command was compared.
             return format!(
                 "replay of {}: {} of {} recorded states played; no recorded motor command to compare with \
                  (the recording has no /tct/motor channel of every cycle){weights}",
@@ -200,11 +208,20 @@ mod tests {
     #[test]
     fn a_replay_with_nothing_to_compare_says_so() {
         let motor = ReplayResult { states: 50, played: 50, ..ReplayResult::default() };
-        let r = ReplayReport::new(PathBuf::from("run.mcap"), motor);
+        let mut r = ReplayReport::new(PathBuf::from("run.mcap"), motor);
+        r.motor_recorded = Some(false);
         assert!(!r.motor_identical);
         let line = r.line();
         assert!(line.contains("50 of 50 recorded states played; no recorded motor command to compare"), "{line}");
         assert!(!line.contains("0 of 0"), "{line}");
+        // Commands recorded, none came back: that is a failure, said as one.
+        r.motor_recorded = Some(true);
+        r.motor.missed = 50;
+        let line = r.line();
+        assert!(
+            line.contains("0 of 0 motor commands identical (50 of 50 states played, 50 of them never answered"),
+            "{line}"
+        );
         let motor = ReplayResult { states: 50, played: 50, compared: 49, identical: 49, ..ReplayResult::default() };
         assert!(ReplayReport::new(PathBuf::from("run.mcap"), motor).line().contains("all 49 recorded motor commands"));
         // On the wall clock, states whose command never came back are named.

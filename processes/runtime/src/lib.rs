@@ -17,6 +17,22 @@
 //! - [`realtime`]: SCHED_FIFO, locked memory, and the scheduling read back for the summary.
 //! - [`signals`]: SIGINT/SIGTERM from a process's first instruction, alongside iceoryx2's handler.
 
+// `eprintln!` for the whole crate (before its modules, so it shadows std's there): a process's
+// stderr is its launcher's, which may be a pipe that is gone (`tct launch ... 2>&1 | head`); a
+// warning written there must not panic a process that drives the robot.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        $crate::warn(format_args!($($arg)*))
+    };
+}
+
+/// Writes one line to stderr; a stderr that is gone drops it (this crate's and the processes'
+/// `eprintln!`).
+pub fn warn(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{args}");
+}
+
 pub mod args;
 pub mod checkpoint;
 pub mod event_loop;

@@ -179,15 +179,29 @@ pub fn main_of(kind: ProcessKind, f: impl FnOnce() -> Result<()>) -> std::proces
     }
 }
 
-/// Asks the kernel for SIGTERM when this process's parent dies, which the handlers turn into a
-/// clean stop (the gateway stops the robot first). `tct launch` asks the same for each process
-/// it starts; this covers one started through a graph `binary` script that does not `exec`: when
-/// the launcher is killed, the script gets its death signal and dies, and the process it started
-/// would otherwise go on, re-parented, with nobody watching it (a gateway driving a robot).
+/// Asks the kernel for SIGTERM when this process's parent (the thread that started it) ends,
+/// which the handlers turn into a clean stop (the gateway stops the robot first). `tct launch`
+/// asks the same for each process it starts; this covers one started through a graph `binary`
+/// script that does not `exec`: when the launcher is killed, the script gets its death signal
+/// and dies, and the process it started would otherwise go on, re-parented, with nobody
+/// watching it (a gateway driving a robot). A launcher that died before the request was made
+/// (named by [`LAUNCHER_PID_ENV`]) is caught too: the process does not start. Where the kernel
+/// refuses the request (a sandbox), it warns and runs on.
 pub fn die_with_parent() -> Result<()> {
-    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM)
-        .map_err(|e| anyhow::anyhow!("PR_SET_PDEATHSIG: {e}"))
+    if let Err(e) = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM) {
+        eprintln!("warning: PR_SET_PDEATHSIG refused ({e}): this process will not stop by itself if its launcher dies");
+    }
+    if let Some(pid) = std::env::var(LAUNCHER_PID_ENV).ok().and_then(|p| p.parse::<u32>().ok())
+        && !std::path::Path::new(&format!("/proc/{pid}")).exists()
+    {
+        anyhow::bail!("its launcher (pid {pid}, {LAUNCHER_PID_ENV}) is gone");
+    }
+    Ok(())
 }
+
+/// The environment variable in which `tct launch` names itself (its pid) to every process it
+/// starts, for [`die_with_parent`].
+pub const LAUNCHER_PID_ENV: &str = "TCT_LAUNCHER_PID";
 
 #[cfg(test)]
 mod tests {

@@ -24,7 +24,8 @@ pub struct Brains {
     sample_every_s: f64,
     trained_cycles: u64,
     train_wall_s: f64,
-    /// Not in a checkpoint: a restored training times itself from its restart.
+    /// Not in a checkpoint: a restored training times itself from its restart, on top of the
+    /// `train_wall_s` the checkpoint carries ([`Brains::fold_train_wall`] before each).
     #[serde(skip)]
     train_started: Option<Instant>,
     /// Activity since the last periodic statistics.
@@ -63,6 +64,22 @@ impl Brains {
     /// Wall time of the training so far, s (up to the last end of a training phase).
     pub fn train_wall_s(&self) -> f64 {
         self.train_wall_s
+    }
+
+    /// Adds the training's wall time since it started or was last folded to `train_wall_s`
+    /// and goes on timing from now: before a checkpoint, so that it carries the training's wall
+    /// time so far (a resumed run's `train_wall_s` used to be that of its last launch alone, or 0).
+    pub fn fold_train_wall(&mut self) {
+        if let Some(t) = self.train_started.replace(Instant::now()) {
+            self.train_wall_s += t.elapsed().as_secs_f64();
+        } else {
+            self.train_started = None;
+        }
+    }
+
+    /// After a restore from a checkpoint: a training in progress goes on timing from now.
+    pub fn restored(&mut self) {
+        self.train_started = (self.phase == Phase::Train).then(Instant::now);
     }
 
     /// The training's time series so far.

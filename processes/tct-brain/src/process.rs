@@ -125,6 +125,7 @@ pub fn run(args: &Args) -> Result<()> {
     let mut ck = common.checkpoint.writer(kind);
     if let Some((_, (counters, restored, before))) = common.checkpoint.restore::<(Counters, Brains, [f32; 4])>(kind)? {
         (c, brains, weights_before) = (counters, restored, before);
+        brains.restored();
     }
     let brains = std::cell::RefCell::new(brains);
     let mut pairing = Pairing::default();
@@ -154,6 +155,7 @@ pub fn run(args: &Args) -> Result<()> {
                 let Some((f, r, mut t0)) = pairing.take(&mut c.dropped) else { break };
                 if ck.due(f.header.cycle) {
                     // (Its write is not the cycle's processing time.)
+                    brains.fold_train_wall();
                     ck.write(f.header.cycle, || Ok((c, brains.clone(), weights_before)))?;
                     t0 = now_ns();
                 }

@@ -30,6 +30,14 @@
 //!   [`control`]: ready tokens and refusals from the other hosts while the run goes on.
 //! - [`counters`]: the shared [`BridgeStatus`].
 
+// `eprintln!` for the whole crate that a stderr that is gone does not panic
+// ([`tct_runtime::warn`]).
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        tct_runtime::warn(format_args!($($arg)*))
+    };
+}
+
 pub mod args;
 pub mod control;
 pub mod counters;

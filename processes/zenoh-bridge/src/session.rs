@@ -12,21 +12,39 @@ pub fn zenoh_err(what: &'static str) -> impl Fn(zenoh::Error) -> anyhow::Error {
     move |e| anyhow::anyhow!("zenoh {what}: {}", zenoh_message(&e))
 }
 
-/// A zenoh error's text without the source location zenoh appends to it (` at
-/// /root/.cargo/registry/src/.../orchestrator.rs:447.`), which says nothing to a user and names
-/// the build machine's paths.
+/// A zenoh error's text without the source locations zenoh writes into it (`msg at
+/// /root/.cargo/registry/src/.../orchestrator.rs:447.`, and one more for each error it wraps,
+/// `... - Caused by msg at file.rs:12.`), which say nothing to a user and name the build
+/// machine's paths.
 pub fn zenoh_message(e: &dyn std::fmt::Display) -> String {
     let text = e.to_string();
-    let cut = text.rfind(" at ").filter(|&i| {
-        let tail = text[i + 4..].trim_end_matches('.');
-        tail.rsplit_once(':').is_some_and(|(file, line)| {
-            file.ends_with(".rs") && !line.is_empty() && line.bytes().all(|b| b.is_ascii_digit())
-        })
-    });
-    match cut {
-        Some(i) => text[..i].trim_end().to_string(),
-        None => text,
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text.as_str();
+    while let Some(i) = rest.find(" at ") {
+        let after = &rest[i + 4..];
+        // A location: a path ending in `.rs:` and digits, then `.` and the end or a space.
+        let location = after.find(".rs:").and_then(|k| {
+            let (path, tail) = (&after[..k], &after[k + 4..]);
+            let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
+            let end = k + 4 + digits;
+            let ok = !path.contains(' ')
+                && digits > 0
+                && after[end..].strip_prefix('.').is_some_and(|t| t.is_empty() || t.starts_with(' '));
+            ok.then_some(end + 1)
+        });
+        match location {
+            Some(len) => {
+                out.push_str(&rest[..i]);
+                rest = &after[len..];
+            }
+            None => {
+                out.push_str(&rest[..i + 4]);
+                rest = after;
+            }
+        }
     }
+    out.push_str(rest);
+    out.trim_end().to_string()
 }
 
 /// A zenoh configuration: from a file or the defaults, in `mode` unless the file names one, no
@@ -125,6 +143,9 @@ mod tests {
     fn a_zenoh_error_loses_its_source_location_and_nothing_else() {
         let with = "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!  at /root/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/zenoh-1.10.2/src/net/runtime/orchestrator.rs:447.";
         assert_eq!(zenoh_message(&with), "Unable to connect to any of [Single(tcp/127.0.0.1:1)]!");
+        // A chain of errors: every location goes.
+        let chained = "outer at /a/b/src/x.rs:10. - Caused by inner at /c/d.rs:7. - Caused by root";
+        assert_eq!(zenoh_message(&chained), "outer - Caused by inner - Caused by root");
         // Text that only looks a little like a location is kept whole.
         for keep in ["listen at tcp/0.0.0.0:7447", "no route at all", "bad value at x.rs:12a", "plain"] {
             assert_eq!(zenoh_message(&keep), keep);

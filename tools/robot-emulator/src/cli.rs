@@ -53,6 +53,9 @@ impl FaultArgs {
         if !(self.range_cm > 0.0 && self.noise_cm >= 0.0 && self.latency_ms >= 0.0 && self.jitter_ms >= 0.0) {
             bail!("--range-cm must be > 0 and --noise-cm, --latency-ms, --jitter-ms >= 0");
         }
+        if !(self.target_radius_cm.is_finite() && self.target_radius_cm >= 0.0) {
+            bail!("--target-radius-cm must be a finite number >= 0, got {}", self.target_radius_cm);
+        }
         if self.burst_ms == 0 || self.watchdog_ms == 0 {
             bail!("--burst-ms and --watchdog-ms must be > 0");
         }

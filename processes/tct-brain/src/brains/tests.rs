@@ -67,3 +67,24 @@ fn the_stop_runs_nothing_and_the_statistics_cover_the_cycles_since_the_last() {
     assert_eq!(b.main().weights_sha256(), before.weights_sha256());
     assert_eq!(b.main().time_s(), before.time_s(), "the stop ran no cycle");
 }
+
+/// A training checkpointed halfway and restored (a resumed or restarted run) keeps the wall time
+/// it trained before the checkpoint: `train_wall_s` counts both launches' training, not the
+/// time between them (it was 0 after a restore in the middle of the training).
+#[test]
+fn a_checkpointed_training_carries_its_wall_time() {
+    let mut b = brains();
+    episode(&mut b, Phase::Train, 1, 2);
+    std::thread::sleep(std::time::Duration::from_millis(60));
+    b.fold_train_wall();
+    let saved: Brains = serde_json::from_value(serde_json::to_value(&b).expect("save")).expect("load");
+    // The gap between the death and the restart.
+    std::thread::sleep(std::time::Duration::from_millis(120));
+    let mut again = saved;
+    again.restored();
+    std::thread::sleep(std::time::Duration::from_millis(30));
+    again.end_training();
+    let wall = again.train_wall_s();
+    assert!(wall >= 0.09, "60 ms before the checkpoint and 30 ms after the restore: {wall}");
+    assert!(wall < 0.21, "the 120 ms between them counted: {wall}");
+}
