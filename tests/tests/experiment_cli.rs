@@ -428,6 +428,17 @@ fn several_seeds_refuse_bad_lists_and_shared_outputs_before_training() {
     assert!(!one.exists());
     let out = tct(&["experiment", "--jobs", "2", "--no-save"]);
     assert!(!out.status.success() && stderr(&out).contains("--seeds"), "{}", stderr(&out));
+    // More seeds at once than cores: it runs, and says what that costs.
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get()) + 1;
+    let (seeds, jobs) = (format!("1-{n}"), n.to_string());
+    let out =
+        tct(&["experiment", "--no-save", "--train-s", "1", "--eval-trials", "1", "--seeds", &seeds, "--jobs", &jobs]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!("--jobs {n} runs more seeds at once than this machine has cores")),
+        "{}",
+        stderr(&out)
+    );
 }
 
 /// A study directory grown by a second `--seeds` run: its summary.md holds the seeds of both

@@ -196,6 +196,13 @@ pub fn run(a: &ExperimentArgs, cfg: &ExperimentConfig, seeds: &[u64]) -> Result<
     let cores = crate::cores();
     let jobs = a.jobs.map_or(cores, |j| j as usize).min(seeds.len()).max(1);
     let threads = a.threads.unwrap_or((cores / jobs).max(1));
+    if jobs > cores && !a.quiet {
+        // The same results, but the seeds take turns on the cores: each slower, none sooner.
+        eprintln!(
+            "warning: --jobs {jobs} runs more seeds at once than this machine has cores ({cores}): they share them, \
+             which makes each slower and the whole no faster"
+        );
+    }
     let mut progress = Progress::new(a.quiet, Duration::from_secs_f64(a.progress_every_s));
     progress.phase(
         &format!("{} seeds, {jobs} at a time, {threads} evaluation thread(s) each", seeds.len()),
