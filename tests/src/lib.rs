@@ -239,7 +239,29 @@ pub fn alive(snapshot: &serde_json::Value) -> Vec<String> {
 }
 
 /// A free TCP port on the loopback interface (for a zenoh listener of this test alone).
+///
+/// Taken below the kernel's ephemeral range: a port the kernel hands out for `:0` stays in
+/// that range, where any connection another test opens meanwhile (an emulator's listener, a
+/// gateway's or a zenoh session's outgoing socket) may take it before this test's server binds
+/// it. Below the range only another test's `free_port` could; each test process starts at its
+/// own place (its pid) and checks that the port binds.
 pub fn free_port() -> u16 {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let low = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|p| p.parse::<u32>().ok()))
+        .unwrap_or(32768);
+    let (base, span) = (low.saturating_sub(12_000).max(1024), low.saturating_sub(1024).clamp(1, 12_000));
+    let start = std::process::id().wrapping_mul(97);
+    for _ in 0..span {
+        let port = base + (start.wrapping_add(NEXT.fetch_add(1, Ordering::Relaxed).wrapping_mul(7919))) % span;
+        if let Ok(port) = u16::try_from(port)
+            && std::net::TcpListener::bind(("127.0.0.1", port)).is_ok()
+        {
+            return port;
+        }
+    }
     std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()
 }
 

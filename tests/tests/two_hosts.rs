@@ -253,3 +253,38 @@ fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_f
         assert!(shm_files(p).is_empty(), "{:?}", shm_files(p));
     }
 }
+
+/// The PC's launcher killed during a wall-clock run across the two hosts: the robot's bridge
+/// sees the PC leave and is not restarted (a new bridge would take whichever PC half turned up
+/// next, a new launch included, and drive the robot again), so the robot's half ends, failed,
+/// and says why.
+#[test]
+fn the_robots_half_ends_when_the_pc_leaves_a_wall_clock_run() {
+    let hosts = TwoHosts::new("x");
+    let (pa, pb) = (prefix("txa"), prefix("txb"));
+    let endpoint = format!("tcp/{HOST_A}:7447");
+    let g = graph();
+    let wall = ["--clock", "wall", "--train-s", "600", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
+    let mut pc_args = half(&g, "pc", &pb, &endpoint);
+    pc_args.extend(wall);
+    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let mut robot_args = half(&g, "robot", &pa, &endpoint);
+    robot_args.extend(wall);
+    let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
+    signal(pc.id() as i32, Signal::SIGKILL);
+    let _ = pc.wait();
+    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let err = stderr(&robot_out);
+    assert_eq!(code(robot_out.status), 1, "{err}");
+    assert!(err.contains("host pc left the graph"), "{err}");
+    assert!(err.contains("not restarted: in a graph across hosts"), "{err}");
+    assert!(pids_with(&["--prefix", &pa]).is_empty(), "processes left running under {pa}");
+    assert!(shm_files(&pa).is_empty(), "{:?}", shm_files(&pa));
+    // The PC's processes stop with their killed launcher (they ask for SIGTERM when it dies).
+    let t0 = std::time::Instant::now();
+    while !pids_with(&["--prefix", &pb]).is_empty() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(pids_with(&["--prefix", &pb]).is_empty(), "processes left running under {pb}");
+}

@@ -43,8 +43,9 @@ fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
     }
 }
 
-/// A 10 s hardware run driving the emulator at `addr`, a checkpoint every simulated second.
-fn hardware_run(p: &str, addr: &str, report: &Path) -> std::process::Child {
+/// A 10 s hardware run driving the emulator at `addr`, a checkpoint every `every` simulated
+/// seconds.
+fn hardware_run(p: &str, addr: &str, report: &Path, every: &str) -> std::process::Child {
     spawn_tct(&[
         "launch",
         "--no-bridge",
@@ -58,7 +59,7 @@ fn hardware_run(p: &str, addr: &str, report: &Path) -> std::process::Child {
         "--duration-s",
         "10",
         "--checkpoint-every-s",
-        "1",
+        every,
         "--prefix",
         p,
         "-q",
@@ -80,11 +81,16 @@ impl Driving {
     /// Starts the emulator and the run under a prefix made from `tag`, and waits until the
     /// gateway has connected and `settle` more has passed.
     fn start(tag: &str, settle: Duration) -> Driving {
+        Driving::checkpointing(tag, settle, "1")
+    }
+
+    /// The same with a checkpoint every `every` simulated seconds.
+    fn checkpointing(tag: &str, settle: Duration, every: &str) -> Driving {
         let dir = tempfile::tempdir().expect("tempdir");
         let p = prefix(tag);
         let log = dir.path().join("emu.jsonl");
         let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
-        let launcher = hardware_run(&p, &emu.addr, &dir.path().join("r.json"));
+        let launcher = hardware_run(&p, &emu.addr, &dir.path().join("r.json"), every);
         emu.wait_for("host connected", Duration::from_secs(30));
         std::thread::sleep(settle);
         Driving { dir, p, log, emu, launcher }
@@ -171,6 +177,42 @@ fn a_killed_gateway_reconnects_and_the_run_keeps_its_length() {
     eprintln!("gateway restarted in {} ms", rs[0]["recovery_ms"]);
     emu.stop();
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+/// The gateway killed before its first periodic checkpoint (one a minute, the default): it
+/// restarts from the checkpoint it wrote after its first cycle, into the run's time, so the
+/// robot is not driven for the whole run again (it was, from the start of the run).
+#[test]
+fn a_gateway_killed_before_its_first_periodic_checkpoint_goes_on_with_the_run() {
+    let d = Driving::checkpointing("wallgw1", Duration::from_millis(2000), "60");
+    let gateway = pid_of("robot-gateway", &d.p, None);
+    signal(gateway, Signal::SIGKILL);
+    d.emu.wait_for_nth("host connected", 2, Duration::from_secs(15));
+    let (r, emu, p, _dir) = d.finished();
+    let rs = restarts(&r);
+    assert_eq!(rs.len(), 1, "{rs:?}");
+    assert_eq!(rs[0]["process"], "robot-gateway");
+    assert_eq!(rs[0]["restored_cycle"].as_u64(), Some(2), "{rs:?}");
+    assert_eq!(r["run_cycles"].as_u64(), Some(625), "{r}");
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+/// Without checkpoints a dead hardware gateway would start the run over: it is not restarted,
+/// the run fails and says why.
+#[test]
+fn a_hardware_gateway_without_checkpoints_is_not_restarted() {
+    let d = Driving::checkpointing("wallgw0", Duration::from_millis(1000), "0");
+    signal(pid_of("robot-gateway", &d.p, None), Signal::SIGKILL);
+    d.emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
+    let out = wait_with_timeout(d.launcher, LIMIT);
+    assert_eq!(code(out.status), 1, "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("robot-gateway stopped unexpectedly"), "{err}");
+    assert!(err.contains("not restarted: without checkpoints (--checkpoint-every-s 0)"), "{err}");
+    assert_eq!(d.emu.count("host connected"), 1, "{err}");
+    d.emu.stop();
+    assert!(shm_files(&d.p).is_empty(), "{:?}", shm_files(&d.p));
 }
 
 /// Each of the five stages killed in turn during a wall-clock training with the simulated

@@ -19,7 +19,7 @@
 //! hosts does not restart: its rollback would have to span the hosts).
 
 use super::graph::{CheckedGraph, HostPlan};
-use super::options::{LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
+use super::options::{GatewayBackend, LaunchOptions, RESTART_DELAY_CAP, RestartPolicy};
 use super::process_settings::CheckpointSettings;
 use super::supervise::RunFiles;
 use super::supervisor::{Running, describe};
@@ -157,6 +157,8 @@ pub struct Recoverer {
     /// The run directory is temporary (no `--run-dir`, e.g. `--no-save`): removed with the run,
     /// checkpoints and all.
     temporary: bool,
+    /// Processes whose death ends the run although restarts are on, and why.
+    never: BTreeMap<ProcessKind, &'static str>,
 }
 
 impl Recoverer {
@@ -217,7 +219,27 @@ impl Recoverer {
             // Another run's checkpoints in a reused --run-dir are not this run's.
             let _ = std::fs::remove_dir_all(&dir);
         }
+        let mut never = BTreeMap::new();
+        if graph.multi_host() {
+            // A restarted bridge waits for the other hosts again and takes whichever half of the
+            // graph turns up, a new launch included: the robot would be driven again unattended.
+            never.insert(
+                ProcessKind::ZenohBridge,
+                "in a graph across hosts a restarted bridge could join a new launch of another host to this \
+                 run, so the run ends here",
+            );
+        }
+        if o.gateway == GatewayBackend::Hardware && !checkpointing {
+            // Without a checkpoint a new gateway starts the hardware run from its beginning and
+            // drives the robot for the whole --duration-s again.
+            never.insert(
+                ProcessKind::RobotGateway,
+                "without checkpoints (--checkpoint-every-s 0) a new gateway would drive the robot for the \
+                 whole run again",
+            );
+        }
         Ok(Recoverer {
+            never,
             checkpoint: checkpointing.then_some(CheckpointSettings { dir, every_cycles, key, restore }),
             report: RecoveryReport {
                 checkpoint_every_cycles: if checkpointing { every_cycles } else { 0 },
@@ -252,7 +274,7 @@ impl Recoverer {
     /// (`None`: it never does).
     fn budget(&self, kind: ProcessKind) -> Option<(u32, u32)> {
         let (policy, max) = self.policy.get(&kind).copied()?;
-        (self.no_restarts.is_none() && policy != RestartPolicy::Never)
+        (self.no_restarts.is_none() && policy != RestartPolicy::Never && !self.never.contains_key(&kind))
             .then(|| (self.restarts.get(&kind).copied().unwrap_or(0), max))
     }
 
@@ -263,8 +285,13 @@ impl Recoverer {
     }
 
     /// Why the death of `kind` does not restart it although restarts are on: its budget is
-    /// spent.
+    /// spent, or this run never restarts it.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
+        if self.no_restarts.is_none()
+            && let Some(why) = self.never.get(&kind)
+        {
+            return Some(format!("not restarted: {why}"));
+        }
         let (n, max) = self.budget(kind).filter(|(n, max)| n >= max)?;
         Some(format!("its restarts are spent ({n} of {max}, --max-restarts)"))
     }

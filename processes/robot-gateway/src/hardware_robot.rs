@@ -103,9 +103,10 @@ impl Robot for HardwareRobot {
         }
         s.episode = Episode { start: u8::from(k == 0), ..episode };
         // A report older than two link periods (link down or robot silent) is not the robot's
-        // reading now: the state says so and carries none.
+        // reading now: the state says so and carries none. So is no report at all two link
+        // periods into the run (a robot that never answered, which reads as nothing in range).
         let fresh = latest.filter(|(_, at)| at.elapsed() <= STALE_AFTER);
-        if latest.is_some() && fresh.is_none() {
+        if fresh.is_none() && (latest.is_some() || start.elapsed() > STALE_AFTER) {
             s.mark_stale();
             self.stale_cycles += 1;
         }

@@ -232,10 +232,15 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     let period_ns = (tct_runtime::stage::CYCLE_NS as f64 / args.replay_speed).round() as u64;
     let mut clock = CycleClock::new(robot, common.clock, Instant::now()).with_period(period_ns);
     let mut ck = common.checkpoint.writer(kind);
+    // On the wall clock a first checkpoint right after the first cycle: a gateway restarted
+    // before the first periodic one then goes on with the run's time, not from its start (a
+    // hardware run would drive the robot for its whole length again).
+    let mut first_wall = (common.clock == Clock::Wall).then_some(2);
     // The clock, the counters, the robot, and when it was taken (ns on the message clock).
     if let Some((cycle, (done, counters, robot, at_ns))) =
         common.checkpoint.restore::<(u64, Counters, Vec<u8>, u64)>(kind)?
     {
+        first_wall = None;
         anyhow::ensure!(done + 1 == cycle, "checkpoint of cycle {cycle} holds the gateway after cycle {done}");
         clock.restore((done, counters, robot))?;
         if common.clock == Clock::Wall {
@@ -267,7 +272,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             return Ok(Flow::Continue { wake_at: Some(stats.due()), got_input });
         }
         if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
-            && ck.due(next)
+            && (ck.due(next) || first_wall.take_if(|c| *c == next).is_some())
         {
             ck.write(next, || {
                 let (cycle, counters, robot) = clock.checkpoint()?;

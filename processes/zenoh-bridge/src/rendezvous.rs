@@ -105,7 +105,8 @@ fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args, status: 
         if answers.is_empty() {
             return Ok(false);
         }
-        if let Some(t) = answers.iter().find(|t| !t.is_empty() && **t != args.run_options) {
+        // A bridge that gives none (not started by `tct launch`) differs in all of them.
+        if let Some(t) = answers.iter().find(|t| **t != args.run_options) {
             let differ = differing_options(&args.run_options, t);
             let (me, ours) = (&args.host, &args.run_options);
             // That host stops too (it shows its own options); the put needs a moment to leave.

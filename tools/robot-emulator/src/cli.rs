@@ -101,6 +101,14 @@ pub fn run(a: &EmulatorArgs, stop: impl Fn() -> bool) -> Result<()> {
     let cfg = a.faults.config(a.drive)?;
     let emu = Emulator::start(&a.listen, cfg, a.target_cm)?;
     println!("robot emulator listening on {}", emu.addr);
+    if !emu.addr.ip().is_loopback() {
+        // The link has no authentication (docs/robot-link.md, "Who may drive the robot").
+        eprintln!(
+            "warning: listening on {}, not loopback: the robot link has no authentication, so any host that reaches \
+             this port can drive the robot; keep it on a network only the gateway's host reaches",
+            emu.addr
+        );
+    }
     let mut log = match &a.log {
         Some(p) => Some(
             std::fs::OpenOptions::new()

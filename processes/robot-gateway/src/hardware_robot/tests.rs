@@ -49,6 +49,21 @@ fn a_stale_report_is_marked_and_carries_no_reading() {
 }
 
 #[test]
+fn a_robot_that_never_answered_is_stale_two_link_periods_in() {
+    let mut r = robot(100, false);
+    let mut c = Counters::default();
+    assert!(!r.next_state(header(1), &mut c).is_stale(), "the first report cannot be back yet");
+    r.start = Instant::now().checked_sub(STALE_AFTER + Duration::from_millis(50));
+    let silent = r.next_state(header(2), &mut c);
+    assert!(silent.is_stale(), "no report two link periods into the run is no reading: {silent:?}");
+    assert_eq!(silent.reading().right_cm, None);
+    latest(&r, report(253, false), Duration::ZERO);
+    assert!(!r.next_state(header(3), &mut c).is_stale());
+    let link = r.finish(true, &mut c, &mut Metrics::default()).link.expect("link counters");
+    assert_eq!(link.stale_cycles, 1);
+}
+
+#[test]
 fn arriving_at_the_target_is_one_catch_and_can_end_the_run() {
     let mut r = robot(100, true);
     let mut c = Counters::default();
