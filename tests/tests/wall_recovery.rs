@@ -184,11 +184,20 @@ fn a_killed_gateway_reconnects_and_the_run_keeps_its_length() {
 /// robot is not driven for the whole run again (it was, from the start of the run).
 #[test]
 fn a_gateway_killed_before_its_first_periodic_checkpoint_goes_on_with_the_run() {
-    let d = Driving::checkpointing("wallgw1", Duration::from_millis(2000), "60");
+    let d = Driving::checkpointing("wallgw1", Duration::from_millis(4000), "60");
     let gateway = pid_of("robot-gateway", &d.p, None);
     signal(gateway, Signal::SIGKILL);
     d.emu.wait_for_nth("host connected", 2, Duration::from_secs(15));
+    let log = d.log.clone();
     let (r, emu, p, _dir) = d.finished();
+    emu.wait_for_nth("host disconnected", 2, Duration::from_secs(5));
+    // The new gateway drove the robot for the rest of the 10 s run (about 6 s after a kill 4 s
+    // in), not for 10 s more: a bound on what happened, with seconds of margin, not a speed.
+    let ev = events(&log);
+    let second = ev.iter().filter(|(_, w)| w.starts_with("host connected")).nth(1).expect("a second connection").0;
+    let end = ev.iter().rfind(|(_, w)| w.starts_with("host disconnected")).expect("the end").0;
+    eprintln!("the restarted gateway was connected for {:.0} ms", end - second);
+    assert!(end - second < 9000.0, "the restarted gateway drove the robot for {} ms", end - second);
     let rs = restarts(&r);
     assert_eq!(rs.len(), 1, "{rs:?}");
     assert_eq!(rs[0]["process"], "robot-gateway");
@@ -209,7 +218,7 @@ fn a_hardware_gateway_without_checkpoints_is_not_restarted() {
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("robot-gateway stopped unexpectedly"), "{err}");
-    assert!(err.contains("not restarted: without checkpoints (--checkpoint-every-s 0)"), "{err}");
+    assert!(err.contains("not restarted: checkpoints are off"), "{err}");
     assert_eq!(d.emu.count("host connected"), 1, "{err}");
     d.emu.stop();
     assert!(shm_files(&d.p).is_empty(), "{:?}", shm_files(&d.p));

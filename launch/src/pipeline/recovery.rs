@@ -234,8 +234,8 @@ impl Recoverer {
             // drives the robot for the whole --duration-s again.
             never.insert(
                 ProcessKind::RobotGateway,
-                "without checkpoints (--checkpoint-every-s 0) a new gateway would drive the robot for the \
-                 whole run again",
+                "checkpoints are off (--checkpoint-every-s rounds to 0 cycles), so a new gateway would \
+                 drive the robot for the whole run again",
             );
         }
         Ok(Recoverer {
@@ -287,7 +287,9 @@ impl Recoverer {
     /// Why the death of `kind` does not restart it although restarts are on: its budget is
     /// spent, or this run never restarts it.
     pub fn spent(&self, kind: ProcessKind) -> Option<String> {
+        let policy_restarts = self.policy.get(&kind).is_some_and(|(p, _)| *p != RestartPolicy::Never);
         if self.no_restarts.is_none()
+            && policy_restarts
             && let Some(why) = self.never.get(&kind)
         {
             return Some(format!("not restarted: {why}"));
@@ -444,10 +446,13 @@ impl Recoverer {
         let running: Vec<usize> = (0..procs.len())
             .filter(|&i| procs[i].status.is_none() && ProcessKind::PIPELINE.contains(&procs[i].kind))
             .collect();
-        if running.len() < self.kinds.len() || running.is_empty() {
+        // A process this run never restarts is no victim: its death would end the run.
+        let never = &self.never;
+        let victims: Vec<usize> = running.iter().copied().filter(|&i| !never.contains_key(&procs[i].kind)).collect();
+        if running.len() < self.kinds.len() || victims.is_empty() {
             return;
         }
-        let victim = &procs[running[(chaos.next_u64() % running.len() as u64) as usize]];
+        let victim = &procs[victims[(chaos.next_u64() % victims.len() as u64) as usize]];
         chaos.left -= 1;
         chaos.next = None;
         chaos.after = newest;

@@ -7,7 +7,9 @@
 //! only one cycle is in flight, so at that boundary no message is on the way and the states of
 //! the five processes fit together: restoring all of them and letting the gateway start cycle
 //! `C` again continues the run exactly as if it had never stopped. Checkpoints fall every
-//! `--checkpoint-every-cycles` cycles (cycles `N + 1`, `2N + 1`, ...).
+//! `--checkpoint-every-cycles` cycles (cycles `N + 1`, `2N + 1`, ...); on the wall clock the
+//! gateway also writes its own of cycle 2, so that it restarts into the run's time before the
+//! first of those.
 //!
 //! # Files
 //! `DIR/cycle-<C>/<process>.ckpt`, written to a temporary file, fsynced, renamed, and the

@@ -105,8 +105,7 @@ fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args, status: 
         if answers.is_empty() {
             return Ok(false);
         }
-        // A bridge that gives none (not started by `tct launch`) differs in all of them.
-        if let Some(t) = answers.iter().find(|t| **t != args.run_options) {
+        if let Some(t) = differing_answer(&answers, &args.run_options) {
             let differ = differing_options(&args.run_options, t);
             let (me, ours) = (&args.host, &args.run_options);
             // That host stops too (it shows its own options); the put needs a moment to leave.
@@ -120,6 +119,12 @@ fn same_run_options(session: &zenoh::Session, robot: &str, args: &Args, status: 
         }
     }
     Ok(true)
+}
+
+/// The first answer whose run options are not `ours`; a bridge that gives none (not started by
+/// `tct launch`) differs in all of them.
+fn differing_answer<'a>(answers: &'a [String], ours: &str) -> Option<&'a String> {
+    answers.iter().find(|t| *t != ours)
 }
 
 /// The names of the options of `ours` (`name=value ...`) whose value `theirs` does not share,
@@ -149,6 +154,18 @@ mod tests {
         assert_eq!(differing_options(ours, "train-s=41 clock=lockstep"), ["seed", "train-s"]);
         assert_eq!(differing_options(ours, "bye bye"), ["seed", "train-s", "clock"]);
         assert_eq!(differing_options(ours, "seed=6 train-s=40 clock=lockstep x=1"), ["options"]);
+    }
+
+    #[test]
+    fn a_host_without_run_options_differs() {
+        let ours = "seed=6 train-s=40";
+        let answers = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(differing_answer(&answers(&[ours, ours]), ours), None);
+        assert_eq!(differing_answer(&answers(&[ours, ""]), ours).map(String::as_str), Some(""));
+        assert_eq!(
+            differing_answer(&answers(&["seed=7 train-s=40"]), ours).map(String::as_str),
+            Some("seed=7 train-s=40")
+        );
     }
 
     #[test]
