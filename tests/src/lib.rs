@@ -252,15 +252,18 @@ pub fn free_port() -> u16 {
         .ok()
         .and_then(|s| s.split_whitespace().next().and_then(|p| p.parse::<u32>().ok()))
         .unwrap_or(32768);
-    let (base, span) = (low.saturating_sub(12_000).max(1024), low.saturating_sub(1024).min(12_000));
-    let start = std::process::id().wrapping_mul(97);
-    // (A range that starts low leaves too few ports below it: the kernel's choice then.)
-    for _ in 0..if span >= 1000 { span } else { 0 } {
-        let port = base + (start.wrapping_add(NEXT.fetch_add(1, Ordering::Relaxed).wrapping_mul(7919))) % span;
-        if let Ok(port) = u16::try_from(port)
-            && std::net::TcpListener::bind(("127.0.0.1", port)).is_ok()
-        {
-            return port;
+    // The ports [low - span, low); a range that starts low leaves too few below it: the
+    // kernel's choice then.
+    let span = low.saturating_sub(1024).min(12_000);
+    if span >= 1000 {
+        let start = std::process::id().wrapping_mul(97);
+        for _ in 0..span {
+            let step = NEXT.fetch_add(1, Ordering::Relaxed).wrapping_mul(7919);
+            if let Ok(port) = u16::try_from(low - span + start.wrapping_add(step) % span)
+                && std::net::TcpListener::bind(("127.0.0.1", port)).is_ok()
+            {
+                return port;
+            }
         }
     }
     std::net::TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("addr").port()

@@ -25,6 +25,24 @@ fn half<'a>(g: &'a str, host: &'a str, p: &'a str, endpoint: &'a str) -> Vec<&'a
     vec!["launch", g, "--host", host, "--prefix", p, side, endpoint, "--insecure"]
 }
 
+/// Both halves of graph `g` on `hosts`, the PC's first: `run` for both, then each half's own
+/// `pc_extra` and `robot_extra`; returns `(robot, pc)`.
+fn spawn_halves(
+    hosts: &TwoHosts,
+    (pa, pb): (&str, &str),
+    run: &[&str],
+    robot_extra: &[&str],
+    pc_extra: &[&str],
+) -> (std::process::Child, std::process::Child) {
+    let (endpoint, g) = (format!("tcp/{HOST_A}:7447"), graph());
+    let mut pc_args = half(&g, "pc", pb, &endpoint);
+    pc_args.extend(run.iter().chain(pc_extra));
+    let pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    let mut robot_args = half(&g, "robot", pa, &endpoint);
+    robot_args.extend(run.iter().chain(robot_extra));
+    (hosts.spawn_tct(&hosts.a, &robot_args), pc)
+}
+
 #[test]
 fn a_lockstep_training_across_two_hosts_gives_the_one_host_answer() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -216,17 +234,9 @@ fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_f
     let hosts = TwoHosts::new("w");
     let (pa, pb) = (prefix("twa"), prefix("twb"));
     let (ra, rb) = (path("robot.json"), path("pc.json"));
-    let endpoint = format!("tcp/{HOST_A}:7447");
-    let g = graph();
     let wall = ["--clock", "wall", "--train-s", "12", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
-    let mut pc_args = half(&g, "pc", &pb, &endpoint);
-    pc_args.extend(wall);
-    pc_args.extend(["--report", rb.as_str()]);
-    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
-    let mut robot_args = half(&g, "robot", &pa, &endpoint);
-    robot_args.extend(wall);
-    robot_args.extend(["--report", ra.as_str()]);
-    let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    let (mut robot, mut pc) =
+        spawn_halves(&hosts, (&pa, &pb), &wall, &["--report", ra.as_str()], &["--report", rb.as_str()]);
     wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
     let brain = process_pids("tct-brain", &pb);
     assert_eq!(brain.len(), 1, "{brain:?}");
@@ -262,15 +272,8 @@ fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_f
 fn the_robots_half_ends_when_the_pc_leaves_a_wall_clock_run() {
     let hosts = TwoHosts::new("x");
     let (pa, pb) = (prefix("txa"), prefix("txb"));
-    let endpoint = format!("tcp/{HOST_A}:7447");
-    let g = graph();
     let wall = ["--clock", "wall", "--train-s", "600", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
-    let mut pc_args = half(&g, "pc", &pb, &endpoint);
-    pc_args.extend(wall);
-    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
-    let mut robot_args = half(&g, "robot", &pa, &endpoint);
-    robot_args.extend(wall);
-    let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
+    let (mut robot, mut pc) = spawn_halves(&hosts, (&pa, &pb), &wall, &[], &[]);
     wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
     signal(pc.id() as i32, Signal::SIGKILL);
     let _ = pc.wait();

@@ -235,12 +235,11 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     // On the wall clock a first checkpoint right after the first cycle: a gateway restarted
     // before the first periodic one then goes on with the run's time, not from its start (a
     // hardware run would drive the robot for its whole length again).
-    let mut first_wall = (common.clock == Clock::Wall).then_some(2);
+    let first_wall = common.clock == Clock::Wall && common.checkpoint.restore_cycle.is_none();
     // The clock, the counters, the robot, and when it was taken (ns on the message clock).
     if let Some((cycle, (done, counters, robot, at_ns))) =
         common.checkpoint.restore::<(u64, Counters, Vec<u8>, u64)>(kind)?
     {
-        first_wall = None;
         anyhow::ensure!(done + 1 == cycle, "checkpoint of cycle {cycle} holds the gateway after cycle {done}");
         clock.restore((done, counters, robot))?;
         if common.clock == Clock::Wall {
@@ -272,7 +271,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             return Ok(Flow::Continue { wake_at: Some(stats.due()), got_input });
         }
         if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
-            && (ck.due(next) || first_wall.take_if(|c| *c == next).is_some())
+            && (ck.due(next) || (first_wall && next == 2))
         {
             ck.write(next, || {
                 let (cycle, counters, robot) = clock.checkpoint()?;
