@@ -4,6 +4,9 @@
 # the simulation.
 #
 #   bash launch/hardware.sh BRAIN HOST:PORT [SECONDS] [tct launch options...]
+#
+# A robot that is not on loopback needs the key it shares with the gateway (the authenticated
+# link, docs/robot-link.md): add --robot-key FILE (`tct robot-key FILE` makes one).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 2 || "$1" == -* || "$2" == -* ]]; then

@@ -49,6 +49,10 @@ enum Command {
     /// sensors, motors, watchdog, and injectable link faults; runs until Ctrl-C (the same as
     /// the `robot-emulator` binary).
     RobotEmulator(robot_emulator::EmulatorArgs),
+    /// Make a key for the robot link (32 random bytes in a new file only its owner may read):
+    /// give it to the robot and to `tct launch --robot-key`, and the link authenticates the robot
+    /// and every frame (docs/robot-link.md, version 2).
+    RobotKey(commands::robot_key::RobotKeyArgs),
     /// The paper's Table V: a trained brain drives the emulated robot through the hardware
     /// gateway to targets 20/30/40 cm away on the right and on the left.
     Table5(Box<Table5Args>),
@@ -84,6 +88,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::TlsCerts(a) => done(commands::tls_certs::run(a)),
         Command::Bench(c) => done(commands::bench::run(c)),
         Command::RobotEmulator(a) => done(commands::robot_emulator::run(a)),
+        Command::RobotKey(a) => done(commands::robot_key::run(a)),
         Command::Table5(a) => done(commands::table5::run(*a)),
         Command::Neuron(a) => done(commands::neuron::run(a)),
         Command::Summary(a) => done(commands::summary::run(a)),

@@ -10,6 +10,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use tct_experiment::config::ExperimentConfig;
 use tct_experiment::stats;
+use tct_interfaces::robot_link::auth::LinkKey;
 
 /// The paper's Table V: (side, distance cm, mean s, sd s).
 pub const PAPER: [(&str, f32, f64, f64); 6] = [
@@ -104,7 +105,13 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
     if !o.brain.is_file() {
         bail!("--load-brain {}: no such file", o.brain.display());
     }
-    let emu = Emulator::start("127.0.0.1:0", o.emulator.clone(), 0.0)?;
+    // The trials drive the robot over the authenticated link (version 2), as a real robot
+    // should be driven: a key of this run's own, in a directory only this user may read.
+    let key_dir = tempfile::Builder::new().prefix("tct-table5-").tempdir().context("a directory for the link key")?;
+    let key_file = key_dir.path().join("robot.key");
+    let key = LinkKey::generate()?;
+    key.write_new(&key_file)?;
+    let emu = Emulator::start("127.0.0.1:0", EmulatorConfig { key: Some(key), ..o.emulator.clone() }, 0.0)?;
     let mut conditions = Vec::new();
     for side in ["right", "left"] {
         for &d in &o.distances {
@@ -116,6 +123,7 @@ pub fn run(cfg: &ExperimentConfig, o: &Table5Options) -> Result<Table5> {
                 let opts = LaunchOptions {
                     gateway: GatewayBackend::Hardware,
                     robot: Some(emu.addr.to_string()),
+                    robot_key: Some(key_file.clone()),
                     stop_at_target: true,
                     load_brain: Some(o.brain.clone()),
                     ..LaunchOptions::wall_run(o.seed + trial as u64, o.timeout_s, o.prefix.clone())

@@ -59,6 +59,7 @@ fn the_graph_drives_the_emulator_over_tcp_and_reports_the_link() {
     assert!(answered > 0, "{l}");
     assert_eq!(answered + l["deadline_misses"].as_u64().expect("deadline_misses"), sent, "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1));
+    assert_eq!(l["authenticated"].as_bool(), Some(false), "no key: version 1");
     let rtt = &r["pipeline"]["link_round_trip"];
     assert!(rtt["p99_us"].as_f64().is_some_and(|x| x > 0.0), "{rtt}");
     assert!(r["pipeline"]["misses"]["link_100ms"].as_u64().is_some());
@@ -242,4 +243,116 @@ fn a_hardware_launch_without_a_brain_is_refused() {
     assert_eq!(out.status.code(), Some(1), "{}", tct_tests::stderr(&out));
     assert!(tct_tests::stderr(&out).contains("give --load-brain FILE"), "{}", tct_tests::stderr(&out));
     assert!(tct_tests::shm_files(&p).is_empty());
+}
+
+/// A new robot link key in `dir` (`tct robot-key`).
+fn new_key(dir: &std::path::Path, name: &str) -> String {
+    let path = dir.join(name);
+    let path = path.to_str().expect("utf8").to_string();
+    let out = tct_tests::tct(&["robot-key", &path]);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    path
+}
+
+/// With a key (version 2) the gateway drives the robot; without it, or with another key, it is
+/// refused before anything is sent, and a host that sends commands without the key does not move
+/// the robot.
+#[test]
+fn only_a_gateway_with_the_robots_key_drives_it() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let key = new_key(dir.path(), "robot.key");
+    let other = new_key(dir.path(), "other.key");
+    let emu = Emu::start("127.0.0.1:0", &["--key", &key]);
+    let report = dir.path().join("r.json");
+    let p = prefix("hwkey");
+    let out = wait_with_timeout(hardware_run_with(&p, &emu.addr, "3", &report, &["--robot-key", &key]), LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let l = read_json(&report)["link"].clone();
+    assert!(l["answered"].as_u64().is_some_and(|a| a > 0), "{l}");
+    assert_eq!((l["connects"].as_u64(), l["auth_failures"].as_u64()), (Some(1), Some(0)), "{l}");
+    assert_eq!(l["decode"]["bad_tag"].as_u64(), Some(0), "{l}");
+    assert_eq!(l["authenticated"].as_bool(), Some(true), "{l}");
+    emu.wait_for("host authenticated", Duration::from_secs(5));
+    emu.wait_for("host disconnected", Duration::from_secs(5));
+    let driven = emu.count("motors driven again") + emu.count("motors re-armed");
+    // Without the key: the robot asked for one, and nothing was sent to it.
+    for (extra, why) in
+        [(vec![], "the robot asks for a key"), (vec!["--robot-key", &other], "not signed with this key")]
+    {
+        let p = prefix("hwnokey");
+        let report = dir.path().join("refused.json");
+        let out = wait_with_timeout(hardware_run_with(&p, &emu.addr, "3", &report, &extra), LIMIT);
+        let err = stderr(&out);
+        assert_eq!(code(out.status), 1, "{err}");
+        assert!(err.contains("could not reach the robot") && err.contains(why), "{err}");
+        assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+    }
+    // A host without the key that sends version 1 commands at once (full speed ahead) is refused
+    // at the handshake: no command of it is taken.
+    let (refused, left) = (emu.count("host refused"), emu.count("host disconnected"));
+    let mut intruder = std::net::TcpStream::connect(&emu.addr).expect("connect");
+    for seq in 1..=10u32 {
+        let c = tct_interfaces::robot_link::Command {
+            seq,
+            mode: tct_interfaces::robot_link::Mode::Linear,
+            velocity_mm_s: 500,
+            left_mm_s: 0,
+            right_mm_s: 0,
+        };
+        if intruder.write_all(&tct_interfaces::robot_link::Frame::Command(c).encode()).is_err() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    emu.wait_for_nth("host refused", refused + 1, Duration::from_secs(10));
+    drop(intruder);
+    emu.wait_for_nth("host disconnected", left + 1, Duration::from_secs(10));
+    assert_eq!(emu.count("motors driven again") + emu.count("motors re-armed"), driven, "the intruder moved the robot");
+    assert!(!emu.saw("at target"), "the intruder moved the robot");
+    emu.stop();
+}
+
+/// The authenticated link skips a corrupted frame as the plain one does (its tag does not match)
+/// and goes on with the next: garbage does not break the connection.
+#[test]
+fn the_authenticated_link_counts_and_skips_corrupted_frames() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let key = new_key(dir.path(), "robot.key");
+    let p = prefix("junkkey");
+    let emu = Emu::start("127.0.0.1:0", &["--key", &key, "--corrupt", "0.3", "--loss", "0.1"]);
+    let report = dir.path().join("r.json");
+    let out = wait_with_timeout(hardware_run_with(&p, &emu.addr, "4", &report, &["--robot-key", &key]), LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    let l = read_json(&report)["link"].clone();
+    let d = &l["decode"];
+    assert!(d["bad_tag"].as_u64().expect("bad_tag") + d["skipped_bytes"].as_u64().expect("skipped") > 0, "{l}");
+    assert!(l["answered"].as_u64().is_some_and(|a| a > 0), "{l}");
+    assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
+    emu.stop();
+}
+
+/// Without a key nothing on the link is authenticated, so neither end goes off loopback unless
+/// told to: refused before anything starts (no traffic: the address is not even tried).
+#[test]
+fn without_a_key_neither_end_leaves_loopback() {
+    let p = prefix("hwoff");
+    let out = tct_tests::tct_timeout(
+        &["launch", "--no-bridge", "--gateway", "hardware", "--robot", "192.0.2.1:7878", "--clock", "wall"]
+            .into_iter()
+            .chain(["--untrained-brain", "--duration-s", "5", "--prefix", &p, "--no-save"])
+            .collect::<Vec<_>>(),
+        Duration::from_secs(60),
+    );
+    let err = stderr(&out);
+    assert_eq!(code(out.status), 1, "{err}");
+    assert!(
+        err.contains("not on loopback") && err.contains("--robot-key") && err.contains("--insecure-robot-link"),
+        "{err}"
+    );
+    assert!(!err.contains("starting"), "refused before anything started: {err}");
+    let out = tct_tests::tct_timeout(&["robot-emulator", "--listen", "0.0.0.0:0"], Duration::from_secs(30));
+    let err = stderr(&out);
+    assert_eq!(code(out.status), 1, "{err}");
+    assert!(err.contains("not loopback") && err.contains("--key") && err.contains("--insecure"), "{err}");
 }

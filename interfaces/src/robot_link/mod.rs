@@ -14,6 +14,11 @@
 //! | 2 | payload length (8 for a command, 12 for a report) |
 //! | n | payload |
 //! | 4 | CRC-32 (IEEE) of everything after the magic up to the end of the payload |
+//!
+//! That is version 1, which authenticates nothing: loopback only, unless both ends are told
+//! otherwise. Version 2 ([`auth`]) authenticates both ends and every frame with a key the robot
+//! and the gateway share: a handshake over a nonce of each, then an HMAC-SHA256 tag instead of
+//! the CRC, over a frame counter that only goes up.
 
 /// First two bytes of every frame.
 pub const MAGIC: [u8; 2] = [0x54, 0x52];
@@ -98,9 +103,9 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 }
 
 impl Frame {
-    /// The frame's bytes.
-    pub fn encode(&self) -> Vec<u8> {
-        let (kind, seq, payload): (u8, u32, Vec<u8>) = match *self {
+    /// The frame's kind byte, sequence number and payload.
+    fn parts(&self) -> (u8, u32, Vec<u8>) {
+        match *self {
             Frame::Command(c) => {
                 let mut p = vec![c.mode as u8, 0];
                 p.extend(c.velocity_mm_s.to_le_bytes());
@@ -116,7 +121,12 @@ impl Frame {
                 p.extend(r.robot_ms.to_le_bytes());
                 (2, r.seq, p)
             }
-        };
+        }
+    }
+
+    /// The frame's bytes (version 1).
+    pub fn encode(&self) -> Vec<u8> {
+        let (kind, seq, payload) = self.parts();
         let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + TRAILER_LEN);
         out.extend(MAGIC);
         out.push(VERSION);
@@ -143,6 +153,10 @@ pub struct DecodeStats {
     pub bad_header: u64,
     /// Frames whose checksum did not match.
     pub bad_checksum: u64,
+    /// Version 2: frames whose tag did not match the connection's key, or whose frame counter
+    /// did not go past the last one accepted (a replay).
+    #[serde(default)]
+    pub bad_tag: u64,
 }
 
 impl DecodeStats {
@@ -155,26 +169,36 @@ impl DecodeStats {
             bad_version: self.bad_version + o.bad_version,
             bad_header: self.bad_header + o.bad_header,
             bad_checksum: self.bad_checksum + o.bad_checksum,
+            bad_tag: self.bad_tag + o.bad_tag,
         }
     }
 
     /// Frames refused for any reason.
     pub fn rejected(&self) -> u64 {
-        self.bad_version + self.bad_header + self.bad_checksum
+        self.bad_version + self.bad_header + self.bad_checksum + self.bad_tag
     }
 }
 
 /// A streaming decoder: feed it the bytes as they come, take frames out. Anything that is not a
 /// valid frame is counted and skipped one byte at a time until the next valid frame, so a
 /// truncated, corrupted or foreign frame never hides the frames after it.
+///
+/// A decoder made with [`Decoder::keyed`] takes version 2 frames only, each with a tag of the
+/// connection's key and a frame counter past the last one accepted; `default()` takes version 1.
 #[derive(Debug, Clone, Default)]
 pub struct Decoder {
     buf: Vec<u8>,
     /// What was decoded and thrown away so far.
     pub stats: DecodeStats,
+    opener: Option<auth::Opener>,
 }
 
 impl Decoder {
+    /// A decoder of version 2 frames, authenticated by `opener` (from the handshake).
+    pub fn keyed(opener: auth::Opener) -> Decoder {
+        Decoder { opener: Some(opener), ..Decoder::default() }
+    }
+
     /// Appends received bytes.
     pub fn push(&mut self, bytes: &[u8]) {
         self.buf.extend_from_slice(bytes);
@@ -191,6 +215,10 @@ impl Decoder {
 
     /// The next complete frame, if any.
     pub fn next_frame(&mut self) -> Option<Frame> {
+        let (version, header, trailer) = match self.opener {
+            Some(_) => (auth::VERSION, auth::HEADER_LEN, auth::TAG_LEN),
+            None => (VERSION, HEADER_LEN, TRAILER_LEN),
+        };
         loop {
             if self.buf.len() < 2 {
                 return None;
@@ -200,13 +228,12 @@ impl Decoder {
                 self.skip();
                 continue;
             }
-            if self.buf.len() < HEADER_LEN {
+            if self.buf.len() < header {
                 return None;
             }
-            let version = self.buf[2];
             let kind = self.buf[3];
-            let len = u16::from_le_bytes([self.buf[8], self.buf[9]]) as usize;
-            if version != VERSION {
+            let len = u16::from_le_bytes([self.buf[header - 2], self.buf[header - 1]]) as usize;
+            if self.buf[2] != version {
                 self.stats.bad_version += 1;
                 self.skip();
                 continue;
@@ -221,55 +248,82 @@ impl Decoder {
                 self.skip();
                 continue;
             }
-            let total = HEADER_LEN + len + TRAILER_LEN;
+            let total = header + len + trailer;
             if self.buf.len() < total {
                 return None;
             }
-            let body = &self.buf[2..HEADER_LEN + len];
-            let crc = u32::from_le_bytes([
-                self.buf[total - 4],
-                self.buf[total - 3],
-                self.buf[total - 2],
-                self.buf[total - 1],
-            ]);
-            if crc32(body) != crc {
-                self.stats.bad_checksum += 1;
-                self.skip();
-                continue;
+            let body = &self.buf[2..header + len];
+            let trail = &self.buf[header + len..total];
+            match &mut self.opener {
+                Some(opener) => {
+                    let counter = u32::from_le_bytes([self.buf[8], self.buf[9], self.buf[10], self.buf[11]]);
+                    if !opener.open(body, counter, trail) {
+                        self.stats.bad_tag += 1;
+                        self.skip();
+                        continue;
+                    }
+                }
+                None => {
+                    if crc32(body).to_le_bytes() != trail {
+                        self.stats.bad_checksum += 1;
+                        self.skip();
+                        continue;
+                    }
+                }
             }
             let seq = u32::from_le_bytes([self.buf[4], self.buf[5], self.buf[6], self.buf[7]]);
-            let p = &self.buf[HEADER_LEN..HEADER_LEN + len];
-            let i16_at = |i: usize| i16::from_le_bytes([p[i], p[i + 1]]);
-            let u16_at = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
-            let frame = if kind == 1 {
-                let mode = match p[0] {
-                    1 => Mode::Linear,
-                    2 => Mode::Wheels,
-                    // An unknown mode is read as the safe one.
-                    _ => Mode::Stop,
-                };
-                Frame::Command(Command {
-                    seq,
-                    mode,
-                    velocity_mm_s: i16_at(2),
-                    left_mm_s: i16_at(4),
-                    right_mm_s: i16_at(6),
-                })
-            } else {
-                Frame::Report(Report {
-                    seq,
-                    right_mm: u16_at(0),
-                    left_mm: u16_at(2),
-                    status: p[4],
-                    robot_ms: u32::from_le_bytes([p[8], p[9], p[10], p[11]]),
-                })
-            };
+            let frame = parse(kind, seq, &self.buf[header..header + len]);
             self.buf.drain(..total);
             self.stats.frames += 1;
             return Some(frame);
         }
     }
 }
+
+/// A command (`kind` 1) or a report (2) from its checked payload.
+fn parse(kind: u8, seq: u32, p: &[u8]) -> Frame {
+    let i16_at = |i: usize| i16::from_le_bytes([p[i], p[i + 1]]);
+    let u16_at = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
+    if kind == 1 {
+        let mode = match p[0] {
+            1 => Mode::Linear,
+            2 => Mode::Wheels,
+            // An unknown mode is read as the safe one.
+            _ => Mode::Stop,
+        };
+        Frame::Command(Command { seq, mode, velocity_mm_s: i16_at(2), left_mm_s: i16_at(4), right_mm_s: i16_at(6) })
+    } else {
+        Frame::Report(Report {
+            seq,
+            right_mm: u16_at(0),
+            left_mm: u16_at(2),
+            status: p[4],
+            robot_ms: u32::from_le_bytes([p[8], p[9], p[10], p[11]]),
+        })
+    }
+}
+
+/// What a connection sends with: version 1 frames, or version 2 sealed with the connection's
+/// key.
+#[derive(Debug)]
+pub enum Encoder {
+    /// Version 1 (CRC-32, no authentication).
+    Plain,
+    /// Version 2, from the handshake.
+    Sealed(auth::Sealer),
+}
+
+impl Encoder {
+    /// The frame's bytes.
+    pub fn encode(&mut self, f: &Frame) -> Vec<u8> {
+        match self {
+            Encoder::Plain => f.encode(),
+            Encoder::Sealed(s) => s.seal(f),
+        }
+    }
+}
+
+pub mod auth;
 
 #[cfg(test)]
 mod tests;

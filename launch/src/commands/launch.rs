@@ -32,6 +32,16 @@ pub struct LaunchArgs {
     /// The robot's address for `--gateway hardware` (the Tabrizbot, or `tct robot-emulator`).
     #[arg(long, value_name = "HOST:PORT")]
     robot: Option<String>,
+    /// With --gateway hardware: the key the robot shares (`tct robot-key FILE`), so that the
+    /// link is version 2: the robot proves it has the key before it is driven, and every frame
+    /// is authenticated. Without it the link authenticates nothing and may only reach a robot on
+    /// loopback (`tct robot-emulator`), unless --insecure-robot-link.
+    #[arg(long, value_name = "FILE")]
+    robot_key: Option<PathBuf>,
+    /// With --gateway hardware and no --robot-key: drive a robot that is not on loopback all the
+    /// same (any host that reaches the robot's port can drive it too).
+    #[arg(long)]
+    insecure_robot_link: bool,
     /// lockstep: the world advances when the cycle's motor command arrives (fast, exactly
     /// reproducible); wall: a 16 ms cycle in real time, late messages counted.
     #[arg(long, value_enum, default_value_t = Clock::Lockstep)]
@@ -317,6 +327,8 @@ fn launch(a: LaunchArgs, resumed: Option<Vec<String>>) -> anyhow::Result<ExitCod
         graph: a.graph,
         gateway: a.gateway,
         robot: a.robot,
+        robot_key: a.robot_key,
+        insecure_robot_link: a.insecure_robot_link,
         stop_at_target: false,
         bridge: !a.no_bridge,
         host: a.host,
@@ -507,7 +519,8 @@ fn print_report(r: &LaunchReport) {
             );
             if let Some(l) = &f.link {
                 println!(
-                    "robot link: {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {:.1} s without a connection, {} stale cycles, {} safety stops, {} bad frames ({} bytes skipped)",
+                    "robot link ({}): {} commands, {} answered in time, {} deadline misses (100 ms), {} connects, {} disconnects, {:.1} s without a connection, {} stale cycles, {} safety stops, {} bad frames ({} bytes skipped){}",
+                    if l.authenticated { "version 2, authenticated" } else { "version 1, no key" },
                     l.sent,
                     l.answered,
                     l.deadline_misses,
@@ -517,7 +530,12 @@ fn print_report(r: &LaunchReport) {
                     l.stale_cycles,
                     l.safety_stops,
                     l.decode.rejected(),
-                    l.decode.skipped_bytes
+                    l.decode.skipped_bytes,
+                    if l.auth_failures > 0 {
+                        format!(", {} connections refused at the handshake", l.auth_failures)
+                    } else {
+                        String::new()
+                    }
                 );
             }
         }

@@ -12,6 +12,7 @@ pub mod monitor;
 pub mod neuron;
 pub mod record;
 pub mod robot_emulator;
+pub mod robot_key;
 pub mod runs;
 pub mod seeds;
 pub mod summary;

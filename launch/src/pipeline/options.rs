@@ -99,6 +99,10 @@ pub struct LaunchOptions {
     pub gateway: GatewayBackend,
     /// The robot's address (hardware backend).
     pub robot: Option<String>,
+    /// The robot link's key file (hardware backend): version 2, authenticated.
+    pub robot_key: Option<PathBuf>,
+    /// Hardware, no key: drive a robot off loopback over version 1 all the same.
+    pub insecure_robot_link: bool,
     /// Hardware: end the run when the robot reports it is at its target.
     pub stop_at_target: bool,
     /// Run the graph's zenoh bridge (if the graph has one).
@@ -204,6 +208,8 @@ impl LaunchOptions {
             graph: None,
             gateway: GatewayBackend::Sim,
             robot: None,
+            robot_key: None,
+            insecure_robot_link: false,
             stop_at_target: false,
             bridge: false,
             robot_id: defaults::ROBOT_ID.into(),
@@ -331,6 +337,8 @@ impl LaunchOptions {
             }
         } else if self.robot.is_some() {
             bail!("--robot is for --gateway hardware");
+        } else if self.robot_key.is_some() || self.insecure_robot_link {
+            bail!("--robot-key and --insecure-robot-link are for --gateway hardware");
         }
         Ok(())
     }

@@ -57,6 +57,10 @@ pub struct CheckpointSettings {
 pub struct HardwareSettings {
     /// The robot's address.
     pub robot: Option<String>,
+    /// The robot link's key file (version 2), absolute.
+    pub robot_key: Option<PathBuf>,
+    /// Without a key, a robot off loopback all the same.
+    pub insecure_robot_link: bool,
     /// End the run when the robot reports it is at its target.
     pub stop_at_target: bool,
 }
@@ -320,8 +324,13 @@ impl ProcessSettings {
                 eval_trials: o.eval_trials,
                 duration_s: o.duration_s,
                 until_catches: o.until_catches,
-                hardware: (o.gateway == GatewayBackend::Hardware)
-                    .then(|| HardwareSettings { robot: o.robot.clone(), stop_at_target: o.stop_at_target }),
+                hardware: (o.gateway == GatewayBackend::Hardware).then(|| HardwareSettings {
+                    robot: o.robot.clone(),
+                    // The gateway may start elsewhere than the launcher's directory.
+                    robot_key: o.robot_key.as_ref().map(|p| std::path::absolute(p).unwrap_or_else(|_| p.clone())),
+                    insecure_robot_link: o.insecure_robot_link,
+                    stop_at_target: o.stop_at_target,
+                }),
                 replay_input: r.replay_input.filter(|_| o.gateway == GatewayBackend::Replay).map(Path::to_path_buf),
                 replay_speed: o.replay_speed,
             }),
@@ -381,6 +390,8 @@ impl ProcessSettings {
                 if let Some(h) = &g.hardware {
                     a.value("--backend", GatewayBackend::Hardware.name());
                     a.maybe("--robot", h.robot.as_ref());
+                    a.maybe("--robot-key", h.robot_key.as_ref().map(|p| p.display()));
+                    a.switch("--insecure-robot-link", h.insecure_robot_link);
                     a.switch("--stop-at-target", h.stop_at_target);
                 }
             }

@@ -63,6 +63,9 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             && let Some(robot) = &o.robot
         {
             resolve_robot(robot)?;
+            // The key file (readable by its owner only), or a robot on loopback: the link
+            // without a key authenticates nothing.
+            robot_gateway::hardware::link_key(robot, o.robot_key.as_deref(), o.insecure_robot_link)?;
         }
     }
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;

@@ -16,7 +16,10 @@
 //!   gateway is gone;
 //! - every write has a timeout of one link period, and a robot that sends nothing at all for
 //!   [`SILENT_PERIODS`] link periods (a half-open or dead connection) is dropped and reconnected;
-//!   the robot's own watchdog covers the time in between.
+//!   the robot's own watchdog covers the time in between;
+//! - with a key (`--robot-key`) the link is version 2: the robot must prove it has the key
+//!   before any command goes out, and every frame either way is authenticated
+//!   ([`tct_interfaces::robot_link::auth`]); a robot that does not is not driven.
 
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -27,7 +30,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tct_interfaces::SensorReading;
 use tct_interfaces::msg::Metric;
-use tct_interfaces::robot_link::{Command, DecodeStats, Decoder, Frame, LINK_PERIOD_MS, Mode, Report, status};
+use tct_interfaces::robot_link::auth::{self, LinkKey};
+use tct_interfaces::robot_link::{Command, DecodeStats, Decoder, Encoder, Frame, LINK_PERIOD_MS, Mode, Report, status};
 use tct_runtime::Metrics;
 
 /// Link counters, reported in the gateway's summary.
@@ -68,6 +72,13 @@ pub struct LinkCounters {
     /// Pipeline commands dropped for a non-finite velocity.
     #[serde(default)]
     pub rejected_commands: u64,
+    /// Connections closed at the handshake (version 2): the robot sent no challenge in time, or
+    /// one not signed with the key. Not counted in `connects`.
+    #[serde(default)]
+    pub auth_failures: u64,
+    /// Whether the link was version 2 (a key: the robot and every frame authenticated).
+    #[serde(default)]
+    pub authenticated: bool,
 }
 
 /// The velocities a command may ask of the robot: the `[motor]` section's limits (cm/s).
@@ -96,6 +107,9 @@ pub const BEHIND_BY: u32 = 2;
 /// Link periods without a single byte from the robot (while connected) after which the
 /// connection is taken for dead, dropped and made again.
 pub const SILENT_PERIODS: u32 = 5;
+
+/// How long the host waits for the robot's challenge on a new connection (version 2).
+pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(1);
 
 /// A report older than this is not published as the robot's current reading: two link periods
 /// without an answer.
@@ -153,19 +167,21 @@ fn lock(s: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 
 impl Link {
     /// Starts the link to `robot` (`HOST:PORT`); `wheels` sends each wheel's speed
-    /// (differential drive) instead of one velocity; no command exceeds `limits`.
-    pub fn start(robot: &str, wheels: bool, limits: Limits) -> Result<Link> {
+    /// (differential drive) instead of one velocity; no command exceeds `limits`. With `key` the
+    /// link is version 2 (authenticated); without it version 1.
+    pub fn start(robot: &str, wheels: bool, limits: Limits, key: Option<LinkKey>) -> Result<Link> {
         limits.validate()?;
         let addr: SocketAddr = robot
             .to_socket_addrs()
             .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
             .next()
             .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
-        let shared = Arc::new(Mutex::new(Shared { wheels, limits: Some(limits), ..Shared::default() }));
+        let counters = LinkCounters { authenticated: key.is_some(), ..LinkCounters::default() };
+        let shared = Arc::new(Mutex::new(Shared { wheels, limits: Some(limits), counters, ..Shared::default() }));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
-            std::thread::spawn(move || run(addr, &shared, &stop))
+            std::thread::spawn(move || run(addr, key.as_ref(), &shared, &stop))
         };
         Ok(Link { shared, stop, thread: Some(thread) })
     }
@@ -328,6 +344,30 @@ pub(crate) fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     Command { seq, mode, velocity_mm_s: mm(v), left_mm_s: mm(wl), right_mm_s: mm(wr) }
 }
 
+/// The robot link's key from `--robot-key FILE`, checked against where the robot is (`HOST:PORT`,
+/// its first address, the one the link connects to): without a key the link is version 1, which
+/// authenticates nothing, so it may only reach a robot on loopback unless `insecure`
+/// (`--insecure-robot-link`).
+pub fn link_key(robot: &str, key: Option<&std::path::Path>, insecure: bool) -> Result<Option<LinkKey>> {
+    if let Some(path) = key {
+        return Ok(Some(LinkKey::load(path)?));
+    }
+    let addr = robot
+        .to_socket_addrs()
+        .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
+    if !insecure && !addr.ip().is_loopback() {
+        anyhow::bail!(
+            "--robot {robot} is not on loopback and no --robot-key was given: without a key the robot link \
+             authenticates nothing (version 1), so any host that reaches the robot's port could drive it too; give \
+             the key the robot has (`tct robot-key FILE` makes one; docs/robot-link.md), or \
+             --insecure-robot-link to drive it without one"
+        );
+    }
+    Ok(None)
+}
+
 /// Sleeps `d`, in short steps, waking once `stop` is set: a link that cannot reach the robot
 /// still shuts down at once (the launcher died, Ctrl-C), not after its back-off of up to 2 s.
 fn sleep_unless(stop: &AtomicBool, d: Duration) {
@@ -341,7 +381,43 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
     }
 }
 
-fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
+/// The version 2 handshake on a new connection: the robot's challenge, checked, answered.
+fn handshake(stream: &mut TcpStream, key: &LinkKey) -> std::result::Result<(Encoder, Decoder), String> {
+    let _ = stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT));
+    let mut challenge = [0u8; auth::HANDSHAKE_LEN];
+    if let Err(e) = stream.read_exact(&mut challenge) {
+        return Err(match e.kind() {
+            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => format!(
+                "the robot sent no challenge within {:.1} s: it has no key (a robot without one speaks version 1) \
+                 or is not a robot",
+                HANDSHAKE_TIMEOUT.as_secs_f64()
+            ),
+            _ => format!("the robot closed the connection before its challenge ({e})"),
+        });
+    }
+    let (response, keys) = auth::respond(key, &challenge).map_err(|e| format!("robot refused: {e}"))?;
+    stream.write_all(&response).map_err(|e| format!("sending the response to the robot's challenge: {e}"))?;
+    Ok((Encoder::Sealed(keys.sealer), Decoder::keyed(keys.opener)))
+}
+
+/// How long a host without a key listens on a new connection for a robot that asks for one.
+pub const CHALLENGE_PEEK: Duration = Duration::from_millis(30);
+
+/// Without a key: a robot that sends a version 2 challenge at once wants one. Nothing is sent to
+/// it (its refusal of version 1 commands would read as a lost link), and the error says so.
+fn asks_for_a_key(stream: &TcpStream) -> std::result::Result<(), String> {
+    let _ = stream.set_read_timeout(Some(CHALLENGE_PEEK));
+    let mut first = [0u8; 3];
+    match stream.peek(&mut first) {
+        Ok(n) if n >= 3 && first[..2] == tct_interfaces::robot_link::MAGIC && first[2] == auth::VERSION => {
+            Err("the robot asks for a key (robot link version 2): give the gateway the key it has, --robot-key FILE"
+                .into())
+        }
+        _ => Ok(()),
+    }
+}
+
+fn run(addr: SocketAddr, key: Option<&LinkKey>, shared: &Mutex<Shared>, stop: &AtomicBool) {
     let period = Duration::from_millis(LINK_PERIOD_MS);
     let mut backoff = Duration::from_millis(100);
     let mut seq = 0u32;
@@ -355,11 +431,30 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
                 continue;
             }
         };
-        backoff = Duration::from_millis(100);
         let _ = stream.set_nodelay(true);
         // A robot that stops reading cannot block the link (and its Stop on shutdown) for longer
         // than a link period: the write fails and the connection is made again.
         let _ = stream.set_write_timeout(Some(period));
+        let ends = match key {
+            None => asks_for_a_key(&stream).map(|()| (Encoder::Plain, Decoder::default())),
+            Some(key) => handshake(&mut stream, key),
+        };
+        let (mut encoder, mut decoder) = match ends {
+            Ok(ends) => ends,
+            Err(e) => {
+                // Not the robot, or not ours: nothing is sent to it.
+                {
+                    let mut s = lock(shared);
+                    s.counters.auth_failures += 1;
+                    s.last_error = Some(e);
+                }
+                drop(stream);
+                sleep_unless(stop, backoff);
+                backoff = (backoff * 2).min(Duration::from_secs(2));
+                continue;
+            }
+        };
+        backoff = Duration::from_millis(100);
         {
             let mut s = lock(shared);
             s.counters.connects += 1;
@@ -367,20 +462,18 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             s.end_outage();
             forget_commands(&mut s);
         }
-        let mut decoder = Decoder::default();
         let mut next = Instant::now();
         let mut buf = [0u8; 512];
         // When the robot last sent anything (a byte, garbled or not), and whether it has fallen
         // behind the commands sent.
         let mut heard = Instant::now();
         let mut behind = false;
-        let stop_frame = |seq: u32| {
-            Frame::Command(Command { seq, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 }).encode()
-        };
+        let stop_frame =
+            |seq: u32| Frame::Command(Command { seq, mode: Mode::Stop, velocity_mm_s: 0, left_mm_s: 0, right_mm_s: 0 });
         let ok = loop {
             if stop.load(Ordering::Relaxed) {
                 seq = seq.wrapping_add(1);
-                let _ = stream.write_all(&stop_frame(seq));
+                let _ = stream.write_all(&encoder.encode(&stop_frame(seq)));
                 break true;
             }
             let now = Instant::now();
@@ -395,7 +488,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
                 // Nothing from the robot for five periods: a dead or half-open connection.
                 // Tell it to stop if it still reads, then drop it and connect again.
                 seq = seq.wrapping_add(1);
-                let _ = stream.write_all(&stop_frame(seq));
+                let _ = stream.write_all(&encoder.encode(&stop_frame(seq)));
                 lock(shared).counters.silent_drops += 1;
                 break false;
             }
@@ -406,7 +499,7 @@ fn run(addr: SocketAddr, shared: &Mutex<Shared>, stop: &AtomicBool) {
             } else {
                 seq = seq.wrapping_add(1);
                 let cmd = next_command(&mut lock(shared), seq, Instant::now());
-                if stream.write_all(&Frame::Command(cmd).encode()).is_err() {
+                if stream.write_all(&encoder.encode(&Frame::Command(cmd))).is_err() {
                     break false;
                 }
                 lock(shared).counters.sent += 1;
@@ -584,6 +677,59 @@ mod tests {
         }
     }
 
+    /// A robot on a real socket that sends each connection a challenge of `key` and counts
+    /// the bytes the host sent it after the handshake's response, until the host closes.
+    fn challenging_robot(key: LinkKey, connections: usize) -> (String, std::thread::JoinHandle<Vec<usize>>) {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let addr = listener.local_addr().expect("addr").to_string();
+        let robot = std::thread::spawn(move || {
+            let mut got = Vec::new();
+            for c in listener.incoming().take(connections) {
+                let mut c = c.expect("accept");
+                let (_, challenge) = auth::Challenge::new(&key).expect("challenge");
+                let _ = c.write_all(&challenge);
+                let mut bytes = Vec::new();
+                let _ = c.read_to_end(&mut bytes);
+                got.push(bytes.len());
+            }
+            got
+        });
+        (addr, robot)
+    }
+
+    #[test]
+    fn nothing_is_sent_to_a_robot_that_does_not_prove_it_has_the_key() {
+        // A robot with another key (or a host answering on the robot's address), then a host
+        // without a key at a robot that asks for one: neither gets a byte of a command.
+        let (a, b) = (LinkKey::generate().expect("key"), LinkKey::generate().expect("key"));
+        for (host_key, why) in [(Some(b), "not signed with this key"), (None, "asks for a key")] {
+            let (addr, robot) = challenging_robot(a.clone(), 2);
+            let mut link = Link::start(&addr, false, limits(), host_key).expect("link");
+            wait_until("two connections refused", Duration::from_secs(20), || {
+                lock(&link.shared).counters.auth_failures >= 2
+            });
+            let e = lock(&link.shared).last_error.clone().unwrap_or_default();
+            assert!(e.contains(why), "{e}");
+            let c = link.shutdown();
+            assert!(c.auth_failures >= 2 && c.connects == 0 && c.sent == 0, "{c:?}");
+            assert_eq!(robot.join().expect("robot"), [0, 0], "the host sent the robot something");
+        }
+    }
+
+    #[test]
+    fn without_a_key_only_a_robot_on_loopback_is_driven() {
+        assert!(link_key("127.0.0.1:7878", None, false).expect("loopback").is_none());
+        assert!(link_key("[::1]:7878", None, false).expect("loopback").is_none());
+        let e = format!("{:#}", link_key("192.0.2.1:7878", None, false).expect_err("off loopback"));
+        assert!(e.contains("not on loopback") && e.contains("--insecure-robot-link"), "{e}");
+        assert!(link_key("192.0.2.1:7878", None, true).expect("insecure").is_none());
+        let e = format!(
+            "{:#}",
+            link_key("127.0.0.1:7878", Some(std::path::Path::new("/nonexistent/k")), false).expect_err("no file")
+        );
+        assert!(e.contains("/nonexistent/k"), "{e}");
+    }
+
     #[test]
     fn a_robot_that_never_answers_is_dropped_and_reconnected() {
         // A real socket whose peer accepts and then neither reads nor writes (a hung robot, or a
@@ -599,7 +745,7 @@ mod tests {
             std::thread::sleep(Duration::from_millis(500));
             kept.len()
         });
-        let mut link = Link::start(&addr, false, limits()).expect("link");
+        let mut link = Link::start(&addr, false, limits(), None).expect("link");
         let limit = Duration::from_secs(20);
         wait_until("a silent robot dropped and a second connection made", limit, || {
             let s = lock(&link.shared);
@@ -654,7 +800,7 @@ mod tests {
             // The connection stays open until the link has shut down.
             (most, answered, stream)
         });
-        let mut link = Link::start(&addr, false, limits()).expect("link");
+        let mut link = Link::start(&addr, false, limits(), None).expect("link");
         let (most, answered, stream) = peer.join().expect("peer");
         let c = link.shutdown();
         drop(stream);

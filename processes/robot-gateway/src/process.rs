@@ -7,7 +7,7 @@
 //! around them.
 
 use crate::cycle_clock::CycleClock;
-use crate::hardware::{Limits, Link};
+use crate::hardware::{Limits, Link, link_key};
 use crate::hardware_robot::{HardwareRobot, HardwareRun};
 use crate::replay_robot::{ReplayInput, ReplayRobot};
 use crate::robot::Robot;
@@ -71,6 +71,15 @@ pub struct Args {
     /// Hardware: end the run when the robot reports it is at its target (Table V trials).
     #[arg(long)]
     pub stop_at_target: bool,
+    /// Hardware: the key the robot shares (`tct robot-key FILE`): the link is version 2, the
+    /// robot and every frame authenticated. Without it the link is version 1, which
+    /// authenticates nothing: a robot on loopback only, unless --insecure-robot-link.
+    #[arg(long, value_name = "FILE")]
+    pub robot_key: Option<std::path::PathBuf>,
+    /// Hardware: drive a robot that is not on loopback without a key (version 1: any host that
+    /// reaches its port can drive it too).
+    #[arg(long)]
+    pub insecure_robot_link: bool,
     /// Hardware: fail when the robot cannot be reached within this long at the start, s.
     #[arg(long, default_value_t = 5.0)]
     pub robot_connect_timeout_s: f64,
@@ -147,8 +156,9 @@ pub fn run(args: &Args) -> Result<()> {
             let world_kind: WorldKind = config_section(&args.common.config, "world_kind")?;
             // The robot is never asked for more than motor-command's limits.
             let limits: Limits = config_section(&args.common.config, "motor")?;
+            let key = link_key(robot, args.robot_key.as_deref(), args.insecure_robot_link)?;
             drive(args, || {
-                let link = Link::start(robot, world_kind == WorldKind::DiffDrive, limits)?;
+                let link = Link::start(robot, world_kind == WorldKind::DiffDrive, limits, key)?;
                 // A run that cannot reach the robot ends here, before the graph starts its clock.
                 link.wait_connected(robot, Duration::from_secs_f64(args.robot_connect_timeout_s))?;
                 Ok(HardwareRobot::new(link, run, args.common.clock.name()))

@@ -4,8 +4,10 @@
 use crate::emulator::{DEFAULT, Drive, Emulator, EmulatorConfig};
 use anyhow::{Context, Result, bail};
 use std::io::Write;
+use std::net::ToSocketAddrs;
 use std::path::PathBuf;
 use std::time::Duration;
+use tct_interfaces::robot_link::auth::LinkKey;
 
 /// Sensor, motor and link fault settings.
 #[derive(Debug, Clone, clap::Args)]
@@ -71,6 +73,7 @@ impl FaultArgs {
             corrupt: self.corrupt,
             target_radius_cm: self.target_radius_cm,
             seed: self.emulator_seed,
+            key: None,
         })
     }
 }
@@ -87,6 +90,15 @@ pub struct EmulatorArgs {
     /// Where the target is: this far to the robot's right, cm (negative: left).
     #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub target_cm: f32,
+    /// The key shared with the gateway (`tct robot-key FILE`): the link is version 2, and
+    /// only a host that proves it has the key is served. Without it, version 1 (nothing
+    /// authenticated), on loopback only unless --insecure.
+    #[arg(long, value_name = "FILE")]
+    pub key: Option<PathBuf>,
+    /// Listen off loopback without a key (version 1: any host that reaches the port can drive the
+    /// robot).
+    #[arg(long)]
+    pub insecure: bool,
     /// Append every event as a JSON line to this file.
     #[arg(long, value_name = "PATH")]
     pub log: Option<PathBuf>,
@@ -98,16 +110,34 @@ pub struct EmulatorArgs {
 /// Runs the emulator until `stop` says so (the caller's signal handling), printing every event
 /// (and appending it to `--log` as a JSON line).
 pub fn run(a: &EmulatorArgs, stop: impl Fn() -> bool) -> Result<()> {
-    let cfg = a.faults.config(a.drive)?;
+    let mut cfg = a.faults.config(a.drive)?;
+    cfg.key = a.key.as_deref().map(LinkKey::load).transpose()?;
+    let listen = a
+        .listen
+        .to_socket_addrs()
+        .with_context(|| format!("--listen {}", a.listen))?
+        .next()
+        .with_context(|| format!("--listen {}: no address", a.listen))?;
+    if cfg.key.is_none() && !listen.ip().is_loopback() {
+        // docs/robot-link.md, "Who may drive the robot".
+        if !a.insecure {
+            bail!(
+                "--listen {} is not loopback and no --key was given: without a key the robot link authenticates \
+                 nothing (version 1), so any host that reaches this port could drive the robot; give the key the \
+                 gateway has (`tct robot-key FILE` makes one), or --insecure to listen without one",
+                a.listen
+            );
+        }
+        eprintln!(
+            "warning: listening on {listen} without a key (--insecure): any host that reaches this port can drive the \
+             robot; keep it on a network only the gateway's host reaches"
+        );
+    }
     let emu = Emulator::start(&a.listen, cfg, a.target_cm)?;
     println!("robot emulator listening on {}", emu.addr);
-    if !emu.addr.ip().is_loopback() {
-        // The link has no authentication (docs/robot-link.md, "Who may drive the robot").
-        eprintln!(
-            "warning: listening on {}, not loopback: the robot link has no authentication, so any host that reaches \
-             this port can drive the robot; keep it on a network only the gateway's host reaches",
-            emu.addr
-        );
+    match &a.key {
+        Some(path) => println!("robot link version 2: only a host with the key of {} is served", path.display()),
+        None => println!("robot link version 1: no key, nothing authenticated"),
     }
     let mut log = match &a.log {
         Some(p) => Some(

@@ -21,7 +21,8 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tct_interfaces::robot_link::{Command, Decoder, Frame, LINK_PERIOD_MS, Mode, Report, status};
+use tct_interfaces::robot_link::auth::{self, Challenge, LinkKey};
+use tct_interfaces::robot_link::{Command, Decoder, Encoder, Frame, LINK_PERIOD_MS, Mode, Report, status};
 
 /// Table IV: distance between the wheels, cm.
 pub const WHEEL_BASE_CM: f32 = 15.0;
@@ -76,6 +77,9 @@ pub struct EmulatorConfig {
     pub target_radius_cm: f32,
     /// Seed of the noise and the faults.
     pub seed: u64,
+    /// The key shared with the host: the link is version 2, and a host must prove it has the key
+    /// before any of its commands is taken. Without it, version 1 (nothing authenticated).
+    pub key: Option<LinkKey>,
 }
 
 /// The emulator's defaults: the Tabrizbot as the paper describes it, a clean link.
@@ -91,6 +95,7 @@ pub const DEFAULT: EmulatorConfig = EmulatorConfig {
     corrupt: 0.0,
     target_radius_cm: 2.0,
     seed: 1,
+    key: None,
 };
 
 impl Default for EmulatorConfig {
@@ -166,6 +171,8 @@ pub struct State {
     pub replies: u64,
     /// Connections accepted.
     pub connections: u64,
+    /// Connections closed at the handshake: the host did not prove it has the key.
+    pub refused: u64,
     /// Events.
     pub events: Vec<Event>,
     /// Whether the last command was Stop.
@@ -217,6 +224,7 @@ impl Emulator {
             commands: 0,
             replies: 0,
             connections: 0,
+            refused: 0,
             events: Vec::new(),
             host_stopped: true,
             stopped_by_host: false,
@@ -328,12 +336,27 @@ impl Emulator {
         }
     }
 
-    /// The communication task for one host connection.
+    /// The communication task for one host connection: with a key, nothing the host sends is
+    /// taken before it answered the challenge.
     fn serve(&self, mut stream: TcpStream, cfg: &EmulatorConfig, rng: &mut Xoshiro256PlusPlus) -> Result<()> {
         stream.set_nodelay(true)?;
-        stream.set_read_timeout(Some(Duration::from_millis(20)))?;
         let noise = Normal::new(0.0f32, cfg.noise_cm.max(0.0)).context("noise")?;
-        let mut decoder = Decoder::default();
+        let (mut encoder, mut decoder) = match &cfg.key {
+            None => (Encoder::Plain, Decoder::default()),
+            Some(key) => match handshake(&mut stream, key) {
+                Ok(ends) => {
+                    lock(&self.state).event("host authenticated".into());
+                    ends
+                }
+                Err(e) => {
+                    let mut s = lock(&self.state);
+                    s.refused += 1;
+                    s.event(format!("host refused: {e}; connection closed"));
+                    return Ok(());
+                }
+            },
+        };
+        stream.set_read_timeout(Some(Duration::from_millis(20)))?;
         let mut buf = [0u8; 512];
         let top = top_speed_cm_s();
         let mut heard = Instant::now();
@@ -366,7 +389,7 @@ impl Emulator {
                 if rng.random::<f64>() < cfg.loss {
                     continue;
                 }
-                let mut bytes = Frame::Report(report).encode();
+                let mut bytes = encoder.encode(&Frame::Report(report));
                 if rng.random::<f64>() < cfg.corrupt {
                     if rng.random::<bool>() {
                         let i = rng.random_range(0..bytes.len());
@@ -382,7 +405,8 @@ impl Emulator {
         Ok(())
     }
 
-    /// Takes a command (starts a burst) and reads the sensors for the reply.
+    /// Takes a command (starts a burst) and reads the sensors for the reply. Only ever called
+    /// for a command of an authenticated host when the emulator has a key.
     fn apply(
         &self,
         c: &Command,
@@ -448,6 +472,23 @@ impl Emulator {
         }
         Report { seq: c.seq, right_mm, left_mm, status: st, robot_ms: (now - s.start).as_millis() as u32 }
     }
+}
+
+/// The robot's side of the version 2 handshake: a challenge, and the host's response checked
+/// within [`HOST_SILENT`].
+fn handshake(stream: &mut TcpStream, key: &LinkKey) -> Result<(Encoder, Decoder), String> {
+    let (challenge, bytes) = Challenge::new(key).map_err(|e| e.to_string())?;
+    stream.write_all(&bytes).map_err(|e| format!("sending the challenge: {e}"))?;
+    stream.set_read_timeout(Some(HOST_SILENT)).map_err(|e| e.to_string())?;
+    let mut response = [0u8; auth::HANDSHAKE_LEN];
+    stream.read_exact(&mut response).map_err(|e| match e.kind() {
+        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => {
+            format!("no response to the challenge within {} s", HOST_SILENT.as_secs())
+        }
+        _ => format!("the host left before answering the challenge ({e})"),
+    })?;
+    let keys = challenge.check_response(key, &response).map_err(|e| e.to_string())?;
+    Ok((Encoder::Sealed(keys.sealer), Decoder::keyed(keys.opener)))
 }
 
 #[cfg(test)]
