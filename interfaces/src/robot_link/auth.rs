@@ -16,11 +16,14 @@
 //!
 //! On a new connection the robot sends a challenge with a fresh random nonce `Nr`, tagged with
 //! the key `K` under the label `challenge`; the host checks it and answers with its own nonce
-//! `Nh`, tagged with `K` over `Nr` too (label `response`). From then on both ends use the
-//! connection's key `Kc = HMAC(K, "connection" ‖ Nr ‖ Nh)`: a command or report is accepted only
-//! with a tag of `Kc` and a counter above the last one accepted. So a host without the key cannot
-//! drive the robot, a robot without it cannot feed the gateway readings, and no frame of one
-//! connection (or of the same connection, earlier) can be played again.
+//! `Nh`, tagged with `K` over `Nr` too (label `response`). From then on each direction has its
+//! own key of the connection, `HMAC(K, "host to robot" ‖ Nr ‖ Nh)` and `HMAC(K, "robot to host" ‖
+//! Nr ‖ Nh)`: a command or report is accepted only with a tag of its direction's key and a counter
+//! above the last one accepted. The robot's first report (sequence number 0) confirms that it has
+//! the key (a challenge can be recorded and replayed; that report cannot), and the host sends no
+//! command before it. So a host without the key cannot drive the robot, a robot without it gets
+//! no command and cannot feed the gateway readings, and no frame of one connection (or of the
+//! same connection, earlier, or of the other direction) can be played again.
 
 use super::{Frame, MAGIC};
 use ring::hmac;
@@ -44,7 +47,8 @@ const KIND_CHALLENGE: u8 = 3;
 const KIND_RESPONSE: u8 = 4;
 const LABEL_CHALLENGE: &[u8] = b"tct robot link v2 challenge";
 const LABEL_RESPONSE: &[u8] = b"tct robot link v2 response";
-const LABEL_CONNECTION: &[u8] = b"tct robot link v2 connection";
+const LABEL_HOST_TO_ROBOT: &[u8] = b"tct robot link v2 host to robot";
+const LABEL_ROBOT_TO_HOST: &[u8] = b"tct robot link v2 robot to host";
 
 /// A key or a handshake that could not be used, in words for the user.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -192,11 +196,41 @@ fn handshake_nonce(
     }
     let mut data = prefix.to_vec();
     data.extend(&bytes[2..HEADER_LEN + NONCE_LEN]);
-    hmac::verify(key, &data, &bytes[HEADER_LEN + NONCE_LEN..])
-        .map_err(|_| err(format!("the {what} is not signed with this key: the other end has another key")))?;
+    hmac::verify(key, &data, &bytes[HEADER_LEN + NONCE_LEN..]).map_err(|_| {
+        err(format!(
+            "the {what} is not signed with this key: the other end has another key (or the {what} was recorded \
+                 from another connection)"
+        ))
+    })?;
     let mut n = [0u8; NONCE_LEN];
     n.copy_from_slice(&bytes[HEADER_LEN..HEADER_LEN + NONCE_LEN]);
     Ok(n)
+}
+
+/// Reads exactly `buf.len()` bytes within `limit` in all (not a limit a read: a peer that
+/// trickles its bytes cannot hold the connection longer); `TimedOut` otherwise.
+pub fn read_exact_within(
+    stream: &mut std::net::TcpStream,
+    buf: &mut [u8],
+    limit: std::time::Duration,
+) -> std::io::Result<()> {
+    use std::io::Read;
+    let deadline = std::time::Instant::now() + limit;
+    let mut got = 0;
+    while got < buf.len() {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Err(std::io::ErrorKind::TimedOut.into());
+        }
+        stream.set_read_timeout(Some(left))?;
+        match stream.read(&mut buf[got..]) {
+            Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 /// The two halves of an authenticated connection: what it sends with and what it accepts.
@@ -208,12 +242,18 @@ pub struct Keys {
     pub opener: Opener,
 }
 
-fn connection(key: &LinkKey, nr: &[u8; NONCE_LEN], nh: &[u8; NONCE_LEN]) -> Keys {
-    let mut data = LABEL_CONNECTION.to_vec();
-    data.extend(nr);
-    data.extend(nh);
-    let kc = hmac::Key::new(hmac::HMAC_SHA256, hmac::sign(&key.hmac(), &data).as_ref());
-    Keys { sealer: Sealer { key: kc.clone(), counter: 0 }, opener: Opener { key: kc, last: 0 } }
+/// The connection's keys, one a direction: `HMAC(K, label ‖ Nr ‖ Nh)`, so a frame sent one way
+/// is no frame the other way.
+fn connection(key: &LinkKey, nr: &[u8; NONCE_LEN], nh: &[u8; NONCE_LEN], host: bool) -> Keys {
+    let derive = |label: &[u8]| {
+        let mut data = label.to_vec();
+        data.extend(nr);
+        data.extend(nh);
+        hmac::Key::new(hmac::HMAC_SHA256, hmac::sign(&key.hmac(), &data).as_ref())
+    };
+    let (to_robot, to_host) = (derive(LABEL_HOST_TO_ROBOT), derive(LABEL_ROBOT_TO_HOST));
+    let (send, receive) = if host { (to_robot, to_host) } else { (to_host, to_robot) };
+    Keys { sealer: Sealer { key: send, counter: 0 }, opener: Opener { key: receive, last: 0 } }
 }
 
 /// The robot's side of a handshake under way: the challenge it sent.
@@ -236,7 +276,7 @@ impl Challenge {
         let mut prefix = LABEL_RESPONSE.to_vec();
         prefix.extend(self.nonce);
         let nh = handshake_nonce(bytes, KIND_RESPONSE, &key.hmac(), &prefix, "response")?;
-        Ok(connection(key, &self.nonce, &nh))
+        Ok(connection(key, &self.nonce, &nh, false))
     }
 }
 
@@ -248,7 +288,7 @@ pub fn respond(key: &LinkKey, challenge: &[u8]) -> Result<(Vec<u8>, Keys), AuthE
     let mut prefix = LABEL_RESPONSE.to_vec();
     prefix.extend(nr);
     let response = frame(KIND_RESPONSE, 0, 0, &nh, &key.hmac(), &prefix);
-    Ok((response, connection(key, &nr, &nh)))
+    Ok((response, connection(key, &nr, &nh, true)))
 }
 
 /// Seals the frames one end of a connection sends: each with the next frame counter.
@@ -261,8 +301,10 @@ pub struct Sealer {
 impl Sealer {
     /// The frame's bytes, version 2.
     pub fn seal(&mut self, f: &Frame) -> Vec<u8> {
-        // A connection would need 13 years at 10 Hz to run out; end it rather than repeat.
-        self.counter = self.counter.checked_add(1).expect("robot link frame counter exhausted");
+        // A connection would need 13 years at 10 Hz to run out. Then every frame repeats the
+        // last counter, which the other end refuses: the link goes quiet and the robot stops
+        // (its watchdog, the gateway's stale reading), rather than a counter used twice.
+        self.counter = self.counter.saturating_add(1);
         let (kind, seq, payload) = f.parts();
         frame(kind, seq, self.counter, &payload, &self.key, &[])
     }
@@ -391,6 +433,11 @@ mod tests {
             other_tx.encode(&command(0));
         }
         assert!(decode_all(&mut rx, &other_tx.encode(&command(3))).is_empty());
+        // A frame sent back to its sender (the other direction's key) is refused.
+        let (host2, _) = handshake(&key, &key).expect("handshake");
+        let (mut sent, mut back) = (Encoder::Sealed(host2.sealer), Decoder::keyed(host2.opener));
+        assert!(decode_all(&mut back, &sent.encode(&command(1))).is_empty());
+        assert_eq!(back.stats.bad_tag, 1);
         // A version 1 frame is not taken by a keyed decoder, nor a version 2 one by a plain one.
         assert!(decode_all(&mut rx, &command(4).encode()).is_empty());
         assert!(rx.stats.bad_version > 0);

@@ -26,17 +26,6 @@ use tct_interfaces::services;
 use tct_runtime::summary::Summary;
 use tct_runtime::{Ipc, ipc, prefix_files};
 
-/// Checks that the robot's address `robot` (`HOST:PORT`) resolves, as the gateway will resolve
-/// it.
-fn resolve_robot(robot: &str) -> Result<()> {
-    use std::net::ToSocketAddrs;
-    match robot.to_socket_addrs().map(|mut a| a.next()) {
-        Ok(Some(_)) => Ok(()),
-        Ok(None) => bail!("--robot {robot}: no address"),
-        Err(e) => bail!("--robot {robot}: {e} (HOST:PORT, e.g. 127.0.0.1:7878)"),
-    }
-}
-
 /// Runs the graph. Returns the report (when the processes got far enough to write one) and
 /// how the run ended.
 pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchReport>, Outcome)> {
@@ -62,10 +51,11 @@ pub fn run(cfg: &ExperimentConfig, o: &LaunchOptions) -> Result<(Option<LaunchRe
             && o.gateway == GatewayBackend::Hardware
             && let Some(robot) = &o.robot
         {
-            resolve_robot(robot)?;
+            let addr = robot_gateway::hardware::resolve(robot)?;
             // The key file (readable by its owner only), or a robot on loopback: the link
-            // without a key authenticates nothing.
-            robot_gateway::hardware::link_key(robot, o.robot_key.as_deref(), o.insecure_robot_link)?;
+            // without a key authenticates nothing. (The gateway checks again, on the address
+            // it connects to.)
+            robot_gateway::hardware::link_key(robot, addr, o.robot_key.as_deref(), o.insecure_robot_link)?;
         }
     }
     prefix_files::check_prefix(&o.prefix).context("--prefix")?;

@@ -166,16 +166,11 @@ fn lock(s: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
 }
 
 impl Link {
-    /// Starts the link to `robot` (`HOST:PORT`); `wheels` sends each wheel's speed
+    /// Starts the link to the robot at `addr` ([`resolve`]); `wheels` sends each wheel's speed
     /// (differential drive) instead of one velocity; no command exceeds `limits`. With `key` the
     /// link is version 2 (authenticated); without it version 1.
-    pub fn start(robot: &str, wheels: bool, limits: Limits, key: Option<LinkKey>) -> Result<Link> {
+    pub fn start(addr: SocketAddr, wheels: bool, limits: Limits, key: Option<LinkKey>) -> Result<Link> {
         limits.validate()?;
-        let addr: SocketAddr = robot
-            .to_socket_addrs()
-            .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
-            .next()
-            .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
         let counters = LinkCounters { authenticated: key.is_some(), ..LinkCounters::default() };
         let shared = Arc::new(Mutex::new(Shared { wheels, limits: Some(limits), counters, ..Shared::default() }));
         let stop = Arc::new(AtomicBool::new(false));
@@ -344,19 +339,28 @@ pub(crate) fn next_command(s: &mut Shared, seq: u32, now: Instant) -> Command {
     Command { seq, mode, velocity_mm_s: mm(v), left_mm_s: mm(wl), right_mm_s: mm(wr) }
 }
 
-/// The robot link's key from `--robot-key FILE`, checked against where the robot is (`HOST:PORT`,
-/// its first address, the one the link connects to): without a key the link is version 1, which
-/// authenticates nothing, so it may only reach a robot on loopback unless `insecure`
-/// (`--insecure-robot-link`).
-pub fn link_key(robot: &str, key: Option<&std::path::Path>, insecure: bool) -> Result<Option<LinkKey>> {
+/// The robot's address `HOST:PORT`: its first address, the one the link connects to and
+/// [`link_key`] checks (resolved once, so that the address checked is the one used).
+pub fn resolve(robot: &str) -> Result<SocketAddr> {
+    robot
+        .to_socket_addrs()
+        .map_err(|e| anyhow::anyhow!("--robot {robot}: {e} (HOST:PORT, e.g. 127.0.0.1:7878)"))?
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))
+}
+
+/// The robot link's key from `--robot-key FILE`, checked against where the robot is (`robot` as
+/// given, resolved to `addr`): without a key the link is version 1, which authenticates nothing,
+/// so it may only reach a robot on loopback unless `insecure` (`--insecure-robot-link`).
+pub fn link_key(
+    robot: &str,
+    addr: SocketAddr,
+    key: Option<&std::path::Path>,
+    insecure: bool,
+) -> Result<Option<LinkKey>> {
     if let Some(path) = key {
         return Ok(Some(LinkKey::load(path)?));
     }
-    let addr = robot
-        .to_socket_addrs()
-        .map_err(|e| anyhow::anyhow!("--robot {robot}: {e}"))?
-        .next()
-        .ok_or_else(|| anyhow::anyhow!("--robot {robot}: no address"))?;
     if !insecure && !addr.ip().is_loopback() {
         anyhow::bail!(
             "--robot {robot} is not on loopback and no --robot-key was given: without a key the robot link \
@@ -381,23 +385,35 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
     }
 }
 
-/// The version 2 handshake on a new connection: the robot's challenge, checked, answered.
-fn handshake(stream: &mut TcpStream, key: &LinkKey) -> std::result::Result<(Encoder, Decoder), String> {
-    let _ = stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT));
+/// The version 2 handshake on a new connection, within [`HANDSHAKE_TIMEOUT`] in all: the
+/// robot's challenge, checked, answered, and the robot's first report (sequence number 0),
+/// which only a robot with the key can seal. A challenge recorded from another connection is
+/// signed, but its sender cannot seal that report: nothing but the response has been sent to it.
+fn handshake(stream: &mut TcpStream, key: &LinkKey) -> std::result::Result<(Encoder, Decoder, Report), String> {
+    let start = Instant::now();
+    let late = |what: &str, e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => format!(
+            "the robot sent no {what} within {:.1} s: it has no key (a robot without one speaks version 1), or \
+             is not the robot",
+            HANDSHAKE_TIMEOUT.as_secs_f64()
+        ),
+        _ => format!("the robot closed the connection before its {what} ({e})"),
+    };
     let mut challenge = [0u8; auth::HANDSHAKE_LEN];
-    if let Err(e) = stream.read_exact(&mut challenge) {
-        return Err(match e.kind() {
-            std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => format!(
-                "the robot sent no challenge within {:.1} s: it has no key (a robot without one speaks version 1) \
-                 or is not a robot",
-                HANDSHAKE_TIMEOUT.as_secs_f64()
-            ),
-            _ => format!("the robot closed the connection before its challenge ({e})"),
-        });
-    }
+    auth::read_exact_within(stream, &mut challenge, HANDSHAKE_TIMEOUT).map_err(|e| late("challenge", e))?;
     let (response, keys) = auth::respond(key, &challenge).map_err(|e| format!("robot refused: {e}"))?;
     stream.write_all(&response).map_err(|e| format!("sending the response to the robot's challenge: {e}"))?;
-    Ok((Encoder::Sealed(keys.sealer), Decoder::keyed(keys.opener)))
+    let mut first = [0u8; auth::HEADER_LEN + tct_interfaces::robot_link::REPORT_LEN + auth::TAG_LEN];
+    let left = HANDSHAKE_TIMEOUT.saturating_sub(start.elapsed()).max(Duration::from_millis(1));
+    auth::read_exact_within(stream, &mut first, left).map_err(|e| late("confirming report", e))?;
+    let mut decoder = Decoder::keyed(keys.opener);
+    decoder.push(&first);
+    match decoder.next_frame() {
+        Some(Frame::Report(r)) if r.seq == 0 => Ok((Encoder::Sealed(keys.sealer), decoder, r)),
+        _ => Err("robot refused: its first report is not sealed with this connection's key (a challenge \
+                  recorded from another connection?)"
+            .into()),
+    }
 }
 
 /// How long a host without a key listens on a new connection for a robot that asks for one.
@@ -436,11 +452,16 @@ fn run(addr: SocketAddr, key: Option<&LinkKey>, shared: &Mutex<Shared>, stop: &A
         // than a link period: the write fails and the connection is made again.
         let _ = stream.set_write_timeout(Some(period));
         let ends = match key {
-            None => asks_for_a_key(&stream).map(|()| (Encoder::Plain, Decoder::default())),
-            Some(key) => handshake(&mut stream, key),
+            None => asks_for_a_key(&stream).map(|()| (Encoder::Plain, Decoder::default(), None)),
+            Some(key) => handshake(&mut stream, key).map(|(e, d, r)| (e, d, Some(r))),
         };
         let (mut encoder, mut decoder) = match ends {
-            Ok(ends) => ends,
+            Ok((encoder, decoder, first)) => {
+                if let Some(r) = first {
+                    lock(shared).latest = Some((r, Instant::now()));
+                }
+                (encoder, decoder)
+            }
             Err(e) => {
                 // Not the robot, or not ours: nothing is sent to it.
                 {
@@ -704,7 +725,7 @@ mod tests {
         let (a, b) = (LinkKey::generate().expect("key"), LinkKey::generate().expect("key"));
         for (host_key, why) in [(Some(b), "not signed with this key"), (None, "asks for a key")] {
             let (addr, robot) = challenging_robot(a.clone(), 2);
-            let mut link = Link::start(&addr, false, limits(), host_key).expect("link");
+            let mut link = Link::start(addr.parse().expect("addr"), false, limits(), host_key).expect("link");
             wait_until("two connections refused", Duration::from_secs(20), || {
                 lock(&link.shared).counters.auth_failures >= 2
             });
@@ -717,15 +738,68 @@ mod tests {
     }
 
     #[test]
+    fn an_impostor_replaying_a_recorded_challenge_gets_no_command() {
+        // The challenge of an earlier connection is signed with the key; an impostor on the
+        // robot's address replays it and answers the response with anything but a report sealed
+        // with the new connection's key (which it cannot make).
+        let key = LinkKey::generate().expect("key");
+        let (_, recorded) = auth::Challenge::new(&key).expect("challenge");
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let addr = listener.local_addr().expect("addr").to_string();
+        let impostor = std::thread::spawn(move || {
+            let mut got = Vec::new();
+            for c in listener.incoming().take(2) {
+                let mut c = c.expect("accept");
+                let _ = c.write_all(&recorded);
+                let mut response = [0u8; auth::HANDSHAKE_LEN];
+                let _ = c.read_exact(&mut response);
+                // A report of the earlier connection's shape, sealed with nothing it knows.
+                let _ = c.write_all(&[0x54, 0x52, 2, 2, 0, 0, 0, 0, 1, 0, 0, 0, 12, 0]);
+                let _ = c.write_all(&[0u8; 12 + auth::TAG_LEN]);
+                let mut rest = Vec::new();
+                let _ = c.read_to_end(&mut rest);
+                got.push(rest.len());
+            }
+            got
+        });
+        let mut link = Link::start(addr.parse().expect("addr"), false, limits(), Some(key)).expect("link");
+        wait_until("two impostor connections refused", Duration::from_secs(20), || {
+            lock(&link.shared).counters.auth_failures >= 2
+        });
+        let e = lock(&link.shared).last_error.clone().unwrap_or_default();
+        assert!(e.contains("first report is not sealed"), "{e}");
+        let c = link.shutdown();
+        assert!(c.connects == 0 && c.sent == 0, "{c:?}");
+        assert_eq!(impostor.join().expect("impostor"), [0, 0], "the impostor got bytes after the response");
+    }
+
+    #[test]
     fn without_a_key_only_a_robot_on_loopback_is_driven() {
-        assert!(link_key("127.0.0.1:7878", None, false).expect("loopback").is_none());
-        assert!(link_key("[::1]:7878", None, false).expect("loopback").is_none());
-        let e = format!("{:#}", link_key("192.0.2.1:7878", None, false).expect_err("off loopback"));
-        assert!(e.contains("not on loopback") && e.contains("--insecure-robot-link"), "{e}");
-        assert!(link_key("192.0.2.1:7878", None, true).expect("insecure").is_none());
+        assert!(
+            link_key("127.0.0.1:7878", "127.0.0.1:7878".parse().expect("addr"), None, false)
+                .expect("loopback")
+                .is_none()
+        );
+        assert!(link_key("[::1]:7878", "[::1]:7878".parse().expect("addr"), None, false).expect("loopback").is_none());
         let e = format!(
             "{:#}",
-            link_key("127.0.0.1:7878", Some(std::path::Path::new("/nonexistent/k")), false).expect_err("no file")
+            link_key("192.0.2.1:7878", "192.0.2.1:7878".parse().expect("addr"), None, false).expect_err("off loopback")
+        );
+        assert!(e.contains("not on loopback") && e.contains("--insecure-robot-link"), "{e}");
+        assert!(
+            link_key("192.0.2.1:7878", "192.0.2.1:7878".parse().expect("addr"), None, true)
+                .expect("insecure")
+                .is_none()
+        );
+        let e = format!(
+            "{:#}",
+            link_key(
+                "127.0.0.1:7878",
+                "127.0.0.1:7878".parse().expect("addr"),
+                Some(std::path::Path::new("/nonexistent/k")),
+                false
+            )
+            .expect_err("no file")
         );
         assert!(e.contains("/nonexistent/k"), "{e}");
     }
@@ -745,7 +819,7 @@ mod tests {
             std::thread::sleep(Duration::from_millis(500));
             kept.len()
         });
-        let mut link = Link::start(&addr, false, limits(), None).expect("link");
+        let mut link = Link::start(addr.parse().expect("addr"), false, limits(), None).expect("link");
         let limit = Duration::from_secs(20);
         wait_until("a silent robot dropped and a second connection made", limit, || {
             let s = lock(&link.shared);
@@ -800,7 +874,7 @@ mod tests {
             // The connection stays open until the link has shut down.
             (most, answered, stream)
         });
-        let mut link = Link::start(&addr, false, limits(), None).expect("link");
+        let mut link = Link::start(addr.parse().expect("addr"), false, limits(), None).expect("link");
         let (most, answered, stream) = peer.join().expect("peer");
         let c = link.shutdown();
         drop(stream);

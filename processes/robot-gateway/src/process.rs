@@ -7,7 +7,7 @@
 //! around them.
 
 use crate::cycle_clock::CycleClock;
-use crate::hardware::{Limits, Link, link_key};
+use crate::hardware::{Limits, Link, link_key, resolve};
 use crate::hardware_robot::{HardwareRobot, HardwareRun};
 use crate::replay_robot::{ReplayInput, ReplayRobot};
 use crate::robot::Robot;
@@ -156,9 +156,11 @@ pub fn run(args: &Args) -> Result<()> {
             let world_kind: WorldKind = config_section(&args.common.config, "world_kind")?;
             // The robot is never asked for more than motor-command's limits.
             let limits: Limits = config_section(&args.common.config, "motor")?;
-            let key = link_key(robot, args.robot_key.as_deref(), args.insecure_robot_link)?;
+            // Resolved once: the address checked is the one the link connects to.
+            let addr = resolve(robot)?;
+            let key = link_key(robot, addr, args.robot_key.as_deref(), args.insecure_robot_link)?;
             drive(args, || {
-                let link = Link::start(robot, world_kind == WorldKind::DiffDrive, limits, key)?;
+                let link = Link::start(addr, world_kind == WorldKind::DiffDrive, limits, key)?;
                 // A run that cannot reach the robot ends here, before the graph starts its clock.
                 link.wait_connected(robot, Duration::from_secs_f64(args.robot_connect_timeout_s))?;
                 Ok(HardwareRobot::new(link, run, args.common.clock.name()))

@@ -133,7 +133,8 @@ pub fn run(a: &EmulatorArgs, stop: impl Fn() -> bool) -> Result<()> {
              robot; keep it on a network only the gateway's host reaches"
         );
     }
-    let emu = Emulator::start(&a.listen, cfg, a.target_cm)?;
+    // Exactly the address checked (a name may resolve to others too).
+    let emu = Emulator::start(&listen.to_string(), cfg, a.target_cm)?;
     println!("robot emulator listening on {}", emu.addr);
     match &a.key {
         Some(path) => println!("robot link version 2: only a host with the key of {} is served", path.display()),

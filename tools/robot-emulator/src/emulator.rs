@@ -344,9 +344,13 @@ impl Emulator {
         let (mut encoder, mut decoder) = match &cfg.key {
             None => (Encoder::Plain, Decoder::default()),
             Some(key) => match handshake(&mut stream, key) {
-                Ok(ends) => {
+                Ok((mut encoder, decoder)) => {
+                    // The robot confirms with its first report (sequence number 0), which only
+                    // a robot with the key can seal: the host drives nothing before it.
+                    let report = sense(&lock(&self.state), 0, cfg, &noise, rng, Instant::now());
+                    stream.write_all(&encoder.encode(&Frame::Report(report)))?;
                     lock(&self.state).event("host authenticated".into());
-                    ends
+                    (encoder, decoder)
                 }
                 Err(e) => {
                     let mut s = lock(&self.state);
@@ -441,47 +445,55 @@ impl Emulator {
         s.host_stopped = c.mode == Mode::Stop;
         s.body.wheels_cm_s = wheels;
         s.burst_until = (wheels != (0.0, 0.0)).then(|| now + Duration::from_millis(cfg.burst_ms));
-        // Ultrasonic sensors on the right and left sides.
-        let b = s.body;
-        let (dx, dy) = (b.target_x_cm - b.x_cm, b.target_y_cm - b.y_cm);
-        let lateral = match cfg.drive {
-            Drive::Linear => dx,
-            // The right side of a robot heading (cos h, sin h) is (sin h, −cos h).
-            Drive::DiffDrive => dx * b.heading.sin() - dy * b.heading.cos(),
-        };
-        let d = (dx * dx + dy * dy).sqrt();
-        let read = |on_side: bool, rng: &mut Xoshiro256PlusPlus| -> u16 {
-            let v = if on_side && d <= cfg.range_cm {
-                (d + noise.sample(rng)).clamp(0.0, cfg.range_cm)
-            } else {
-                cfg.range_cm
-            };
-            (v * 10.0).round() as u16
-        };
-        let right_mm = read(lateral >= 0.0, rng);
-        let left_mm = read(lateral <= 0.0, rng);
-        let mut st = 0;
-        if b.moving || s.burst_until.is_some() {
-            st |= status::MOVING;
-        }
-        if s.watchdog_tripped {
-            st |= status::WATCHDOG;
-        }
-        if d < cfg.target_radius_cm {
-            st |= status::AT_TARGET;
-        }
-        Report { seq: c.seq, right_mm, left_mm, status: st, robot_ms: (now - s.start).as_millis() as u32 }
+        sense(&s, c.seq, cfg, noise, rng, now)
     }
 }
 
-/// The robot's side of the version 2 handshake: a challenge, and the host's response checked
-/// within [`HOST_SILENT`].
+/// The robot's report now: its two ultrasonic sensors (on the right and left sides) and its
+/// status, answering the command `seq`.
+fn sense(
+    s: &State,
+    seq: u32,
+    cfg: &EmulatorConfig,
+    noise: &Normal<f32>,
+    rng: &mut Xoshiro256PlusPlus,
+    now: Instant,
+) -> Report {
+    let b = s.body;
+    let (dx, dy) = (b.target_x_cm - b.x_cm, b.target_y_cm - b.y_cm);
+    let lateral = match cfg.drive {
+        Drive::Linear => dx,
+        // The right side of a robot heading (cos h, sin h) is (sin h, −cos h).
+        Drive::DiffDrive => dx * b.heading.sin() - dy * b.heading.cos(),
+    };
+    let d = (dx * dx + dy * dy).sqrt();
+    let read = |on_side: bool, rng: &mut Xoshiro256PlusPlus| -> u16 {
+        let v =
+            if on_side && d <= cfg.range_cm { (d + noise.sample(rng)).clamp(0.0, cfg.range_cm) } else { cfg.range_cm };
+        (v * 10.0).round() as u16
+    };
+    let right_mm = read(lateral >= 0.0, rng);
+    let left_mm = read(lateral <= 0.0, rng);
+    let mut st = 0;
+    if b.moving || s.burst_until.is_some() {
+        st |= status::MOVING;
+    }
+    if s.watchdog_tripped {
+        st |= status::WATCHDOG;
+    }
+    if d < cfg.target_radius_cm {
+        st |= status::AT_TARGET;
+    }
+    Report { seq, right_mm, left_mm, status: st, robot_ms: (now - s.start).as_millis() as u32 }
+}
+
+/// The robot's side of the version 2 handshake: a challenge, and the host's response checked,
+/// all within [`HOST_SILENT`] (however the host paces its bytes).
 fn handshake(stream: &mut TcpStream, key: &LinkKey) -> Result<(Encoder, Decoder), String> {
     let (challenge, bytes) = Challenge::new(key).map_err(|e| e.to_string())?;
     stream.write_all(&bytes).map_err(|e| format!("sending the challenge: {e}"))?;
-    stream.set_read_timeout(Some(HOST_SILENT)).map_err(|e| e.to_string())?;
     let mut response = [0u8; auth::HANDSHAKE_LEN];
-    stream.read_exact(&mut response).map_err(|e| match e.kind() {
+    auth::read_exact_within(stream, &mut response, HOST_SILENT).map_err(|e| match e.kind() {
         std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => {
             format!("no response to the challenge within {} s", HOST_SILENT.as_secs())
         }
@@ -497,6 +509,23 @@ mod tests {
 
     fn saw(emu: &Emulator, what: &str) -> bool {
         lock(&emu.state).events.iter().any(|e| e.what.contains(what))
+    }
+
+    #[test]
+    fn a_host_without_the_key_is_closed_within_the_handshake_limit_however_it_paces_its_bytes() {
+        let key = LinkKey::generate().expect("key");
+        let emu = Emulator::start("127.0.0.1:0", EmulatorConfig { key: Some(key), ..DEFAULT }, 30.0).expect("emulator");
+        // A byte every 300 ms: 62 of them would take 18.6 s, each read well within 2 s.
+        let mut host = TcpStream::connect(emu.addr).expect("connect");
+        let start = Instant::now();
+        while !saw(&emu, "host refused") {
+            assert!(start.elapsed() < Duration::from_secs(10), "a trickling host held the robot");
+            let _ = host.write_all(&[0x54]);
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        assert!(saw(&emu, "no response to the challenge within 2 s"));
+        assert_eq!(lock(&emu.state).commands, 0);
+        emu.shutdown();
     }
 
     #[test]
