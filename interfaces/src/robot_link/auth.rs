@@ -9,7 +9,7 @@
 //! | 1 | version (2) |
 //! | 1 | kind: 1 command, 2 report, 3 challenge (robot → host), 4 response (host → robot) |
 //! | 4 | sequence number |
-//! | 4 | frame counter (each direction its own, up by at least one a frame; 0 in the handshake) |
+//! | 4 | frame counter (each direction its own, up by one a frame, gaps accepted; 0 in the handshake) |
 //! | 2 | payload length (8 command, 12 report, 16 challenge and response: a nonce) |
 //! | n | payload |
 //! | 32 | HMAC-SHA256 tag of everything after the magic up to the end of the payload |

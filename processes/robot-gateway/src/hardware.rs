@@ -72,8 +72,9 @@ pub struct LinkCounters {
     /// Pipeline commands dropped for a non-finite velocity.
     #[serde(default)]
     pub rejected_commands: u64,
-    /// Connections closed at the handshake (version 2): the robot sent no challenge in time, or
-    /// one not signed with the key. Not counted in `connects`.
+    /// Connections closed at the handshake: the robot sent no challenge in time, one not signed
+    /// with the key, or no confirming report sealed with the connection's key (version 2); or,
+    /// without a key, the robot asked for one. Not counted in `connects`.
     #[serde(default)]
     pub auth_failures: u64,
     /// Whether the link was version 2 (a key: the robot and every frame authenticated).
@@ -389,27 +390,44 @@ fn sleep_unless(stop: &AtomicBool, d: Duration) {
 /// robot's challenge, checked, answered, and the robot's first report (sequence number 0),
 /// which only a robot with the key can seal. A challenge recorded from another connection is
 /// signed, but its sender cannot seal that report: nothing but the response has been sent to it.
-fn handshake(stream: &mut TcpStream, key: &LinkKey) -> std::result::Result<(Encoder, Decoder, Report), String> {
+///
+/// The confirming report's reading is not taken as the robot's current one: a robot whose answers
+/// to commands never come back would otherwise look fresh after every reconnect, and be driven
+/// on it.
+fn handshake(stream: &mut TcpStream, key: &LinkKey) -> std::result::Result<(Encoder, Decoder), String> {
     let start = Instant::now();
-    let late = |what: &str, e: std::io::Error| match e.kind() {
-        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => format!(
-            "the robot sent no {what} within {:.1} s: it has no key (a robot without one speaks version 1), or \
-             is not the robot",
-            HANDSHAKE_TIMEOUT.as_secs_f64()
-        ),
+    let secs = HANDSHAKE_TIMEOUT.as_secs_f64();
+    let late = |what: &str, why: &str, e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => {
+            format!("the robot sent no {what} within {secs:.1} s of the connection: {why}")
+        }
         _ => format!("the robot closed the connection before its {what} ({e})"),
     };
     let mut challenge = [0u8; auth::HANDSHAKE_LEN];
-    auth::read_exact_within(stream, &mut challenge, HANDSHAKE_TIMEOUT).map_err(|e| late("challenge", e))?;
+    auth::read_exact_within(stream, &mut challenge, HANDSHAKE_TIMEOUT).map_err(|e| {
+        late(
+            "challenge",
+            "it has no key (a robot without one speaks version 1), is not the robot, or is still busy with an \
+             earlier connection",
+            e,
+        )
+    })?;
     let (response, keys) = auth::respond(key, &challenge).map_err(|e| format!("robot refused: {e}"))?;
     stream.write_all(&response).map_err(|e| format!("sending the response to the robot's challenge: {e}"))?;
     let mut first = [0u8; auth::HEADER_LEN + tct_interfaces::robot_link::REPORT_LEN + auth::TAG_LEN];
     let left = HANDSHAKE_TIMEOUT.saturating_sub(start.elapsed()).max(Duration::from_millis(1));
-    auth::read_exact_within(stream, &mut first, left).map_err(|e| late("confirming report", e))?;
+    auth::read_exact_within(stream, &mut first, left).map_err(|e| {
+        late(
+            "confirming report",
+            "its challenge was signed, but it did not prove it has the key (a challenge recorded from another \
+             connection, replayed by a host that is not the robot?)",
+            e,
+        )
+    })?;
     let mut decoder = Decoder::keyed(keys.opener);
     decoder.push(&first);
     match decoder.next_frame() {
-        Some(Frame::Report(r)) if r.seq == 0 => Ok((Encoder::Sealed(keys.sealer), decoder, r)),
+        Some(Frame::Report(r)) if r.seq == 0 => Ok((Encoder::Sealed(keys.sealer), decoder)),
         _ => Err("robot refused: its first report is not sealed with this connection's key (a challenge \
                   recorded from another connection?)"
             .into()),
@@ -452,16 +470,11 @@ fn run(addr: SocketAddr, key: Option<&LinkKey>, shared: &Mutex<Shared>, stop: &A
         // than a link period: the write fails and the connection is made again.
         let _ = stream.set_write_timeout(Some(period));
         let ends = match key {
-            None => asks_for_a_key(&stream).map(|()| (Encoder::Plain, Decoder::default(), None)),
-            Some(key) => handshake(&mut stream, key).map(|(e, d, r)| (e, d, Some(r))),
+            None => asks_for_a_key(&stream).map(|()| (Encoder::Plain, Decoder::default())),
+            Some(key) => handshake(&mut stream, key),
         };
         let (mut encoder, mut decoder) = match ends {
-            Ok((encoder, decoder, first)) => {
-                if let Some(r) = first {
-                    lock(shared).latest = Some((r, Instant::now()));
-                }
-                (encoder, decoder)
-            }
+            Ok(ends) => ends,
             Err(e) => {
                 // Not the robot, or not ours: nothing is sent to it.
                 {
@@ -771,6 +784,54 @@ mod tests {
         let c = link.shutdown();
         assert!(c.connects == 0 && c.sent == 0, "{c:?}");
         assert_eq!(impostor.join().expect("impostor"), [0, 0], "the impostor got bytes after the response");
+    }
+
+    #[test]
+    fn a_robot_whose_answers_never_come_back_is_not_driven_on_its_confirming_report() {
+        // A robot with the key that confirms every connection and then never answers a command
+        // (its replies lost): the link drops it after five silent periods and connects again.
+        // The confirming report's reading is no current reading, so every command it gets is
+        // Stop.
+        let key = LinkKey::generate().expect("key");
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+        let addr = listener.local_addr().expect("addr").to_string();
+        let robot_key = key.clone();
+        let robot = std::thread::spawn(move || {
+            let mut modes = Vec::new();
+            for c in listener.incoming().take(2) {
+                let mut c = c.expect("accept");
+                let (challenge, bytes) = auth::Challenge::new(&robot_key).expect("challenge");
+                c.write_all(&bytes).expect("challenge");
+                let mut response = [0u8; auth::HANDSHAKE_LEN];
+                c.read_exact(&mut response).expect("response");
+                let keys = challenge.check_response(&robot_key, &response).expect("response");
+                let mut tx = Encoder::Sealed(keys.sealer);
+                let mut rx = Decoder::keyed(keys.opener);
+                c.write_all(&tx.encode(&Frame::Report(report(0)))).expect("confirm");
+                let mut buf = [0u8; 512];
+                while let Ok(n) = c.read(&mut buf) {
+                    if n == 0 {
+                        break;
+                    }
+                    rx.push(&buf[..n]);
+                    while let Some(Frame::Command(cmd)) = rx.next_frame() {
+                        modes.push(cmd.mode);
+                    }
+                }
+            }
+            modes
+        });
+        let mut link = Link::start(addr.parse().expect("addr"), false, limits(), Some(key)).expect("link");
+        let start = Instant::now();
+        while lock(&link.shared).counters.connects < 2 || lock(&link.shared).counters.silent_drops < 2 {
+            assert!(start.elapsed() < Duration::from_secs(20), "{:?}", lock(&link.shared).counters);
+            link.command(cmd(20.0, 0.0, 0.0));
+            std::thread::sleep(Duration::from_millis(16));
+        }
+        link.shutdown();
+        let modes = robot.join().expect("robot");
+        assert!(modes.len() >= 4, "{modes:?}");
+        assert!(modes.iter().all(|m| *m == Mode::Stop), "driven blind: {modes:?}");
     }
 
     #[test]

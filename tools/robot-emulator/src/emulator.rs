@@ -347,7 +347,9 @@ impl Emulator {
                 Ok((mut encoder, decoder)) => {
                     // The robot confirms with its first report (sequence number 0), which only
                     // a robot with the key can seal: the host drives nothing before it.
-                    let report = sense(&lock(&self.state), 0, cfg, &noise, rng, Instant::now());
+                    // (Its noise from a copy of the generator: the faults and readings that
+                    // follow are those of the seed, key or not.)
+                    let report = sense(&lock(&self.state), 0, cfg, &noise, &mut rng.clone(), Instant::now());
                     stream.write_all(&encoder.encode(&Frame::Report(report)))?;
                     lock(&self.state).event("host authenticated".into());
                     (encoder, decoder)
