@@ -205,17 +205,23 @@ fn a_robot_that_cannot_be_reached_fails_the_run_before_it_starts() {
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
 }
 
+/// The report's `link` of a hardware run of `seconds` (finished) against an emulator started
+/// with `emu_args`, the launch given `launch_args` too.
+fn link_of_a_run(tag: &str, emu_args: &[&str], launch_args: &[&str], seconds: &str) -> Value {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix(tag);
+    let emu = Emu::start("127.0.0.1:0", emu_args);
+    let report = dir.path().join("r.json");
+    let out = wait_with_timeout(hardware_run_with(&p, &emu.addr, seconds, &report, launch_args), LIMIT);
+    assert_eq!(code(out.status), 0, "{}", stderr(&out));
+    emu.stop();
+    link(&read_json(&report)).clone()
+}
+
 #[test]
 fn corrupted_and_lost_frames_are_counted_and_skipped() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let p = prefix("junk");
-    let emu =
-        Emu::start("127.0.0.1:0", &["--corrupt", "0.3", "--loss", "0.1", "--jitter-ms", "5", "--latency-ms", "5"]);
-    let report = dir.path().join("r.json");
-    let out = wait_with_timeout(hardware_run(&p, &emu.addr, "5", &report), LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let r = read_json(&report);
-    let l = link(&r);
+    let faults = ["--corrupt", "0.3", "--loss", "0.1", "--jitter-ms", "5", "--latency-ms", "5"];
+    let l = link_of_a_run("junk", &faults, &[], "5");
     let d = &l["decode"];
     let rejected = ["bad_version", "bad_header", "bad_checksum"].iter().map(|k| d[k].as_u64().expect(k)).sum::<u64>();
     assert!(rejected + d["skipped_bytes"].as_u64().expect("skipped") > 0, "{l}");
@@ -225,7 +231,6 @@ fn corrupted_and_lost_frames_are_counted_and_skipped() {
     assert!(misses > 0 && answered > 0, "{l}");
     assert_eq!(answered + misses, sent, "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
-    emu.stop();
 }
 
 /// The robot is driven by a trained brain: without `--load-brain` a hardware launch is refused
@@ -319,17 +324,12 @@ fn only_a_gateway_with_the_robots_key_drives_it() {
 fn the_authenticated_link_counts_and_skips_corrupted_frames() {
     let dir = tempfile::tempdir().expect("tempdir");
     let key = new_key(dir.path(), "robot.key");
-    let p = prefix("junkkey");
-    let emu = Emu::start("127.0.0.1:0", &["--key", &key, "--corrupt", "0.3", "--loss", "0.1"]);
-    let report = dir.path().join("r.json");
-    let out = wait_with_timeout(hardware_run_with(&p, &emu.addr, "4", &report, &["--robot-key", &key]), LIMIT);
-    assert_eq!(code(out.status), 0, "{}", stderr(&out));
-    let l = read_json(&report)["link"].clone();
+    let l =
+        link_of_a_run("junkkey", &["--key", &key, "--corrupt", "0.3", "--loss", "0.1"], &["--robot-key", &key], "4");
     let d = &l["decode"];
     assert!(d["bad_tag"].as_u64().expect("bad_tag") + d["skipped_bytes"].as_u64().expect("skipped") > 0, "{l}");
     assert!(l["answered"].as_u64().is_some_and(|a| a > 0), "{l}");
     assert_eq!(l["connects"].as_u64(), Some(1), "garbage must not break the connection: {l}");
-    emu.stop();
 }
 
 /// Without a key nothing on the link is authenticated, so neither end goes off loopback unless

@@ -166,10 +166,10 @@ fn frame(kind: u8, seq: u32, counter: u32, payload: &[u8], key: &hmac::Key, pref
     out.extend(counter.to_le_bytes());
     out.extend((payload.len() as u16).to_le_bytes());
     out.extend(payload);
-    let mut data = prefix.to_vec();
-    data.extend(&out[2..]);
-    let tag = hmac::sign(key, &data);
-    out.extend(tag.as_ref());
+    let mut tag = hmac::Context::with_key(key);
+    tag.update(prefix);
+    tag.update(&out[2..]);
+    out.extend(tag.sign().as_ref());
     out
 }
 

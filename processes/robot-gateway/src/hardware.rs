@@ -109,7 +109,8 @@ pub const BEHIND_BY: u32 = 2;
 /// connection is taken for dead, dropped and made again.
 pub const SILENT_PERIODS: u32 = 5;
 
-/// How long the host waits for the robot's challenge on a new connection (version 2).
+/// How long the host gives the whole handshake on a new connection (version 2): from the
+/// connection to the robot's confirming report.
 pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(1);
 
 /// A report older than this is not published as the robot's current reading: two link periods
@@ -836,32 +837,15 @@ mod tests {
 
     #[test]
     fn without_a_key_only_a_robot_on_loopback_is_driven() {
-        assert!(
-            link_key("127.0.0.1:7878", "127.0.0.1:7878".parse().expect("addr"), None, false)
-                .expect("loopback")
-                .is_none()
-        );
-        assert!(link_key("[::1]:7878", "[::1]:7878".parse().expect("addr"), None, false).expect("loopback").is_none());
-        let e = format!(
-            "{:#}",
-            link_key("192.0.2.1:7878", "192.0.2.1:7878".parse().expect("addr"), None, false).expect_err("off loopback")
-        );
+        let check = |robot: &str, key: Option<&str>, insecure: bool| {
+            link_key(robot, robot.parse().expect("addr"), key.map(std::path::Path::new), insecure)
+        };
+        assert!(check("127.0.0.1:7878", None, false).expect("loopback").is_none());
+        assert!(check("[::1]:7878", None, false).expect("loopback").is_none());
+        let e = format!("{:#}", check("192.0.2.1:7878", None, false).expect_err("off loopback"));
         assert!(e.contains("not on loopback") && e.contains("--insecure-robot-link"), "{e}");
-        assert!(
-            link_key("192.0.2.1:7878", "192.0.2.1:7878".parse().expect("addr"), None, true)
-                .expect("insecure")
-                .is_none()
-        );
-        let e = format!(
-            "{:#}",
-            link_key(
-                "127.0.0.1:7878",
-                "127.0.0.1:7878".parse().expect("addr"),
-                Some(std::path::Path::new("/nonexistent/k")),
-                false
-            )
-            .expect_err("no file")
-        );
+        assert!(check("192.0.2.1:7878", None, true).expect("insecure").is_none());
+        let e = format!("{:#}", check("127.0.0.1:7878", Some("/nonexistent/k"), false).expect_err("no file"));
         assert!(e.contains("/nonexistent/k"), "{e}");
     }
 

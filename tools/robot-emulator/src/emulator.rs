@@ -171,8 +171,6 @@ pub struct State {
     pub replies: u64,
     /// Connections accepted.
     pub connections: u64,
-    /// Connections closed at the handshake: the host did not prove it has the key.
-    pub refused: u64,
     /// Events.
     pub events: Vec<Event>,
     /// Whether the last command was Stop.
@@ -224,7 +222,6 @@ impl Emulator {
             commands: 0,
             replies: 0,
             connections: 0,
-            refused: 0,
             events: Vec::new(),
             host_stopped: true,
             stopped_by_host: false,
@@ -355,9 +352,7 @@ impl Emulator {
                     (encoder, decoder)
                 }
                 Err(e) => {
-                    let mut s = lock(&self.state);
-                    s.refused += 1;
-                    s.event(format!("host refused: {e}; connection closed"));
+                    lock(&self.state).event(format!("host refused: {e}; connection closed"));
                     return Ok(());
                 }
             },
