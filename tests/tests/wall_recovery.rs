@@ -44,8 +44,8 @@ fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
 }
 
 /// A 10 s hardware run driving the emulator at `addr`, a checkpoint every `every` simulated
-/// seconds.
-fn hardware_run(p: &str, addr: &str, report: &Path, every: &str) -> std::process::Child {
+/// seconds, its run directory `run`, its report `report`.
+fn hardware_run(p: &str, addr: &str, run: &Path, report: &Path, every: &str) -> std::process::Child {
     spawn_tct(&[
         "launch",
         "--no-bridge",
@@ -63,6 +63,8 @@ fn hardware_run(p: &str, addr: &str, report: &Path, every: &str) -> std::process
         "--prefix",
         p,
         "-q",
+        "--run-dir",
+        run.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
     ])
@@ -79,7 +81,9 @@ struct Driving {
 
 impl Driving {
     /// Starts the emulator and the run under a prefix made from `tag`, and waits until the
-    /// gateway has connected and `settle` more has passed.
+    /// gateway has connected, the run has begun (with checkpoints: the gateway's checkpoint after
+    /// its first cycle is on disk; it connects before the rest of the graph is up, which on a
+    /// busy machine takes seconds) and `settle` more has passed.
     fn start(tag: &str, settle: Duration) -> Driving {
         Driving::checkpointing(tag, settle, "1")
     }
@@ -90,8 +94,18 @@ impl Driving {
         let p = prefix(tag);
         let log = dir.path().join("emu.jsonl");
         let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
-        let launcher = hardware_run(&p, &emu.addr, &dir.path().join("r.json"), every);
+        let run = dir.path().join("run");
+        let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), every);
         emu.wait_for("host connected", Duration::from_secs(30));
+        if every != "0" {
+            let first = run.join("checkpoints/cycle-000000000002/robot-gateway.ckpt");
+            let start = Instant::now();
+            while !first.is_file() {
+                assert!(start.elapsed() < Duration::from_secs(30), "no {}", first.display());
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            eprintln!("the run began {:?} after the gateway connected", start.elapsed());
+        }
         std::thread::sleep(settle);
         Driving { dir, p, log, emu, launcher }
     }
@@ -197,11 +211,11 @@ fn a_gateway_killed_before_its_first_periodic_checkpoint_goes_on_with_the_run() 
     let second = ev.iter().filter(|(_, w)| w.starts_with("host connected")).nth(1).expect("a second connection").0;
     let end = ev.iter().rfind(|(_, w)| w.starts_with("host disconnected")).expect("the end").0;
     eprintln!("the restarted gateway was connected for {:.0} ms", end - second);
-    assert!(end - second < 9000.0, "the restarted gateway drove the robot for {} ms", end - second);
     let rs = restarts(&r);
     assert_eq!(rs.len(), 1, "{rs:?}");
     assert_eq!(rs[0]["process"], "robot-gateway");
     assert_eq!(rs[0]["restored_cycle"].as_u64(), Some(2), "{rs:?}");
+    assert!(end - second < 9000.0, "the restarted gateway drove the robot for {} ms", end - second);
     assert_eq!(r["run_cycles"].as_u64(), Some(625), "{r}");
     emu.stop();
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
