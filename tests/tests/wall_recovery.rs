@@ -9,7 +9,8 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, wait_with_timeout,
+    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_captured, spawn_tct, stderr,
+    tct_command, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -44,9 +45,16 @@ fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
 }
 
 /// A 10 s hardware run driving the emulator at `addr`, a checkpoint every `every` simulated
-/// seconds, its run directory `run`, its report `report`.
-fn hardware_run(p: &str, addr: &str, run: &Path, report: &Path, every: &str) -> std::process::Child {
-    spawn_tct(&[
+/// seconds, its run directory `run`, its report `report`, with the environment `env` besides.
+fn hardware_run(
+    p: &str,
+    addr: &str,
+    run: &Path,
+    report: &Path,
+    every: &str,
+    env: &[(&str, &str)],
+) -> std::process::Child {
+    spawn_captured(tct_command().envs(env.iter().copied()).args([
         "launch",
         "--no-bridge",
         "--gateway",
@@ -67,7 +75,7 @@ fn hardware_run(p: &str, addr: &str, run: &Path, report: &Path, every: &str) -> 
         run.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
-    ])
+    ]))
 }
 
 /// A hardware run under way (connected) against a fresh emulator that logs its events to a file.
@@ -95,7 +103,7 @@ impl Driving {
         let log = dir.path().join("emu.jsonl");
         let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
         let run = dir.path().join("run");
-        let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), every);
+        let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), every, &[]);
         emu.wait_for("host connected", Duration::from_secs(30));
         if every != "0" {
             let first = run.join("checkpoints/cycle-000000000002/robot-gateway.ckpt");
@@ -217,6 +225,35 @@ fn a_gateway_killed_before_its_first_periodic_checkpoint_goes_on_with_the_run() 
     assert_eq!(rs[0]["restored_cycle"].as_u64(), Some(2), "{rs:?}");
     assert!(end - second < 9000.0, "the restarted gateway drove the robot for {} ms", end - second);
     assert_eq!(r["run_cycles"].as_u64(), Some(625), "{r}");
+    emu.stop();
+    assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
+}
+
+/// The gateway killed after the run began but before its checkpoint after the first cycle is
+/// on disk (the test hook holds every checkpoint write for 10 s, as a stalled disk would): a new
+/// gateway would start the run over and drive the robot for its whole length again, so it is
+/// not restarted; the run fails and says why.
+#[test]
+fn a_gateway_killed_before_any_checkpoint_of_its_own_is_on_disk_is_not_restarted() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = prefix("wallgw2");
+    let emu = Emu::start("127.0.0.1:0", &[]);
+    let run = dir.path().join("run");
+    let pause = [("TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS", "10000")];
+    let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), "60", &pause);
+    emu.wait_for("host connected", Duration::from_secs(30));
+    // The gateway's statistics come once a second: 3.5 s in, the launcher has seen it cycle.
+    std::thread::sleep(Duration::from_millis(3500));
+    let first = run.join("checkpoints/cycle-000000000002");
+    assert!(first.is_dir() && !first.join("robot-gateway.ckpt").exists(), "the write was not held");
+    signal(pid_of("robot-gateway", &p, None), Signal::SIGKILL);
+    let out = wait_with_timeout(launcher, LIMIT);
+    let err = stderr(&out);
+    assert_eq!(code(out.status), 1, "{err}");
+    assert!(err.contains("robot-gateway stopped unexpectedly (killed by SIGKILL); not restarted"), "{err}");
+    assert!(err.contains("no checkpoint of its own on disk"), "{err}");
+    emu.wait_for("host disconnected", Duration::from_secs(5));
+    assert_eq!(emu.count("host connected"), 1, "{:?}", emu.lines());
     emu.stop();
     assert!(shm_files(&p).is_empty(), "{:?}", shm_files(&p));
 }

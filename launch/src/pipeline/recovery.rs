@@ -159,6 +159,8 @@ pub struct Recoverer {
     temporary: bool,
     /// Processes whose death ends the run although restarts are on, and why.
     never: BTreeMap<ProcessKind, &'static str>,
+    /// The gateway drives a robot (`--gateway hardware`).
+    hardware: bool,
 }
 
 impl Recoverer {
@@ -267,7 +269,20 @@ impl Recoverer {
             newest_seen: None,
             period: None,
             temporary: o.run_dir.is_none(),
+            hardware: o.gateway == GatewayBackend::Hardware,
         })
+    }
+
+    /// Why the dead `kind` is not restarted although this run restarts it: on the wall clock a
+    /// hardware gateway that died after the run began (its statistics counted `at_cycle`
+    /// cycles) with no checkpoint of its own on disk (the one it writes after its first cycle
+    /// had not landed, as when the disk stalls) would start the run over.
+    pub fn starts_over(&self, kind: ProcessKind, at_cycle: Option<u64>) -> Option<String> {
+        let ck = self.checkpoint.as_ref()?;
+        if self.mode != Mode::Alone || !self.hardware || kind != ProcessKind::RobotGateway {
+            return None;
+        }
+        gateway_starts_over(&ck.dir, &ck.key, at_cycle)
     }
 
     /// `kind`'s restarts so far and its budget, when its death restarts the graph in this run
@@ -514,6 +529,19 @@ fn backoff(base: Duration, in_row: &mut u32, ran: Duration) -> Duration {
     delay
 }
 
+/// Why a new gateway would start a run that had begun over: its statistics counted `at_cycle`
+/// cycles and `dir` holds no checkpoint of the gateway's under `key`.
+fn gateway_starts_over(dir: &Path, key: &str, at_cycle: Option<u64>) -> Option<String> {
+    let began = at_cycle.filter(|&c| c > 0)?;
+    let (latest, _) = checkpoint::latest_complete(dir, &[ProcessKind::RobotGateway], key);
+    latest.is_none().then(|| {
+        format!(
+            "it died {began} cycles into the run with no checkpoint of its own on disk yet, so a new gateway \
+             would drive the robot for the whole run again"
+        )
+    })
+}
+
 /// Bytes of the files in `dir`.
 fn size_of(dir: &std::path::Path) -> u64 {
     std::fs::read_dir(dir).into_iter().flatten().flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum()
@@ -533,6 +561,30 @@ mod tests {
         assert_eq!(backoff(base, &mut k, short), 2 * base);
         let mut k = 0;
         assert_eq!(backoff(Duration::ZERO, &mut k, short), Duration::ZERO);
+    }
+
+    #[test]
+    fn a_gateway_that_died_into_the_run_without_a_checkpoint_on_disk_would_start_it_over() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let key = "options";
+        // Before the run began (no statistics yet, or none counting a cycle) it starts from
+        // the beginning, as it should.
+        assert_eq!(gateway_starts_over(d.path(), key, None), None);
+        assert_eq!(gateway_starts_over(d.path(), key, Some(0)), None);
+        let why = gateway_starts_over(d.path(), key, Some(62)).expect("refused");
+        assert!(why.contains("62 cycles into the run") && why.contains("whole run again"), "{why}");
+        // A checkpoint of another process, or of the gateway under another run's options, is
+        // not the gateway's.
+        let write = |kind: ProcessKind, cycle: u64, key: &str| {
+            let path = checkpoint::file(d.path(), cycle, kind);
+            std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+            checkpoint::write_file(&path, kind, cycle, key, b"state").expect("write");
+        };
+        write(ProcessKind::TctBrain, 2, key);
+        write(ProcessKind::RobotGateway, 3, "other options");
+        assert!(gateway_starts_over(d.path(), key, Some(62)).is_some());
+        write(ProcessKind::RobotGateway, 2, key);
+        assert_eq!(gateway_starts_over(d.path(), key, Some(62)), None);
     }
 
     #[test]

@@ -523,6 +523,16 @@ fn supervise(
                 if let Some(dead) = procs.iter().find(|p| p.kind == kind) {
                     supervisor::signal(dead, Signal::SIGKILL);
                 }
+                if let Some(why) = rec.starts_over(kind, gateway_cycle) {
+                    failure = Some(format!(
+                        "{} stopped unexpectedly ({}); not restarted: {why}",
+                        kind.name(),
+                        describe(status)
+                    ));
+                    outcome = Outcome::Failed;
+                    stop_graph(&mut procs, &mut stopping_since);
+                    break;
+                }
                 rec.prepare(kind, status, gateway_cycle, &mut progress);
                 let ck = rec.checkpoint.clone();
                 let again = RunContext { checkpoint: ck.as_ref(), ..context };
