@@ -20,6 +20,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 SUBPROTOCOL = "foxglove.websocket.v1"
+STATS = ("/tct/process_stats", "/tct/brain_stats")
 
 
 def connect_when_up(url, deadline, **kw):
@@ -78,12 +79,13 @@ def main():
         topic = channels[cid]["topic"]
         counts[topic] += 1
         cycle = payload["header"]["cycle"]
-        if topic in last_cycle and cycle <= last_cycle[topic] and topic not in ("/tct/process_stats", "/tct/brain_stats"):
+        if topic in last_cycle and cycle <= last_cycle[topic] and topic not in STATS:
             backwards += 1
         last_cycle[topic] = cycle
         seen.setdefault(topic, []).append(cycle)
         first_ts.setdefault(topic, (ts, time.monotonic()))
         last_ts[topic] = (ts, time.monotonic())
+        return topic
 
     def receive(for_s):
         end = time.monotonic() + for_s
@@ -96,6 +98,22 @@ def main():
                 out["closed_early"] = True
                 break
 
+    def until_the_chain_runs(limit_s):
+        # The server is up before the graph is: the window starts at its first chain message
+        # (the statistics come before the first cycle), however long the graph took to start.
+        end = time.monotonic() + limit_s
+        while (left := end - time.monotonic()) > 0:
+            try:
+                topic = take(ws.recv(timeout=left))
+            except TimeoutError:
+                return
+            except ConnectionClosed:
+                out["closed_early"] = True
+                return
+            if topic is not None and topic not in STATS:
+                return
+
+    until_the_chain_runs(60)
     receive(seconds)
     out["counts"] = dict(counts)
     out["invalid"] = invalid

@@ -102,6 +102,122 @@ fn read_all(mut from: impl std::io::Read + Send + 'static) -> std::thread::JoinH
     })
 }
 
+/// A launcher's stderr, read line by line as it comes, so that a test can wait until the run
+/// has got somewhere (the launcher's progress lines) before it disturbs it: a fixed sleep after
+/// a process appeared is no proof that the run began on a machine busy enough to hold a process
+/// up for seconds. Launch without `-q` and with [`WATCHED`].
+pub struct Watched {
+    lines: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    reader: std::thread::JoinHandle<()>,
+}
+
+/// The launch options a [`Watched`] launcher needs: a progress line every 0.2 s.
+pub const WATCHED: [&str; 2] = ["--progress-every-s", "0.2"];
+
+/// The simulated seconds a plain progress line says are done (`[00:03] training: 60/100000 s
+/// simulated (0 %), ...`, `[00:02] running the brain frozen: 1/10 s simulated ...`).
+pub fn progress_sim_s(line: &str) -> Option<f64> {
+    let (_, rest) = line.strip_prefix('[')?.split_once("] ")?;
+    let (_, rest) = rest.split_once(": ")?;
+    let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(rest.len());
+    let done: f64 = rest[..end].parse().ok()?;
+    let unit = rest[end..].trim_start_matches(|c: char| c == '/' || c.is_ascii_digit() || c == '.');
+    unit.starts_with(" s simulated").then_some(done)
+}
+
+impl Watched {
+    /// Takes `child`'s piped stderr.
+    pub fn new(child: &mut Child) -> Watched {
+        use std::io::BufRead;
+        let err = child.stderr.take().expect("a piped stderr");
+        let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let l = std::sync::Arc::clone(&lines);
+        let reader = std::thread::spawn(move || {
+            for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+                l.lock().expect("lock").push(line);
+            }
+        });
+        Watched { lines, reader }
+    }
+
+    /// Waits until a progress line says at least `sim_s` simulated seconds of the current
+    /// phase are done (every process was ready, and the gateway's statistics, which come once a
+    /// second, reached the launcher), at most 120 s; panics with what it printed otherwise.
+    pub fn wait_for_sim_s(&self, sim_s: f64) {
+        let start = Instant::now();
+        loop {
+            let lines = self.lines.lock().expect("lock").clone();
+            if lines.iter().filter_map(|l| progress_sim_s(l)).any(|done| done >= sim_s) {
+                return;
+            }
+            assert!(start.elapsed() < Duration::from_secs(120), "no progress to {sim_s} s simulated: {lines:#?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits for `child` as [`wait_with_timeout`] does, its stderr the lines read here.
+    pub fn wait(self, mut child: Child, limit: Duration) -> Output {
+        use wait_timeout::ChildExt;
+        let stdout = child.stdout.take().map(read_all);
+        let all = |lines: &std::sync::Mutex<Vec<String>>| lines.lock().expect("lock").join("\n");
+        let Some(status) = child.wait_timeout(limit).expect("wait") else {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("timed out after {limit:?}; stderr:\n{}", all(&self.lines));
+        };
+        self.reader.join().expect("reader");
+        let stdout = stdout.map_or_else(Vec::new, |t| t.join().expect("reader"));
+        Output { status, stdout, stderr: format!("{}\n", all(&self.lines)).into_bytes() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::progress_sim_s;
+
+    #[test]
+    fn a_progress_line_gives_the_simulated_seconds_done_and_nothing_else_does() {
+        let line = "[00:03] training: 60/100000 s simulated (0 %), 3 catches, 61x real time, about 27:12 left";
+        assert_eq!(progress_sim_s(line), Some(60.0));
+        assert_eq!(progress_sim_s("[00:02] running the brain frozen: 1/10 s simulated (10 %), 0 catches"), Some(1.0));
+        assert_eq!(progress_sim_s("[01:02] evaluating the untrained brain: 12 s simulated, 2 catches"), Some(12.0));
+        assert_eq!(progress_sim_s("[00:01] training"), None);
+        assert_eq!(progress_sim_s("[00:09] evaluating: 3/50 trials (6 %)"), None);
+        assert_eq!(progress_sim_s("warning: 5 cycles over 16 ms: 3/4 s simulated"), None);
+    }
+}
+
+/// Starts `tct args` to be watched: without `-q`, with [`WATCHED`].
+pub fn spawn_watched(args: &[&str]) -> (Child, Watched) {
+    let mut args: Vec<&str> = args.iter().copied().filter(|a| *a != "-q").collect();
+    args.extend(WATCHED);
+    let mut child = spawn_tct(&args);
+    let watched = Watched::new(&mut child);
+    (child, watched)
+}
+
+/// The newest cycle of the run directory `run`'s checkpoints that holds `name`'s file.
+pub fn newest_checkpoint(run: &std::path::Path, name: &str) -> Option<u64> {
+    let cycles = std::fs::read_dir(run.join("checkpoints")).into_iter().flatten().flatten();
+    cycles
+        .filter(|c| c.path().join(format!("{name}.ckpt")).is_file())
+        .filter_map(|c| c.file_name().to_str()?.strip_prefix("cycle-")?.parse().ok())
+        .max()
+}
+
+/// Waits until `name` has a checkpoint of a cycle after `after` on disk (it ran that far, and
+/// a restart of it goes on from there), at most 60 s; its cycle.
+pub fn wait_for_checkpoint(run: &std::path::Path, name: &str, after: u64) -> u64 {
+    let start = Instant::now();
+    loop {
+        if let Some(c) = newest_checkpoint(run, name).filter(|&c| c > after) {
+            return c;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no checkpoint of {name} after cycle {after}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Runs `tct` with a hard timeout.
 pub fn tct_timeout(args: &[&str], limit: Duration) -> Output {
     wait_with_timeout(spawn_tct(args), limit)

@@ -71,7 +71,7 @@ fn a_foxglove_client_watches_a_running_graph_and_cannot_publish() {
     assert!(seen.get("closed_early").is_none(), "the server closed before the run ended");
     for t in CHAIN {
         let n = seen["counts"][t].as_u64().expect("a count");
-        // 4 s of 16 ms cycles is 250; the graph starts after the client subscribes.
+        // 4 s of 16 ms cycles (from the first chain message the client saw) is 250.
         assert!(n >= 100, "{t}: {n} messages in 4 s");
         // [first cycle, last cycle, messages, distinct cycles]
         let s = &seen["seen"][t];

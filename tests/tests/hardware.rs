@@ -7,7 +7,8 @@ use serde_json::Value;
 use std::process::Child;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, stderr, wait_with_timeout,
+    Emulator as Emu, Watched, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, spawn_watched,
+    stderr, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -17,6 +18,27 @@ fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) ->
 }
 
 fn hardware_run_with(p: &str, addr: &str, seconds: &str, report: &std::path::Path, extra: &[&str]) -> Child {
+    spawn_tct(&hardware_args(p, addr, seconds, report, extra))
+}
+
+/// The same, watched (without `-q`, its progress read as it comes).
+fn watched_hardware_run(
+    p: &str,
+    addr: &str,
+    seconds: &str,
+    report: &std::path::Path,
+    extra: &[&str],
+) -> (Child, Watched) {
+    spawn_watched(&hardware_args(p, addr, seconds, report, extra))
+}
+
+fn hardware_args<'a>(
+    p: &'a str,
+    addr: &'a str,
+    seconds: &'a str,
+    report: &'a std::path::Path,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
     let mut args = vec![
         "launch",
         "--no-bridge",
@@ -36,7 +58,7 @@ fn hardware_run_with(p: &str, addr: &str, seconds: &str, report: &std::path::Pat
         report.to_str().expect("utf8"),
     ];
     args.extend(extra);
-    spawn_tct(&args)
+    args
 }
 
 fn link(r: &Value) -> &Value {
@@ -80,10 +102,11 @@ fn the_robot_is_told_to_stop_when_the_pipeline_stalls() {
     let p = prefix("stall");
     let emu = Emu::start("127.0.0.1:0", &[]);
     let report = dir.path().join("r.json");
-    let launcher = hardware_run(&p, &emu.addr, "60", &report);
+    let (launcher, w) = watched_hardware_run(&p, &emu.addr, "60", &report, &[]);
     emu.wait_for("host connected", Duration::from_secs(30));
-    // Let commands flow, then freeze the brain: the pipeline stops producing commands.
-    std::thread::sleep(Duration::from_millis(1500));
+    // Let commands flow (1.5 s of the run), then freeze the brain: the pipeline stops producing
+    // commands.
+    w.wait_for_sim_s(1.5);
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
     let before = emu.count("motors stopped: host");
@@ -93,7 +116,7 @@ fn the_robot_is_told_to_stop_when_the_pipeline_stalls() {
     let waited = frozen.elapsed();
     signal(brain[0], Signal::SIGCONT);
     signal(launcher.id() as i32, Signal::SIGINT);
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     let r = read_json(&report);
     assert!(link(&r)["safety_stops"].as_u64().expect("safety_stops") >= 1, "{r}");
@@ -109,15 +132,15 @@ fn the_robot_stops_when_the_pipeline_is_killed() {
     let emu = Emu::start("127.0.0.1:0", &[]);
     let report = dir.path().join("r.json");
     // No restarts: the gateway's death ends the run (wall_recovery.rs restarts it).
-    let launcher = hardware_run_with(&p, &emu.addr, "60", &report, &["--restart", "never"]);
+    let (launcher, w) = watched_hardware_run(&p, &emu.addr, "60", &report, &["--restart", "never"]);
     emu.wait_for("host connected", Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(1000));
+    w.wait_for_sim_s(1.0);
     // Kill the whole graph without warning, the gateway first.
     for pid in process_pids("robot-gateway", &p) {
         signal(pid, Signal::SIGKILL);
     }
     emu.wait_for("host disconnected: motors stopped", Duration::from_secs(5));
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     assert_eq!(code(out.status), 1);
     assert!(stderr(&out).contains("robot-gateway stopped unexpectedly"), "{}", stderr(&out));
     emu.stop();

@@ -8,8 +8,8 @@ use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator, code, free_port, is_running, prefix, process_pids, shm_files, signal, spawn_tct, stderr, tct_timeout,
-    wait_with_timeout,
+    Emulator, code, free_port, is_running, prefix, process_pids, shm_files, signal, spawn_tct, spawn_watched, stderr,
+    tct_timeout, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -66,7 +66,7 @@ fn killing_the_launcher_stops_every_process_and_the_robot() {
     let p = prefix("k9");
     let ep = endpoint();
     let emu = Emulator::start("127.0.0.1:0", &[]);
-    let mut launcher = spawn_tct(&[
+    let (mut launcher, w) = spawn_watched(&[
         "launch",
         "--gateway",
         "hardware",
@@ -84,8 +84,9 @@ fn killing_the_launcher_stops_every_process_and_the_robot() {
         "-q",
     ]);
     emu.wait_for("host connected", Duration::from_secs(30));
-    // Commands flow for a while, so the robot is being driven when the launcher dies.
-    std::thread::sleep(Duration::from_millis(1500));
+    // Commands flow for a while (the run is 1.5 s in), so the robot is being driven when the
+    // launcher dies.
+    w.wait_for_sim_s(1.5);
     let procs = processes_of(&p);
     assert_eq!(procs.len(), 6, "{procs:?}");
     let run_dir = std::env::temp_dir().join(format!("tct-run-{}-{p}", launcher.id()));

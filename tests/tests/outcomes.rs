@@ -7,20 +7,22 @@
 use nix::sys::signal::Signal;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    code, long_training, pids_with, prefix, process_pids, read_json, signal, spawn_tct, stderr, tct_timeout,
-    wait_until_running, wait_with_timeout,
+    Watched, code, long_training, pids_with, prefix, process_pids, read_json, signal, spawn_tct, spawn_watched, stderr,
+    tct_timeout, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
-/// How long a graph runs before a test disturbs it.
-const SETTLE: Duration = Duration::from_millis(1500);
+/// How far a run trains before a test disturbs it, simulated s (in the launcher's progress:
+/// every process was ready and training was under way).
+const TRAINED_S: f64 = 20.0;
 
-/// A long lockstep training run under prefix `p`, with a report and the extra arguments.
-fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> std::process::Child {
+/// A long lockstep training run under prefix `p`, with a report and the extra arguments,
+/// watched.
+fn long_run(p: &str, report: &std::path::Path, extra: &[&str]) -> (std::process::Child, Watched) {
     let mut args = long_training(p);
     args.extend(["--report", report.to_str().expect("utf8")]);
     args.extend(extra);
-    spawn_tct(&args)
+    spawn_watched(&args)
 }
 
 fn one_pid(name: &str, p: &str) -> i32 {
@@ -35,10 +37,10 @@ fn a_stopped_brain_is_named_as_stalled_and_the_run_fails_with_a_report() {
     let p = prefix("stall");
     let report = dir.path().join("r.json");
     // The idle timeout stays at its default (60 s): the stall is found by the launcher.
-    let mut child = long_run(&p, &report, &["--restart", "never"]);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
+    let (child, w) = long_run(&p, &report, &["--restart", "never"]);
+    w.wait_for_sim_s(TRAINED_S);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("tct-brain stalled"), "{err}");
@@ -56,10 +58,10 @@ fn when_a_stage_gives_up_waiting_the_stalled_brain_is_blamed() {
     let report = dir.path().join("r.json");
     // The stages give up after 2 s without input, before the 5 s stall limit: the launcher
     // still names the brain, which went quiet first, not the stage that gave up.
-    let mut child = long_run(&p, &report, &["--idle-timeout-s", "2", "--restart", "never"]);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
+    let (child, w) = long_run(&p, &report, &["--idle-timeout-s", "2", "--restart", "never"]);
+    w.wait_for_sim_s(TRAINED_S);
     signal(one_pid("tct-brain", &p), Signal::SIGSTOP);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     let verdict = err.lines().find(|l| l.starts_with("error: ")).unwrap_or_default().to_string();
@@ -76,10 +78,10 @@ fn a_killed_stage_writes_a_failed_report_and_leaves_the_saved_brain_alone() {
     let brain = dir.path().join("good.tctbrain");
     std::fs::write(&brain, b"the brain of an earlier, finished run").expect("write");
     // No restart allowed: the first death ends the run.
-    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--max-restarts", "0"]);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
+    let (child, w) = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--max-restarts", "0"]);
+    w.wait_for_sim_s(TRAINED_S);
     signal(one_pid("dopamine", &p), Signal::SIGKILL);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("dopamine stopped unexpectedly (killed by SIGKILL)"), "{err}");
@@ -100,10 +102,10 @@ fn a_partial_brain_is_saved_only_when_asked() {
     let p = prefix("part");
     let report = dir.path().join("r.json");
     let brain = dir.path().join("partial.tctbrain");
-    let mut child = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--save-partial-brain"]);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
+    let (child, w) = long_run(&p, &report, &["--save-brain", brain.to_str().expect("utf8"), "--save-partial-brain"]);
+    w.wait_for_sim_s(TRAINED_S);
     signal(child.id() as i32, Signal::SIGINT);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     assert!(stderr(&out).contains("saved the part-trained brain"), "{}", stderr(&out));
     // A real brain file: `tct experiment` loads it.
@@ -119,11 +121,11 @@ fn an_interrupted_run_reports_the_training_it_did() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("term");
     let report = dir.path().join("r.json");
-    let mut child = long_run(&p, &report, &[]);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
+    let (child, w) = long_run(&p, &report, &[]);
+    w.wait_for_sim_s(TRAINED_S);
     std::thread::sleep(Duration::from_secs(2));
     signal(child.id() as i32, Signal::SIGTERM);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     let r = read_json(&report);
     assert_eq!(r["outcome"], "interrupted", "{r}");
@@ -194,11 +196,19 @@ fn an_interrupted_temporary_run_promises_no_checkpoints_and_absurd_lengths_are_r
     let p = prefix("nosave");
     let mut args = long_training(&p);
     args.extend(["--no-save", "--checkpoint-every-s", "10"]);
-    let mut child = spawn_tct(&args);
-    wait_until_running(&p, &mut [&mut child], SETTLE);
-    std::thread::sleep(Duration::from_secs(3));
+    let (child, w) = spawn_watched(&args);
+    // Interrupted once a checkpoint is complete (every process's file of one cycle) in the
+    // temporary run directory: the launcher would otherwise have none to speak of.
+    let ck = std::env::temp_dir().join(format!("tct-run-{}-{p}", child.id())).join("checkpoints");
+    let files = |d: &std::path::Path| std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path());
+    let complete = || files(&ck).any(|c| files(&c).filter(|f| f.extension().is_some_and(|x| x == "ckpt")).count() == 5);
+    let started = Instant::now();
+    while !complete() {
+        assert!(started.elapsed() < Duration::from_secs(120), "no complete checkpoint in {}", ck.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
     signal(child.id() as i32, Signal::SIGINT);
-    let out = wait_with_timeout(child, LIMIT);
+    let out = w.wait(child, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     let err = stderr(&out);
     assert!(!err.contains("checkpoints kept in"), "{err}");
@@ -290,13 +300,13 @@ fn what_a_graph_binary_starts_is_stopped_with_it() {
     std::fs::set_permissions(&script, std::os::unix::fs::PermissionsExt::from_mode(0o755)).expect("chmod");
     let mut args = long_training(&p);
     args.insert(1, graph.to_str().expect("utf8"));
-    let mut launcher = spawn_tct(&args);
-    wait_until_running(&p, &mut [&mut launcher], SETTLE);
+    let (launcher, w) = spawn_watched(&args);
+    w.wait_for_sim_s(TRAINED_S);
     // The script and the gateway it started: two processes, the gateway a child of the script.
     let real = one_pid("robot-gateway", &p);
     assert!(std::fs::read_to_string(format!("/proc/{real}/stat")).is_ok_and(|s| !s.contains("(sh)")));
     signal(launcher.id() as i32, Signal::SIGINT);
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     assert!(process_pids("robot-gateway", &p).is_empty(), "the script's gateway is left running: {}", stderr(&out));
     assert!(!tct_tests::is_running(real), "{}", stderr(&out));
@@ -310,11 +320,11 @@ fn what_a_graph_binary_starts_is_stopped_with_it() {
     let mut args = long_training(&p);
     args.insert(1, graph.to_str().expect("utf8"));
     args.extend(["--run-dir", run.to_str().expect("utf8")]);
-    let mut launcher = spawn_tct(&args);
-    wait_until_running(&p, &mut [&mut launcher], SETTLE);
+    let (launcher, w) = spawn_watched(&args);
+    w.wait_for_sim_s(TRAINED_S);
     let real = one_pid("robot-gateway", &p);
     signal(launcher.id() as i32, Signal::SIGKILL);
-    let _ = wait_with_timeout(launcher, LIMIT);
+    let _ = w.wait(launcher, LIMIT);
     let started = Instant::now();
     while tct_tests::is_running(real) || !pids_with(&["--prefix", &p]).is_empty() {
         assert!(started.elapsed() < Duration::from_secs(120), "left running after the launcher's death: {real}");

@@ -5,7 +5,7 @@ use nix::sys::signal::Signal;
 use std::time::{Duration, Instant};
 use tct_tests::{
     code, experiment_run, long_training, one_host_run, pids_with, prefix, process_pids, read_json, shm_files, signal,
-    spawn_tct, stderr, tct_timeout, wait_until_running, wait_with_timeout,
+    spawn_watched, stderr, tct_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(240);
@@ -88,8 +88,8 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     std::fs::write(&graph, pinned).expect("write");
     let mut args = long_training(&p);
     args.extend([graph.to_str().expect("utf8"), "--report", report.to_str().expect("utf8")]);
-    let mut child = spawn_tct(&args);
-    wait_until_running(&p, &mut [&mut child], Duration::from_millis(500));
+    let (child, w) = spawn_watched(&args);
+    w.wait_for_sim_s(10.0);
     assert!(!shm_files(&p).is_empty(), "the running graph has shared memory");
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1);
@@ -97,7 +97,7 @@ fn sigint_stops_every_process_cleanly_and_leaves_no_shared_memory() {
     let allowed = status.lines().find(|l| l.starts_with("Cpus_allowed_list:")).expect("affinity line");
     assert_eq!(allowed.split_whitespace().nth(1), Some("1"), "{allowed}");
     signal(child.id() as i32, Signal::SIGINT);
-    let out = wait_with_timeout(child, Duration::from_secs(60));
+    let out = w.wait(child, Duration::from_secs(60));
     assert_eq!(code(out.status), 130, "{}", stderr(&out));
     let r = read_json(&report);
     assert_eq!(r["outcome"], "interrupted");
@@ -114,12 +114,12 @@ fn a_killed_process_is_reported_and_the_rest_are_stopped() {
     let p = prefix("kill");
     let mut args = long_training(&p);
     args.extend(["--restart", "never"]);
-    let mut child = spawn_tct(&args);
-    wait_until_running(&p, &mut [&mut child], Duration::from_millis(500));
+    let (child, w) = spawn_watched(&args);
+    w.wait_for_sim_s(10.0);
     let brain = process_pids("tct-brain", &p);
     assert_eq!(brain.len(), 1, "{brain:?}");
     signal(brain[0], Signal::SIGKILL);
-    let out = wait_with_timeout(child, Duration::from_secs(90));
+    let out = w.wait(child, Duration::from_secs(90));
     assert_eq!(code(out.status), 1);
     let err = stderr(&out);
     assert!(err.contains("tct-brain stopped unexpectedly (killed by SIGKILL)"), "{err}");

@@ -6,7 +6,9 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
-use tct_tests::{code, prefix, python, read_json, shm_files, spawn_tct, stderr, stdout, tct, wait_with_timeout};
+use tct_tests::{
+    code, prefix, python, read_json, shm_files, spawn_tct, spawn_watched, stderr, stdout, tct, wait_with_timeout,
+};
 
 const LIMIT: Duration = Duration::from_secs(300);
 
@@ -619,7 +621,7 @@ fn a_wall_clock_recording_keeps_both_histories_of_a_restarted_gateway() {
     let dir = tempfile::tempdir().expect("tempdir");
     let (file, report) = (dir.path().join("wall.mcap"), dir.path().join("r.json"));
     let (f, r) = (file.to_str().expect("utf8"), report.to_str().expect("utf8"));
-    let mut launcher = spawn_tct(&[
+    let (launcher, w) = spawn_watched(&[
         "launch",
         "--no-bridge",
         "--prefix",
@@ -640,11 +642,12 @@ fn a_wall_clock_recording_keeps_both_histories_of_a_restarted_gateway() {
         r,
         "-q",
     ]);
-    tct_tests::wait_until_running(&p, &mut [&mut launcher], Duration::from_secs(2));
+    // Over a second of the first gateway's cycles.
+    w.wait_for_sim_s(2.0);
     let gateway = tct_tests::process_pids("robot-gateway", &p);
     assert_eq!(gateway.len(), 1, "{gateway:?}");
     tct_tests::signal(gateway[0], nix::sys::signal::Signal::SIGKILL);
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
     let report = read_json(&report);
     assert_eq!(report["recovery"]["restarts"].as_array().map(Vec::len), Some(1), "{}", report["recovery"]);

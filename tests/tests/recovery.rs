@@ -286,8 +286,9 @@ fn a_kill_during_a_checkpoint_write_leaves_the_previous_checkpoint_usable() {
     // The launcher's processes inherit its environment.
     let mut launcher = spawn_captured(tct_command().args(&args).env(checkpoint::WRITE_PAUSE_ENV, WRITE_PAUSE_MS));
     let first = wait_for_progress(&p, &run_dir, &[], None, &mut launcher);
-    let (interrupted, tmp) = wait_for_a_paused_brain_write(&run_dir, first, &mut launcher);
+    // Its pid first: the kill must come within the write's pause.
     let pid = process_pids(ProcessKind::TctBrain.name(), &p).into_iter().find(|pid| is_running(*pid)).expect("its pid");
+    let (interrupted, tmp) = wait_for_a_paused_brain_write(&run_dir, first, &mut launcher);
     signal(pid, Signal::SIGKILL);
     let start = Instant::now();
     while is_running(pid) {

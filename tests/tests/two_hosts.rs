@@ -9,7 +9,7 @@ use serde_json::Value;
 use std::time::Duration;
 use tct_tests::{
     HOST_A, TwoHosts, alive, assert_the_pipeline_trains, code, one_host_run, pids_with, prefix, process_pids,
-    read_json, shm_files, signal, stderr, stdout, tct_timeout, wait_until_running,
+    read_json, shm_files, signal, stderr, stdout, tct_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(300);
@@ -123,15 +123,19 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
     let (pa, pb) = (prefix("tma"), prefix("tmb"));
     let endpoint = format!("tcp/{HOST_A}:7447");
     let g = graph();
-    let long = ["--robot-id", "bot2", "--train-s", "100000", "--eval-trials", "0", "-q"];
+    let long = ["--robot-id", "bot2", "--train-s", "100000", "--eval-trials", "0"];
     let mut robot_args = half(&g, "robot", &pa, &endpoint);
     robot_args.extend(long);
+    robot_args.extend(tct_tests::WATCHED);
     let mut pc_args = half(&g, "pc", &pb, &endpoint);
     pc_args.extend(long);
+    pc_args.push("-q");
     let mut robot = hosts.spawn_tct(&hosts.a, &robot_args);
-    let mut pc = hosts.spawn_tct(&hosts.b, &pc_args);
-    // Statistics are published once a second.
-    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(3000));
+    let pc = hosts.spawn_tct(&hosts.b, &pc_args);
+    // Both halves train: the robot's launcher has its gateway's statistics of 10 simulated s
+    // (every process publishes its own once a second).
+    let w = tct_tests::Watched::new(&mut robot);
+    w.wait_for_sim_s(10.0);
     let snap = monitor(&hosts);
     assert_the_pipeline_trains(&snap);
     for h in ["robot", "pc"] {
@@ -155,7 +159,7 @@ fn the_monitor_on_the_gateways_host_sees_both_hosts_and_a_killed_process_disappe
     assert_eq!(code(pc_out.status), 1, "{}", stderr(&pc_out));
     assert!(stderr(&pc_out).contains("tct-brain stopped unexpectedly"), "{}", stderr(&pc_out));
     // The PC's half is gone, so the robot's half stops by itself.
-    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let robot_out = w.wait(robot, LIMIT);
     assert_eq!(code(robot_out.status), 1, "{}", stderr(&robot_out));
     assert!(stderr(&robot_out).contains("host pc left the graph"), "{}", stderr(&robot_out));
     for p in [&pa, &pb] {
@@ -235,9 +239,11 @@ fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_f
     let (pa, pb) = (prefix("twa"), prefix("twb"));
     let (ra, rb) = (path("robot.json"), path("pc.json"));
     let wall = ["--clock", "wall", "--train-s", "12", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
-    let (mut robot, mut pc) =
-        spawn_halves(&hosts, (&pa, &pb), &wall, &["--report", ra.as_str()], &["--report", rb.as_str()]);
-    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
+    let pc_run = dir.path().join("pc-run");
+    let pc_extra = ["--report", rb.as_str(), "--run-dir", pc_run.to_str().expect("utf8")];
+    let (robot, pc) = spawn_halves(&hosts, (&pa, &pb), &wall, &["--report", ra.as_str()], &pc_extra);
+    // The PC's brain has a checkpoint to come back from.
+    tct_tests::wait_for_checkpoint(&pc_run, "tct-brain", 0);
     let brain = process_pids("tct-brain", &pb);
     assert_eq!(brain.len(), 1, "{brain:?}");
     signal(brain[0], Signal::SIGKILL);
@@ -272,12 +278,14 @@ fn a_brain_killed_on_the_pc_of_a_wall_clock_run_restarts_there_and_both_halves_f
 fn the_robots_half_ends_when_the_pc_leaves_a_wall_clock_run() {
     let hosts = TwoHosts::new("x");
     let (pa, pb) = (prefix("txa"), prefix("txb"));
-    let wall = ["--clock", "wall", "--train-s", "600", "--eval-trials", "0", "--checkpoint-every-s", "1", "-q"];
-    let (mut robot, mut pc) = spawn_halves(&hosts, (&pa, &pb), &wall, &[], &[]);
-    wait_until_running(&pa, &mut [&mut robot, &mut pc], Duration::from_millis(4000));
+    let wall = ["--clock", "wall", "--train-s", "600", "--eval-trials", "0", "--checkpoint-every-s", "1"];
+    let (mut robot, mut pc) = spawn_halves(&hosts, (&pa, &pb), &wall, &tct_tests::WATCHED, &["-q"]);
+    // The run is under way across both hosts (the robot's gateway waits for the PC's stages).
+    let w = tct_tests::Watched::new(&mut robot);
+    w.wait_for_sim_s(1.0);
     signal(pc.id() as i32, Signal::SIGKILL);
     let _ = pc.wait();
-    let robot_out = tct_tests::wait_with_timeout(robot, LIMIT);
+    let robot_out = w.wait(robot, LIMIT);
     let err = stderr(&robot_out);
     assert_eq!(code(robot_out.status), 1, "{err}");
     assert!(err.contains("host pc left the graph"), "{err}");

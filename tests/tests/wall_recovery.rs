@@ -9,8 +9,8 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator as Emu, code, prefix, process_pids, read_json, shm_files, signal, spawn_captured, spawn_tct, stderr,
-    tct_command, wait_with_timeout,
+    Emulator as Emu, WATCHED, Watched, code, prefix, process_pids, read_json, shm_files, signal, spawn_captured,
+    spawn_tct, stderr, tct_command, wait_for_checkpoint, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -45,37 +45,43 @@ fn pid_of(name: &str, p: &str, not: Option<i32>) -> i32 {
 }
 
 /// A 10 s hardware run driving the emulator at `addr`, a checkpoint every `every` simulated
-/// seconds, its run directory `run`, its report `report`, with the environment `env` besides.
+/// seconds, its run directory `run`, its report `report`, with the environment `env` besides;
+/// `watched`: without `-q`, for a [`Watched`].
 fn hardware_run(
     p: &str,
     addr: &str,
-    run: &Path,
-    report: &Path,
+    (run, report): (&Path, &Path),
     every: &str,
     env: &[(&str, &str)],
+    watched: bool,
 ) -> std::process::Child {
-    spawn_captured(tct_command().envs(env.iter().copied()).args([
-        "launch",
-        "--no-bridge",
-        "--gateway",
-        "hardware",
-        "--robot",
-        addr,
-        "--untrained-brain",
-        "--clock",
-        "wall",
-        "--duration-s",
-        "10",
-        "--checkpoint-every-s",
-        every,
-        "--prefix",
-        p,
-        "-q",
-        "--run-dir",
-        run.to_str().expect("utf8"),
-        "--report",
-        report.to_str().expect("utf8"),
-    ]))
+    let quiet: &[&str] = if watched { &WATCHED } else { &["-q"] };
+    spawn_captured(
+        tct_command()
+            .envs(env.iter().copied())
+            .args([
+                "launch",
+                "--no-bridge",
+                "--gateway",
+                "hardware",
+                "--robot",
+                addr,
+                "--untrained-brain",
+                "--clock",
+                "wall",
+                "--duration-s",
+                "10",
+                "--checkpoint-every-s",
+                every,
+                "--prefix",
+                p,
+                "--run-dir",
+                run.to_str().expect("utf8"),
+                "--report",
+                report.to_str().expect("utf8"),
+            ])
+            .args(quiet),
+    )
 }
 
 /// A hardware run under way (connected) against a fresh emulator that logs its events to a file.
@@ -103,15 +109,11 @@ impl Driving {
         let log = dir.path().join("emu.jsonl");
         let emu = Emu::start("127.0.0.1:0", &["--log", log.to_str().expect("utf8")]);
         let run = dir.path().join("run");
-        let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), every, &[]);
+        let launcher = hardware_run(&p, &emu.addr, (&run, &dir.path().join("r.json")), every, &[], false);
         emu.wait_for("host connected", Duration::from_secs(30));
         if every != "0" {
-            let first = run.join("checkpoints/cycle-000000000002/robot-gateway.ckpt");
             let start = Instant::now();
-            while !first.is_file() {
-                assert!(start.elapsed() < Duration::from_secs(30), "no {}", first.display());
-                std::thread::sleep(Duration::from_millis(10));
-            }
+            wait_for_checkpoint(&run, "robot-gateway", 0);
             eprintln!("the run began {:?} after the gateway connected", start.elapsed());
         }
         std::thread::sleep(settle);
@@ -230,7 +232,7 @@ fn a_gateway_killed_before_its_first_periodic_checkpoint_goes_on_with_the_run() 
 }
 
 /// The gateway killed after the run began but before its checkpoint after the first cycle is
-/// on disk (the test hook holds every checkpoint write for 10 s, as a stalled disk would): a new
+/// on disk (the test hook holds every checkpoint write for 30 s, as a stalled disk would): a new
 /// gateway would start the run over and drive the robot for its whole length again, so it is
 /// not restarted; the run fails and says why.
 #[test]
@@ -239,15 +241,15 @@ fn a_gateway_killed_before_any_checkpoint_of_its_own_is_on_disk_is_not_restarted
     let p = prefix("wallgw2");
     let emu = Emu::start("127.0.0.1:0", &[]);
     let run = dir.path().join("run");
-    let pause = [("TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS", "10000")];
-    let launcher = hardware_run(&p, &emu.addr, &run, &dir.path().join("r.json"), "60", &pause);
-    emu.wait_for("host connected", Duration::from_secs(30));
-    // The gateway's statistics come once a second: 3.5 s in, the launcher has seen it cycle.
-    std::thread::sleep(Duration::from_millis(3500));
+    let pause = [("TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS", "30000")];
+    let mut launcher = hardware_run(&p, &emu.addr, (&run, &dir.path().join("r.json")), "60", &pause, true);
+    let w = Watched::new(&mut launcher);
+    // The launcher has the gateway's statistics of a second of the run.
+    w.wait_for_sim_s(1.0);
     let first = run.join("checkpoints/cycle-000000000002");
     assert!(first.is_dir() && !first.join("robot-gateway.ckpt").exists(), "the write was not held");
     signal(pid_of("robot-gateway", &p, None), Signal::SIGKILL);
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     let err = stderr(&out);
     assert_eq!(code(out.status), 1, "{err}");
     assert!(err.contains("robot-gateway stopped unexpectedly (killed by SIGKILL); not restarted"), "{err}");
@@ -283,6 +285,7 @@ fn each_stage_killed_on_the_wall_clock_restarts_alone() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("wallsim");
     let report = dir.path().join("r.json");
+    let run = dir.path().join("run");
     let launcher = spawn_tct(&[
         "launch",
         "--no-bridge",
@@ -297,17 +300,23 @@ fn each_stage_killed_on_the_wall_clock_restarts_alone() {
         "--prefix",
         &p,
         "-q",
+        "--run-dir",
+        run.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
     ]);
     // The gateway first, so that the restarted one counts the four outages after it.
     let order = ["robot-gateway", "tct-brain", "sensor-ingest", "dopamine", "motor-command"];
+    let mut killed: Option<(&str, u64)> = None;
     for name in order {
-        // Every process restarted so far runs and the pipeline has passed a checkpoint since.
-        std::thread::sleep(Duration::from_millis(2500));
+        // The process restarted last runs again (it wrote a checkpoint after the one it came
+        // back from), and the next one has a checkpoint of its own since that restart.
+        let after = killed.map_or(0, |(was, at)| wait_for_checkpoint(&run, was, at));
+        let at = wait_for_checkpoint(&run, name, after.saturating_sub(1));
         let pid = pid_of(name, &p, None);
         signal(pid, Signal::SIGKILL);
         pid_of(name, &p, Some(pid));
+        killed = Some((name, at));
     }
     let out = wait_with_timeout(launcher, LIMIT);
     assert_eq!(code(out.status), 0, "{}", stderr(&out));
@@ -334,6 +343,7 @@ fn two_stages_killed_together_on_the_wall_clock_both_restart() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = prefix("wallpair");
     let report = dir.path().join("r.json");
+    let run = dir.path().join("run");
     let launcher = spawn_tct(&[
         "launch",
         "--no-bridge",
@@ -346,10 +356,14 @@ fn two_stages_killed_together_on_the_wall_clock_both_restart() {
         "--prefix",
         &p,
         "-q",
+        "--run-dir",
+        run.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
     ]);
-    std::thread::sleep(Duration::from_millis(3000));
+    // Both have a checkpoint to come back from.
+    wait_for_checkpoint(&run, "tct-brain", 0);
+    wait_for_checkpoint(&run, "motor-command", 0);
     let (brain, motor) = (pid_of("tct-brain", &p, None), pid_of("motor-command", &p, None));
     signal(brain, Signal::SIGKILL);
     signal(motor, Signal::SIGKILL);

@@ -6,7 +6,7 @@ use serde_json::Value;
 use std::time::Duration;
 use tct_tests::{
     alive, assert_the_pipeline_trains, code, free_port, pids_with, prefix, process_pids, read_json, signal, spawn_tct,
-    stderr, tct_timeout, wait_until_running, wait_with_timeout,
+    spawn_watched, stderr, tct_timeout, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -20,7 +20,7 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
     let p = prefix("zmon");
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut launcher = spawn_tct(&[
+    let (launcher, w) = spawn_watched(&[
         "launch",
         "--prefix",
         &p,
@@ -34,10 +34,10 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
         "0",
         "--restart",
         "never",
-        "-q",
     ]);
-    // Statistics are published once a second.
-    wait_until_running(&p, &mut [&mut launcher], Duration::from_millis(2500));
+    // It trains: the launcher has its gateway's statistics of 10 simulated s (every process
+    // publishes its own once a second).
+    w.wait_for_sim_s(10.0);
     let snap = monitor(&endpoint, "bot7");
     assert_the_pipeline_trains(&snap);
     assert_eq!(snap["brain"]["weights_mv"].as_object().map(|o| o.len()), Some(4));
@@ -69,7 +69,7 @@ fn the_monitor_sees_every_process_and_a_killed_one_disappears() {
     assert!(!names.iter().any(|n| n == "motor-command"), "{names:?}");
     assert!(names.iter().any(|n| n == "tct-brain"), "{names:?}");
     signal(launcher.id() as i32, Signal::SIGCONT);
-    let out = wait_with_timeout(launcher, LIMIT);
+    let out = w.wait(launcher, LIMIT);
     assert_eq!(code(out.status), 1, "{}", stderr(&out));
 }
 
