@@ -187,13 +187,50 @@ mod tests {
     }
 }
 
-/// Starts `tct args` to be watched: without `-q`, with [`WATCHED`].
-pub fn spawn_watched(args: &[&str]) -> (Child, Watched) {
+/// `args` of a launch to be watched: without `-q`, with [`WATCHED`].
+pub fn watched_args<'a>(args: &[&'a str]) -> Vec<&'a str> {
     let mut args: Vec<&str> = args.iter().copied().filter(|a| *a != "-q").collect();
     args.extend(WATCHED);
-    let mut child = spawn_tct(&args);
+    args
+}
+
+/// Starts `tct args` to be watched ([`watched_args`]).
+pub fn spawn_watched(args: &[&str]) -> (Child, Watched) {
+    let mut child = spawn_tct(&watched_args(args));
     let watched = Watched::new(&mut child);
     (child, watched)
+}
+
+/// The arguments of a quiet (`-q`) wall-clock hardware launch without the bridge under prefix
+/// `p`: an untrained brain driving the robot at `addr` for `seconds`, its report `report`, then
+/// `extra`.
+pub fn hardware_launch<'a>(
+    p: &'a str,
+    addr: &'a str,
+    seconds: &'a str,
+    report: &'a std::path::Path,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "launch",
+        "--no-bridge",
+        "--gateway",
+        "hardware",
+        "--robot",
+        addr,
+        "--untrained-brain",
+        "--clock",
+        "wall",
+        "--duration-s",
+        seconds,
+        "--prefix",
+        p,
+        "-q",
+        "--report",
+        report.to_str().expect("utf8"),
+    ];
+    args.extend(extra);
+    args
 }
 
 /// The newest cycle of the run directory `run`'s checkpoints that holds `name`'s file.

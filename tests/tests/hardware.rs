@@ -7,8 +7,8 @@ use serde_json::Value;
 use std::process::Child;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator as Emu, Watched, code, prefix, process_pids, read_json, shm_files, signal, spawn_tct, spawn_watched,
-    stderr, wait_with_timeout,
+    Emulator as Emu, Watched, code, hardware_launch, prefix, process_pids, read_json, shm_files, signal, spawn_tct,
+    spawn_watched, stderr, wait_with_timeout,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -18,7 +18,7 @@ fn hardware_run(p: &str, addr: &str, seconds: &str, report: &std::path::Path) ->
 }
 
 fn hardware_run_with(p: &str, addr: &str, seconds: &str, report: &std::path::Path, extra: &[&str]) -> Child {
-    spawn_tct(&hardware_args(p, addr, seconds, report, extra))
+    spawn_tct(&hardware_launch(p, addr, seconds, report, extra))
 }
 
 /// The same, watched (without `-q`, its progress read as it comes).
@@ -29,36 +29,7 @@ fn watched_hardware_run(
     report: &std::path::Path,
     extra: &[&str],
 ) -> (Child, Watched) {
-    spawn_watched(&hardware_args(p, addr, seconds, report, extra))
-}
-
-fn hardware_args<'a>(
-    p: &'a str,
-    addr: &'a str,
-    seconds: &'a str,
-    report: &'a std::path::Path,
-    extra: &[&'a str],
-) -> Vec<&'a str> {
-    let mut args = vec![
-        "launch",
-        "--no-bridge",
-        "--gateway",
-        "hardware",
-        "--robot",
-        addr,
-        "--untrained-brain",
-        "--clock",
-        "wall",
-        "--duration-s",
-        seconds,
-        "--prefix",
-        p,
-        "-q",
-        "--report",
-        report.to_str().expect("utf8"),
-    ];
-    args.extend(extra);
-    args
+    spawn_watched(&hardware_launch(p, addr, seconds, report, extra))
 }
 
 fn link(r: &Value) -> &Value {

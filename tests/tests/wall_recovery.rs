@@ -9,8 +9,8 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tct_tests::{
-    Emulator as Emu, WATCHED, Watched, code, prefix, process_pids, read_json, shm_files, signal, spawn_captured,
-    spawn_tct, stderr, tct_command, wait_for_checkpoint, wait_with_timeout,
+    Emulator as Emu, Watched, code, hardware_launch, prefix, process_pids, read_json, shm_files, signal,
+    spawn_captured, spawn_tct, stderr, tct_command, wait_for_checkpoint, wait_with_timeout, watched_args,
 };
 
 const LIMIT: Duration = Duration::from_secs(120);
@@ -55,33 +55,10 @@ fn hardware_run(
     env: &[(&str, &str)],
     watched: bool,
 ) -> std::process::Child {
-    let quiet: &[&str] = if watched { &WATCHED } else { &["-q"] };
-    spawn_captured(
-        tct_command()
-            .envs(env.iter().copied())
-            .args([
-                "launch",
-                "--no-bridge",
-                "--gateway",
-                "hardware",
-                "--robot",
-                addr,
-                "--untrained-brain",
-                "--clock",
-                "wall",
-                "--duration-s",
-                "10",
-                "--checkpoint-every-s",
-                every,
-                "--prefix",
-                p,
-                "--run-dir",
-                run.to_str().expect("utf8"),
-                "--report",
-                report.to_str().expect("utf8"),
-            ])
-            .args(quiet),
-    )
+    let run = run.to_str().expect("utf8");
+    let args = hardware_launch(p, addr, "10", report, &["--checkpoint-every-s", every, "--run-dir", run]);
+    let args = if watched { watched_args(&args) } else { args };
+    spawn_captured(tct_command().envs(env.iter().copied()).args(args))
 }
 
 /// A hardware run under way (connected) against a fresh emulator that logs its events to a file.
