@@ -82,8 +82,9 @@ pub struct Brain {
     step: u64,
     /// The neuron parameters, one array per parameter.
     lanes: Lanes,
-    /// 1 where the neuron spiked this step (u32 lanes: the vector compare stores them unpacked).
-    fired: Vec<u32>,
+    /// 1 where the neuron spiked this step, 0 elsewhere: one byte a neuron, so that the spikes
+    /// are found eight neurons to a 64-bit word.
+    fired: Vec<u8>,
     spikes: Vec<u16>,
     /// While a raster is kept ([`Brain::record_raster`]): every spike as (step, neuron). Never
     /// saved; off in every run but a figure's.
@@ -253,24 +254,29 @@ impl Brain {
         let (da, b, c, d) = (&l.da[..n], &l.b[..n], &l.c[..n], &l.d[..n]);
         for j in 0..n {
             fired[j] =
-                u32::from(neuron::step_lane(&mut v[j], &mut u[j], da[j], b[j], c[j], d[j], arr[j], cur[j], DT_MS));
+                u8::from(neuron::step_lane(&mut v[j], &mut u[j], da[j], b[j], c[j], d[j], arr[j], cur[j], DT_MS));
             arr[j] = 0.0;
         }
         self.spikes.clear();
-        // Spikes are rare: skip eight silent neurons at a time.
-        for (k, chunk) in self.fired.chunks_exact(8).enumerate() {
-            if chunk.iter().fold(0, |a, &f| a | f) != 0 {
-                for (i, &f) in chunk.iter().enumerate() {
-                    if f != 0 {
-                        self.spikes.push((k * 8 + i) as u16);
-                    }
+        // Spikes are rare: 64 silent neurons skipped at a time, then each word of eight found by
+        // its set bits (every byte is 0 or 1), in neuron order.
+        let (blocks, tail) = self.fired.as_chunks::<64>();
+        for (b, block) in blocks.iter().enumerate() {
+            if block.iter().fold(0, |a, &f| a | f) == 0 {
+                continue;
+            }
+            for (k, word) in block.as_chunks::<8>().0.iter().enumerate() {
+                let mut bits = u64::from_le_bytes(*word);
+                while bits != 0 {
+                    self.spikes.push((b * 64 + k * 8 + bits.trailing_zeros() as usize / 8) as u16);
+                    bits &= bits - 1;
                 }
             }
         }
-        let tail = n - n % 8;
-        for j in tail..n {
-            if self.fired[j] != 0 {
-                self.spikes.push(j as u16);
+        let base = n - tail.len();
+        for (j, &f) in tail.iter().enumerate() {
+            if f != 0 {
+                self.spikes.push((base + j) as u16);
             }
         }
     }
@@ -367,8 +373,9 @@ impl Brain {
             .map(f32s)
             // Of the ring, the part of each slot in use.
             .chain(self.ring.chunks_exact(SLOT).map(|s| f32s(&s[..N_NEURONS])))
-            .chain([&syn.row_start, &syn.plastic_end, &self.fired].map(|s| u32s(s)))
+            .chain([&syn.row_start, &syn.plastic_end].map(|s| u32s(s)))
             .chain([&syn.post, &self.spikes].map(|s| u16s(s)))
+            .chain(self.fired.iter().step_by(64).map(|&f| u64::from(f)))
             .fold(0, |a, x| a ^ x)
     }
 
