@@ -257,28 +257,7 @@ impl Brain {
                 u8::from(neuron::step_lane(&mut v[j], &mut u[j], da[j], b[j], c[j], d[j], arr[j], cur[j], DT_MS));
             arr[j] = 0.0;
         }
-        self.spikes.clear();
-        // Spikes are rare: 64 silent neurons skipped at a time, then each word of eight found by
-        // its set bits (every byte is 0 or 1), in neuron order.
-        let (blocks, tail) = self.fired.as_chunks::<64>();
-        for (b, block) in blocks.iter().enumerate() {
-            if block.iter().fold(0, |a, &f| a | f) == 0 {
-                continue;
-            }
-            for (k, word) in block.as_chunks::<8>().0.iter().enumerate() {
-                let mut bits = u64::from_le_bytes(*word);
-                while bits != 0 {
-                    self.spikes.push((b * 64 + k * 8 + bits.trailing_zeros() as usize / 8) as u16);
-                    bits &= bits - 1;
-                }
-            }
-        }
-        let base = n - tail.len();
-        for (j, &f) in tail.iter().enumerate() {
-            if f != 0 {
-                self.spikes.push((base + j) as u16);
-            }
-        }
+        find_spikes(&self.fired, &mut self.spikes);
     }
 
     fn deliver_spikes(&mut self) {
@@ -438,6 +417,33 @@ impl Lanes {
             b: params.iter().map(|p| p.b).collect(),
             c: params.iter().map(|p| p.c).collect(),
             d: params.iter().map(|p| p.d).collect(),
+        }
+    }
+}
+
+/// The neurons whose `fired` byte is non-zero (every byte 0 or 1), in neuron order, into `out`
+/// (cleared first). Spikes are rare: 64 silent neurons are skipped at a time, then each word of
+/// eight neurons is read by its set bits.
+#[inline(always)]
+fn find_spikes(fired: &[u8], out: &mut Vec<u16>) {
+    out.clear();
+    let (blocks, tail) = fired.as_chunks::<64>();
+    for (b, block) in blocks.iter().enumerate() {
+        if block.iter().fold(0, |a, &f| a | f) == 0 {
+            continue;
+        }
+        for (k, word) in block.as_chunks::<8>().0.iter().enumerate() {
+            let mut bits = u64::from_le_bytes(*word);
+            while bits != 0 {
+                out.push((b * 64 + k * 8 + bits.trailing_zeros() as usize / 8) as u16);
+                bits &= bits - 1;
+            }
+        }
+    }
+    let base = fired.len() - tail.len();
+    for (j, &f) in tail.iter().enumerate() {
+        if f != 0 {
+            out.push((base + j) as u16);
         }
     }
 }

@@ -228,3 +228,29 @@ fn frozen_delivery_from_the_weight_copy_is_exact() {
     b.set_plastic(true);
     assert!(b.frozen_weights.is_empty());
 }
+
+#[test]
+fn spikes_are_found_in_neuron_order_in_every_block_word_and_the_tail() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+    let mut found = Vec::new();
+    // Empty, full, each neuron alone (block and word edges, the tail past the last block), and
+    // random patterns from sparse to dense.
+    let mut patterns = vec![vec![0u8; N_NEURONS], vec![1u8; N_NEURONS]];
+    for i in 0..N_NEURONS {
+        let mut f = vec![0u8; N_NEURONS];
+        f[i] = 1;
+        patterns.push(f);
+    }
+    for density in [0.001, 0.01, 0.1, 0.5] {
+        for _ in 0..50 {
+            patterns.push((0..N_NEURONS).map(|_| u8::from(rng.random::<f64>() < density)).collect());
+        }
+    }
+    for fired in &patterns {
+        found.push(9999); // cleared first
+        find_spikes(fired, &mut found);
+        let expected: Vec<u16> = (0..N_NEURONS).filter(|&i| fired[i] != 0).map(|i| i as u16).collect();
+        assert_eq!(found, expected);
+    }
+}
