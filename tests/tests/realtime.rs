@@ -93,10 +93,22 @@ fn realtime_runs_each_process_at_the_priority_it_reports_and_zenoh_threads_at_no
     let names: Vec<&str> = PRIORITIES.iter().map(|(n, _)| *n).collect();
     let pids = wait_for_graph(&p, &mut launcher, &names);
     for (name, prio) in PRIORITIES {
-        let threads = thread_policies(pids[name]);
-        let fifo: Vec<_> = threads.iter().filter(|t| t.0 == 1).collect();
-        // One thread under SCHED_FIFO at the process's priority: the one that runs its loop.
-        assert_eq!(fifo, [&(1, prio)], "{name}: {threads:?}");
+        // One thread under SCHED_FIFO: the one that runs the process's loop, at its priority,
+        // or at the lowest one while its pre-wake spins (sampled until its own is seen).
+        let spin = u64::from(tct_runtime::event_loop::SPIN_PRIORITY);
+        let mut seen = Vec::new();
+        let mut threads = thread_policies(pids[name]);
+        for _ in 0..200 {
+            threads = thread_policies(pids[name]);
+            let fifo: Vec<_> = threads.iter().filter(|t| t.0 == 1).map(|t| t.1).collect();
+            assert!(fifo.len() == 1 && (fifo[0] == prio || fifo[0] == spin), "{name}: {threads:?}");
+            seen.push(fifo[0]);
+            if fifo[0] == prio {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(3));
+        }
+        assert!(seen.contains(&prio), "{name} never seen at priority {prio}: {seen:?}");
         if name == "zenoh-bridge" {
             assert!(threads.len() > 1, "zenoh's threads: {threads:?}");
             assert!(threads.iter().filter(|t| t.0 != 1).all(|t| *t == (0, 0)), "{threads:?}");

@@ -3,9 +3,10 @@
 //!
 //! Priorities descend along the chain, from the gateway, which keeps the cycle clock, to the
 //! motor command, with the bridge below them all. A process that wakes early and spins for its
-//! input (`--prewake-us`, a bounded spin that falls back to blocking) then never holds a core
-//! its producer needs: the producer preempts it, and once the producer blocks the spinner takes
-//! the input at once. Threads of a process other than the one that runs its loop (zenoh's, the
+//! input (`--prewake-us`, a bounded spin that falls back to blocking) spins at the lowest
+//! real-time priority (`tct_runtime::event_loop::SPIN_PRIORITY`) and goes back to its own once
+//! its input is due: it never holds a core another stage needs, its producer's or one whose own
+//! pre-wake is due, and normal-priority work cannot take the core from it. Threads of a process other than the one that runs its loop (zenoh's, the
 //! robot link's) stay at normal priority. Placement is the graph's (`core = N`); unplaced, the
 //! kernel puts each woken real-time process on the core running the lowest priority (what was
 //! measured against other placements on 2 cores is in the README).

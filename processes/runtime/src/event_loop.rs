@@ -56,12 +56,29 @@ pub struct EventLoop {
     /// (at a real-time priority, no longer than the pre-wake itself: the spin starves the
     /// normal-priority processes of that core while it lasts).
     pub spin_late: Duration,
+    /// The SCHED_FIFO priority the process runs at (0: not real time). A real-time process's
+    /// pre-wake spins at [`SPIN_PRIORITY`] instead, and goes back to this priority as soon as
+    /// an input's event or the timed wake is due, before the step handles it.
+    pub rt_priority: u8,
 }
+
+/// The SCHED_FIFO priority a real-time process's pre-wake spins at: the lowest, so that a
+/// spinning process never keeps a stage that has work from a core (every stage runs above
+/// it), while normal-priority work (a CPU hog) still cannot take the core from it. Measured on
+/// 2 cores with every stage spinning at its own priority: the higher stages' spins held the
+/// brain's core through its own pre-wake, so it started each cycle with cold caches (README,
+/// "Waiting at real-time priority").
+pub const SPIN_PRIORITY: u8 = 1;
 
 impl EventLoop {
     /// Blocks on the inputs, never spins.
-    pub const BLOCKING: EventLoop =
-        EventLoop { spin: false, prewake: Duration::ZERO, input_period: None, spin_late: Duration::ZERO };
+    pub const BLOCKING: EventLoop = EventLoop {
+        spin: false,
+        prewake: Duration::ZERO,
+        input_period: None,
+        spin_late: Duration::ZERO,
+        rt_priority: 0,
+    };
 
     /// Runs `step` whenever one of `listeners` fires, at the wake time it asks for, or (spin)
     /// continuously, until it returns [`Flow::Stop`] or a termination signal arrives.
@@ -93,13 +110,23 @@ impl EventLoop {
         let mut last_input: Option<Instant> = None;
         let mut spins = 0u32;
         let mut spinning = false;
+        let mut priority = SpinPriority { own: self.rt_priority, lowered: false };
+        let mut wake_at: Option<Instant> = None;
         loop {
             // Our own flag first: iceoryx2's record of the signal may have been cleared while
             // the process created its ports (see `crate::signals`).
             if crate::signals::requested() {
                 return Ok(Ended::Interrupted);
             }
-            let (wake_at, got_input) = match step()? {
+            if priority.lowered {
+                // Every listener drained (not only up to the first with an event).
+                let events = listeners.iter().fold(0, |n, l| n + l.try_wait(|_| {}).unwrap_or(0));
+                if events > 0 || wake_at.is_some_and(|t| Instant::now() >= t) {
+                    priority.restore()?;
+                }
+            }
+            let got_input;
+            (wake_at, got_input) = match step()? {
                 Flow::Stop => return Ok(Ended::Finished),
                 Flow::Continue { wake_at, got_input } => (wake_at, got_input),
             };
@@ -126,8 +153,12 @@ impl EventLoop {
                     }
                 }
             }
-            if spin_now && !self.spin && !spinning {
-                on_prewake();
+            if spin_now && !self.spin {
+                // At every turn of the spin: an input it handled raised the priority again.
+                priority.lower();
+                if !spinning {
+                    on_prewake();
+                }
             }
             spinning = spin_now;
             if spin_now {
@@ -140,6 +171,8 @@ impl EventLoop {
                 std::thread::yield_now();
                 continue;
             }
+            // Blocked, the process waits at its own priority: an event then wakes it there.
+            priority.restore()?;
             if listeners.is_empty() {
                 // Nothing to wait on (a WaitSet refuses to wait without attachments): the timer.
                 if ipc.node.wait(timeout).is_err() {
@@ -171,5 +204,88 @@ impl EventLoop {
         Ok(crate::signals::requested()
             || matches!(r, WaitSetRunResult::TerminationRequest)
             || ipc.node.wait(Duration::ZERO).is_err())
+    }
+}
+
+/// The priority of a real-time process's loop thread: its own, or [`SPIN_PRIORITY`] while its
+/// pre-wake spins. Dropped lowered (the loop ended while spinning), it goes back to its own,
+/// so that what the process reports afterwards is what it ran at.
+struct SpinPriority {
+    /// The process's SCHED_FIFO priority; 0: not real time, nothing changes.
+    own: u8,
+    lowered: bool,
+}
+
+impl SpinPriority {
+    /// To [`SPIN_PRIORITY`] for the spin. Refused (it should not be: lowering needs no
+    /// permission), the spin runs at the process's own priority, as before this existed.
+    fn lower(&mut self) {
+        if self.own > SPIN_PRIORITY && !self.lowered {
+            self.lowered = crate::realtime::set_fifo_priority(SPIN_PRIORITY).is_ok();
+        }
+    }
+
+    /// Back to the process's own priority.
+    fn restore(&mut self) -> Result<()> {
+        if self.lowered {
+            crate::realtime::set_fifo_priority(self.own).map_err(|e| {
+                anyhow::anyhow!("returning to real-time priority {} after the pre-wake's spin: {e}", self.own)
+            })?;
+            self.lowered = false;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for SpinPriority {
+    fn drop(&mut self) {
+        let _ = self.restore();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::realtime::Scheduling;
+
+    /// (policy, priority) of the calling thread.
+    fn now() -> (String, u8) {
+        let s = Scheduling::of_this_thread();
+        (s.policy, s.priority)
+    }
+
+    #[test]
+    fn the_spin_runs_at_the_lowest_priority_and_returns_to_its_own_also_when_dropped() {
+        let r = std::thread::spawn(|| {
+            // Not real time: lowering changes nothing.
+            let mut normal = SpinPriority { own: 0, lowered: false };
+            normal.lower();
+            let unchanged = (normal.lowered, now());
+            if crate::realtime::set_fifo_priority(10).is_err() {
+                return None;
+            }
+            let mut p = SpinPriority { own: 10, lowered: false };
+            p.lower();
+            let lowered = now();
+            p.lower();
+            let twice = now();
+            p.restore().expect("restore");
+            let restored = now();
+            p.lower();
+            drop(p);
+            Some((unchanged, lowered, twice, restored, now()))
+        })
+        .join()
+        .expect("thread");
+        let Some((unchanged, lowered, twice, restored, dropped)) = r else {
+            // This machine does not permit real time (the launch refuses it, tested elsewhere).
+            assert!(crate::realtime::check_permitted(10).is_err());
+            return;
+        };
+        assert_eq!(unchanged, (false, ("other".to_string(), 0)));
+        assert_eq!(lowered, ("fifo".to_string(), SPIN_PRIORITY));
+        assert_eq!(twice, lowered);
+        assert_eq!(restored, ("fifo".to_string(), 10));
+        assert_eq!(dropped, ("fifo".to_string(), 10));
     }
 }

@@ -92,6 +92,13 @@ pub fn enter(priority: u8) -> Result<Scheduling> {
     Ok(Scheduling::of_this_thread())
 }
 
+/// Changes the SCHED_FIFO priority of the calling thread, which must already run under
+/// SCHED_FIFO ([`enter`]): what the event loop's pre-wake does around its spin
+/// ([`crate::event_loop::SPIN_PRIORITY`]).
+pub fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
+    sys::set_fifo(priority)
+}
+
 /// Whether this process may lock all its memory without running out of its limit later: with
 /// CAP_IPC_LOCK or an unlimited `memlock` limit. (A finite limit would let `mlockall` succeed
 /// now and make a later allocation fail in the middle of the run.)

@@ -25,6 +25,7 @@ pub fn event_loop(args: &CommonArgs) -> EventLoop {
         prewake: Duration::from_micros(args.prewake_us),
         input_period: (args.clock == Clock::Wall).then_some(Duration::from_nanos(CYCLE_NS)),
         spin_late: Duration::from_micros(if args.rt_priority > 0 { args.prewake_us } else { 4 * args.prewake_us }),
+        rt_priority: args.rt_priority,
     }
 }
 
