@@ -6,10 +6,11 @@
 //! input (`--prewake-us`, a bounded spin that falls back to blocking) spins at the lowest
 //! real-time priority (`tct_runtime::event_loop::SPIN_PRIORITY`) and goes back to its own once
 //! its input is due: it never holds a core another stage needs, its producer's or one whose own
-//! pre-wake is due, and normal-priority work cannot take the core from it. Threads of a process other than the one that runs its loop (zenoh's, the
-//! robot link's) stay at normal priority. Placement is the graph's (`core = N`); unplaced, the
-//! kernel puts each woken real-time process on the core running the lowest priority (what was
-//! measured against other placements on 2 cores is in the README).
+//! pre-wake is due, and normal-priority work cannot take the core from it. Threads of a process
+//! other than the one that runs its loop (zenoh's, the robot link's) stay at normal priority.
+//! Placement is the graph's (`core = N`); unplaced, the kernel puts each woken real-time
+//! process on the core running the lowest priority (what was measured against other
+//! placements on 2 cores is in the README).
 
 use super::options::{LaunchOptions, Realtime};
 use anyhow::{Result, bail};

@@ -92,9 +92,9 @@ pub fn enter(priority: u8) -> Result<Scheduling> {
     Ok(Scheduling::of_this_thread())
 }
 
-/// Changes the SCHED_FIFO priority of the calling thread, which must already run under
-/// SCHED_FIFO ([`enter`]): what the event loop's pre-wake does around its spin
-/// ([`crate::event_loop::SPIN_PRIORITY`]).
+/// Puts the calling thread under SCHED_FIFO at `priority`, without [`enter`]'s checks, memory
+/// lock and pre-faulting: what the event loop's pre-wake does around its spin in a process that
+/// has entered real time ([`crate::event_loop::SPIN_PRIORITY`]).
 pub fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
     sys::set_fifo(priority)
 }
