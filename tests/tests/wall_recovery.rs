@@ -221,10 +221,25 @@ fn a_gateway_killed_before_any_checkpoint_of_its_own_is_on_disk_is_not_restarted
     let pause = [("TCT_TEST_CHECKPOINT_WRITE_PAUSE_MS", "30000")];
     let mut launcher = hardware_run(&p, &emu.addr, (&run, &dir.path().join("r.json")), "60", &pause, true);
     let w = Watched::new(&mut launcher);
-    // The launcher has the gateway's statistics of a second of the run.
+    // The launcher has the gateway's statistics of a second of the run, and the gateway's
+    // write of its checkpoint after the first cycle is under way (its temporary file is there;
+    // the writer thread may start late on a busy machine) and held (the file is not).
     w.wait_for_sim_s(1.0);
     let first = run.join("checkpoints/cycle-000000000002");
-    assert!(first.is_dir() && !first.join("robot-gateway.ckpt").exists(), "the write was not held");
+    let listing = || -> Vec<String> {
+        std::fs::read_dir(&first)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect()
+    };
+    let start = Instant::now();
+    while !listing().iter().any(|f| f.starts_with(".robot-gateway.tmp-")) {
+        assert!(start.elapsed() < Duration::from_secs(20), "no write of the gateway under way: {:?}", listing());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(!first.join("robot-gateway.ckpt").exists(), "the write was not held: {:?}", listing());
     signal(pid_of("robot-gateway", &p, None), Signal::SIGKILL);
     let out = w.wait(launcher, LIMIT);
     let err = stderr(&out);
