@@ -9,8 +9,9 @@
 //! the `tuned-fast` regime plastic (its weight pass runs once per four cycles). A fourth,
 //! `brain_cycle_frozen_after_16ms_sleep`, times a frozen cycle that follows a 16 ms sleep, as
 //! every cycle of the pipeline on the wall clock does (what the caches and the idle core cost),
-//! plain and `warmed` by `Brain::warm_caches` first, as the brain process does when it wakes
-//! before its input (`--prewake-us`).
+//! plain, `warmed` by `Brain::warm_caches` first, and `rehearsed` (a cycle of a scratch copy of
+//! the brain, then `Brain::warm_caches`), as the brain process does by default when it wakes
+//! before its input (`--prewake-us`, `tct-brain --warm-up`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -47,6 +48,24 @@ fn bench(c: &mut Criterion) {
                     let mut total = std::time::Duration::ZERO;
                     for _ in 0..iters {
                         std::thread::sleep(std::time::Duration::from_millis(16));
+                        black_box(brain.warm_caches());
+                        let t = std::time::Instant::now();
+                        black_box(world.cycle(&mut brain).spikes);
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+            // As the brain process pre-wakes by default (`--warm-up rehearse`): a cycle of a
+            // scratch copy of the brain (taken before, run on its own input), then
+            // `Brain::warm_caches`, then the cycle timed.
+            let (mut copy, mut copy_world) = (brain.clone(), world.clone());
+            g.bench_function("rehearsed", |b| {
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        std::thread::sleep(std::time::Duration::from_millis(16));
+                        black_box(copy_world.cycle(&mut copy).spikes);
                         black_box(brain.warm_caches());
                         let t = std::time::Instant::now();
                         black_box(world.cycle(&mut brain).spikes);

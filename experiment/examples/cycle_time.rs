@@ -200,13 +200,27 @@ enum Gap {
     Spin,
 }
 
-/// The modes `--brain` interleaves: (name, gap, `Brain::warm_caches` just before the cycle).
-const MODES: [(&str, Gap, bool); 5] = [
-    ("back to back", Gap::None, false),
-    ("after a 16 ms sleep", Gap::Sleep, false),
-    ("after a 16 ms sleep, warmed", Gap::Sleep, true),
-    ("after 16 ms of spinning", Gap::Spin, false),
-    ("after 16 ms of spinning, warmed", Gap::Spin, true),
+/// How a cycle after a gap is prepared for, for `--brain`.
+#[derive(Clone, Copy, PartialEq)]
+enum Warm {
+    /// Not at all.
+    No,
+    /// `Brain::warm_caches` just before the cycle.
+    Caches,
+    /// A cycle of a copy of the brain and its world (made before the gap) first, then
+    /// `Brain::warm_caches`.
+    DryRun,
+}
+
+/// The modes `--brain` interleaves: (name, gap, how the cycle is prepared for).
+const MODES: [(&str, Gap, Warm); 7] = [
+    ("back to back", Gap::None, Warm::No),
+    ("after a 16 ms sleep", Gap::Sleep, Warm::No),
+    ("after a 16 ms sleep, warmed", Gap::Sleep, Warm::Caches),
+    ("after a 16 ms sleep, dry run", Gap::Sleep, Warm::DryRun),
+    ("after 16 ms of spinning", Gap::Spin, Warm::No),
+    ("after 16 ms of spinning, warmed", Gap::Spin, Warm::Caches),
+    ("after 16 ms of spinning, dry run", Gap::Spin, Warm::DryRun),
 ];
 
 /// Cycles timed after each gap: the first and the fifth are reported.
@@ -245,6 +259,7 @@ fn saved(path: &std::path::Path) {
     let mut probe_before = vec![Vec::with_capacity(rounds); MODES.len()];
     for _ in 0..rounds {
         for (m, &(_, gap, warm)) in MODES.iter().enumerate() {
+            let mut copy = (warm == Warm::DryRun).then(|| (brain.clone(), world.clone()));
             match gap {
                 Gap::None => {
                     for _ in 0..20 {
@@ -260,7 +275,10 @@ fn saved(path: &std::path::Path) {
                 }
             }
             probe_before[m].push(core_probe());
-            if warm {
+            if let Some((b, w)) = copy.as_mut() {
+                black_box(w.cycle(b).spikes);
+            }
+            if warm != Warm::No {
                 black_box(brain.warm_caches());
             }
             for k in 0..AFTER_GAP {

@@ -168,7 +168,11 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
     let brain = dir.path().join("b.tctbrain");
     let run =
         ["--seed", "5", "--train-s", "60", "--eval-trials", "0", "-q", "--save-brain", brain.to_str().expect("utf8")];
-    one_host_run(&p, &run, &dir.path().join("trained.json"));
+    let trained = one_host_run(&p, &run, &dir.path().join("trained.json"));
+    // In lockstep the next frame comes as soon as a cycle is done: nothing is rehearsed.
+    let rehearsed =
+        |r: &serde_json::Value| r["pipeline"]["processes"]["tct-brain"]["result"]["rehearsed_cycles"].as_u64();
+    assert_eq!(rehearsed(&trained), Some(0), "{}", trained["pipeline"]["processes"]["tct-brain"]);
     let report = dir.path().join("wall.json");
     let started = Instant::now();
     let mut args = vec!["launch", "--no-bridge", "--prefix", &p, "--clock", "wall", "--duration-s", "3", "-q"];
@@ -198,5 +202,8 @@ fn wall_clock_run_with_a_saved_brain_reports_deadlines() {
         .collect();
     assert!(ps[0] > 0.0 && ps.windows(2).all(|w| w[0] <= w[1]), "{period}");
     assert!(t["misses"]["cycle_16ms"].as_u64().is_some());
+    // The brain's pre-wake ran its scratch copy before (nearly) every cycle (`--warm-up
+    // rehearse`, the default; a pre-wake that comes too late for its input is skipped).
+    assert!(rehearsed(&r).is_some_and(|n| n >= 94), "{}", t["processes"]["tct-brain"]["result"]["rehearsed_cycles"]);
     assert!(shm_files(&p).is_empty());
 }

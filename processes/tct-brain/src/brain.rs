@@ -178,6 +178,11 @@ impl Brain {
         self.plastic = on;
     }
 
+    /// Whether plasticity is on.
+    pub fn is_plastic(&self) -> bool {
+        self.plastic
+    }
+
     /// The configuration.
     pub fn config(&self) -> &BrainConfig {
         &self.cfg

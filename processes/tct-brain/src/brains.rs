@@ -89,9 +89,14 @@ impl Brains {
 
     /// [`Brain::warm_caches`] of the brain the next cycle runs on.
     pub fn warm_caches(&self) -> u64 {
+        self.next_brain().warm_caches()
+    }
+
+    /// The brain the next cycle runs on (in this phase).
+    pub fn next_brain(&self) -> &Brain {
         match (self.phase.is_evaluation(), self.eval.as_ref()) {
-            (true, Some(b)) => b.warm_caches(),
-            _ => self.main.warm_caches(),
+            (true, Some(b)) => b,
+            _ => &self.main,
         }
     }
 

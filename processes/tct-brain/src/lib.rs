@@ -32,6 +32,7 @@ pub mod error;
 pub mod neuron;
 pub mod pairing;
 pub mod process;
+pub mod rehearsal;
 pub mod series;
 pub mod stdp;
 pub mod weights;

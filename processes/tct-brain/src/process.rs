@@ -8,6 +8,7 @@
 use crate::brain_file::BrainFile;
 use crate::brains::Brains;
 use crate::pairing::Pairing;
+use crate::rehearsal::{Rehearsal, WarmUp};
 use crate::series::weight_histogram;
 use crate::{Brain, BrainConfig, NetworkSpec};
 use anyhow::{Context, Result};
@@ -52,6 +53,11 @@ pub struct Args {
     /// Sampling period of the training time series, simulated s.
     #[arg(long, default_value_t = tct_interfaces::defaults::SAMPLE_EVERY_S)]
     pub sample_every_s: f64,
+    /// What the wall clock's pre-wake does before the next cycle (with --prewake-us): a cycle
+    /// of a scratch copy of the brain on the last input and then its own state read through
+    /// (`rehearse`), the read alone (`caches`), or nothing. Never changes the results.
+    #[arg(long, value_enum, default_value_t = WarmUp::Rehearse)]
+    pub warm_up: WarmUp,
 }
 
 /// The starting brain: loaded from a file or freshly wired from the seed.
@@ -99,6 +105,9 @@ pub struct BrainResult {
     pub train_wall_s: f64,
     /// The training's time series (empty unless sampled).
     pub samples: Vec<crate::series::Sample>,
+    /// Cycles of the scratch copy the pre-wake ran (`--warm-up rehearse` on the wall clock;
+    /// they change nothing above).
+    pub rehearsed_cycles: u64,
 }
 
 /// Runs the process.
@@ -133,6 +142,14 @@ pub fn run(args: &Args) -> Result<()> {
     common.enter_realtime()?;
     tct_runtime::announce_ready(kind);
     let warmth = std::cell::Cell::new(0u64);
+    // A rehearsal is for the wall clock's pre-wake; in lockstep the next frame comes as soon as
+    // the cycle is done (the pre-wake of the timed statistics reads the state, as before).
+    let warm_up = match (common.clock, common.prewake_us) {
+        (tct_runtime::Clock::Wall, 1..) => args.warm_up,
+        _ if args.warm_up == WarmUp::Rehearse => WarmUp::Caches,
+        _ => args.warm_up,
+    };
+    let rehearsal = std::cell::RefCell::new(Rehearsal::new(warm_up));
     let ended = event_loop(common).run_with_prewake(
         &ipc,
         &[&frames.listener, &rewards.listener],
@@ -171,6 +188,7 @@ pub fn run(args: &Args) -> Result<()> {
                 };
                 out.groups = spikes.0;
                 tx.send(out)?;
+                rehearsal.borrow_mut().after_cycle(&brains, &f.tcr_currents(), r.release());
                 count_processed(&mut c, &mut metrics, &f, t0, now_ns());
                 metrics.record_span(Metric::BrainCycle, cycle_start, cycle_end);
                 c.sim_s += CYCLE_S;
@@ -185,7 +203,7 @@ pub fn run(args: &Args) -> Result<()> {
             stats.tick(&c, &metrics)?;
             Ok(if stopped { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
         },
-        || warmth.set(warmth.get() ^ brains.borrow().warm_caches()),
+        || warmth.set(warmth.get() ^ rehearsal.borrow_mut().run(&brains.borrow())),
     )?;
     std::hint::black_box(warmth.get());
     let checkpoints = ck.finish()?;
@@ -217,6 +235,7 @@ pub fn run(args: &Args) -> Result<()> {
             trained_cycles: brains.trained_cycles(),
             train_wall_s: brains.train_wall_s(),
             samples: brains.samples().to_vec(),
+            rehearsed_cycles: rehearsal.borrow().rehearsed,
         };
         let result = serde_json::to_value(result).context("encoding the brain's result")?;
         tct_runtime::Summary { checkpoints, ..summary(kind, ended.name(), &c, &metrics, result) }.write(path)?;
