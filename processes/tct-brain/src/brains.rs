@@ -209,4 +209,4 @@ impl Brains {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -144,11 +144,8 @@ pub fn run(args: &Args) -> Result<()> {
     let warmth = std::cell::Cell::new(0u64);
     // A rehearsal is for the wall clock's pre-wake; in lockstep the next frame comes as soon as
     // the cycle is done (the pre-wake of the timed statistics reads the state, as before).
-    let warm_up = match (common.clock, common.prewake_us) {
-        (tct_runtime::Clock::Wall, 1..) => args.warm_up,
-        _ if args.warm_up == WarmUp::Rehearse => WarmUp::Caches,
-        _ => args.warm_up,
-    };
+    let prewakes = common.clock == tct_runtime::Clock::Wall && common.prewake_us > 0;
+    let warm_up = if !prewakes && args.warm_up == WarmUp::Rehearse { WarmUp::Caches } else { args.warm_up };
     let rehearsal = std::cell::RefCell::new(Rehearsal::new(warm_up));
     let ended = event_loop(common).run_with_prewake(
         &ipc,
@@ -188,11 +185,12 @@ pub fn run(args: &Args) -> Result<()> {
                 };
                 out.groups = spikes.0;
                 tx.send(out)?;
-                rehearsal.borrow_mut().after_cycle(&brains, &f.tcr_currents(), r.release());
                 count_processed(&mut c, &mut metrics, &f, t0, now_ns());
                 metrics.record_span(Metric::BrainCycle, cycle_start, cycle_end);
                 c.sim_s += CYCLE_S;
                 brains.record(&spikes);
+                // Outside the processing time: a new copy now and then is no part of the cycle.
+                rehearsal.borrow_mut().after_cycle(&brains, &f.tcr_currents(), r.release());
             }
             idle.check(got_input, "sensor frame or reward")?;
             if Instant::now() >= stats.due()

@@ -96,26 +96,15 @@ impl Rehearsal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{BrainConfig, NetworkSpec};
-    use tct_interfaces::msg::{Episode, Header, Phase, RewardSignal, SensorFrame};
-    use tct_interfaces::{CycleSpikes, Side};
+    use crate::brains::tests::brains;
+    use tct_interfaces::CycleSpikes;
+    use tct_interfaces::msg::{Phase, RewardSignal, SensorFrame};
 
-    fn brains() -> Brains {
-        let brain = Brain::new(BrainConfig::PAPER, &NetworkSpec::default_spec(), 7).expect("brain");
-        Brains::new(brain, 7, 1.0)
-    }
-
-    /// Cycle `cycle` of an episode of `phase`, the target on the right, some dopamine.
+    /// Cycle `cycle` of an episode of `phase` ([`crate::brains::tests::inputs`]), dopamine
+    /// released every seventh cycle.
     fn inputs(cycle: u64, phase: Phase, start: bool) -> (SensorFrame, RewardSignal) {
-        let header = Header { cycle, ..Header::default() };
-        let episode = Episode { seed: 3, phase: phase as u8, start: u8::from(start), ..Episode::default() };
-        let mut currents = TcrCurrents::default();
-        for i in Side::Right.tcr().range() {
-            currents.0[i] = 30.0;
-        }
-        let frame = SensorFrame { header, episode, currents: currents.0, ..SensorFrame::default() };
-        let amount = if cycle.is_multiple_of(7) { 0.5 } else { 0.0 };
-        (frame, RewardSignal { header, episode, amount, reward: amount })
+        let dopamine = if cycle.is_multiple_of(7) { 0.5 } else { 0.0 };
+        crate::brains::tests::inputs(cycle, phase, start, 3, dopamine)
     }
 
     /// `n` cycles of training then `n` of an evaluation, each cycle preceded by `how`'s

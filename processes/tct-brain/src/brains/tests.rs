@@ -3,13 +3,13 @@ use crate::{BrainConfig, NetworkSpec};
 use tct_interfaces::msg::{Episode, Header};
 use tct_interfaces::{Side, TcrCurrents};
 
-fn brains() -> Brains {
+pub(crate) fn brains() -> Brains {
     let brain = Brain::new(BrainConfig::PAPER, &NetworkSpec::default_spec(), 5).expect("brain");
     Brains::new(brain, 5, 1.0)
 }
 
 /// The inputs of one cycle of `phase`, the target on the right, with `dopamine` released.
-fn inputs(cycle: u64, phase: Phase, start: bool, seed: u64, dopamine: f32) -> (SensorFrame, RewardSignal) {
+pub(crate) fn inputs(cycle: u64, phase: Phase, start: bool, seed: u64, dopamine: f32) -> (SensorFrame, RewardSignal) {
     let header = Header { cycle, ..Header::default() };
     let episode = Episode { seed, phase: phase as u8, start: u8::from(start), ..Episode::default() };
     let mut currents = TcrCurrents::default();
