@@ -210,14 +210,20 @@ enum Warm {
     /// A cycle of a copy of the brain and its world (made before the gap) first, then
     /// `Brain::warm_caches`.
     DryRun,
+    /// Three cycles of the copy, then `Brain::warm_caches`.
+    DryRun3,
+    /// A cycle of the copy, then 900 µs of spinning in place, then `Brain::warm_caches`.
+    DryRunThenSpin,
 }
 
 /// The modes `--brain` interleaves: (name, gap, how the cycle is prepared for).
-const MODES: [(&str, Gap, Warm); 7] = [
+const MODES: [(&str, Gap, Warm); 9] = [
     ("back to back", Gap::None, Warm::No),
     ("after a 16 ms sleep", Gap::Sleep, Warm::No),
     ("after a 16 ms sleep, warmed", Gap::Sleep, Warm::Caches),
     ("after a 16 ms sleep, dry run", Gap::Sleep, Warm::DryRun),
+    ("after a 16 ms sleep, dry run x3", Gap::Sleep, Warm::DryRun3),
+    ("after a 16 ms sleep, dry run, 900 us spin", Gap::Sleep, Warm::DryRunThenSpin),
     ("after 16 ms of spinning", Gap::Spin, Warm::No),
     ("after 16 ms of spinning, warmed", Gap::Spin, Warm::Caches),
     ("after 16 ms of spinning, dry run", Gap::Spin, Warm::DryRun),
@@ -259,7 +265,8 @@ fn saved(path: &std::path::Path) {
     let mut probe_before = vec![Vec::with_capacity(rounds); MODES.len()];
     for _ in 0..rounds {
         for (m, &(_, gap, warm)) in MODES.iter().enumerate() {
-            let mut copy = (warm == Warm::DryRun).then(|| (brain.clone(), world.clone()));
+            let mut copy = matches!(warm, Warm::DryRun | Warm::DryRun3 | Warm::DryRunThenSpin)
+                .then(|| (brain.clone(), world.clone()));
             match gap {
                 Gap::None => {
                     for _ in 0..20 {
@@ -277,6 +284,16 @@ fn saved(path: &std::path::Path) {
             probe_before[m].push(core_probe());
             if let Some((b, w)) = copy.as_mut() {
                 black_box(w.cycle(b).spikes);
+                if warm == Warm::DryRun3 {
+                    black_box(w.cycle(b).spikes);
+                    black_box(w.cycle(b).spikes);
+                }
+                if warm == Warm::DryRunThenSpin {
+                    let until = Instant::now() + Duration::from_micros(900);
+                    while Instant::now() < until {
+                        std::hint::spin_loop();
+                    }
+                }
             }
             if warm != Warm::No {
                 black_box(brain.warm_caches());
@@ -301,7 +318,7 @@ fn saved(path: &std::path::Path) {
     println!("each cycle timed alone, {rounds} rounds of the modes interleaved; µs:");
     for (m, &(name, _, _)) in MODES.iter().enumerate() {
         println!(
-            "{name:>32}: first cycle p50 {:.1}, p90 {:.1}; fifth cycle p50 {:.1}; core probe {:.1} before, {:.1} after",
+            "{name:>42}: first cycle p50 {:.1}, p90 {:.1}; fifth cycle p50 {:.1}; core probe {:.1} before, {:.1} after",
             pct(&mut first[m], 50),
             pct(&mut first[m], 90),
             pct(&mut fifth[m], 50),

@@ -223,7 +223,7 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     common.pin()?;
     let kind = ProcessKind::RobotGateway;
     let ipc = Ipc::new(&common.prefix, kind.name())?;
-    let mut tx = ipc.sender::<RobotState>(&services::ROBOT_STATE)?;
+    let tx = ipc.sender::<RobotState>(&services::ROBOT_STATE)?;
     let rx = ipc.receiver::<MotorFrame>(&services::MOTOR)?;
     // A lockstep recording: the recorder's progress paces the cycles.
     let recorder = (args.record_window > 0 && common.clock == Clock::Lockstep)
@@ -261,7 +261,9 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     }
     let mut listeners = vec![&rx.listener];
     listeners.extend(recorder.as_ref().map(|r| &r.listener));
-    let ended = event_loop(common).run(&ipc, &listeners, || {
+    let tx = std::cell::RefCell::new(tx);
+    let step = || {
+        let mut tx = tx.borrow_mut();
         let mut got_input = false;
         while let Some(m) = rx.try_recv()? {
             got_input = true;
@@ -302,7 +304,10 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
         idle.check(got_input || sent, services::MOTOR.name)?;
         stats.tick(&clock.counters, &clock.metrics)?;
         Ok(Flow::Continue { wake_at: Some(clock.wake_at(stats.due())), got_input })
-    })?;
+    };
+    // The pre-wake warms the send path of the next tick's state (a sample loaned and handed
+    // back unsent; the tick's time stamp is taken before its send).
+    let ended = event_loop(common).run_with_prewake(&ipc, &listeners, step, || tx.borrow_mut().rehearse())?;
     let checkpoints = ck.finish()?;
     let (result, c, metrics) = clock.finish();
     stats.publish(&c, &metrics, RunState::Finished)?;

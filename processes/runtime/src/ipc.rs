@@ -189,6 +189,15 @@ impl<T: Message> Sender<T> {
         Ok(n)
     }
 
+    /// Loans a sample, writes a default message into it and hands it back unsent: the send
+    /// path's code and the sample memory are warm for the next real send, and no subscriber
+    /// sees anything. A pre-wake calls it; a loan refused (every sample out) is no error here.
+    pub fn rehearse(&mut self) {
+        if let Ok(sample) = self.publisher.loan_uninit() {
+            drop(std::hint::black_box(sample.write_payload(T::default())));
+        }
+    }
+
     /// Subscribers connected now.
     pub fn subscribers(&self) -> usize {
         self.service_factory.dynamic_config().number_of_subscribers()
@@ -291,4 +300,32 @@ pub fn alive_nodes(prefix: &str) -> Result<Vec<String>> {
     })
     .map_err(|e| anyhow::anyhow!("listing iceoryx2 nodes: {e:?}"))?;
     Ok(names)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tct_interfaces::msg::{Header, MotorFrame};
+    use tct_interfaces::services;
+
+    #[test]
+    fn a_rehearsed_send_reaches_nobody_and_keeps_no_sample() {
+        let prefix = format!("tct_test_rehearse_{}_", std::process::id());
+        let ipc = Ipc::new(&prefix, "rehearse-test").expect("node");
+        let mut tx = ipc.sender::<MotorFrame>(&services::MOTOR).expect("sender");
+        let rx = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("receiver");
+        let frame = |cycle| MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() };
+        for cycle in 1..=5 {
+            // More rehearsals than the sender may hold samples (2): one kept would fail the send.
+            for _ in 0..4 {
+                tx.rehearse();
+            }
+            assert!(rx.try_recv().expect("receive").is_none(), "a rehearsal sent nothing");
+            assert_eq!(rx.listener.try_wait(|_| {}).expect("events"), 0, "and woke nobody");
+            assert_eq!(tx.send(frame(cycle)).expect("a real send after rehearsals"), 1);
+            assert_eq!(rx.try_recv().expect("receive").map(|m| m.header.cycle), Some(cycle));
+            assert!(rx.try_recv().expect("receive").is_none(), "exactly the one message");
+            assert_eq!(rx.listener.try_wait(|_| {}).expect("events"), 1, "one wake-up for it");
+        }
+    }
 }

@@ -120,7 +120,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     args.pin()?;
     let ipc = Ipc::new(&args.prefix, kind.name())?;
     let rx = ipc.receiver::<S::Input>(input)?;
-    let mut tx = ipc.sender::<S::Output>(output)?;
+    let tx = ipc.sender::<S::Output>(output)?;
     let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
@@ -131,33 +131,53 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let mut idle = IdleGuard::new(args);
     args.enter_realtime()?;
     crate::handshake::announce_ready(kind);
-    let ended = event_loop(args).run(&ipc, &[&rx.listener], || {
-        let mut got_input = false;
-        let mut stop = false;
-        while let Some(msg) = rx.try_recv()? {
-            got_input = true;
-            let t0 = now_ns();
-            metrics.record_span(hop, msg.header().sent_ns, t0);
-            // (A checkpoint's write is not the cycle's processing time.)
-            let t0 = if ck.due(msg.header().cycle) {
-                ck.write(msg.header().cycle, || Ok((c, stage.clone())))?;
-                now_ns()
-            } else {
-                t0
-            };
-            let mut out = stage.compute(&msg);
-            *out.header_mut() = msg.header().forward();
-            tx.send(out)?;
-            count_processed(&mut c, &mut metrics, &msg, t0, now_ns());
-            if msg.episode().stops() {
-                stop = true;
-                break;
+    // The last input, for the pre-wake's rehearsal: a copy of the stage computes its output
+    // again and the sender loans and hands back a sample, so that the next input finds the
+    // step's code and data warm after the 16 ms sleep (changing nothing: the copy is dropped,
+    // nothing is sent).
+    let last = std::cell::Cell::new(None::<S::Input>);
+    let stage = std::cell::RefCell::new(stage);
+    let tx = std::cell::RefCell::new(tx);
+    let ended = event_loop(args).run_with_prewake(
+        &ipc,
+        &[&rx.listener],
+        || {
+            let (mut stage, mut tx) = (stage.borrow_mut(), tx.borrow_mut());
+            let mut got_input = false;
+            let mut stop = false;
+            while let Some(msg) = rx.try_recv()? {
+                got_input = true;
+                let t0 = now_ns();
+                metrics.record_span(hop, msg.header().sent_ns, t0);
+                // (A checkpoint's write is not the cycle's processing time.)
+                let t0 = if ck.due(msg.header().cycle) {
+                    ck.write(msg.header().cycle, || Ok((c, stage.clone())))?;
+                    now_ns()
+                } else {
+                    t0
+                };
+                let mut out = stage.compute(&msg);
+                *out.header_mut() = msg.header().forward();
+                tx.send(out)?;
+                count_processed(&mut c, &mut metrics, &msg, t0, now_ns());
+                last.set(Some(msg));
+                if msg.episode().stops() {
+                    stop = true;
+                    break;
+                }
             }
-        }
-        idle.check(got_input, input.name)?;
-        stats.tick(&c, &metrics)?;
-        Ok(if stop { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
-    })?;
+            idle.check(got_input, input.name)?;
+            stats.tick(&c, &metrics)?;
+            Ok(if stop { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
+        },
+        || {
+            if let Some(msg) = last.get() {
+                std::hint::black_box(stage.borrow().clone().compute(&msg));
+            }
+            tx.borrow_mut().rehearse();
+        },
+    )?;
+    let stage = stage.into_inner();
     let checkpoints = ck.finish()?;
     stats.publish(&c, &metrics, RunState::Finished)?;
     if let Some(path) = &args.summary {

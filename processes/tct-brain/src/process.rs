@@ -123,7 +123,7 @@ pub fn run(args: &Args) -> Result<()> {
     let ipc = Ipc::new(&common.prefix, kind.name())?;
     let frames = ipc.receiver::<SensorFrame>(&services::SENSOR_FRAME)?;
     let rewards = ipc.receiver::<RewardSignal>(&services::REWARD)?;
-    let mut tx = ipc.sender::<SpikeCounts>(&services::SPIKES)?;
+    let tx = std::cell::RefCell::new(ipc.sender::<SpikeCounts>(&services::SPIKES)?);
     let mut brain_stats = ipc.sender::<BrainStats>(&services::BRAIN_STATS)?;
     let mut stats = StatsPublisher::new(&ipc, kind, common.stats_every_ms)?;
     let mut metrics = Metrics::default();
@@ -151,7 +151,7 @@ pub fn run(args: &Args) -> Result<()> {
         &ipc,
         &[&frames.listener, &rewards.listener],
         || {
-            let mut brains = brains.borrow_mut();
+            let (mut brains, mut tx) = (brains.borrow_mut(), tx.borrow_mut());
             let mut got_input = false;
             loop {
                 while let Some(f) = frames.try_recv()? {
@@ -201,7 +201,13 @@ pub fn run(args: &Args) -> Result<()> {
             stats.tick(&c, &metrics)?;
             Ok(if stopped { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
         },
-        || warmth.set(warmth.get() ^ rehearsal.borrow_mut().run(&brains.borrow())),
+        || {
+            warmth.set(warmth.get() ^ rehearsal.borrow_mut().run(&brains.borrow()));
+            if warm_up == WarmUp::Rehearse {
+                // The send path too: a sample loaned and handed back unsent.
+                tx.borrow_mut().rehearse();
+            }
+        },
     )?;
     std::hint::black_box(warmth.get());
     let checkpoints = ck.finish()?;
