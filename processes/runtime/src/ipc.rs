@@ -327,5 +327,8 @@ mod tests {
             assert!(rx.try_recv().expect("receive").is_none(), "exactly the one message");
             assert_eq!(rx.listener.try_wait(|_| {}).expect("events"), 1, "one wake-up for it");
         }
+        drop((tx, rx, ipc));
+        // What iceoryx2 keeps of a prefix after its last node (its global segment) goes too.
+        crate::prefix_files::remove_all(&prefix).expect("removing the test's files");
     }
 }
