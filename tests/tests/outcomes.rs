@@ -332,4 +332,6 @@ fn what_a_graph_binary_starts_is_stopped_with_it() {
     }
     let summary = read_json(&run.join("robot-gateway.json"));
     assert_eq!(summary["ended"], "interrupted", "{summary}");
+    // A killed launcher cleans nothing: what iceoryx2 keeps of the prefix goes here.
+    tct_runtime::prefix_files::remove_all(&p).expect("removing the killed run's files");
 }

@@ -298,4 +298,6 @@ fn the_robots_half_ends_when_the_pc_leaves_a_wall_clock_run() {
         std::thread::sleep(Duration::from_millis(100));
     }
     assert!(pids_with(&["--prefix", &pb]).is_empty(), "processes left running under {pb}");
+    // Its killed launcher cleaned nothing: what iceoryx2 keeps of the prefix goes here.
+    tct_runtime::prefix_files::remove_all(&pb).expect("removing the killed half's files");
 }
