@@ -9,12 +9,15 @@
 //! the `tuned-fast` regime plastic (its weight pass runs once per four cycles). A fourth,
 //! `brain_cycle_frozen_after_16ms_sleep`, times a frozen cycle that follows a 16 ms sleep, as
 //! every cycle of the pipeline on the wall clock does (what the caches and the idle core cost),
-//! plain, `warmed` by `Brain::warm_caches` first, and `rehearsed` (a cycle of a scratch copy of
-//! the brain, then `Brain::warm_caches`), as the brain process does by default when it wakes
-//! before its input (`--prewake-us`, `tct-brain --warm-up`).
+//! plain, `warmed` by `Brain::warm_caches` first, `rehearsed` (a cycle of a scratch copy of the
+//! brain, then `Brain::warm_caches`, as the brain process's pre-wake did before) and
+//! `rehearsed_in_place` (a cycle of the brain itself, everything it changed put back:
+//! `Brain::rehearse_in_place`, as the brain process does by default when it wakes before its
+//! input, `--prewake-us`, `tct-brain --warm-up`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use tct_brain::brain::CycleState;
 use tct_experiment::closed_loop;
 use tct_experiment::config::Regime;
 
@@ -67,6 +70,25 @@ fn bench(c: &mut Criterion) {
                         std::thread::sleep(std::time::Duration::from_millis(16));
                         black_box(copy_world.cycle(&mut copy).spikes);
                         black_box(brain.warm_caches());
+                        let t = std::time::Instant::now();
+                        black_box(world.cycle(&mut brain).spikes);
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+            // As the brain process pre-wakes by default now: a cycle of the brain itself (on
+            // the input of a copy of its world), and what the cycle changed put back.
+            let mut saved = None;
+            g.bench_function("rehearsed_in_place", |b| {
+                b.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        std::thread::sleep(std::time::Duration::from_millis(16));
+                        let mut rehearsal_world = world.clone();
+                        CycleState::save(&brain, &mut saved);
+                        black_box(rehearsal_world.cycle(&mut brain).spikes);
+                        saved.as_ref().expect("saved").restore(&mut brain);
                         let t = std::time::Instant::now();
                         black_box(world.cycle(&mut brain).spikes);
                         total += t.elapsed();

@@ -214,19 +214,28 @@ enum Warm {
     DryRun3,
     /// A cycle of the copy, then 900 µs of spinning in place, then `Brain::warm_caches`.
     DryRunThenSpin,
+    /// A cycle of the brain itself on a copy of its world, everything the cycle changed put
+    /// back (`Brain::rehearse_in_place`, the brain process's pre-wake).
+    InPlace,
+    /// The same, then 900 µs of yielding the core (`sched_yield` in a loop, as the pre-wake
+    /// waits in the graph), then the cycle.
+    InPlaceThenYield,
 }
 
 /// The modes `--brain` interleaves: (name, gap, how the cycle is prepared for).
-const MODES: [(&str, Gap, Warm); 9] = [
+const MODES: [(&str, Gap, Warm); 12] = [
     ("back to back", Gap::None, Warm::No),
     ("after a 16 ms sleep", Gap::Sleep, Warm::No),
     ("after a 16 ms sleep, warmed", Gap::Sleep, Warm::Caches),
     ("after a 16 ms sleep, dry run", Gap::Sleep, Warm::DryRun),
     ("after a 16 ms sleep, dry run x3", Gap::Sleep, Warm::DryRun3),
     ("after a 16 ms sleep, dry run, 900 us spin", Gap::Sleep, Warm::DryRunThenSpin),
+    ("after a 16 ms sleep, in place", Gap::Sleep, Warm::InPlace),
+    ("after a 16 ms sleep, in place, 900 us yield", Gap::Sleep, Warm::InPlaceThenYield),
     ("after 16 ms of spinning", Gap::Spin, Warm::No),
     ("after 16 ms of spinning, warmed", Gap::Spin, Warm::Caches),
     ("after 16 ms of spinning, dry run", Gap::Spin, Warm::DryRun),
+    ("after 16 ms of spinning, in place", Gap::Spin, Warm::InPlace),
 ];
 
 /// Cycles timed after each gap: the first and the fifth are reported.
@@ -263,6 +272,7 @@ fn saved(path: &std::path::Path) {
     let mut fifth = vec![Vec::with_capacity(rounds); MODES.len()];
     let mut probe = vec![Vec::with_capacity(rounds); MODES.len()];
     let mut probe_before = vec![Vec::with_capacity(rounds); MODES.len()];
+    let mut saved = None;
     for _ in 0..rounds {
         for (m, &(_, gap, warm)) in MODES.iter().enumerate() {
             let mut copy = matches!(warm, Warm::DryRun | Warm::DryRun3 | Warm::DryRunThenSpin)
@@ -295,7 +305,18 @@ fn saved(path: &std::path::Path) {
                     }
                 }
             }
-            if warm != Warm::No {
+            if matches!(warm, Warm::InPlace | Warm::InPlaceThenYield) {
+                let mut w = world.clone();
+                tct_brain::brain::CycleState::save(&brain, &mut saved);
+                black_box(w.cycle(&mut brain).spikes);
+                saved.as_ref().expect("saved").restore(&mut brain);
+                if warm == Warm::InPlaceThenYield {
+                    let until = Instant::now() + Duration::from_micros(900);
+                    while Instant::now() < until {
+                        std::thread::yield_now();
+                    }
+                }
+            } else if warm != Warm::No {
                 black_box(brain.warm_caches());
             }
             for k in 0..AFTER_GAP {
@@ -318,7 +339,7 @@ fn saved(path: &std::path::Path) {
     println!("each cycle timed alone, {rounds} rounds of the modes interleaved; µs:");
     for (m, &(name, _, _)) in MODES.iter().enumerate() {
         println!(
-            "{name:>42}: first cycle p50 {:.1}, p90 {:.1}; fifth cycle p50 {:.1}; core probe {:.1} before, {:.1} after",
+            "{name:>46}: first cycle p50 {:.1}, p90 {:.1}; fifth cycle p50 {:.1}; core probe {:.1} before, {:.1} after",
             pct(&mut first[m], 50),
             pct(&mut first[m], 90),
             pct(&mut fifth[m], 50),

@@ -92,13 +92,26 @@ impl EventLoop {
     }
 
     /// As [`EventLoop::run`], calling `on_prewake` each time the loop starts to spin for an
-    /// expected input (the brain warms its caches there).
+    /// expected input (the stages rehearse there).
     pub fn run_with_prewake(
+        &self,
+        ipc: &Ipc,
+        listeners: &[&Listener<ipc::Service>],
+        step: impl FnMut() -> Result<Flow>,
+        on_prewake: impl FnMut(),
+    ) -> Result<Ended> {
+        self.run_with_spin(ipc, listeners, step, on_prewake, || {})
+    }
+
+    /// As [`EventLoop::run_with_prewake`], calling `on_spin` at every further turn of the spin
+    /// (the brain rehearses again there when its last rehearsal is old).
+    pub fn run_with_spin(
         &self,
         ipc: &Ipc,
         listeners: &[&Listener<ipc::Service>],
         mut step: impl FnMut() -> Result<Flow>,
         mut on_prewake: impl FnMut(),
+        mut on_spin: impl FnMut(),
     ) -> Result<Ended> {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
@@ -156,7 +169,9 @@ impl EventLoop {
             if spin_now && !self.spin {
                 // At every turn of the spin: an input it handled raised the priority again.
                 priority.lower();
-                if !spinning {
+                if spinning {
+                    on_spin();
+                } else {
                     on_prewake();
                 }
             }

@@ -161,6 +161,14 @@ impl<T: Message> Poller<T> {
             Err(e) => Err(anyhow::anyhow!("receive on {}: {e:?}", self.service)),
         }
     }
+
+    /// Whether a message is waiting: a read of shared memory, no system call (a pre-wake's
+    /// rehearsal asks it between steps). An error counts as a message (the caller stops what
+    /// it does to receive it, and sees the error there).
+    #[inline]
+    pub fn has_pending(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(true)
+    }
 }
 
 /// Publishes one message type and wakes its subscribers.
@@ -236,6 +244,12 @@ impl<T: Message> Receiver<T> {
     #[inline]
     pub fn try_recv(&self) -> Result<Option<T>> {
         self.poller.try_recv()
+    }
+
+    /// [`Poller::has_pending`].
+    #[inline]
+    pub fn has_pending(&self) -> bool {
+        self.poller.has_pending()
     }
 }
 

@@ -111,6 +111,11 @@ impl Babbling {
     pub fn biased_side(&self) -> Side {
         self.biased
     }
+
+    /// Puts the bias back on `side` (what [`crate::brain::CycleState`] restores).
+    pub(crate) fn set_biased_side(&mut self, side: Side) {
+        self.biased = side;
+    }
 }
 
 const _: () = assert!(Group::PyR.range().end == Group::PyL.range().start);

@@ -43,6 +43,10 @@ impl BrainConfig {
 
 pub use tct_interfaces::stream_seed;
 
+/// A rehearsal's cycle asks whether to stop before every this many steps (so that the real
+/// input waits at most this many steps of it, about 3 µs).
+pub const STOP_EVERY_STEPS: usize = 4;
+
 /// Generator streams of the brain.
 const STREAM_WIRING: u64 = 1;
 const STREAM_BABBLING: u64 = 2;
@@ -207,6 +211,19 @@ impl Brain {
     /// phasic dopamine at its start (with a plasticity period of `n > 1` cycles, at the start of
     /// the next period). Returns the spikes counted per group.
     pub fn run_cycle(&mut self, tcr: &TcrCurrents, release: DopamineRelease) -> CycleSpikes {
+        self.cycle_until(tcr, release, || false).0
+    }
+
+    /// [`Brain::run_cycle`], asking `stop` before every [`STOP_EVERY_STEPS`]th step after the
+    /// first and leaving the cycle half done when it says so (the rehearsal, whose changes are
+    /// put back, stops when the real input comes); whether the cycle ran to its end.
+    #[inline(always)]
+    fn cycle_until(
+        &mut self,
+        tcr: &TcrCurrents,
+        release: DopamineRelease,
+        mut stop: impl FnMut() -> bool,
+    ) -> (CycleSpikes, bool) {
         self.current[..tcr.0.len()].copy_from_slice(&tcr.0);
         // With the default period of one cycle every cycle starts a period and nothing is held.
         let period_start = self.period_cycle == 0;
@@ -224,6 +241,9 @@ impl Brain {
         }
         let mut counts = [0u32; GROUPS.len()];
         for k in 0..STEPS_PER_CYCLE {
+            if k > 0 && k % STOP_EVERY_STEPS == 0 && stop() {
+                return (CycleSpikes(counts), false);
+            }
             if k % self.noise_steps == 0 {
                 self.babbling.draw(&mut self.current, &mut self.rng);
             }
@@ -244,7 +264,7 @@ impl Brain {
         if self.plastic {
             self.plasticity.end_cycle(&mut self.syn);
         }
-        CycleSpikes(counts)
+        (CycleSpikes(counts), true)
     }
 
     fn integrate_step(&mut self) {
@@ -298,6 +318,38 @@ impl Brain {
                 }
             }
         }
+    }
+
+    /// Whether [`Brain::rehearse_in_place`] can run: plasticity off (nothing but the
+    /// [`CycleState`] changes in a cycle then) and no raster kept.
+    pub fn can_rehearse_in_place(&self) -> bool {
+        !self.plastic && self.raster.is_none()
+    }
+
+    /// Runs one frozen cycle on `tcr` and `release` and then puts back everything it changed
+    /// ([`CycleState`], kept in `keep` so that its buffers are reused): afterwards the brain is
+    /// what it was, bit for bit, but the cycle's code, its branch history and the very arrays
+    /// the next real cycle reads (this brain's wiring and weights, not a copy's) are in the
+    /// core's caches. The brain process's pre-wake ([`crate::rehearsal`]). The cycle stops
+    /// early when `stop` says so (asked every [`STOP_EVERY_STEPS`] steps: the real input came).
+    /// The spikes counted and whether the cycle ran to its end; `None`, and nothing run, where
+    /// it cannot ([`Brain::can_rehearse_in_place`]).
+    pub fn rehearse_in_place(
+        &mut self,
+        tcr: &TcrCurrents,
+        release: DopamineRelease,
+        keep: &mut Option<CycleState>,
+        stop: impl FnMut() -> bool,
+    ) -> Option<(CycleSpikes, bool)> {
+        if !self.can_rehearse_in_place() {
+            return None;
+        }
+        CycleState::save(self, keep);
+        let ran = self.cycle_until(tcr, release, stop);
+        if let Some(saved) = keep.as_ref() {
+            saved.restore(self);
+        }
+        Some(ran)
     }
 
     /// Keeps every spike from now on, until [`Brain::take_raster`] (Fig. 8 (a)'s raster; it
@@ -466,6 +518,74 @@ fn group_index(neuron: usize) -> usize {
         ends
     };
     ENDS.iter().position(|&e| neuron < e).unwrap_or(8)
+}
+
+/// What a cycle of a frozen brain changes, and nothing else: its neurons, the delay ring, the
+/// input current, this step's spikes, the babbling's generator and side, the dopamine and the
+/// clocks (the weights, the eligibilities and the traces change only while plastic). Saved
+/// before and restored after [`Brain::rehearse_in_place`]'s cycle; the benches and
+/// `cycle_time` use the two halves around a cycle of their own.
+#[derive(Debug, Clone)]
+pub struct CycleState {
+    v: Vec<f32>,
+    u: Vec<f32>,
+    ring: Vec<f32>,
+    current: Vec<f32>,
+    fired: Vec<u8>,
+    spikes: Vec<u16>,
+    rng: Xoshiro256PlusPlus,
+    biased: tct_interfaces::Side,
+    dopamine: f32,
+    held_release: f32,
+    period_cycle: u32,
+    step: u64,
+}
+
+impl CycleState {
+    /// `brain`'s state into `keep` (its buffers reused when it holds one already).
+    pub fn save(brain: &Brain, keep: &mut Option<CycleState>) {
+        let Some(s) = keep.as_mut() else {
+            *keep = Some(CycleState {
+                v: brain.v.clone(),
+                u: brain.u.clone(),
+                ring: brain.ring.clone(),
+                current: brain.current.clone(),
+                fired: brain.fired.clone(),
+                spikes: brain.spikes.clone(),
+                rng: brain.rng.clone(),
+                biased: brain.babbling.biased_side(),
+                dopamine: brain.dopamine,
+                held_release: brain.held_release,
+                period_cycle: brain.period_cycle,
+                step: brain.step,
+            });
+            return;
+        };
+        s.v.clone_from(&brain.v);
+        s.u.clone_from(&brain.u);
+        s.ring.clone_from(&brain.ring);
+        s.current.clone_from(&brain.current);
+        s.fired.clone_from(&brain.fired);
+        s.spikes.clone_from(&brain.spikes);
+        s.rng.clone_from(&brain.rng);
+        s.biased = brain.babbling.biased_side();
+        (s.dopamine, s.held_release, s.period_cycle, s.step) =
+            (brain.dopamine, brain.held_release, brain.period_cycle, brain.step);
+    }
+
+    /// Puts the saved state back into `brain` (the one it was saved from).
+    pub fn restore(&self, brain: &mut Brain) {
+        brain.v.clone_from(&self.v);
+        brain.u.clone_from(&self.u);
+        brain.ring.clone_from(&self.ring);
+        brain.current.clone_from(&self.current);
+        brain.fired.clone_from(&self.fired);
+        brain.spikes.clone_from(&self.spikes);
+        brain.rng.clone_from(&self.rng);
+        brain.babbling.set_biased_side(self.biased);
+        (brain.dopamine, brain.held_release, brain.period_cycle, brain.step) =
+            (self.dopamine, self.held_release, self.period_cycle, self.step);
+    }
 }
 
 #[cfg(test)]

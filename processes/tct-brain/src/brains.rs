@@ -100,6 +100,11 @@ impl Brains {
         }
     }
 
+    /// The brain the next cycle runs on, to change (the pre-wake's rehearsal in place).
+    pub(crate) fn next_brain_mut(&mut self) -> &mut Brain {
+        self.active()
+    }
+
     fn active(&mut self) -> &mut Brain {
         match (self.phase.is_evaluation(), self.eval.as_mut()) {
             (true, Some(b)) => b,

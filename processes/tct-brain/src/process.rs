@@ -54,8 +54,9 @@ pub struct Args {
     #[arg(long, default_value_t = tct_interfaces::defaults::SAMPLE_EVERY_S)]
     pub sample_every_s: f64,
     /// What the wall clock's pre-wake does before the next cycle (with --prewake-us): a cycle
-    /// of a scratch copy of the brain on the last input and then its own state read through
-    /// (`rehearse`), the read alone (`caches`), or nothing. Never changes the results.
+    /// on the last input taken back (`rehearse`: a frozen brain's own cycle with everything it
+    /// changed put back, a plastic brain's on a scratch copy, then its own state read through),
+    /// the read alone (`caches`), or nothing. Never changes the results.
     #[arg(long, value_enum, default_value_t = WarmUp::Rehearse)]
     pub warm_up: WarmUp,
 }
@@ -105,10 +106,18 @@ pub struct BrainResult {
     pub train_wall_s: f64,
     /// The training's time series (empty unless sampled).
     pub samples: Vec<crate::series::Sample>,
-    /// Cycles of the scratch copy the pre-wake ran (`--warm-up rehearse` on the wall clock;
-    /// they change nothing above).
+    /// Cycles the pre-wake rehearsed, in place or on the scratch copy (`--warm-up rehearse` on
+    /// the wall clock; they change nothing above).
     pub rehearsed_cycles: u64,
+    /// Rehearsals in place the input stopped part way (the pre-wake rehearses again while it
+    /// waits; the input does not wait for a rehearsal to end).
+    #[serde(default)]
+    pub rehearsals_stopped: u64,
 }
+
+/// A rehearsal yields the core at every this many of its checks for the input (one every
+/// [`crate::brain::STOP_EVERY_STEPS`] steps).
+const YIELD_EVERY_STOP_CHECKS: u32 = 4;
 
 /// Runs the process.
 pub fn run(args: &Args) -> Result<()> {
@@ -147,7 +156,18 @@ pub fn run(args: &Args) -> Result<()> {
     let prewakes = common.clock == tct_runtime::Clock::Wall && common.prewake_us > 0;
     let warm_up = if !prewakes && args.warm_up == WarmUp::Rehearse { WarmUp::Caches } else { args.warm_up };
     let rehearsal = std::cell::RefCell::new(Rehearsal::new(warm_up));
-    let ended = event_loop(common).run_with_prewake(
+    // A rehearsal stops where the real input comes, and lets any other process waiting at its
+    // priority have the core every 16 steps (about 14 µs; the stages' pre-wakes spin at the
+    // same lowest priority, on the same cores).
+    let asked = std::cell::Cell::new(0u32);
+    let input_came = || {
+        asked.set(asked.get().wrapping_add(1));
+        if asked.get().is_multiple_of(YIELD_EVERY_STOP_CHECKS) {
+            std::thread::yield_now();
+        }
+        frames.has_pending() || rewards.has_pending()
+    };
+    let ended = event_loop(common).run_with_spin(
         &ipc,
         &[&frames.listener, &rewards.listener],
         || {
@@ -202,12 +222,13 @@ pub fn run(args: &Args) -> Result<()> {
             Ok(if stopped { Flow::Stop } else { Flow::Continue { wake_at: Some(stats.due()), got_input } })
         },
         || {
-            warmth.set(warmth.get() ^ rehearsal.borrow_mut().run(&brains.borrow()));
+            warmth.set(warmth.get() ^ rehearsal.borrow_mut().run(&mut brains.borrow_mut(), input_came));
             if warm_up == WarmUp::Rehearse {
                 // The send path too: a sample loaned and handed back unsent.
                 tx.borrow_mut().rehearse();
             }
         },
+        || warmth.set(warmth.get() ^ rehearsal.borrow_mut().run_again(&mut brains.borrow_mut(), input_came)),
     )?;
     std::hint::black_box(warmth.get());
     let checkpoints = ck.finish()?;
@@ -240,6 +261,7 @@ pub fn run(args: &Args) -> Result<()> {
             train_wall_s: brains.train_wall_s(),
             samples: brains.samples().to_vec(),
             rehearsed_cycles: rehearsal.borrow().rehearsed,
+            rehearsals_stopped: rehearsal.borrow().stopped,
         };
         let result = serde_json::to_value(result).context("encoding the brain's result")?;
         tct_runtime::Summary { checkpoints, ..summary(kind, ended.name(), &c, &metrics, result) }.write(path)?;

@@ -1,17 +1,21 @@
 //! The brain process's rehearsal: in its pre-wake, before the next sensor frame is due, the
-//! brain runs one cycle of a copy of itself on the last frame's input, then reads its own state
-//! through once ([`Brain::warm_caches`]), so that the real cycle starts with its code, its branch
-//! history and its data in the core's caches.
+//! brain runs one cycle on the last frame's input and takes it back, so that the real cycle
+//! starts with its code, its branch history and its data in the core's caches.
 //!
 //! After 16 ms asleep (or spinning in place) on a VM a frozen cycle costs 2-3x its back-to-back
 //! time: reading the state back alone ([`Brain::warm_caches`]) recovers part of it, the code and
-//! the branch predictors stay cold (`cycle_time --brain`, README "Deadlines"). The copy is
-//! scratch: the real brain is never touched, so the run's results do not depend on it; the
-//! copy is taken again when the next cycle's brain changes plasticity (training, evaluation) and
-//! every [`REFRESH_CYCLES`], so that it never strays far from the brain it stands for.
+//! the branch predictors stay cold (`cycle_time --brain`, README "Deadlines"). A frozen brain
+//! (every wall-clock run of a trained brain) rehearses in place ([`Brain::rehearse_in_place`]):
+//! its own cycle, then everything the cycle changed put back, so that the arrays warmed are the
+//! ones the real cycle reads. A plastic one rehearses on a copy of itself, then reads its own
+//! state through once: the copy is scratch, taken again when the next cycle's brain becomes
+//! plastic and every [`REFRESH_CYCLES`], so that it never strays far from the brain it stands
+//! for. Either way the run's results do not depend on it.
 
 use crate::Brain;
+use crate::brain::CycleState;
 use crate::brains::Brains;
+use std::time::{Duration, Instant};
 use tct_interfaces::{DopamineRelease, TcrCurrents};
 
 /// The copy is taken again after this many cycles (about a minute): a plastic copy learns from
@@ -21,7 +25,8 @@ pub const REFRESH_CYCLES: u64 = 3750;
 /// What the pre-wake does before the brain's cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum WarmUp {
-    /// A cycle of a copy of the brain on the last input, then its own state read through.
+    /// A cycle on the last input taken back (a frozen brain's own, a plastic brain's copy's,
+    /// then its own state read through).
     #[default]
     Rehearse,
     /// Its own state read through ([`Brain::warm_caches`]) only.
@@ -34,13 +39,22 @@ pub enum WarmUp {
 #[derive(Debug)]
 pub struct Rehearsal {
     how: WarmUp,
+    /// A plastic brain's copy (none while the next brain is frozen).
     copy: Option<Brain>,
+    /// What a frozen brain's rehearsal puts back.
+    saved: Option<CycleState>,
     /// Cycles since the copy was taken.
     age: u64,
     tcr: TcrCurrents,
     release: DopamineRelease,
-    /// Cycles the copy ran (the process's summary).
+    /// Whether `tcr` and `release` are a cycle's (there was a cycle).
+    has_input: bool,
+    /// Cycles rehearsed to their end, in place or on the copy (the process's summary).
     pub rehearsed: u64,
+    /// Rehearsals in place stopped part way by the input.
+    pub stopped: u64,
+    /// When the last rehearsal ended.
+    last: Option<Instant>,
 }
 
 impl Rehearsal {
@@ -49,25 +63,34 @@ impl Rehearsal {
         Rehearsal {
             how,
             copy: None,
+            saved: None,
             age: 0,
             tcr: TcrCurrents::default(),
             release: DopamineRelease::default(),
+            has_input: false,
             rehearsed: 0,
+            stopped: 0,
+            last: None,
         }
     }
 
     /// After a cycle on `tcr` and `release`, its output sent: keeps the input for the next
-    /// rehearsal and, when the brain the next cycle runs on is plastic where the copy is not (or
-    /// the other way), or the copy is [`REFRESH_CYCLES`] old, takes the copy again (here, with
-    /// the cycle's spikes on their way, not in the pre-wake).
+    /// rehearsal and, when the brain the next cycle runs on is plastic (a frozen one rehearses
+    /// in place) and the copy is not, or the copy is [`REFRESH_CYCLES`] old, takes the copy
+    /// again (here, with the cycle's spikes on their way, not in the pre-wake).
     pub fn after_cycle(&mut self, brains: &Brains, tcr: &TcrCurrents, release: DopamineRelease) {
         if self.how != WarmUp::Rehearse {
             return;
         }
         self.tcr = *tcr;
         self.release = release;
+        self.has_input = true;
         self.age += 1;
         let next = brains.next_brain();
+        if next.can_rehearse_in_place() {
+            self.copy = None;
+            return;
+        }
         let stale = self.copy.as_ref().is_none_or(|c| c.is_plastic() != next.is_plastic());
         if stale || self.age >= REFRESH_CYCLES {
             let mut copy = next.clone();
@@ -78,20 +101,59 @@ impl Rehearsal {
         }
     }
 
-    /// The pre-wake: the copy's cycle, then `brains`' next brain's state read through; a value
-    /// of both for the caller to keep (so that neither is optimised away).
-    pub fn run(&mut self, brains: &Brains) -> u64 {
+    /// The pre-wake: the rehearsal (in place, stopped part way when `stop` says the input
+    /// came, or the copy's cycle and then `brains`' next brain's state read through); a value
+    /// of what it computed for the caller to keep (so that none of it is optimised away).
+    pub fn run(&mut self, brains: &mut Brains, stop: impl FnMut() -> bool) -> u64 {
         let mut seen = 0;
-        if let Some(copy) = self.copy.as_mut() {
-            seen = copy.run_cycle(&self.tcr, self.release).0.iter().fold(0u64, |a, &n| a ^ u64::from(n));
-            self.rehearsed += 1;
+        // (Not before the first cycle: there is no input to rehearse on yet.)
+        if self.how == WarmUp::Rehearse && self.has_input {
+            if let Some(v) = self.in_place(brains, stop) {
+                return v;
+            }
+            if let Some(copy) = self.copy.as_mut() {
+                seen = fold(copy.run_cycle(&self.tcr, self.release));
+                self.rehearsed += 1;
+            }
         }
+        self.last = Some(Instant::now());
         if self.how == WarmUp::None {
             return seen;
         }
         seen ^ brains.warm_caches()
     }
+
+    /// At a further turn of the pre-wake's spin: when the last rehearsal is [`REPEAT_AFTER`]
+    /// old and the brain rehearses in place, another (what the spin's system calls wore off).
+    pub fn run_again(&mut self, brains: &mut Brains, stop: impl FnMut() -> bool) -> u64 {
+        if self.how != WarmUp::Rehearse || self.last.is_none_or(|t| t.elapsed() < REPEAT_AFTER) {
+            return 0;
+        }
+        self.in_place(brains, stop).unwrap_or(0)
+    }
+
+    fn in_place(&mut self, brains: &mut Brains, stop: impl FnMut() -> bool) -> Option<u64> {
+        let (s, whole) = brains.next_brain_mut().rehearse_in_place(&self.tcr, self.release, &mut self.saved, stop)?;
+        self.last = Some(Instant::now());
+        if whole {
+            self.rehearsed += 1;
+        } else {
+            self.stopped += 1;
+        }
+        Some(fold(s))
+    }
 }
+
+/// A checksum of spike counts.
+fn fold(s: tct_interfaces::CycleSpikes) -> u64 {
+    s.0.iter().fold(0u64, |a, &n| a ^ u64::from(n))
+}
+
+/// How old the last rehearsal may be before the spin runs another. Measured in the graph
+/// (README, "The brain rehearses in place"): once at the start of the pre-wake, the brain's
+/// network cycle p50 was 83-93 µs; again every 200 µs, 60-74; every 100 µs or all the time,
+/// the same within the noise.
+pub const REPEAT_AFTER: Duration = Duration::from_micros(200);
 
 #[cfg(test)]
 mod tests {
@@ -116,7 +178,7 @@ mod tests {
         let mut spikes = Vec::new();
         for (phase, from) in [(Phase::Train, 0), (Phase::EvalAfter, n)] {
             for k in 0..n {
-                std::hint::black_box(r.run(&b));
+                std::hint::black_box(r.run(&mut b, || false));
                 let (f, d) = inputs(from + k + 1, phase, k == 0);
                 let s = b.step(&f, &d).expect("not a stop");
                 r.after_cycle(&b, &f.tcr_currents(), d.release());
@@ -143,7 +205,7 @@ mod tests {
     }
 
     #[test]
-    fn the_copy_follows_the_next_brains_plasticity_and_is_taken_again_when_old() {
+    fn a_copy_is_kept_only_for_a_plastic_brain_and_taken_again_when_old() {
         let mut b = brains();
         let mut r = Rehearsal::new(WarmUp::Rehearse);
         let mut cycle = 0;
@@ -156,15 +218,17 @@ mod tests {
         step(&mut b, &mut r, Phase::Train, true);
         assert!(r.copy.as_ref().expect("a copy").is_plastic(), "a copy of the brain in training");
         step(&mut b, &mut r, Phase::EvalAfter, true);
-        assert!(!r.copy.as_ref().expect("a copy").is_plastic(), "a frozen copy for the evaluation");
+        assert!(r.copy.is_none(), "a frozen brain rehearses in place");
+        r.run(&mut b, || false);
+        assert!(r.saved.is_some(), "in place");
+        step(&mut b, &mut r, Phase::Train, true);
+        assert!(r.copy.as_ref().expect("a copy").is_plastic());
         assert_eq!(r.age, 0);
         // The copy drifts from what it stands for: taken again after REFRESH_CYCLES.
         r.age = REFRESH_CYCLES - 2;
-        step(&mut b, &mut r, Phase::EvalAfter, false);
+        step(&mut b, &mut r, Phase::Train, false);
         assert_eq!(r.age, REFRESH_CYCLES - 1);
-        step(&mut b, &mut r, Phase::EvalAfter, false);
+        step(&mut b, &mut r, Phase::Train, false);
         assert_eq!(r.age, 0, "taken again");
-        step(&mut b, &mut r, Phase::Train, true);
-        assert!(r.copy.as_ref().expect("a copy").is_plastic());
     }
 }

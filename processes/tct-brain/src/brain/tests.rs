@@ -254,3 +254,65 @@ fn spikes_are_found_in_neuron_order_in_every_block_word_and_the_tail() {
         assert_eq!(found, expected);
     }
 }
+
+/// A frozen brain's rehearsal in place leaves it exactly as it was: every byte of its state (a
+/// checkpoint's encoding holds every field but the weight copy and the raster) and the weight
+/// copy, before and after, across babbling redraws, a held dopamine release and a shift of
+/// the delay ring, also after rehearsals stopped part way; the next real cycle's spikes are
+/// those without the rehearsal. A plastic brain or one keeping a raster is not rehearsed in
+/// place.
+#[test]
+fn a_rehearsal_in_place_puts_back_everything_a_frozen_cycle_changes() {
+    let mut plain = brain(8);
+    for k in 0..200 {
+        let side = if k / 30 % 2 == 0 { Side::Left } else { Side::Right };
+        let release = DopamineRelease { amount: if k % 25 == 24 { 0.5 } else { 0.0 } };
+        plain.run_cycle(&sensing(side, 25.0), release);
+    }
+    let mut keep = None;
+    assert!(
+        plain.rehearse_in_place(&sensing(Side::Left, 25.0), DopamineRelease::default(), &mut keep, || false).is_none()
+    );
+    assert!(keep.is_none(), "nothing run while plastic");
+    plain.set_plastic(false);
+    let mut rehearsed = plain.clone();
+    let state = |b: &Brain| (postcard::to_allocvec(b).expect("encodes"), b.frozen_weights.clone());
+    let mut spiked = false;
+    for k in 0..120 {
+        let tcr = sensing(if k / 20 % 2 == 0 { Side::Right } else { Side::Left }, 8.0 + (k % 9) as f32 * 3.0);
+        // A release held or not, and a rehearsal on an input other than the real one.
+        let release = DopamineRelease { amount: if k % 11 == 3 { 0.4 } else { 0.0 } };
+        let other = sensing(if k % 2 == 0 { Side::Left } else { Side::Right }, 30.0);
+        let before = state(&rehearsed);
+        // Every third rehearsal stopped early, after a number of steps that varies.
+        let mut asked = 0;
+        let stop_after = if k % 3 == 1 { 1 + k % 13 } else { usize::MAX };
+        let (s, whole) = rehearsed
+            .rehearse_in_place(&other, DopamineRelease { amount: 0.3 }, &mut keep, || {
+                asked += 1;
+                asked >= stop_after
+            })
+            .expect("frozen");
+        assert_eq!(whole, stop_after == usize::MAX, "cycle {k}");
+        assert_eq!(asked, if whole { STEPS_PER_CYCLE / STOP_EVERY_STEPS - 1 } else { stop_after });
+        spiked |= s.0.iter().any(|&n| n > 0);
+        let (after, mut expected) = (state(&rehearsed), before);
+        if expected.1.is_empty() {
+            // The first frozen cycle makes the weight copy (the real one would have).
+            expected.1 = rehearsed.syn.weight.iter().collect();
+            assert_eq!(k, 0);
+        }
+        assert!(after == expected, "cycle {k}: the brain is what it was");
+        let a = plain.run_cycle(&tcr, release);
+        let b = rehearsed.run_cycle(&tcr, release);
+        assert_eq!(a.0, b.0, "cycle {k}: the same spikes");
+    }
+    assert!(spiked, "the rehearsals ran a network that fires");
+    assert_eq!(state(&plain), state(&rehearsed));
+    rehearsed.record_raster();
+    assert!(
+        rehearsed
+            .rehearse_in_place(&sensing(Side::Left, 25.0), DopamineRelease::default(), &mut keep, || false)
+            .is_none()
+    );
+}
