@@ -7,10 +7,12 @@
 //! the branch predictors stay cold (`cycle_time --brain`, README "Deadlines"). A frozen brain
 //! (every wall-clock run of a trained brain) rehearses in place ([`Brain::rehearse_in_place`]):
 //! its own cycle, then everything the cycle changed put back, so that the arrays warmed are the
-//! ones the real cycle reads. A plastic one rehearses on a copy of itself, then reads its own
-//! state through once: the copy is scratch, taken again when the next cycle's brain becomes
-//! plastic and every [`REFRESH_CYCLES`], so that it never strays far from the brain it stands
-//! for. Either way the run's results do not depend on it.
+//! ones the real cycle reads; it rehearses again while it waits whenever its last rehearsal is
+//! [`REPEAT_AFTER`] old (the spin's system calls wear the warmth off), and the input stops a
+//! rehearsal part way ([`Rehearsal::run`]'s `stop`). A plastic one rehearses on a copy of
+//! itself, then reads its own state through once: the copy is scratch, taken again when the
+//! next cycle's brain becomes plastic and every [`REFRESH_CYCLES`], so that it never strays far
+//! from the brain it stands for. Either way the run's results do not depend on it.
 
 use crate::Brain;
 use crate::brain::CycleState;
