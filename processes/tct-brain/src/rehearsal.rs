@@ -47,10 +47,8 @@ pub struct Rehearsal {
     saved: Option<CycleState>,
     /// Cycles since the copy was taken.
     age: u64,
-    tcr: TcrCurrents,
-    release: DopamineRelease,
-    /// Whether `tcr` and `release` are a cycle's (there was a cycle).
-    has_input: bool,
+    /// The last cycle's input (none before the first cycle: nothing to rehearse on yet).
+    input: Option<(TcrCurrents, DopamineRelease)>,
     /// Cycles rehearsed to their end, in place or on the copy (the process's summary).
     pub rehearsed: u64,
     /// Rehearsals in place stopped part way by the input.
@@ -62,18 +60,7 @@ pub struct Rehearsal {
 impl Rehearsal {
     /// A rehearsal doing `how`.
     pub fn new(how: WarmUp) -> Rehearsal {
-        Rehearsal {
-            how,
-            copy: None,
-            saved: None,
-            age: 0,
-            tcr: TcrCurrents::default(),
-            release: DopamineRelease::default(),
-            has_input: false,
-            rehearsed: 0,
-            stopped: 0,
-            last: None,
-        }
+        Rehearsal { how, copy: None, saved: None, age: 0, input: None, rehearsed: 0, stopped: 0, last: None }
     }
 
     /// After a cycle on `tcr` and `release`, its output sent: keeps the input for the next
@@ -84,9 +71,7 @@ impl Rehearsal {
         if self.how != WarmUp::Rehearse {
             return;
         }
-        self.tcr = *tcr;
-        self.release = release;
-        self.has_input = true;
+        self.input = Some((*tcr, release));
         self.age += 1;
         let next = brains.next_brain();
         if next.can_rehearse_in_place() {
@@ -108,13 +93,12 @@ impl Rehearsal {
     /// of what it computed for the caller to keep (so that none of it is optimised away).
     pub fn run(&mut self, brains: &mut Brains, stop: impl FnMut() -> bool) -> u64 {
         let mut seen = 0;
-        // (Not before the first cycle: there is no input to rehearse on yet.)
-        if self.how == WarmUp::Rehearse && self.has_input {
+        if self.how == WarmUp::Rehearse {
             if let Some(v) = self.in_place(brains, stop) {
                 return v;
             }
-            if let Some(copy) = self.copy.as_mut() {
-                seen = fold(copy.run_cycle(&self.tcr, self.release));
+            if let (Some(copy), Some((tcr, release))) = (self.copy.as_mut(), self.input.as_ref()) {
+                seen = fold(copy.run_cycle(tcr, *release));
                 self.rehearsed += 1;
             }
         }
@@ -134,8 +118,10 @@ impl Rehearsal {
         self.in_place(brains, stop).unwrap_or(0)
     }
 
+    /// The rehearsal in place, where there is an input to rehearse on and the next brain can.
     fn in_place(&mut self, brains: &mut Brains, stop: impl FnMut() -> bool) -> Option<u64> {
-        let (s, whole) = brains.next_brain_mut().rehearse_in_place(&self.tcr, self.release, &mut self.saved, stop)?;
+        let (tcr, release) = self.input.as_ref()?;
+        let (s, whole) = brains.next_brain_mut().rehearse_in_place(tcr, *release, &mut self.saved, stop)?;
         self.last = Some(Instant::now());
         if whole {
             self.rehearsed += 1;
