@@ -41,9 +41,9 @@ pub struct Args {
     pub export: Option<Vec<String>>,
     /// Exported services no process of another host takes, only monitors (`tct launch` passes
     /// them): their messages do not wake the bridge one by one but go out together whenever it
-    /// wakes, at the latest when the cycle chain's last export arrives (or after 20 ms without a
-    /// wake-up), so that the bridge stays off the chain's wake-ups [default: none, every export
-    /// wakes the bridge].
+    /// wakes: on the wall clock 2 ms after each cycle's last chain export is due (timed from the
+    /// last one read), in lockstep when it arrives, and after 20 ms without a wake-up; so the
+    /// bridge stays off the chain's wake-ups [default: none, every export wakes the bridge].
     #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
     pub watch_only: Vec<String>,
     /// Services to take from zenoh into iceoryx2, each `SERVICE=N` or `SERVICE=N@HOST`: N

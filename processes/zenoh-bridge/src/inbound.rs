@@ -203,6 +203,7 @@ mod tests {
             watched: vec![],
             import: vec![(&services::ROBOT_STATE, 2), (&services::PROCESS_STATS, 0)],
             producers: vec![None, None],
+            clock: tct_runtime::Clock::Wall,
         };
         assert!(!subscribed([1, 0].into_iter(), &plan));
         assert!(subscribed([2, 0].into_iter(), &plan));

@@ -2,7 +2,8 @@
 //!
 //! - Out: an iceoryx2 subscriber whose messages are put on `tct/<robot>/<topic>`; with a
 //!   listener that wakes the bridge on each message, or, for a service only monitors watch
-//!   ([`crate::Plan::wakes_on`]), without one: read whenever the bridge wakes, and at least every
+//!   ([`crate::Plan::wakes_on`]), without one: read whenever the bridge wakes, on the wall clock
+//!   [`AFTER_CHAIN`] after the cycle chain's end ([`read_watched_in`]), and at least every
 //!   [`WATCH_DRAIN`].
 //! - In: a zenoh subscriber whose payloads are decoded and published into iceoryx2, for a
 //!   service whose producer runs on another host. A payload that does not decode is counted
@@ -21,6 +22,7 @@ use tct_interfaces::msg::{
 };
 use tct_interfaces::services::ServiceSpec;
 use tct_interfaces::wire::{BridgeStatus, Status, decode, encode};
+use tct_runtime::stage::CYCLE_NS;
 use tct_runtime::{Ipc, Poller, Receiver, Sender};
 use zenoh::Wait;
 
@@ -44,6 +46,24 @@ macro_rules! dispatch {
 /// The longest a watched lane without a listener waits to be read while nothing else wakes
 /// the bridge (its subscriber holds [`tct_runtime::ipc::RECORD_BUFFER`] messages).
 pub const WATCH_DRAIN: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// On the wall clock, how long after a cycle's last chain message is due the bridge reads the
+/// watched exports: the chain's hops are over by then (a few hundred µs after its first), and
+/// the next cycle's pre-wakes (1 ms before its start) are far.
+pub const AFTER_CHAIN: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// How long from `now_ns` until the bridge reads the watched exports on the wall clock:
+/// [`AFTER_CHAIN`] after the next cycle's last chain message is due, counted in whole cycles
+/// from the newest one read (sent at `newest_ns`), the first such time still ahead. `None`
+/// before any (times are the messages' `sent_ns` clock).
+pub fn read_watched_in(newest_ns: u64, now_ns: u64) -> Option<std::time::Duration> {
+    if newest_ns == 0 {
+        return None;
+    }
+    let first = newest_ns + AFTER_CHAIN.as_nanos() as u64;
+    let due = if now_ns < first { first } else { first + ((now_ns - first) / CYCLE_NS + 1) * CYCLE_NS };
+    Some(std::time::Duration::from_nanos(due - now_ns))
+}
 
 /// The services of the cycle chain, each ending with the schedule's stop message.
 pub const CHAIN: [&str; 5] = ["robot_state", "sensor_frame", "reward", "spikes", "motor"];
@@ -104,6 +124,10 @@ impl Context<'_> {
 
 /// iceoryx2 → zenoh.
 pub trait Outbound {
+    /// The service key.
+    fn key(&self) -> &'static str;
+    /// The `sent_ns` of the newest message forwarded (0: none yet).
+    fn newest_sent_ns(&self) -> u64;
     /// Its wake-up listener, if it wakes the bridge.
     fn listener(&self) -> Option<&Listener<ipc::Service>>;
     /// Forwards everything waiting; returns whether anything came, and the statistics seen.
@@ -131,9 +155,18 @@ struct Out<T: Message> {
     key: &'static str,
     rx: Rx<T>,
     publisher: zenoh::pubsub::Publisher<'static>,
+    newest_sent_ns: std::cell::Cell<u64>,
 }
 
 impl<T: Bridgeable> Outbound for Out<T> {
+    fn key(&self) -> &'static str {
+        self.key
+    }
+
+    fn newest_sent_ns(&self) -> u64 {
+        self.newest_sent_ns.get()
+    }
+
     fn listener(&self) -> Option<&Listener<ipc::Service>> {
         match &self.rx {
             Rx::Woken(r) => Some(&r.listener),
@@ -145,6 +178,7 @@ impl<T: Bridgeable> Outbound for Out<T> {
         let mut any = false;
         while let Some(m) = self.rx.try_recv()? {
             any = true;
+            self.newest_sent_ns.set(self.newest_sent_ns.get().max(m.header().sent_ns));
             // Statistics of another host's processes came in through this bridge: not ours
             // to send back.
             if !cx.is_local(m.origin()) {
@@ -191,7 +225,7 @@ pub fn outbound(
         // As deep as the polled lanes: the lane that wakes the bridge (the motor command) must
         // not be the first to overflow when the bridge falls behind a fast lockstep graph.
         let rx = if wakes { Rx::Woken(Box::new(ipc.deep_receiver(spec)?)) } else { Rx::Polled(ipc.poller(spec)?) };
-        Ok(Box::new(Out::<T> { key: spec.key, rx, publisher }))
+        Ok(Box::new(Out::<T> { key: spec.key, rx, publisher, newest_sent_ns: std::cell::Cell::new(0) }))
     }
     dispatch!(spec, make, ipc, session, robot, spec, wakes)
 }
@@ -254,4 +288,32 @@ pub fn inbound(ipc: &Ipc, spec: &ServiceSpec) -> Result<Box<dyn Inbound>> {
         Ok(Box::new(In::<T> { key: spec.key, tx: ipc.sender(spec)? }))
     }
     dispatch!(spec, make, ipc, spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_watched_exports_are_read_after_each_cycle_chain_end_in_the_phase_of_the_newest() {
+        const MS: u64 = 1_000_000;
+        let after = AFTER_CHAIN.as_nanos() as u64;
+        let t = 1_000 * MS;
+        assert_eq!(read_watched_in(0, t), None, "nothing read yet: nothing to time by");
+        let read = |now| read_watched_in(t, now).map(|d| d.as_nanos() as u64);
+        // Read right after the newest came: AFTER_CHAIN after it.
+        assert_eq!(read(t + MS / 10), Some(after - MS / 10));
+        // Read then, or later in the cycle: the next cycle's end, AFTER_CHAIN after it.
+        assert_eq!(read(t + after), Some(CYCLE_NS));
+        assert_eq!(read(t + after + 5 * MS), Some(CYCLE_NS - 5 * MS));
+        // The next cycle's message did not come (a late chain, the run's end): the same phase,
+        // the cycles already past skipped, never a time behind now.
+        assert_eq!(read(t + after + 3 * CYCLE_NS + MS), Some(CYCLE_NS - MS));
+        assert_eq!(read(t + after + 2 * CYCLE_NS), Some(CYCLE_NS));
+        for now in (t..t + 5 * CYCLE_NS).step_by(997_003) {
+            let d = read(now).expect("due");
+            assert!(d > 0 && d <= CYCLE_NS, "{now}: {d}");
+            assert_eq!((now + d - t - after) % CYCLE_NS, 0, "in phase with the newest");
+        }
+    }
 }

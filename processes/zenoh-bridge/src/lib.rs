@@ -4,7 +4,8 @@
 //! - Every exported iceoryx2 service is published on `tct/<robot>/<topic>`, postcard-encoded
 //!   behind a version byte (`tct_interfaces::wire`, keys in `tct_interfaces::zenoh_keys`).
 //!   An export another host takes wakes the bridge on each message; the ones only monitors
-//!   watch (`--watch-only`) go out together when the cycle's last of them comes in, so the
+//!   watch (`--watch-only`) go out together, on the wall clock a little after the cycle chain's
+//!   end (timed from the chain's last of them), in lockstep when that last one comes in, so the
 //!   bridge does not wake at every hop of the cycle ([`Plan::wakes_on`]).
 //! - Every imported key (a service whose producer runs on another host) is decoded and
 //!   published into iceoryx2; a payload that does not decode is counted and dropped.
@@ -58,7 +59,7 @@ pub use session::zenoh_config;
 use anyhow::Result;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use tct_interfaces::msg::ProcessKind;
+use tct_interfaces::msg::{ProcessKind, now_ns};
 use tct_interfaces::wire::BridgeStatus;
 use tct_runtime::Ipc;
 use tct_runtime::event_loop::{Ended, EventLoop, Flow};
@@ -144,9 +145,11 @@ fn forward(
 ) -> Result<Ended> {
     let mut hosts = control::Hosts::declare(session, args)?;
     let listeners: Vec<_> = outs.iter().filter_map(|o| o.listener()).collect();
-    // Watched lanes without a listener are read at every wake-up; with nothing else to wake
-    // the bridge, at least every WATCH_DRAIN.
+    // Watched lanes without a listener are read at every wake-up; on the wall clock a little
+    // after the cycle chain's end (the pace lane's messages time it), and with nothing else to
+    // wake the bridge, at least every WATCH_DRAIN.
     let drain = outs.iter().any(|o| o.listener().is_none()).then_some(lanes::WATCH_DRAIN);
+    let pace = plan.pace_lane().and_then(|k| outs.iter().find(|o| o.key() == k));
     let chain = plan.carried_chain();
     let cx = lanes::Context { local: &plan.local, status };
     let mut tokens = liveliness::Tokens::new(&args.robot);
@@ -167,10 +170,14 @@ fn forward(
             return Ok(Flow::Stop);
         }
         hosts.check(status)?;
-        let wake_at = match drain {
-            Some(d) => tokens.next_poll().min(std::time::Instant::now() + d),
+        let now = std::time::Instant::now();
+        let mut wake_at = match drain {
+            Some(d) => tokens.next_poll().min(now + d),
             None => tokens.next_poll(),
         };
+        if let Some(after) = pace.and_then(|o| lanes::read_watched_in(o.newest_sent_ns(), now_ns())) {
+            wake_at = wake_at.min(now + after);
+        }
         Ok(Flow::Continue { wake_at: Some(wake_at), got_input: got })
     })?;
     for o in outs {

@@ -4,6 +4,7 @@ use crate::args::Args;
 use anyhow::{Context, Result, bail};
 use tct_interfaces::msg::ProcessKind;
 use tct_interfaces::{services, zenoh_keys};
+use tct_runtime::Clock;
 
 /// What the bridge of one host does, from its arguments.
 #[derive(Debug, Clone)]
@@ -18,6 +19,10 @@ pub struct Plan {
     pub import: Vec<(&'static services::ServiceSpec, usize)>,
     /// The producing host of each import, where `--import` names it (`SERVICE=N@HOST`).
     pub producers: Vec<Option<String>>,
+    /// The run's clock: on the wall clock the watched exports are read at a time locked to the
+    /// cycle chain ([`crate::lanes::read_watched_in`]); in lockstep, when the chain's last
+    /// export comes in.
+    pub clock: Clock,
 }
 
 impl Plan {
@@ -51,13 +56,29 @@ impl Plan {
     }
 
     /// Whether the bridge wakes on each message of the export `key` (a listener): every export
-    /// another host takes, and the last export of the cycle chain even when only watched (its
-    /// arrival means the cycle's other messages are in, and the bridge forwards them all).
-    /// The other watched exports are read whenever the bridge wakes, and at least every
+    /// another host takes, and in lockstep the last export of the cycle chain even when only
+    /// watched (its arrival means the cycle's other messages are in, and the bridge forwards
+    /// them all; lockstep cycles come faster than a timer). On the wall clock no watched
+    /// export wakes the bridge: it reads them a little after the cycle chain's end
+    /// ([`Plan::pace_lane`], [`crate::lanes::read_watched_in`]), when no stage has work. The
+    /// watched exports are read whenever the bridge wakes, and at least every
     /// [`crate::lanes::WATCH_DRAIN`].
     pub fn wakes_on(&self, key: &str) -> bool {
-        let last_of_chain = crate::lanes::CHAIN.iter().rev().find(|k| self.export.iter().any(|s| s.key == **k));
-        !self.watched.contains(&key) || last_of_chain == Some(&key)
+        !self.watched.contains(&key) || (self.clock == Clock::Lockstep && self.last_of_chain() == Some(key))
+    }
+
+    /// The last service of the cycle chain among the exports.
+    fn last_of_chain(&self) -> Option<&'static str> {
+        crate::lanes::CHAIN.iter().rev().copied().find(|k| self.export.iter().any(|s| s.key == *k))
+    }
+
+    /// On the wall clock, the watched export whose messages time the bridge's reads of the
+    /// watched exports: the last export of the cycle chain, if only monitors watch it (the
+    /// bridge reads [`crate::lanes::AFTER_CHAIN`] after each of its messages is due). `None` in
+    /// lockstep, or when it wakes the bridge itself.
+    pub fn pace_lane(&self) -> Option<&'static str> {
+        let last = self.last_of_chain()?;
+        (self.clock == Clock::Wall && !self.wakes_on(last)).then_some(last)
     }
 
     /// Checks the arguments: the robot id and host name (each one key chunk), the processes and
@@ -125,7 +146,7 @@ impl Plan {
             import.push((s, n));
             producers.push(producer);
         }
-        Ok(Plan { local, export, watched, import, producers })
+        Ok(Plan { local, export, watched, import, producers, clock: args.common.clock })
     }
 }
 
@@ -161,11 +182,12 @@ mod tests {
     }
 
     #[test]
-    fn of_the_watched_exports_only_the_last_of_the_chain_wakes_the_bridge() {
+    fn of_the_watched_exports_only_the_last_of_the_chain_wakes_the_bridge_in_lockstep() {
         let p = plan(&["--watch-only", "reward,robot_state,spikes,motor,brain_stats,process_stats"])
             .unwrap_or_else(|e| panic!("{e:#}"));
         let wakers: Vec<&str> = p.export.iter().map(|s| s.key).filter(|k| p.wakes_on(k)).collect();
         assert_eq!(wakers, ["motor"]);
+        assert_eq!(p.pace_lane(), None, "lockstep: the motor command wakes it");
         // Every unwatched export wakes it; a watched one only when it is the chain's last
         // export (here the motor command wakes it, and the watched lanes are read then).
         let p = plan(&["--watch-only", "robot_state,reward,process_stats"]).unwrap_or_else(|e| panic!("{e:#}"));
@@ -178,6 +200,28 @@ mod tests {
         // Statistics alone: no chain service among them, none wakes it (the periodic drain).
         let p = plan(&["--watch-only", "process_stats"]).unwrap_or_else(|e| panic!("{e:#}"));
         assert!(!p.wakes_on("process_stats") && p.wakes_on("motor"));
+    }
+
+    #[test]
+    fn on_the_wall_clock_no_watched_export_wakes_the_bridge_and_the_last_of_the_chain_paces_it() {
+        let every = "reward,robot_state,spikes,motor,brain_stats,process_stats";
+        let p = plan(&["--clock", "wall", "--watch-only", every]).unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(p.export.iter().all(|s| !p.wakes_on(s.key)), "nothing wakes it");
+        assert_eq!(p.pace_lane(), Some("motor"));
+        // The last of the chain taken by another host wakes it, and it paces nothing.
+        let p = plan(&["--clock", "wall", "--watch-only", "robot_state,reward,process_stats"])
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        let wakers: Vec<&str> = p.export.iter().map(|s| s.key).filter(|k| p.wakes_on(k)).collect();
+        assert_eq!(wakers, ["spikes", "motor", "brain_stats"]);
+        assert_eq!(p.pace_lane(), None);
+        // The last of the chain among the exports, whichever it is.
+        let p = plan(&["--clock", "wall", "--export", "robot_state,reward", "--watch-only", "robot_state,reward"])
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(p.pace_lane(), Some("reward"));
+        // No chain service exported: nothing to pace by (the periodic drain).
+        let p = plan(&["--clock", "wall", "--export", "process_stats", "--watch-only", "process_stats"])
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        assert_eq!(p.pace_lane(), None);
     }
 
     #[test]
