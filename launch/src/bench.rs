@@ -123,7 +123,7 @@ pub fn pong(prefix: &str, spin: bool, rt_priority: u8) -> Result<()> {
     }
     tct_runtime::announce_ready(tct_interfaces::msg::ProcessKind::MotorCommand);
     let el = EventLoop { spin, ..EventLoop::BLOCKING };
-    el.run(&ipc, &[&rx.listener], || {
+    el.run(&ipc, &[&rx], || {
         let mut got_input = false;
         while let Some(p) = rx.try_recv()? {
             let received = now_ns();

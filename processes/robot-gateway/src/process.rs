@@ -259,8 +259,8 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             clock.skip(now_ns().saturating_sub(at_ns) / clock.period_ns());
         }
     }
-    let mut listeners = vec![&rx.listener];
-    listeners.extend(recorder.as_ref().map(|r| &r.listener));
+    let mut listeners: Vec<&dyn tct_runtime::Input> = vec![&rx];
+    listeners.extend(recorder.as_ref().map(|r| r as &dyn tct_runtime::Input));
     let tx = std::cell::RefCell::new(tx);
     let step = || {
         let mut tx = tx.borrow_mut();

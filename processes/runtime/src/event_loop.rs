@@ -2,9 +2,8 @@
 //! work, stop on SIGINT/SIGTERM. Opt-in alternatives for latency: spin on the inputs, or wake
 //! shortly before an input is due and spin until it arrives.
 
-use crate::ipc::Ipc;
+use crate::ipc::{Input, Ipc};
 use anyhow::Result;
-use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::time::{Duration, Instant};
@@ -58,8 +57,11 @@ pub struct EventLoop {
     pub spin_late: Duration,
     /// The SCHED_FIFO priority the process runs at (0: not real time). A real-time process's
     /// pre-wake spins at [`SPIN_PRIORITY`] instead, and goes back to this priority as soon as
-    /// an input's event or the timed wake is due, before the step handles it.
+    /// an input's message or the timed wake is due, before the step handles it.
     pub rt_priority: u8,
+    /// The longest the loop blocks with nothing due (it then looks at the signals and runs
+    /// the step again): 200 ms.
+    pub max_block: Duration,
 }
 
 /// The SCHED_FIFO priority a real-time process's pre-wake spins at: the lowest, so that a
@@ -78,17 +80,13 @@ impl EventLoop {
         input_period: None,
         spin_late: Duration::ZERO,
         rt_priority: 0,
+        max_block: Duration::from_millis(200),
     };
 
-    /// Runs `step` whenever one of `listeners` fires, at the wake time it asks for, or (spin)
-    /// continuously, until it returns [`Flow::Stop`] or a termination signal arrives.
-    pub fn run(
-        &self,
-        ipc: &Ipc,
-        listeners: &[&Listener<ipc::Service>],
-        step: impl FnMut() -> Result<Flow>,
-    ) -> Result<Ended> {
-        self.run_with_prewake(ipc, listeners, step, || {})
+    /// Runs `step` whenever a message comes on one of `inputs`, at the wake time it asks for,
+    /// or (spin) continuously, until it returns [`Flow::Stop`] or a termination signal arrives.
+    pub fn run(&self, ipc: &Ipc, inputs: &[&dyn Input], step: impl FnMut() -> Result<Flow>) -> Result<Ended> {
+        self.run_with_prewake(ipc, inputs, step, || {})
     }
 
     /// As [`EventLoop::run`], calling `on_prewake` each time the loop starts to spin for an
@@ -96,11 +94,11 @@ impl EventLoop {
     pub fn run_with_prewake(
         &self,
         ipc: &Ipc,
-        listeners: &[&Listener<ipc::Service>],
+        inputs: &[&dyn Input],
         step: impl FnMut() -> Result<Flow>,
         on_prewake: impl FnMut(),
     ) -> Result<Ended> {
-        self.run_with_spin(ipc, listeners, step, on_prewake, || {})
+        self.run_with_spin(ipc, inputs, step, on_prewake, || {})
     }
 
     /// As [`EventLoop::run_with_prewake`], calling `on_spin` at every further turn of the spin
@@ -108,7 +106,7 @@ impl EventLoop {
     pub fn run_with_spin(
         &self,
         ipc: &Ipc,
-        listeners: &[&Listener<ipc::Service>],
+        inputs: &[&dyn Input],
         mut step: impl FnMut() -> Result<Flow>,
         mut on_prewake: impl FnMut(),
         mut on_spin: impl FnMut(),
@@ -116,15 +114,22 @@ impl EventLoop {
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|e| anyhow::anyhow!("creating the WaitSet: {e:?}"))?;
-        let mut guards = Vec::with_capacity(listeners.len());
-        for l in listeners {
-            guards.push(waitset.attach_notification(*l).map_err(|e| anyhow::anyhow!("attaching a listener: {e:?}"))?);
+        let mut guards = Vec::with_capacity(inputs.len());
+        for i in inputs {
+            guards.push(
+                waitset
+                    .attach_notification(i.listener())
+                    .map_err(|e| anyhow::anyhow!("attaching a listener: {e:?}"))?,
+            );
         }
         let mut last_input: Option<Instant> = None;
         let mut spins = 0u32;
         let mut spinning = false;
         let mut priority = SpinPriority { own: self.rt_priority, lowered: false };
         let mut wake_at: Option<Instant> = None;
+        // The pre-wake's spin holds the inputs' wake-ups (`Input::hold_wakeups`): their senders
+        // skip the wake-up's system call while it polls. Released before the loop blocks.
+        let mut held = false;
         loop {
             // Our own flag first: iceoryx2's record of the signal may have been cleared while
             // the process created its ports (see `crate::signals`).
@@ -132,9 +137,9 @@ impl EventLoop {
                 return Ok(Ended::Interrupted);
             }
             if priority.lowered {
-                // Every listener drained (not only up to the first with an event).
-                let events = listeners.iter().fold(0, |n, l| n + l.try_wait(|_| {}).unwrap_or(0));
-                if events > 0 || wake_at.is_some_and(|t| Instant::now() >= t) {
+                // A message waiting (from shared memory: the held wake-ups stay untaken), or
+                // the timed wake due: back to the process's own priority for the step.
+                if inputs.iter().any(|i| i.has_pending()) || wake_at.is_some_and(|t| Instant::now() >= t) {
                     priority.restore()?;
                 }
             }
@@ -147,7 +152,7 @@ impl EventLoop {
             if got_input {
                 last_input = Some(now);
             }
-            let mut timeout = Duration::from_millis(200);
+            let mut timeout = self.max_block;
             if let Some(t) = wake_at {
                 timeout = timeout.min(t.saturating_duration_since(now));
             }
@@ -172,6 +177,10 @@ impl EventLoop {
                 if spinning {
                     on_spin();
                 } else {
+                    for i in inputs {
+                        i.hold_wakeups()?;
+                    }
+                    held = true;
                     on_prewake();
                 }
             }
@@ -188,7 +197,18 @@ impl EventLoop {
             }
             // Blocked, the process waits at its own priority: an event then wakes it there.
             priority.restore()?;
-            if listeners.is_empty() {
+            if held {
+                // From here on every sender wakes us; a message sent before had no wake-up.
+                for i in inputs {
+                    i.release_wakeups()?;
+                }
+                held = false;
+                std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
+                if inputs.iter().any(|i| i.has_pending()) {
+                    continue;
+                }
+            }
+            if inputs.is_empty() {
                 // Nothing to wait on (a WaitSet refuses to wait without attachments): the timer.
                 if ipc.node.wait(timeout).is_err() {
                     return Ok(Ended::Interrupted);
@@ -203,8 +223,8 @@ impl EventLoop {
                 WaitSetRunResult::Interrupt if ipc.node.wait(Duration::ZERO).is_err() => return Ok(Ended::Interrupted),
                 _ => {}
             }
-            for l in listeners {
-                let _ = l.try_wait(|_| {});
+            for i in inputs {
+                let _ = i.listener().try_wait(|_| {});
             }
         }
     }
@@ -262,6 +282,62 @@ impl Drop for SpinPriority {
 mod tests {
     use super::*;
     use crate::realtime::Scheduling;
+    use tct_interfaces::msg::{Header, MotorFrame};
+    use tct_interfaces::services;
+
+    /// A message sent to a spinning loop is seen in shared memory while the loop holds its
+    /// wake-ups (its sender skips the wake-up), so the loop must look once more after
+    /// releasing them and before it blocks: here the step itself sends while the loop spins
+    /// and then ends the spin; with no look the loop would block, nothing waking it, for
+    /// `max_block` (a minute here, against the ten seconds the test waits).
+    #[test]
+    fn a_message_sent_while_the_spin_holds_the_wake_ups_is_taken_before_the_loop_blocks() {
+        let prefix = format!("tct_test_held_loop_{}_", std::process::id());
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        let p = prefix.clone();
+        let looper = std::thread::spawn(move || -> Result<(Ended, Vec<u64>)> {
+            let ipc = Ipc::new(&p, "held-loop-test")?;
+            let rx = ipc.receiver::<MotorFrame>(&services::MOTOR)?;
+            let mut tx = ipc.sender::<MotorFrame>(&services::MOTOR)?;
+            let el = EventLoop {
+                prewake: Duration::from_millis(5),
+                max_block: Duration::from_secs(60),
+                ..EventLoop::BLOCKING
+            };
+            let (mut calls, mut got, mut held_at_send) = (0u32, Vec::new(), Vec::new());
+            let ended = el.run_with_prewake(
+                &ipc,
+                &[&rx],
+                || {
+                    calls += 1;
+                    while let Some(m) = rx.try_recv()? {
+                        got.push(m.header.cycle);
+                    }
+                    if got.len() == 3 {
+                        return Ok(Flow::Stop);
+                    }
+                    let now = Instant::now();
+                    if calls % 2 == 1 {
+                        // A timed wake 1 ms ahead: within the pre-wake, so the loop spins.
+                        return Ok(Flow::Continue { wake_at: Some(now + Duration::from_millis(1)), got_input: false });
+                    }
+                    // Spinning (its wake-ups held): a message, then nothing due for an hour.
+                    let cycle = got.len() as u64 + 1;
+                    tx.send(MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() })?;
+                    held_at_send.push(cycle);
+                    Ok(Flow::Continue { wake_at: Some(now + Duration::from_secs(3600)), got_input: false })
+                },
+                || {},
+            )?;
+            let _ = done_tx.send(());
+            anyhow::ensure!(held_at_send == [1, 2, 3], "sent {held_at_send:?}");
+            Ok((ended, got))
+        });
+        done_rx.recv_timeout(Duration::from_secs(10)).expect("every message taken without a wake-up");
+        let (ended, got) = looper.join().expect("thread").expect("the loop");
+        assert_eq!((ended, got), (Ended::Finished, vec![1, 2, 3]));
+        crate::prefix_files::remove_all(&prefix).expect("removing the test's files");
+    }
 
     /// (policy, priority) of the calling thread.
     fn now() -> (String, u8) {

@@ -120,12 +120,12 @@ impl Ipc {
 
     fn receiver_of_depth<T: Message>(&self, spec: &ServiceSpec, depth: usize) -> Result<Receiver<T>> {
         let poller = self.subscriber::<T>(spec, depth)?;
-        let listener = self
-            .event(spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| anyhow::anyhow!("listener on {}: {e:?}", spec.name))?;
-        Ok(Receiver { poller, listener })
+        let event = self.event(spec)?;
+        let listener =
+            event.listener_builder().create().map_err(|e| anyhow::anyhow!("listener on {}: {e:?}", spec.name))?;
+        let holder =
+            event.notifier_builder().create().map_err(|e| anyhow::anyhow!("notifier on {}: {e:?}", spec.name))?;
+        Ok(Receiver { poller, listener, holder })
     }
 
     /// A subscriber on `spec` without a wake-up listener: its owner polls it, and no sender
@@ -193,6 +193,10 @@ impl<T: Message> Sender<T> {
     pub fn forward(&mut self, msg: T) -> Result<usize> {
         let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("loan on {}: {e:?}", self.service))?;
         let n = sample.write_payload(msg).send().map_err(|e| anyhow::anyhow!("send on {}: {e:?}", self.service))?;
+        // The message is in the subscribers' queues before the listeners' state is read: a
+        // listener whose wake-ups are held ([`Input::hold_wakeups`]) sees it when it looks
+        // after releasing them (its own fence there), or is woken.
+        std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
         self.notifier.notify().map_err(|e| anyhow::anyhow!("notify on {}: {e:?}", self.service))?;
         Ok(n)
     }
@@ -237,6 +241,50 @@ pub struct Receiver<T: Message> {
     poller: Poller<T>,
     /// The wake-up listener (attach it to a WaitSet).
     pub listener: Listener<ipc::Service>,
+    /// A notifier of the receiver's own service, for [`Input::hold_wakeups`].
+    holder: Notifier<ipc::Service>,
+}
+
+/// What an event loop waits on ([`crate::event_loop`]).
+///
+/// A sender's wake-up is a system call to every listener of its service (iceoryx2's event, a
+/// datagram), about 6 µs of the sender's cycle measured in the graph, unless the listener is
+/// still notified from an earlier one it has not taken: iceoryx2 then skips the call. A loop
+/// that polls its inputs for a while (the pre-wake's spin) can make its listeners notified
+/// itself beforehand ([`Input::hold_wakeups`]) and poll [`Input::has_pending`] without taking
+/// the notifications: its senders then skip their system calls, and it sees their messages
+/// in shared memory. Before it blocks, it takes them ([`Input::release_wakeups`]) and looks at
+/// its subscribers once more: a message sent before that had no wake-up.
+pub trait Input {
+    /// The wake-up listener (attached to the loop's WaitSet).
+    fn listener(&self) -> &Listener<ipc::Service>;
+    /// Whether a message is waiting (shared memory, no system call).
+    fn has_pending(&self) -> bool;
+    /// Leaves the listener notified (one notification of its own service), so that its senders
+    /// skip their wake-up while the owner polls; it also reaches the service's other listeners,
+    /// as a spurious wake-up.
+    fn hold_wakeups(&self) -> Result<()>;
+    /// Takes every notification waiting: the next message's sender wakes the listener again.
+    fn release_wakeups(&self) -> Result<()> {
+        self.listener().try_wait(|_| {}).map_err(|e| anyhow::anyhow!("taking the notifications: {e:?}"))?;
+        Ok(())
+    }
+}
+
+impl<T: Message> Input for Receiver<T> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    #[inline]
+    fn has_pending(&self) -> bool {
+        self.poller.has_pending()
+    }
+
+    fn hold_wakeups(&self) -> Result<()> {
+        self.holder.notify().map_err(|e| anyhow::anyhow!("notify on {}: {e:?}", self.poller.service))?;
+        Ok(())
+    }
 }
 
 impl<T: Message> Receiver<T> {
@@ -343,6 +391,39 @@ mod tests {
         }
         drop((tx, rx, ipc));
         // What iceoryx2 keeps of a prefix after its last node (its global segment) goes too.
+        crate::prefix_files::remove_all(&prefix).expect("removing the test's files");
+    }
+
+    #[test]
+    fn a_message_sent_while_the_wake_ups_are_held_is_there_after_their_release_and_later_ones_wake() {
+        let prefix = format!("tct_test_hold_{}_", std::process::id());
+        let ipc = Ipc::new(&prefix, "hold-test").expect("node");
+        let mut tx = ipc.sender::<MotorFrame>(&services::MOTOR).expect("sender");
+        let rx = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("receiver");
+        let other = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("a second receiver");
+        let frame = |cycle| MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() };
+        for cycle in 1..=5 {
+            rx.hold_wakeups().expect("hold");
+            assert!(!rx.has_pending(), "holding sends no message");
+            // The other listener of the service gets the hold's notification (a spurious wake-up).
+            assert_eq!(other.listener.try_wait(|_| {}).expect("events"), 1);
+            assert_eq!(tx.send(frame(cycle)).expect("send"), 2);
+            assert!(rx.has_pending(), "seen in shared memory while held");
+            // A listener that holds nothing is woken by the sender.
+            assert_eq!(other.listener.try_wait(|_| {}).expect("events"), 1);
+            rx.release_wakeups().expect("release");
+            assert_eq!(rx.listener.try_wait(|_| {}).expect("events"), 0, "all taken");
+            assert!(rx.has_pending(), "a message sent while held is there after the release");
+            assert_eq!(rx.try_recv().expect("receive").map(|m| m.header.cycle), Some(cycle));
+            assert!(!rx.has_pending());
+            // Released, the next message wakes the listener.
+            assert_eq!(tx.send(frame(100 + cycle)).expect("send"), 2);
+            assert_eq!(rx.listener.try_wait(|_| {}).expect("events"), 1, "woken once released");
+            assert_eq!(rx.try_recv().expect("receive").map(|m| m.header.cycle), Some(100 + cycle));
+            assert_eq!(other.listener.try_wait(|_| {}).expect("events"), 1, "the other is woken by the sender");
+            while other.try_recv().expect("receive").is_some() {}
+        }
+        drop((tx, rx, other, ipc));
         crate::prefix_files::remove_all(&prefix).expect("removing the test's files");
     }
 }

@@ -49,7 +49,7 @@ pub mod summary;
 pub use args::{Clock, CommonArgs};
 pub use event_loop::{EventLoop, Flow};
 pub use handshake::{READY_LINE, announce_ready, config_section};
-pub use ipc::{Ipc, Poller, Receiver, Sender};
+pub use ipc::{Input, Ipc, Poller, Receiver, Sender};
 pub use metrics::Metrics;
 pub use stats::{Counters, StatsPublisher};
 pub use summary::Summary;

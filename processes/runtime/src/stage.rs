@@ -26,6 +26,7 @@ pub fn event_loop(args: &CommonArgs) -> EventLoop {
         input_period: (args.clock == Clock::Wall).then_some(Duration::from_nanos(CYCLE_NS)),
         spin_late: Duration::from_micros(if args.rt_priority > 0 { args.prewake_us } else { 4 * args.prewake_us }),
         rt_priority: args.rt_priority,
+        ..EventLoop::BLOCKING
     }
 }
 
@@ -140,7 +141,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let tx = std::cell::RefCell::new(tx);
     let ended = event_loop(args).run_with_prewake(
         &ipc,
-        &[&rx.listener],
+        &[&rx],
         || {
             let (mut stage, mut tx) = (stage.borrow_mut(), tx.borrow_mut());
             let mut got_input = false;

@@ -169,7 +169,7 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let ended = event_loop(common).run_with_spin(
         &ipc,
-        &[&frames.listener, &rewards.listener],
+        &[&frames, &rewards],
         || {
             let (mut brains, mut tx) = (brains.borrow_mut(), tx.borrow_mut());
             let mut got_input = false;

@@ -11,8 +11,6 @@
 
 use crate::counters::update;
 use anyhow::Result;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::prelude::ipc;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::sync::Mutex;
@@ -23,7 +21,7 @@ use tct_interfaces::msg::{
 use tct_interfaces::services::ServiceSpec;
 use tct_interfaces::wire::{BridgeStatus, Status, decode, encode};
 use tct_runtime::stage::CYCLE_NS;
-use tct_runtime::{Ipc, Poller, Receiver, Sender};
+use tct_runtime::{Input, Ipc, Poller, Receiver, Sender};
 use zenoh::Wait;
 
 /// Calls `make::<T>(args)` with the message type of `spec`.
@@ -128,8 +126,8 @@ pub trait Outbound {
     fn key(&self) -> &'static str;
     /// The `sent_ns` of the newest message forwarded (0: none yet).
     fn newest_sent_ns(&self) -> u64;
-    /// Its wake-up listener, if it wakes the bridge.
-    fn listener(&self) -> Option<&Listener<ipc::Service>>;
+    /// Its subscriber with a wake-up listener, if it wakes the bridge.
+    fn input(&self) -> Option<&dyn Input>;
     /// Forwards everything waiting; returns whether anything came, and the statistics seen.
     fn pump(&self, cx: &Context<'_>, statuses: &mut Vec<Status>) -> Result<bool>;
 }
@@ -167,9 +165,9 @@ impl<T: Bridgeable> Outbound for Out<T> {
         self.newest_sent_ns.get()
     }
 
-    fn listener(&self) -> Option<&Listener<ipc::Service>> {
+    fn input(&self) -> Option<&dyn Input> {
         match &self.rx {
-            Rx::Woken(r) => Some(&r.listener),
+            Rx::Woken(r) => Some(r.as_ref()),
             Rx::Polled(_) => None,
         }
     }

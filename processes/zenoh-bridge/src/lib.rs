@@ -144,11 +144,11 @@ fn forward(
     pinger: &mut ping::Pinger,
 ) -> Result<Ended> {
     let mut hosts = control::Hosts::declare(session, args)?;
-    let listeners: Vec<_> = outs.iter().filter_map(|o| o.listener()).collect();
+    let listeners: Vec<_> = outs.iter().filter_map(|o| o.input()).collect();
     // Watched lanes without a listener are read at every wake-up; on the wall clock a little
     // after the cycle chain's end (the pace lane's messages time it), and with nothing else to
     // wake the bridge, at least every WATCH_DRAIN.
-    let drain = outs.iter().any(|o| o.listener().is_none()).then_some(lanes::WATCH_DRAIN);
+    let drain = outs.iter().any(|o| o.input().is_none()).then_some(lanes::WATCH_DRAIN);
     let pace = plan.pace_lane().and_then(|k| outs.iter().find(|o| o.key() == k));
     let chain = plan.carried_chain();
     let cx = lanes::Context { local: &plan.local, status };
