@@ -177,8 +177,9 @@ impl EventLoop {
                 if spinning {
                     on_spin();
                 } else {
+                    // (One refused changes nothing but its senders' cost: they wake it as before.)
                     for i in inputs {
-                        i.hold_wakeups()?;
+                        let _ = i.hold_wakeups();
                     }
                     held = true;
                     on_prewake();
@@ -199,8 +200,10 @@ impl EventLoop {
             priority.restore()?;
             if held {
                 // From here on every sender wakes us; a message sent before had no wake-up.
+                // (A refused take leaves a notification: the WaitSet returns at once, and the
+                // drain after it takes it, as after any wake-up.)
                 for i in inputs {
-                    i.release_wakeups()?;
+                    let _ = i.release_wakeups();
                 }
                 held = false;
                 std::sync::atomic::fence(std::sync::atomic::Ordering::SeqCst);
