@@ -370,13 +370,23 @@ mod tests {
     use tct_interfaces::msg::{Header, MotorFrame};
     use tct_interfaces::services;
 
+    /// A node of its own prefix (`tct_test_TAG_PID_`), with a sender and a receiver of the
+    /// motor service on it.
+    fn motor_ports(tag: &str) -> (String, Ipc, Sender<MotorFrame>, Receiver<MotorFrame>) {
+        let prefix = format!("tct_test_{tag}_{}_", std::process::id());
+        let ipc = Ipc::new(&prefix, &format!("{tag}-test")).expect("node");
+        let tx = ipc.sender::<MotorFrame>(&services::MOTOR).expect("sender");
+        let rx = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("receiver");
+        (prefix, ipc, tx, rx)
+    }
+
+    fn frame(cycle: u64) -> MotorFrame {
+        MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() }
+    }
+
     #[test]
     fn a_rehearsed_send_reaches_nobody_and_keeps_no_sample() {
-        let prefix = format!("tct_test_rehearse_{}_", std::process::id());
-        let ipc = Ipc::new(&prefix, "rehearse-test").expect("node");
-        let mut tx = ipc.sender::<MotorFrame>(&services::MOTOR).expect("sender");
-        let rx = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("receiver");
-        let frame = |cycle| MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() };
+        let (prefix, ipc, mut tx, rx) = motor_ports("rehearse");
         for cycle in 1..=5 {
             // More rehearsals than the sender may hold samples (2): one kept would fail the send.
             for _ in 0..4 {
@@ -396,12 +406,8 @@ mod tests {
 
     #[test]
     fn a_message_sent_while_the_wake_ups_are_held_is_there_after_their_release_and_later_ones_wake() {
-        let prefix = format!("tct_test_hold_{}_", std::process::id());
-        let ipc = Ipc::new(&prefix, "hold-test").expect("node");
-        let mut tx = ipc.sender::<MotorFrame>(&services::MOTOR).expect("sender");
-        let rx = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("receiver");
+        let (prefix, ipc, mut tx, rx) = motor_ports("hold");
         let other = ipc.receiver::<MotorFrame>(&services::MOTOR).expect("a second receiver");
-        let frame = |cycle| MotorFrame { header: Header { cycle, ..Header::default() }, ..MotorFrame::default() };
         for cycle in 1..=5 {
             rx.hold_wakeups().expect("hold");
             assert!(!rx.has_pending(), "holding sends no message");
