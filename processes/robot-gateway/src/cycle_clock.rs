@@ -181,6 +181,24 @@ impl<R: Robot> CycleClock<R> {
         Some(s)
     }
 
+    /// As [`CycleClock::tick`], first calling `at_boundary` with the clock and the cycle about to
+    /// start when one starts at `now` (the boundary a checkpoint is taken at); the state's time
+    /// stamp is read from `now_ns` after it. One instant for
+    /// both: a boundary asked for at an instant before the tick's would miss the tick that falls
+    /// between them (on the wall clock the pre-wake's spin calls this at every turn, and about 1 %
+    /// of its ticks came a few ns after the turn's first clock reading).
+    pub fn tick_after_boundary(
+        &mut self,
+        now: Instant,
+        now_ns: impl FnOnce() -> u64,
+        at_boundary: impl FnOnce(&Self, u64) -> anyhow::Result<()>,
+    ) -> anyhow::Result<Option<RobotState>> {
+        if let Some(next) = self.boundary().or_else(|| self.wall_boundary(now)) {
+            at_boundary(self, next)?;
+        }
+        Ok(self.tick(now, now_ns()))
+    }
+
     /// The cycle a lockstep checkpoint of the gateway would be taken before: the next one, once
     /// the cycle in flight is back and before the next starts (`None` on the wall clock, while
     /// a cycle is in flight, and once stopping).

@@ -284,15 +284,15 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
             stats.tick(&clock.counters, &clock.metrics)?;
             return Ok(Flow::Continue { wake_at: Some(stats.due()), got_input });
         }
-        if let Some(next) = clock.boundary().or_else(|| clock.wall_boundary(Instant::now()))
-            && (ck.due(next) || (first_wall && next == 2))
-        {
+        let state = clock.tick_after_boundary(Instant::now(), now_ns, |clock, next| {
+            if !(ck.due(next) || (first_wall && next == 2)) {
+                return Ok(());
+            }
             ck.write(next, || {
                 let (cycle, counters, robot) = clock.checkpoint()?;
                 Ok((cycle, counters, robot, now_ns()))
-            })?;
-        }
-        let state = clock.tick(Instant::now(), now_ns());
+            })
+        })?;
         let sent = state.is_some();
         if let Some(s) = state {
             tx.send(s)?;

@@ -132,3 +132,42 @@ fn a_stop_that_was_not_asked_for_does_not_end_the_run() {
     let (result, _, _) = clock.finish();
     assert!(!result.complete, "a run that ends before its stop came back is not complete");
 }
+
+/// Every cycle that starts names its boundary first, with the clock as it was before it (what
+/// a checkpoint of that boundary holds), and no boundary is named without a cycle starting:
+/// on the wall clock at instants around each tick, and in lockstep.
+#[test]
+fn a_cycle_starts_only_after_its_boundary_was_named_with_the_clock_before_it() {
+    let t0 = Instant::now();
+    let period = Duration::from_nanos(CYCLE_NS);
+    for mode in [Clock::Wall, Clock::Lockstep] {
+        let mut clock = CycleClock::new(Fake::<true> { cycles: 1000, ..Fake::default() }, mode, t0);
+        let mut started = Vec::new();
+        // Instants a seventh of a period apart (and in lockstep the answer in between), so
+        // that calls fall just before and just after every tick.
+        for k in 0..70u32 {
+            let (now, now_ns) = (t0 + period * k / 7, u64::from(k) * CYCLE_NS / 7);
+            let mut named = None;
+            let s = clock
+                .tick_after_boundary(
+                    now,
+                    || now_ns,
+                    |c, next| {
+                        assert_eq!(c.cycle + 1, next, "{mode:?}: the clock before the cycle");
+                        named = Some(next);
+                        Ok(())
+                    },
+                )
+                .expect("no error");
+            assert_eq!(named, s.as_ref().map(|s| s.header.cycle), "{mode:?}: call {k}");
+            if let Some(s) = s {
+                assert_eq!(s.header.sample_ns, now_ns);
+                clock.receive(&answer(&s, 1.0, now_ns), now_ns);
+                started.push(s.header.cycle);
+            }
+        }
+        let want: Vec<u64> = (1..=started.len() as u64).collect();
+        assert_eq!(started, want, "{mode:?}");
+        assert!(started.len() >= 10, "{mode:?}: {started:?}");
+    }
+}
