@@ -233,6 +233,8 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     let mut stats = StatsPublisher::new(&ipc, kind, common.stats_every_ms)?;
     let mut idle = IdleGuard::new(common);
     let robot = connect()?;
+    // (Its thread before real time: it writes at the normal priority.)
+    let mut ck = common.checkpoint.writer(kind)?;
     common.enter_realtime()?;
     tct_runtime::announce_ready(kind);
     // Start only when the downstream stages are listening, so the first cycle is not lost.
@@ -243,7 +245,6 @@ fn drive<R: Robot>(args: &Args, connect: impl FnOnce() -> Result<R>) -> Result<(
     );
     let period_ns = (tct_runtime::stage::CYCLE_NS as f64 / args.replay_speed).round() as u64;
     let mut clock = CycleClock::new(robot, common.clock, Instant::now()).with_period(period_ns);
-    let mut ck = common.checkpoint.writer(kind);
     // On the wall clock a first checkpoint right after the first cycle: a gateway restarted
     // before the first periodic one then goes on with the run's time, not from its start (a
     // hardware run would drive the robot for its whole length again).

@@ -81,9 +81,11 @@ impl CheckpointArgs {
             && self.restore_cycle != Some(cycle)
     }
 
-    /// The process's writer of checkpoints.
-    pub fn writer(&self, kind: ProcessKind) -> Writer {
-        Writer { args: self.clone(), kind, busy: None, stats: CheckpointStats::default() }
+    /// The process's writer of checkpoints, with its thread when checkpoints are written
+    /// ([`Writer`]: made before the process enters real time).
+    pub fn writer(&self, kind: ProcessKind) -> Result<Writer> {
+        let thread = self.checkpoint_dir.is_some().then(WriterThread::start).transpose()?;
+        Ok(Writer { args: self.clone(), kind, thread, busy: false, stats: CheckpointStats::default() })
     }
 
     /// `kind`'s state of the checkpoint to restore, with its cycle; `None` when the process
@@ -99,18 +101,54 @@ impl CheckpointArgs {
     }
 }
 
-/// Writes a process's checkpoints: the state is encoded at once (the cycle boundary), and the
-/// file is written, fsynced and renamed on a thread of its own while the process goes on, so a
-/// checkpoint costs the pipeline the encoding, not the disk. One write at a time: the next
+/// Writes a process's checkpoints: the state is copied at the cycle boundary, and encoded,
+/// written, fsynced and renamed on a thread of its own while the process goes on, so a
+/// checkpoint costs the pipeline the copy, not the disk. One write at a time: the next
 /// checkpoint waits for the one before (memory stays bounded), and [`Writer::finish`] waits for
 /// the last. A write's error is the process's error at the next checkpoint or at the end.
+///
+/// The thread is started with the writer (before the process enters real time, which is where
+/// every caller makes it), not at each checkpoint: so it runs at the process's normal priority,
+/// never above a stage of the pipeline, and no checkpoint pays for creating a thread. Under
+/// `--realtime`'s `mlockall` that was the whole of a stage's first checkpoint (its new stack
+/// made resident: about 1 ms of each stage's cycle once a run, measured in the README).
 #[derive(Debug)]
 pub struct Writer {
     args: CheckpointArgs,
     kind: ProcessKind,
-    /// The write under way: its file's size and its time, ms.
-    busy: Option<std::thread::JoinHandle<Result<(u64, f64)>>>,
+    /// The writer thread: its jobs, and their results (a file's size and its time, ms).
+    thread: Option<WriterThread>,
+    /// A write under way (its result not taken yet).
+    busy: bool,
     stats: CheckpointStats,
+}
+
+/// A write for the writer thread: encodes, writes and renames one file.
+type Job = Box<dyn FnOnce() -> Result<(u64, f64)> + Send>;
+
+#[derive(Debug)]
+struct WriterThread {
+    jobs: std::sync::mpsc::Sender<Job>,
+    results: std::sync::mpsc::Receiver<Result<(u64, f64)>>,
+}
+
+impl WriterThread {
+    fn start() -> Result<WriterThread> {
+        let (jobs, job_rx) = std::sync::mpsc::channel::<Job>();
+        let (result_tx, results) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("checkpoint".into())
+            .spawn(move || {
+                // Ends when the writer is dropped (its sender with it).
+                for job in job_rx {
+                    if result_tx.send(job()).is_err() {
+                        return;
+                    }
+                }
+            })
+            .context("starting the checkpoint writer")?;
+        Ok(WriterThread { jobs, results })
+    }
 }
 
 /// What a process's checkpoints cost it (its summary's `checkpoints`).
@@ -151,23 +189,23 @@ impl Writer {
         let s = &mut self.stats;
         s.snapshot_ms_max = s.snapshot_ms_max.max(t0.elapsed().as_secs_f64() * 1e3);
         let (path, kind, key) = (file(&dir, cycle, self.kind), self.kind, self.args.checkpoint_key.clone());
-        let thread = std::thread::Builder::new()
-            .name("checkpoint".into())
-            .spawn(move || {
-                let t0 = std::time::Instant::now();
-                let payload = postcard::to_allocvec(&state).context("encoding the checkpoint")?;
-                write_file(&path, kind, cycle, &key, &payload)?;
-                Ok(((HEADER_LEN + payload.len()) as u64, t0.elapsed().as_secs_f64() * 1e3))
-            })
-            .context("starting the checkpoint writer")?;
-        self.busy = Some(thread);
+        let job: Job = Box::new(move || {
+            let t0 = std::time::Instant::now();
+            let payload = postcard::to_allocvec(&state).context("encoding the checkpoint")?;
+            write_file(&path, kind, cycle, &key, &payload)?;
+            Ok(((HEADER_LEN + payload.len()) as u64, t0.elapsed().as_secs_f64() * 1e3))
+        });
+        let thread = self.thread.as_ref().context("the checkpoint writer has no thread")?;
+        thread.jobs.send(job).map_err(|_| anyhow::anyhow!("the checkpoint writer is gone"))?;
+        self.busy = true;
         Ok(())
     }
 
     /// Waits for the write under way.
     fn wait(&mut self) -> Result<()> {
-        let Some(t) = self.busy.take() else { return Ok(()) };
-        let (bytes, ms) = t.join().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))??;
+        let (true, Some(t)) = (self.busy, &self.thread) else { return Ok(()) };
+        self.busy = false;
+        let (bytes, ms) = t.results.recv().map_err(|_| anyhow::anyhow!("the checkpoint writer panicked"))??;
         let s = &mut self.stats;
         s.bytes = bytes;
         s.write_ms_mean = (s.write_ms_mean * s.written as f64 + ms) / (s.written + 1) as f64;
@@ -429,6 +467,39 @@ mod tests {
         let mut other = good.clone();
         other[8..12].copy_from_slice(&(VERSION + 1).to_le_bytes());
         assert!(err(&other, K, 101, "run").contains(&format!("version {}", VERSION + 1)));
+    }
+
+    /// One writer, its thread made with it, writes checkpoint after checkpoint (each waits for
+    /// the one before), and a write that fails is the error of the next checkpoint or of the end.
+    #[test]
+    fn one_writer_thread_writes_every_checkpoint_and_a_failed_write_is_the_next_error() {
+        let dir = std::env::temp_dir().join(format!("tct-ckpt-writer-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let args = CheckpointArgs {
+            checkpoint_dir: Some(dir.clone()),
+            checkpoint_every_cycles: 10,
+            checkpoint_key: "run".into(),
+            restore_cycle: None,
+        };
+        let mut w = args.writer(K).expect("a writer");
+        for cycle in [11u64, 21, 31] {
+            w.write(cycle, || Ok((cycle, vec![0.5f32; 1000]))).expect("a write");
+        }
+        let stats = w.finish().expect("the last write").expect("written");
+        assert_eq!(stats.written, 3);
+        for cycle in [11u64, 21, 31] {
+            let payload = read_file(&file(&dir, cycle, K), K, cycle, "run").expect("reads back");
+            let (c, v): (u64, Vec<f32>) = postcard::from_bytes(&payload).expect("decodes");
+            assert_eq!((c, v.len()), (cycle, 1000));
+        }
+        // The directory of the next checkpoint is a file: its write fails.
+        std::fs::write(cycle_dir(&dir, 41), b"not a directory").expect("test setup");
+        let mut w = args.writer(K).expect("a writer");
+        w.write(41, || Ok(41u64)).expect("handed to the thread");
+        let err = format!("{:#}", w.write(51, || Ok(51u64)).expect_err("the failed write"));
+        assert!(err.contains("cycle-000000000041"), "{err}");
+        assert!(w.finish().is_ok_and(|s| s.is_none()), "nothing more was written");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

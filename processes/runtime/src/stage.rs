@@ -125,7 +125,7 @@ pub fn run_stage<S: Stage>(args: &CommonArgs, mut stage: S) -> Result<()> {
     let mut stats = StatsPublisher::new(&ipc, kind, args.stats_every_ms)?;
     let mut metrics = Metrics::default();
     let mut c = Counters::default();
-    let mut ck = args.checkpoint.writer(kind);
+    let mut ck = args.checkpoint.writer(kind)?;
     if let Some((_, (counters, restored))) = args.checkpoint.restore::<(Counters, S)>(kind)? {
         (c, stage) = (counters, restored);
     }

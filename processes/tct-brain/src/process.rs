@@ -140,7 +140,7 @@ pub fn run(args: &Args) -> Result<()> {
     let mut idle = IdleGuard::new(common);
     let mut brains = Brains::new(brain, args.seed, args.sample_every_s);
     // A checkpoint holds the counters, every brain and what the result compares against.
-    let mut ck = common.checkpoint.writer(kind);
+    let mut ck = common.checkpoint.writer(kind)?;
     if let Some((_, (counters, restored, before))) = common.checkpoint.restore::<(Counters, Brains, [f32; 4])>(kind)? {
         (c, brains, weights_before) = (counters, restored, before);
         brains.restored();
