@@ -183,10 +183,10 @@ impl<R: Robot> CycleClock<R> {
 
     /// As [`CycleClock::tick`], first calling `at_boundary` with the clock and the cycle about to
     /// start when one starts at `now` (the boundary a checkpoint is taken at); the state's time
-    /// stamp is read from `now_ns` after it. One instant for
-    /// both: a boundary asked for at an instant before the tick's would miss the tick that falls
-    /// between them (on the wall clock the pre-wake's spin calls this at every turn, and about 1 %
-    /// of its ticks came a few ns after the turn's first clock reading).
+    /// stamp is read from `now_ns` after it. One instant for both: a boundary asked for at an
+    /// instant before the tick's would miss a tick that falls between them (on the wall clock
+    /// the pre-wake's spin calls this at every turn, and about 1 % of the ticks came a few ns
+    /// after the turn's first clock reading).
     pub fn tick_after_boundary(
         &mut self,
         now: Instant,
