@@ -28,11 +28,8 @@ cargo build --release --workspace --bins
 tct=./target/release/tct
 out=${out:-$(mktemp -d /tmp/tct-realtime-bench.XXXXXX)}
 mkdir -p "$out"
-if [[ -z "$brain" ]]; then
-    brain=$out/brain-1200s.tctbrain
-    echo "training a brain for 1200 simulated s into $brain ..." >&2
-    $tct experiment --train-s 1200 --eval-trials 1 --save-brain "$brain" -q >/dev/null
-fi
+source launch/lib.sh
+default_brain "$tct" "$out"
 seconds=$((minutes * 60))
 port=$(( 7460 + RANDOM % 400 ))
 rows=()

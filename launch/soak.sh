@@ -27,11 +27,8 @@ cargo build --release --workspace --bins
 tct=$PWD/target/release/tct
 out=${out:-$(mktemp -d /tmp/tct-soak.XXXXXX)}
 mkdir -p "$out"
-if [[ -z "$brain" ]]; then
-    brain=$out/brain-1200s.tctbrain
-    echo "training a brain for 1200 simulated s into $brain ..." >&2
-    $tct experiment --train-s 1200 --eval-trials 1 --save-brain "$brain" -q >/dev/null
-fi
+source launch/lib.sh
+default_brain "$tct" "$out"
 prefix=tctsoak$$_
 endpoint=tcp/127.0.0.1:$(( 7460 + RANDOM % 400 ))
 $tct launch --clock wall --duration-s $((minutes * 60)) --load-brain "$brain" --prefix "$prefix" \

@@ -56,11 +56,8 @@ cargo build --release --workspace --bins
 tct=$PWD/target/release/tct
 out=${out:-$(mktemp -d /tmp/tct-tail.XXXXXX)}
 mkdir -p "$out"
-if [[ -z "$brain" ]]; then
-    brain=$out/brain-1200s.tctbrain
-    echo "training a brain for 1200 simulated s into $brain ..." >&2
-    $tct experiment --train-s 1200 --eval-trials 1 --save-brain "$brain" -q >/dev/null
-fi
+source launch/lib.sh
+default_brain "$tct" "$out"
 rm -f "$out/run.mcap"
 # What is changed, to put back.
 old_on=$(cat $T/tracing_on) old_clock=$(sed 's/.*\[\(.*\)\].*/\1/' $T/trace_clock)
